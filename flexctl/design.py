@@ -112,8 +112,8 @@ class Requirements:
     """``[requirements]``: each ``None`` when absent (not checked).
 
     residual_vibration_mm (mm) is the peak |tip deflection| in ``residual_window``
-    (s after the end of the motion); settling_time (s after the end of the motion,
-    2 % band of the tip travel); min_damping (least closed-loop damping ratio on
+    (s after the end of the motion); settling_time (s from the start of the motion
+    until the tip stays within 2 % of the tip travel of its final target); min_damping (least closed-loop damping ratio on
     the full linear plant); max_torque_fraction (peak |tau_j| / limit_j);
     max_tip_error_mm (mm, peak tip tracking error over the whole run).
     """
@@ -219,7 +219,8 @@ LIMITS_SCHEMA = {
 REQUIREMENTS_SCHEMA = {
     "residual_vibration_mm": Field("float", None, positive, doc="peak |tip deflection| in the window (mm)"),
     "residual_window": Field("list[float]", (0.5, 1.0), nonnegative, doc="s after the end of the motion"),
-    "settling_time": Field("float", None, nonnegative, doc="s after the end of the motion (2 % band)"),
+    "settling_time": Field("float", None, nonnegative,
+                           doc="s from the start of the motion (tip within 2 % of its travel of the target)"),
     "min_damping": Field("float", None, nonnegative, doc="least closed-loop damping ratio, full linear plant"),
     "max_torque_fraction": Field("float", None, positive, doc="peak |tau_j| / limit_j"),
     "max_tip_error_mm": Field("float", None, positive, doc="peak tip tracking error (mm)"),

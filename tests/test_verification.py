@@ -156,6 +156,24 @@ def test_settling_time_known_answers(err, t0, band, expected):
     assert got == (pytest.approx(expected) if expected is not None else None)
 
 
+def test_settling_of_the_rigid_arm_is_the_quintic_closed_form(spec):
+    """A rigid arm following the reference: the tip (radius R, pure joint-1 move by Theta) is within
+    2 % of its travel R Theta of the target once the chord 2 R sin(d/2) <= 0.02 R Theta, d = Theta (1 - s),
+    s = 10 u^3 - 15 u^4 + 6 u^5 the quintic: the settling time is the root u* of that equation."""
+    from scipy.optimize import brentq
+
+    ref = build_reference(spec)
+    Theta = ref.q[-1, 0] - ref.q[0, 0]
+    assert np.allclose(ref.q[:, 1], 0.0)
+    d = 2 * np.arcsin(0.02 * Theta / 2)                      # angle to go when settled
+    T = ref.t_motion_end
+    u = brentq(lambda u: Theta * (1 - (10 * u**3 - 15 * u**4 + 6 * u**5)) - d, 0.5, 1.0)
+    dist = np.linalg.norm(ref.tip_xy - ref.tip_xy[-1], axis=1)
+    got = settling_time(ref.t, dist, 0.0, 0.02 * ref.tip_travel)
+    assert u * T == pytest.approx(0.8645, abs=5e-4)          # the seed maneuver's figure
+    assert got == pytest.approx(u * T, abs=ref.dt)           # first sample inside the band
+
+
 def test_default_design_passes_on_reduced_and_full_linear(spec, reduced, controller):
     res = verify_all(spec, controller, ("reduced", "linear"), reduced=reduced)
     for plant, r in res.items():
@@ -165,5 +183,8 @@ def test_default_design_passes_on_reduced_and_full_linear(spec, reduced, control
     # the truncated modes are visible but small: reduced-vs-full tip deflection differs
     assert 0.0 < lin["discrepancy_tip_deflection_m"] < 0.05
     assert lin["closed_loop"]["plant_states"] == 404
+    # the arm lags the rigid reference: it settles after the rigid 0.865 s, within the 1 s move
+    for r in res.values():
+        assert 0.865 < r.metrics["settling_time_s"] <= spec.requirements.settling_time
     names = [c["name"] for c in res["linear"].checks]
     assert {"residual_vibration", "settling_time", "min_damping", "max_torque_fraction"} <= set(names)

@@ -268,7 +268,9 @@ def _result(spec: DesignSpec, plant: str, rec: LoopRecord, ref: Reference, modes
     joint_err = theta - theta_ref
     tau_cmd = rec.tau_ff + rec.u
     mv = spec.maneuver
-    metrics = run_metrics(rec.t, err, tip_def, rec.tau, tau_cmd, rec.saturated, joint_err, dt=ref.dt,
+    to_target = np.linalg.norm(xy - ref.tip_xy[-1], axis=1)
+    metrics = run_metrics(rec.t, err, tip_def, rec.tau, tau_cmd, rec.saturated, joint_err,
+                          tip_to_target=to_target, dt=ref.dt,
                           t_motion_end=ref.t_motion_end, t_final=mv.t_final,
                           window=spec.requirements.residual_window, tip_travel=ref.tip_travel,
                           torque_limit=spec.torque_limit, diverged=rec.diverged, reduced_tip_deflection=base_def,

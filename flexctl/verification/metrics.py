@@ -8,9 +8,14 @@ Definitions (SI; the report shows mm and degrees, labelled)
   RMS and max over the whole run;
 * residual vibration: peak ``|tip_deflection|`` over ``[T + w0, T + w1]``, T the end
   of the motion and ``(w0, w1)`` ``requirements.residual_window``;
-* 2 % settling time: time after T from which ``|tip error|`` stays below 2 % of the
-  rigid tip's path length (0 when it never leaves the band after T; ``None`` when it
-  has not settled by the end of the run);
+* 2 % settling time (the classical point-to-point definition): time from the start
+  of the motion (t = 0) from which the tip's distance to its final target (the rigid
+  tip at the end of the maneuver) stays within 2 % of the rigid tip's path length;
+  ``None`` when it has not settled by the end of the run.  A rigid arm following the
+  quintic exactly settles at 0.865 s of a 1 s move (seed arm), so the figure measures
+  lag and overshoot of the whole arm, not only the residual vibration;
+* final tip error: ``|tip error|`` at the last sample (a slow closed-loop pole or a
+  steady-state offset shows here);
 * torques: peak and RMS of the applied (saturated) total torque per joint, peak of
   the commanded ``tau_ff + u``, peak / limit, time spent saturated;
 * discrepancy: max ``|tip_deflection - tip_deflection_reduced|`` over the common
@@ -26,7 +31,10 @@ __all__ = ["run_metrics", "requirement_checks", "settling_time"]
 
 
 def settling_time(t: np.ndarray, err: np.ndarray, t0: float, band: float) -> float | None:
-    """Time after ``t0`` from which ``|err| <= band`` holds to the end (s); None if not settled."""
+    """Time after ``t0`` from which ``|err| <= band`` holds to the end (s); None if not settled.
+
+    0 when ``|err| <= band`` already holds at every sample from ``t0`` on.
+    """
     after = t >= t0 - 1e-12
     out = np.flatnonzero(after & (np.abs(err) > band))
     if out.size == 0:
@@ -38,18 +46,23 @@ def settling_time(t: np.ndarray, err: np.ndarray, t0: float, band: float) -> flo
 
 
 def run_metrics(t: np.ndarray, tip_error: np.ndarray, tip_deflection: np.ndarray, tau: np.ndarray,
-                tau_cmd: np.ndarray, saturated: np.ndarray, joint_error: np.ndarray, *, dt: float,
+                tau_cmd: np.ndarray, saturated: np.ndarray, joint_error: np.ndarray, *,
+                tip_to_target: np.ndarray, dt: float,
                 t_motion_end: float, t_final: float, window: tuple[float, float], tip_travel: float,
                 torque_limit: tuple[float, float], diverged: bool, reduced_tip_deflection: np.ndarray | None,
                 modes: ClosedLoopModes | None) -> dict:
-    """The JSON-ready metrics of one run (module docstring); arrays of shape (n,) or (n, 2)."""
+    """The JSON-ready metrics of one run (module docstring); arrays of shape (n,) or (n, 2).
+
+    ``tip_to_target`` (m, shape (n,)) is the distance of the tip to its final target (the
+    rigid tip at the end of the maneuver), the settling time's signal.
+    """
     lim = np.asarray(torque_limit, float)
     complete = not diverged and t.shape[0] > 0 and t[-1] >= t_final - 0.5 * dt
     w0, w1 = t_motion_end + window[0], t_motion_end + window[1]
     inwin = (t >= w0 - 1e-12) & (t <= w1 + 1e-12)
     residual = float(np.max(np.abs(tip_deflection[inwin]))) if complete and inwin.any() else None
     band = 0.02 * tip_travel
-    settle = settling_time(t, tip_error, t_motion_end, band) if complete else None
+    settle = settling_time(t, tip_to_target, 0.0, band) if complete else None
     peak = np.max(np.abs(tau), axis=0)
     m = {
         "samples": int(t.shape[0]),
@@ -62,6 +75,7 @@ def run_metrics(t: np.ndarray, tip_error: np.ndarray, tip_deflection: np.ndarray
         "residual_window_s": [w0, w1],
         "settling_time_s": settle,
         "settling_band_m": band,
+        "tip_error_final_m": float(abs(tip_error[-1])) if t.size else None,
         "joint_error_max_rad": np.max(np.abs(joint_error), axis=0),
         "joint_error_final_rad": np.abs(joint_error[-1]),
         "torque_peak_Nm": peak,

@@ -13,7 +13,7 @@ PLANTS = ("reduced", "linear", "nonlinear")
 #: requirement field -> (description, unit, sense); sense "max": measured <= limit, "min": >= limit
 REQUIREMENT_TEXT = {
     "residual_vibration_mm": ("peak |tip deflection| in the residual window", "mm", "max"),
-    "settling_time": ("2 % settling time after the end of the motion", "s", "max"),
+    "settling_time": ("2 % settling time from the start of the motion", "s", "max"),
     "min_damping": ("least closed-loop damping ratio (full linear plant)", "1", "min"),
     "max_torque_fraction": ("peak |tau_j| / limit_j", "1", "max"),
     "max_tip_error_mm": ("peak tip tracking error", "mm", "max"),

@@ -27,7 +27,7 @@ CHECK_TEXT = {
     "no_divergence": ("run completes without divergence (1 = diverged)", "", "max"),
     "closed_loop_stable": ("closed-loop spectral radius |z| < 1", "|z|", "max"),
     "residual_vibration": ("peak |tip deflection| in the residual window", "mm", "max"),
-    "settling_time": ("2 % settling time after the end of the motion", "s", "max"),
+    "settling_time": ("2 % settling time from the start of the motion", "s", "max"),
     "min_damping": ("least closed-loop damping ratio", "1", "min"),
     "max_torque_fraction": ("peak commanded |tau_j| / limit_j", "1", "max"),
     "max_tip_error": ("peak tip tracking error", "mm", "max"),
@@ -152,11 +152,11 @@ def plot_time_responses(results: Mapping[str, Any], what: str) -> bytes:
             ax = axes[0]
             for p, r in results.items():
                 ax.plot(r.t, 1e3 * r.tip_error, label=PLANT_LABEL[p], **_STYLE[p])
-            band = any_r.metrics.get("settling_band_m")
-            if band:
-                for sgn in (1, -1):
-                    ax.axhline(sgn * 1e3 * band, color="k", lw=0.6, ls="-.",
-                               label="2 % settling band" if sgn > 0 else None)
+            for p, r in results.items():
+                ts = r.metrics.get("settling_time_s")
+                if ts is not None:
+                    ax.axvline(ts, color=_STYLE[p].get("color", "k"), lw=0.7, ls="-.",
+                               label=f"2 % settling, {PLANT_LABEL[p]}")
             ax.set_ylabel("tip tracking error (mm)")
             ax.set_title("Transverse tip tracking error")
         elif what == "joints":
@@ -214,7 +214,8 @@ def _metric_rows(results: Mapping[str, Any]) -> list[tuple]:
         row("tip tracking error, max (mm)", lambda x: _mm(x["tip_error_max_m"])),
         row("tip deflection, max (mm)", lambda x: _mm(x["tip_deflection_max_m"])),
         row("residual vibration (mm)", lambda x: _mm(x["residual_vibration_m"])),
-        row("2 % settling time after the motion (s)", lambda x: x["settling_time_s"]),
+        row("2 % settling time from the start of the motion (s)", lambda x: x["settling_time_s"]),
+        row("tip tracking error at the end of the run (mm)", lambda x: _mm(x.get("tip_error_final_m"))),
         row("settling band (mm)", lambda x: _mm(x["settling_band_m"])),
     ]
     for j in range(2):
@@ -295,7 +296,7 @@ def section_verification(results: Mapping[str, Any], spec: Any, errors: Mapping[
                                 tuple((d["origin"], d["frequency_hz"], d["abs_z"]) for d in cl["unstable"]),
                                 "Unstable closed-loop modes", "closed-loop-unstable", ".5g"))
     for what, cap in (("tip_deflection", "Elastic tip deflection (mm) on each plant; residual window shaded"),
-                      ("tip_error", "Tip tracking error (mm) with the 2 % settling band"),
+                      ("tip_error", "Tip tracking error (mm); dash-dot: 2 % settling time of each plant"),
                       ("tip_path", "Tip position in the plane (m)"),
                       ("joints", "Joint angles (deg) and reference"),
                       ("torques", "Applied torques (N m), feed-forward and limits")):
