@@ -5,6 +5,13 @@ Every sample ``k``: read the plant's outputs at ``t_k``, add the measurement noi
 ``[t_k, t_{k+1})`` (zero-order hold), step the plant.  The run stops cleanly at the
 first sample where the state is not finite or a deviation exceeds the divergence
 bounds; the series then end at that sample.
+
+Two methods give the same series (to rounding): ``stepwise`` calls the plant's and the
+controller's ``step`` every sample (any :class:`PlantRunner`, any controller);
+``lifted`` (:mod:`flexctl.verification.lifted`) runs an LTI controller on a
+:class:`~flexctl.verification.linear.LinearPlant` a block of samples per matrix product,
+sample by sample only in blocks where a torque saturates.  ``auto`` picks ``lifted``
+when it applies.
 """
 from __future__ import annotations
 
@@ -14,9 +21,14 @@ from typing import Protocol
 import numpy as np
 
 from ..synthesis.controller import Controller
+from .lifted import lift_loop, run_lifted
+from .linear import LinearPlant
 from .reference import Reference
 
-__all__ = ["PlantRunner", "LoopRecord", "run_loop", "measurement_noise"]
+__all__ = ["PlantRunner", "LoopRecord", "run_loop", "measurement_noise", "LOOP_METHODS"]
+
+#: valid ``method=`` values of :func:`run_loop`
+LOOP_METHODS = ("auto", "stepwise", "lifted")
 
 
 class PlantRunner(Protocol):
@@ -63,7 +75,7 @@ def measurement_noise(std: tuple[float, ...], n: int, seed: int) -> np.ndarray:
 
 def run_loop(plant: PlantRunner, controller: Controller, ref: Reference, r_all: np.ndarray, *,
              torque_limit: tuple[float, float], noise: np.ndarray, divergence_tip: float,
-             divergence_joint: float, extra=None) -> LoopRecord:
+             divergence_joint: float, extra=None, method: str = "auto") -> LoopRecord:
     """Run the closed loop over the reference.
 
     Parameters
@@ -79,7 +91,23 @@ def run_loop(plant: PlantRunner, controller: Controller, ref: Reference, r_all: 
         |theta1 - ref| or |alpha - ref| (rad) declared divergence.
     extra : callable, optional
         ``extra() -> dict of arrays`` recorded each sample (plant-specific signals).
+    method : {'auto', 'stepwise', 'lifted'}
+        ``lifted`` needs ``controller.lti`` and a :class:`LinearPlant` without ``extra``;
+        ``auto`` uses it then and ``stepwise`` otherwise (module docstring).
+
+    Returns
+    -------
+    LoopRecord
     """
+    if method not in LOOP_METHODS:
+        raise ValueError(f"method={method!r}: must be one of {LOOP_METHODS}")
+    liftable = controller.lti is not None and isinstance(plant, LinearPlant) and extra is None
+    if method == "lifted" and not liftable:
+        raise ValueError("method='lifted' needs an LTI controller (Controller.lti) and a LinearPlant "
+                         "without extra signals")
+    if method != "stepwise" and liftable:
+        return _run_lifted(plant, controller, ref, r_all, torque_limit=torque_limit, noise=noise,
+                           divergence_tip=divergence_tip, divergence_joint=divergence_joint)
     names = plant.outputs
     mi = [names.index(o) for o in controller.measurements]
     i_def, i_th1, i_al = names.index("tip_deflection"), names.index("theta1"), names.index("alpha")
@@ -131,6 +159,51 @@ def run_loop(plant: PlantRunner, controller: Controller, ref: Reference, r_all: 
                       tau=TAU[sl], saturated=SAT[sl], extra={k: np.asarray(v) for k, v in extras.items()},
                       diverged=diverged, reason=reason,
                       controller_stats=rt.statistics() if hasattr(rt, "statistics") else None)
+
+
+def _run_lifted(plant: LinearPlant, controller: Controller, ref: Reference, r_all: np.ndarray, *,
+                torque_limit: tuple[float, float], noise: np.ndarray, divergence_tip: float,
+                divergence_joint: float) -> LoopRecord:
+    """``run_loop`` by :func:`flexctl.verification.lifted.run_lifted`: the same record, the same
+    stop at the first diverged sample (found block by block, the series cut there)."""
+    names = plant.outputs
+    mi = [names.index(o) for o in controller.measurements]
+    i_def, i_th1, i_al = names.index("tip_deflection"), names.index("theta1"), names.index("alpha")
+    lim = np.asarray(torque_limit, float)
+    ff = ref.tau_ff
+    plant.reset()
+    event: dict = {}
+
+    def stop(k0: int, y: np.ndarray, u: np.ndarray) -> bool:
+        r = r_all[k0:k0 + y.shape[0]]
+        ok_y = (np.abs(y[:, i_def]) <= divergence_tip) & (np.abs(y[:, i_th1] - r[:, i_th1]) <= divergence_joint) \
+            & (np.abs(y[:, i_al] - r[:, i_al]) <= divergence_joint)
+        bad = ~ok_y | ~np.isfinite(u).all(axis=1)
+        if not bad.any():
+            return False
+        j = int(np.argmax(bad))
+        k = k0 + j
+        if not ok_y[j]:
+            why = _divergence(y[j], r_all[k], i_def, i_th1, i_al, divergence_tip, divergence_joint)
+            event.update(k=k, k_end=k + 1 if np.all(np.isfinite(y[j])) else k,
+                         reason=f"{why} at t = {ref.t[k]:.4f} s")
+        else:
+            event.update(k=k, k_end=k + 1, reason=f"controller output not finite at t = {ref.t[k]:.4f} s")
+        return True
+
+    with np.errstate(over="ignore", invalid="ignore"):
+        L = lift_loop(plant, controller.discrete(), tuple(mi))
+        y, u, _ = run_lifted(L, ff, r_all[:, mi] - noise, lim, stop)
+    k_end = event.get("k_end", ref.n)
+    Y, U = y[:k_end].copy(), u[:k_end].copy()
+    tot = ff[:k_end] + U
+    TAU = np.minimum(np.maximum(tot, -lim), lim)
+    SAT = TAU != tot
+    if event and event["k"] < k_end:                   # the stopped sample: output kept, no torque
+        U[event["k"]], TAU[event["k"]], SAT[event["k"]] = 0.0, 0.0, False
+    sl = slice(0, k_end)
+    return LoopRecord(outputs=names, t=ref.t[sl], y=Y, r=r_all[sl], tau_ff=ff[sl], u=U, tau=TAU, saturated=SAT,
+                      extra={}, diverged=bool(event), reason=event.get("reason", ""), controller_stats=None)
 
 
 def _divergence(y, r, i_def, i_th1, i_al, tip_max, joint_max) -> str:
