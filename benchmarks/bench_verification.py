@@ -3,24 +3,40 @@
 1. Cold start (fresh interpreter): load the design, reduce, synthesize and verify on the
    reduced, full linear and full nonlinear plants (2 s maneuver); wall time.
 2. The full linear (404-state) sampled-data closed loop -- feed-forward, noise, saturation --
-   by flexctl (exact block ZOH, one loop in numpy) and by the python-control route
-   (``sample_system`` + ``interconnect`` with a saturation ``nlsys`` + ``input_output_response``):
-   wall-time ratio and agreement of the tip trajectory.
+   by flexctl and by the python-control route (``sample_system`` + ``interconnect`` with a
+   saturation ``nlsys`` + ``input_output_response``): wall-time ratio and agreement of the tip
+   trajectory.  flexctl's time covers building the 404-state plant, its exact block ZOH and
+   the loop, which ``run_loop`` runs lifted (:mod:`flexctl.verification.lifted`: 16 samples
+   per matrix product, sample by sample only in blocks where a torque saturates); the
+   sample-by-sample loop (``method="stepwise"``) is timed too, for reference.
+
+Both routes run with one BLAS thread (set here before numpy loads; the machine is shared and
+threaded BLAS on these small products only adds contention).  Best of 3 repetitions each.
+
+Three full runs (2 s maneuver, 2001 samples; 2-core machine shared with other jobs, load 3-4):
+flexctl loop 12.7 / 7.3 / 11.4 ms, python-control 0.76 / 0.50 / 0.52 s, ratio 59 / 68 / 46x
+(median 59x, target 20x); the stepwise loop 73 / 36 / 65 ms (10 / 14 / 8x); tip trajectory
+agreement with python-control 9e-15 relative (tip deflection 4e-14).
 
 Prints ONE JSON object.  ``--quick``: shorter hold, no nonlinear plant, one repetition.
 """
 from __future__ import annotations
 
-import argparse
-import json
-import subprocess
-import sys
-import time
-from dataclasses import replace
-from pathlib import Path
+import os
 
-import control
-import numpy as np
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+import argparse  # noqa: E402
+import json  # noqa: E402
+import subprocess  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+from dataclasses import replace  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import control  # noqa: E402
+import numpy as np  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 DESIGN = ROOT / "designs" / "lqg.toml"
@@ -106,7 +122,7 @@ def main(argv=None) -> int:
     outputs = tuple(dict.fromkeys(design_outputs(spec) + tuple(ctl.measurements)))
     noise = measurement_noise(spec.measurements.noise_std, ref.n, spec.measurements.seed)
     r_all = ref.outputs(outputs, "linear")
-    ours, loops = [], []
+    ours, loops, steps = [], [], []
     for _ in range(reps):
         t0 = time.perf_counter()
         res = verify(spec, ctl, "linear", reduced=red, baseline=None, modes=None, reference=ref)
@@ -117,6 +133,12 @@ def main(argv=None) -> int:
         run_loop(plant, ctl, ref, r_all, torque_limit=spec.torque_limit, noise=noise,
                  divergence_tip=spec.verification.divergence_tip, divergence_joint=spec.verification.divergence_joint)
         loops.append(time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        plant = LinearPlant(full_plant(modal_for(spec.arm), outputs), spec.sample_time, outputs)
+        rec_s = run_loop(plant, ctl, ref, r_all, torque_limit=spec.torque_limit, noise=noise,
+                         divergence_tip=spec.verification.divergence_tip,
+                         divergence_joint=spec.verification.divergence_joint, method="stepwise")
+        steps.append(time.perf_counter() - t0)
     peer = []
     for _ in range(reps):
         d_pc, tip_pc, tpc = python_control_loop(spec, ctl, ref, noise, outputs)
@@ -125,17 +147,23 @@ def main(argv=None) -> int:
     scale = float(np.max(np.abs(tip_pc[:n])))
     rel_tip = float(np.max(np.abs(res.tip - tip_pc[:n])) / scale)
     rel_def = float(np.max(np.abs(res.tip_deflection - d_pc[:n])) / np.max(np.abs(d_pc[:n])))
+    i_tip = outputs.index("tip")
+    rel_steps = float(np.max(np.abs(res.tip - rec_s.y[:n, i_tip])) / scale)
     out = {
         "benchmark": "verification", "quick": args.quick, "design": str(DESIGN.relative_to(ROOT)),
         "maneuver_s": spec.maneuver.t_final, "samples": int(ref.n),
         "cold_start_verify_s": cold_s, "cold_start_plants": plants, "cold_start_all_passed": cold_pass,
         "linear_loop_s": min(loops),
         "linear_loop_includes": "404-state plant build + exact ZOH + sampled closed loop (noise, saturation)",
+        "linear_loop_method": "lifted", "linear_loop_all_s": loops,
+        "linear_loop_stepwise_s": min(steps), "lifted_vs_stepwise_tip_max_rel_diff": rel_steps,
         "linear_verify_s": min(ours),
         "linear_verify_includes": "404-state ZOH, closed loop, reduced baseline, 416x416 eigen-analysis, metrics",
-        "python_control_loop_s": min(peer),
+        "python_control_loop_s": min(peer), "python_control_loop_all_s": peer,
+        "blas_threads": os.environ.get("OPENBLAS_NUM_THREADS"),
         "python_control_route": "sample_system(zoh) + interconnect(+ saturation nlsys) + input_output_response",
         "speedup_vs_python_control": min(peer) / min(loops),
+        "speedup_stepwise_vs_python_control": min(peer) / min(steps),
         "speedup_vs_python_control_whole_verify": min(peer) / min(ours),
         "target_speedup": 20.0,
         "tip_max_rel_diff": rel_tip, "tip_deflection_max_rel_diff": rel_def, "target_rel_diff": 1e-6,
