@@ -93,7 +93,8 @@ def run_loop(plant: PlantRunner, controller: Controller, ref: Reference, r_all: 
         ``extra() -> dict of arrays`` recorded each sample (plant-specific signals).
     method : {'auto', 'stepwise', 'lifted'}
         ``lifted`` needs ``controller.lti`` and a :class:`LinearPlant` without ``extra``;
-        ``auto`` uses it then and ``stepwise`` otherwise (module docstring).
+        ``auto`` uses it then and ``stepwise`` otherwise (module docstring).  The lifted
+        run does not step ``plant``: it is left at rest.
 
     Returns
     -------
