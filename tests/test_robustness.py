@@ -1,0 +1,175 @@
+"""Robustness figures: sampled-data plant-input margins, MIMO return-difference margin, closed-loop
+H-infinity norm of the weighted loop on the reduced model and on the full plant."""
+from __future__ import annotations
+
+import warnings
+
+import control
+import numpy as np
+import pytest
+
+from flexctl.verification.robustness import (closed_loop_norm, disk_margins, lower_lft, loop_margins)
+
+DT = 1e-3
+
+
+def _named(G: control.StateSpace) -> control.StateSpace:
+    return control.ss(G.A, G.B, G.C, G.D, inputs=[f"tau{j + 1}" for j in range(G.ninputs)],
+                      outputs=[f"y{i + 1}" for i in range(G.noutputs)])
+
+
+def _pc_margins(Ld: control.StateSpace):
+    """python-control's margins of a discrete SISO loop (the independent reference)."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return control.stability_margins(control.tf(Ld))
+
+
+@pytest.mark.parametrize("num,den,K", [
+    ([1.0], [1.0, 3.0, 3.0, 1.0], control.ss([], [], [], [[2.0]])),            # 2/(s+1)^3
+    ([4.0], [1.0, 1.0, 0.0], control.ss(control.tf([1.0, 1.0], [0.1, 1.0]))),  # lead on 4/(s(s+1))
+    ([1.0], [1.0, 0.4, 1.0], control.ss(control.tf([0.2], [1.0, 0.0]))),       # integral on a resonance
+])
+def test_siso_margins_match_python_control(num, den, K):
+    """The SISO sampled-data margins (ZOH plant, Tustin controller at 1 ms) equal
+    control.stability_margins on the same discrete loop (which falls back to an interpolated
+    FRD for discrete loops: ~1e-6 accurate, hence 2e-5), and are exact where they are defined:
+    |L| = 1 at the gain crossover, L real negative at the phase crossover (residuals 1e-9)."""
+    g = _named(control.ss(control.tf(num, den)))
+    rep = loop_margins(K, g, ["y1"], DT)
+    Ld = control.sample_system(K, DT, "tustin") * control.c2d(control.ss(control.tf(num, den)), DT, "zoh")
+    gm, pm, sm, wpc, wgc, wms = _pc_margins(Ld)
+    m = rep.loops[0]
+    assert m.gain_margin == pytest.approx(gm, rel=2e-5)
+    assert m.phase_margin_deg == pytest.approx(pm, rel=2e-5, abs=1e-9)
+    assert m.stability_margin == pytest.approx(sm, rel=2e-5)
+    if np.isfinite(gm):
+        assert m.phase_crossover_hz == pytest.approx(wpc / (2 * np.pi), rel=2e-5)
+        Lp = complex(Ld(np.exp(2j * np.pi * m.phase_crossover_hz * DT)))
+        assert abs(Lp.imag) < 1e-9 * abs(Lp) and Lp.real < 0 and 1 / abs(Lp) == pytest.approx(m.gain_margin, rel=1e-9)
+    assert m.gain_crossover_hz == pytest.approx(wgc / (2 * np.pi), rel=2e-5)
+    Lg = complex(Ld(np.exp(2j * np.pi * m.gain_crossover_hz * DT)))
+    assert abs(Lg) == pytest.approx(1.0, rel=1e-9)
+    assert m.phase_margin_deg == pytest.approx(np.degrees(np.angle(Lg)) % 360 - 180, rel=1e-9)
+    # SISO: the MIMO return-difference margin is the stability margin
+    assert rep.mimo_margin == pytest.approx(m.stability_margin, rel=1e-9)
+    assert rep.closed_loop_stable
+
+
+def test_siso_closed_form():
+    """K = 2 on 1/(s+1)^3: GM -> 4 at sqrt(3) rad/s, PM = 180 - 3 atan(sqrt(2^(2/3) - 1)) deg; the
+    ZOH at 1 ms moves them < 0.2 %; |1 + L| is least where d|1+L|^2/dw = 0 (closed form below)."""
+    g = _named(control.ss(control.tf([1.0], [1.0, 3.0, 3.0, 1.0])))
+    m = loop_margins(control.ss([], [], [], [[2.0]]), g, ["y1"], DT).loops[0]
+    wgc = np.sqrt(2 ** (2 / 3) - 1)
+    assert m.gain_margin == pytest.approx(4.0, rel=2e-3)
+    assert m.phase_crossover_hz == pytest.approx(np.sqrt(3) / (2 * np.pi), rel=2e-3)
+    assert m.phase_margin_deg == pytest.approx(180 - 3 * np.degrees(np.arctan(wgc)), rel=2e-3)
+    assert m.gain_crossover_hz == pytest.approx(wgc / (2 * np.pi), rel=2e-3)
+    w = np.linspace(0.01, 10, 200001)                 # continuous |1 + 2/(jw+1)^3|, dense
+    assert m.stability_margin == pytest.approx(np.min(np.abs(1 + 2 / (1j * w + 1) ** 3)), rel=3e-3)
+
+
+def test_mimo_margin_of_diagonal_loop_is_worst_siso():
+    """diag(L1, L2): min sigma_min(I + L) = min over the loops of min |1 + L_j|; loop-at-a-time
+    margins are the SISO ones (the other loop does not couple)."""
+    g1 = control.ss(control.tf([1.0], [1.0, 3.0, 3.0, 1.0]))
+    g2 = control.ss(control.tf([4.0], [1.0, 1.0, 0.0]))
+    G = _named(control.append(g1, g2))
+    K = control.append(control.ss([], [], [], [[2.0]]), control.ss(control.tf([1.0, 1.0], [0.1, 1.0])))
+    rep = loop_margins(K, G, ["y1", "y2"], DT)
+    s1 = loop_margins(control.ss([], [], [], [[2.0]]), _named(g1), ["y1"], DT).loops[0]
+    s2 = loop_margins(control.ss(control.tf([1.0, 1.0], [0.1, 1.0])), _named(g2), ["y1"], DT).loops[0]
+    assert rep.mimo_margin == pytest.approx(min(s1.stability_margin, s2.stability_margin), rel=1e-9)
+    for a, b in zip(rep.loops, (s1, s2)):
+        assert a.gain_margin == pytest.approx(b.gain_margin, rel=1e-9)
+        assert a.phase_margin_deg == pytest.approx(b.phase_margin_deg, rel=1e-9)
+    lo, hi = rep.disk_gain_margin
+    a = rep.mimo_margin
+    assert lo == pytest.approx(1 / (1 + a)) and hi == pytest.approx(1 / (1 - a))
+    assert rep.disk_phase_margin_deg == pytest.approx(np.degrees(2 * np.arcsin(a / 2)))
+
+
+def test_loop_at_a_time_on_coupled_plant_matches_feedback_route():
+    """A coupled 2x2 loop: loop j broken with the other closed, formed independently by
+    python-control (feedback of the discrete loop, evaluated on the unit circle): |L_j| = 1 at the
+    reported gain crossover, L_j real negative with 1/|L_j| = GM at the phase crossover,
+    |1 + L_j| = SM at its frequency and no smaller on a dense grid."""
+    G = control.ss(control.tf([[[1.0], [0.5]], [[0.3], [2.0]]],
+                              [[[1.0, 2.0, 1.0], [1.0, 1.5]], [[1.0, 1.0], [1.0, 3.0, 2.0]]]))
+    G = _named(control.ss(control.minreal(G, verbose=False)))
+    K = control.append(control.ss([], [], [], [[1.5]]), control.ss(control.tf([2.0, 1.0], [0.05, 1.0])))
+    rep = loop_margins(K, G, ["y1", "y2"], DT)
+    L = control.sample_system(K, DT, "tustin") * control.c2d(G, DT, "zoh")
+    wgrid = np.geomspace(1e-2, np.pi / DT, 20001)
+    for j in range(2):
+        o = 1 - j
+        Dk = np.zeros((2, 2))
+        Dk[o, o] = 1.0
+        Lj = control.feedback(L, control.ss([], [], [], Dk, DT), sign=-1)[j, j]
+
+        def at(hz):
+            return complex(Lj(np.exp(2j * np.pi * hz * DT)))
+        m = rep.loops[j]
+        assert abs(at(m.gain_crossover_hz)) == pytest.approx(1.0, rel=1e-8)
+        assert m.phase_margin_deg == pytest.approx(np.degrees(np.angle(at(m.gain_crossover_hz))) % 360 - 180,
+                                                   rel=1e-8)
+        Lp = at(m.phase_crossover_hz)
+        assert abs(Lp.imag) < 1e-8 * abs(Lp) and Lp.real < 0
+        assert m.gain_margin == pytest.approx(1 / abs(Lp), rel=1e-8)
+        assert abs(1 + at(m.stability_margin_hz)) == pytest.approx(m.stability_margin, rel=1e-10)
+        dense = np.min(np.abs(1 + Lj(np.exp(1j * wgrid * DT))))
+        assert m.stability_margin <= dense * (1 + 1e-12) and m.stability_margin == pytest.approx(dense, rel=1e-4)
+    # the discrete closed loop agrees with python-control's
+    cl = control.feedback(L, np.eye(2))
+    assert rep.spectral_radius == pytest.approx(np.max(np.abs(np.linalg.eigvals(cl.A))), rel=1e-9)
+    # MIMO margin: sigma_min(I + L) on the same dense grid
+    Lw = np.moveaxis(L(np.exp(1j * wgrid * DT)), -1, 0)
+    dense = np.min(np.linalg.svd(np.eye(2)[None] + Lw, compute_uv=False)[:, -1])
+    assert rep.mimo_margin <= dense * (1 + 1e-12) and rep.mimo_margin == pytest.approx(dense, rel=1e-4)
+
+
+def test_unstable_loop_flagged():
+    """K = 10 on 1/(s+1)^3 (beyond the gain margin of 8): reported unstable, spectral radius > 1."""
+    g = _named(control.ss(control.tf([1.0], [1.0, 3.0, 3.0, 1.0])))
+    rep = loop_margins(control.ss([], [], [], [[10.0]]), g, ["y1"], DT)
+    assert not rep.closed_loop_stable and rep.spectral_radius > 1
+    assert rep.loops[0].gain_margin < 1
+
+
+def test_disk_margins_formula():
+    (lo, hi), pm = disk_margins(0.5)
+    assert (lo, hi) == pytest.approx((2 / 3, 2.0)) and pm == pytest.approx(2 * np.degrees(np.arcsin(0.25)))
+    (lo, hi), pm = disk_margins(1.2)
+    assert hi == np.inf and lo == pytest.approx(1 / 2.2)
+
+
+def _response(sys: control.StateSpace, w: np.ndarray) -> np.ndarray:
+    A, B, C, D = (np.asarray(M, float) for M in (sys.A, sys.B, sys.C, sys.D))
+    n = A.shape[0]
+    return np.stack([C @ np.linalg.solve(1j * x * np.eye(n) - A, B) + D for x in w])
+
+
+def test_lower_lft_pointwise_with_D22():
+    """F_l(P, K)(jw) = P11 + P12 K (I - P22 K)^-1 P21 at several frequencies, with D22 and D_K nonzero."""
+    rng = np.random.default_rng(3)
+    P = control.rss(5, 4, 4)
+    P = control.ss(P.A, P.B, P.C, rng.normal(size=(4, 4)) * 0.3)
+    K = control.rss(3, 2, 2)
+    K = control.ss(K.A, K.B, K.C, rng.normal(size=(2, 2)) * 0.3)
+    cl = lower_lft(P, K, 2, 2)
+    w = np.array([0.1, 1.0, 7.0])
+    Pw, Kw, Tw = _response(P, w), _response(K, w), _response(cl, w)
+    for k in range(w.size):
+        P11, P12, P21, P22 = Pw[k, :2, :2], Pw[k, :2, 2:], Pw[k, 2:, :2], Pw[k, 2:, 2:]
+        ref = P11 + P12 @ Kw[k] @ np.linalg.solve(np.eye(2) - P22 @ Kw[k], P21)
+        assert np.allclose(Tw[k], ref, rtol=1e-10, atol=1e-12)
+
+
+def test_closed_loop_norm_scalar():
+    """x' = -x + w + u, z = y = x, u = -k y: T = 1/(s + 1 + k), norm 1/(1 + k) at w = 0."""
+    P = control.ss([[-1.0]], [[1.0, 1.0]], [[1.0], [1.0]], [[0.0, 0.0], [0.0, 0.0]])
+    r = closed_loop_norm(P, control.ss([], [], [], [[-3.0]]), 1, 1)
+    assert r.stable and r.gamma == pytest.approx(0.25, rel=1e-6) and r.peak_hz == pytest.approx(0.0, abs=1e-6)
+    r = closed_loop_norm(P, control.ss([], [], [], [[2.0]]), 1, 1)        # positive feedback: unstable
+    assert not r.stable and r.gamma == np.inf
