@@ -173,3 +173,84 @@ def test_closed_loop_norm_scalar():
     assert r.stable and r.gamma == pytest.approx(0.25, rel=1e-6) and r.peak_hz == pytest.approx(0.0, abs=1e-6)
     r = closed_loop_norm(P, control.ss([], [], [], [[2.0]]), 1, 1)        # positive feedback: unstable
     assert not r.stable and r.gamma == np.inf
+
+
+# ----------------------------------------------------------------------------- the seed arm (slow)
+def _grid_peak(cl: control.StateSpace) -> tuple[float, float]:
+    """max sigma_max(T(jw)) on a dense grid: 20000 log points (1e-3 .. 1e7 rad/s) plus 401 points
+    across +-10 |Re p| around every closed-loop pole (independent of hinf_norm)."""
+    A, B, C, D = (np.asarray(M, float) for M in (cl.A, cl.B, cl.C, cl.D))
+    lam, V = np.linalg.eig(A)
+    Bv, Cv = np.linalg.solve(V, B.astype(complex)), C @ V
+    w = [np.geomspace(1e-3, 1e7, 20000)]
+    w += [a + np.linspace(-10 * b, 10 * b, 401) for a, b in zip(np.abs(lam.imag), np.abs(lam.real)) if a > 0]
+    w = np.unique(np.concatenate(w))
+    w = w[w > 0]
+    best, wbest = 0.0, 0.0
+    for ch in np.array_split(w, 50):
+        H = np.einsum("pn,fn,nm->fpm", Cv, 1.0 / (1j * ch[:, None] - lam[None, :]), Bv) + D[None]
+        s = np.linalg.svd(H, compute_uv=False)[:, 0]
+        if s.max() > best:
+            best, wbest = float(s.max()), float(ch[np.argmax(s)])
+    return best, wbest
+
+
+@pytest.fixture(scope="module")
+def seed_hinf():
+    from flexctl.design import load_design, modal_for, reduce_for
+
+    spec = load_design("designs/hinf.toml")
+    return spec, reduce_for(spec), modal_for(spec.arm)
+
+
+@pytest.mark.slow
+def test_full_plant_weighted_norm_matches_dense_grid(seed_hinf):
+    """The seed design's weighted generalized plant around the full 404-state plant, closed with a
+    low-gain collocated PD (theta1 -> tau1, alpha -> tau2; stabilizes the full plant): the 412-state
+    loop's hinf_norm equals a dense grid maximum to 1e-3 (the grid can only be lower)."""
+    from flexctl.synthesis.controller import Controller
+    from flexctl.verification.robustness import hinf_generalized_plants
+
+    spec, red, modal = seed_hinf
+    pd = control.ss(control.tf([0.05, 0.1], [0.002, 1.0]))           # 0.1 + 0.05 s, lag at 80 Hz
+    K = control.append(pd, pd, control.ss([], [], [], [[0.0]]))
+    K = control.ss(K.A, K.B, np.asarray(K.C)[:2], np.asarray(K.D)[:2])
+    ctrl = Controller("hinf", spec.sample_time, tuple(spec.measurements.outputs), red.system, lti=K,
+                      settings=spec.controller_settings)
+    gp = hinf_generalized_plants(spec, ctrl, red, modal)
+    assert gp["P_full"].nstates == 404 + gp["P_reduced"].nstates - red.system.nstates
+    r = closed_loop_norm(gp["P_full"], gp["K_scaled"], gp["nmeas"], gp["ncon"])
+    assert r.stable and r.closed_loop_states == gp["P_full"].nstates + K.nstates
+    g, w = _grid_peak(lower_lft(gp["P_full"], gp["K_scaled"], gp["nmeas"], gp["ncon"]))
+    assert g <= r.gamma * (1 + 1e-6) and g == pytest.approx(r.gamma, rel=1e-3)
+    assert w / (2 * np.pi) == pytest.approx(r.peak_hz, rel=1e-3)
+
+
+@pytest.mark.slow
+def test_seed_hinf_design_reduced_norm_reproduces_gamma(seed_hinf):
+    """The synthesized seed H-infinity controller: ||T_zw|| with the reduced model reproduces
+    info['gamma'] to 1e-3; with the full plant, a stable loop's norm agrees with a dense grid to
+    1e-3 and an unstable one is the harness's own verdict (closed_loop_modes spectral radius)."""
+    import dataclasses
+
+    from flexctl.design import synthesize
+    from flexctl.plant import full_plant
+    from flexctl.verification.modes import closed_loop_modes
+    from flexctl.verification.robustness import compare_robustness, feedback_controller, hinf_generalized_plants
+
+    spec, red, modal = seed_hinf
+    ctrl = synthesize(spec, red)
+    rc = compare_robustness(spec, ctrl, red, modal)
+    assert rc.norm_reduced.gamma == pytest.approx(ctrl.info["gamma"], rel=1e-3)
+    assert rc.gamma_design == ctrl.info["gamma"]
+    assert rc.reduced.plant_states == 12 and rc.full.plant_states == 404
+    lin = dataclasses.replace(ctrl, lti=feedback_controller(ctrl), factory=None)
+    modes = closed_loop_modes(lin, full_plant(modal, ctrl.measurements))
+    assert rc.full.spectral_radius == pytest.approx(modes.spectral_radius, rel=1e-9)
+    assert rc.full.closed_loop_stable == modes.stable
+    if rc.norm_full.stable:
+        gp = hinf_generalized_plants(spec, ctrl, red, modal)
+        g, _ = _grid_peak(lower_lft(gp["P_full"], gp["K_scaled"], gp["nmeas"], gp["ncon"]))
+        assert g <= rc.norm_full.gamma * (1 + 1e-6) and g == pytest.approx(rc.norm_full.gamma, rel=1e-3)
+    else:
+        assert rc.norm_full.gamma == np.inf
