@@ -21,8 +21,28 @@ there are symmetric ``X, Y`` and matrices ``Ahat, Bhat, Chat, Dhat`` with::
 
 Both are linear in ``gamma``, so gamma is **minimized directly** (one SDP), not
 by bisection (``method="bisection"`` is offered as a check; it solves
-feasibility SDPs).  Strict inequalities are imposed as ``<= -margin I`` with
-``margin = 100 x`` the solver feasibility tolerance, on the scaled problem.
+feasibility SDPs with gamma a cvxpy Parameter, compiled once).  Strict
+inequalities are imposed as ``<= -margin I`` with ``margin = 100 x`` the solver
+feasibility tolerance, on the scaled problem.
+
+``Ahat`` is eliminated (Gahinet & Apkarian 1994): it enters only the (2, 1)
+block, and the LMI holds for some ``Ahat`` iff the two LMIs obtained by deleting
+the second or the first block row and column hold::
+
+    L_X = [ AX + XA' + B2 Chat + (.)'   *                     *       ]
+          [ (B1 + B2 Dhat D21)'         -gamma I              *       ]  < 0,
+          [ C1 X + D12 Chat             D11 + D12 Dhat D21   -gamma I ]
+
+    L_Y = [ A'Y + YA + Bhat C2 + (.)'   *                     *       ]
+          [ (Y B1 + Bhat D21)'          -gamma I              *       ]  < 0;
+          [ C1 + D12 Dhat C2            D11 + D12 Dhat D21   -gamma I ]
+
+``Ahat`` is then explicit (:func:`_ahat`: the choice that decouples the two in
+the Schur complement of the ``(w, z)`` block).  The SDP has two
+``(n + m1 + p1)``-square cones instead of one ``(2n + m1 + p1)``-square one and
+no ``n x n`` free variable: on the 18-state seed problem a Clarabel iteration
+costs ~0.03 s instead of ~0.2 s (faer KKT solver; ~0.1 s instead of ~0.6 s
+with QDLDL).
 
 Numerics
 --------
@@ -30,21 +50,36 @@ Numerics
   (diagonal similarity, Osborne/TB01ID-style, powers of 2), the control inputs
   ``u`` and measurements ``y`` are normalized (the controller absorbs those
   scalings); the closed-loop map ``w -> z`` is unchanged.
+* Coordinates: the LMI variables behave like ``X ~ gamma X_inf^-1`` and
+  ``Y ~ gamma Y_inf^-1`` (the H-infinity Riccati solutions), which span many
+  decades on a lightly damped plant with weights from 0.5 to 10^4 rad/s; the
+  interior-point method then stops at "optimal" points far from the optimum.
+  The states are therefore transformed (full similarity,
+  :func:`_riccati_coordinates`) so that the two H2 Riccati solutions -- the
+  ``gamma -> inf`` limits, from ``scipy.linalg.solve_continuous_are`` -- are
+  equal and diagonal (balanced).  If those Riccati equations have no solution,
+  or the minimizing ``I - XY`` is worse conditioned than ``cond_limit``, gamma is
+  minimized once more in coordinates balancing that solution's ``X`` and ``Y``
+  and the smaller value kept.
 * The minimizing solution sits on the boundary of the feasible set, where
   ``I - XY`` is close to singular and the LMIs hold only to the solver
-  tolerance.  The states are first rebalanced from that solution (diagonal
-  scaling making ``diag X = diag Y``) and gamma is minimized again in those
-  coordinates (the smaller value is kept), then the controller is rebuilt from a
-  second SDP at the backed-off level ``gamma_design = (1 + backoff) gamma_lmi``
-  that **maximizes the margin** ``s`` in ``LMI <= -s I``, ``[X I; I Y] >= s I``
+  tolerance.  The controller is rebuilt from a second SDP at the backed-off
+  level ``gamma_design = (1 + backoff) gamma_lmi`` (1 % by default) that
+  **maximizes the margin** ``s`` in ``L_X, L_Y <= -s I``, ``[X I; I Y] >= s I``
   with ``X, Y`` capped at ten times the norms of the minimizing solution (a
-  well-centred, robustly feasible point).  If the rebuilt controller does not
-  stabilize or ``cond(I - XY)`` exceeds ``cond_limit``, the backoff is doubled
-  (at most nine times: 1 % grows to 5.12) and the step repeated.
+  well-centred, robustly feasible point; compiled once, gamma a Parameter).  If
+  the rebuilt controller does not stabilize, its closed-loop norm exceeds
+  ``gamma_design`` or ``cond(I - XY)`` exceeds ``cond_limit``, the backoff is
+  multiplied by 4 (at most three times: 1 % grows to 64 %) and the step
+  repeated.  The backoff used is stated in the result, with ``cond(X)``,
+  ``cond(Y)`` and ``cond(I - XY)``.
 * ``M N' = I - XY`` is factored by an SVD (balanced factors), ``D22`` is
   handled by the loop shift ``K = (I + K0 D22)^-1 K0``.
 * The closed-loop H-infinity norm is computed afterwards, independently of the
   LMI, by :func:`flexctl.lti.norms.hinf_norm` (Hamiltonian iteration).
+* Clarabel runs single-threaded (bit-reproducible) with its faer KKT solver
+  (supernodal LDL) when available; per-SDP wall, solver and compile times are
+  in ``HinfResult.timings``.
 
 State feedback (:func:`hinf_state_feedback`) solves ``Q > 0``, ``W`` with::
 
@@ -74,8 +109,10 @@ SOLVERS = ("CLARABEL", "SCS")
 _FEAS_TOL = 1e-8           # solver primal/dual feasibility tolerance (Clarabel tol_feas)
 _MARGIN = 100 * _FEAS_TOL  # strict-inequality margin on the scaled LMIs
 _OK = ("optimal",)
-_MAX_BACKOFF_STEPS = 10    # backoff, 2x, 4x, ... 512x before giving up
+_MAX_BACKOFF_STEPS = 4     # backoff, 4x, 16x, 64x before giving up (1 % -> 64 %)
+_BACKOFF_GROWTH = 4.0
 _CAP_FACTOR = 10.0         # backed-off SDP: X, Y <= 10 x the norms of the minimizing solution
+_RIC_REG = 1e-9            # relative regularization of the H2 Riccati solutions used as coordinates
 
 
 @dataclass(frozen=True, eq=False)
@@ -113,7 +150,12 @@ class HinfResult:
     n_sdp : int
         Number of SDPs solved.
     scaling : dict
-        The state, input and output scalings applied before solving.
+        The state, input and output scalings applied before solving, and the
+        state ``coordinates`` the LMIs were solved in (``"riccati_balanced"`` or
+        ``"diagonal"``).
+    timings : dict
+        Per SDP: wall, solver and compile (wall - solver) times (s), iterations,
+        status; and their sums ``sdp_wall_s``, ``sdp_solver_s``, ``sdp_compile_s``.
     """
 
     controller: control.StateSpace
@@ -133,6 +175,7 @@ class HinfResult:
     solve_time: float
     n_sdp: int
     scaling: dict = field(default_factory=dict)
+    timings: dict = field(default_factory=dict)
 
     def summary(self) -> dict[str, Any]:
         """JSON-ready numbers (no systems)."""
@@ -141,6 +184,9 @@ class HinfResult:
                 "cond_Y": self.cond_Y, "cond_I_minus_XY": self.cond_IXY, "lmi_margin": self.lmi_margin,
                 "method": self.method, "solver": self.solver, "status": self.status,
                 "solve_time_s": self.solve_time, "n_sdp": self.n_sdp,
+                "sdp_solver_time_s": self.timings.get("sdp_solver_s", float("nan")),
+                "sdp_compile_time_s": self.timings.get("sdp_compile_s", float("nan")),
+                "lmi_coordinates": self.scaling.get("coordinates", ""),
                 "gamma_lmi_consistent": bool(self.gamma >= self.gamma_lmi * (1 - 1e-3)),
                 "order": int(self.controller.nstates)}
 
@@ -298,32 +344,57 @@ def check_assumptions(P: control.StateSpace, nmeas: int, ncon: int, *, require_r
                                  "measurement-noise input")
 
 
-def _solve(prob: cp.Problem, solver: str, tol: float) -> tuple[str, float]:
+def _clarabel_kkt_method() -> str:
+    """``"faer"`` (supernodal LDL, much faster on the dense PSD-cone blocks) when this Clarabel has it."""
+    global _KKT_METHOD
+    if _KKT_METHOD is None:
+        x = cp.Variable()
+        try:
+            cp.Problem(cp.Minimize(x), [x >= 1]).solve(solver="CLARABEL", direct_solve_method="faer",
+                                                      max_threads=1)
+            _KKT_METHOD = "faer"
+        except Exception:  # noqa: BLE001 -- older Clarabel: "Bad settings" raised as a bare Exception
+            _KKT_METHOD = "qdldl"
+    return _KKT_METHOD
+
+
+_KKT_METHOD: str | None = None
+
+
+def _solve(prob: cp.Problem, solver: str, tol: float) -> tuple[str, float, dict[str, Any]]:
     """Solve; on a numerical failure retry with looser feasibility tolerances (1e-7, then 1e-6).
 
-    Returns the status (``"optimal"`` etc. or ``"solver_error (...)"``) and the wall time (s).
+    Clarabel runs single-threaded (multithreaded factorizations are not
+    bit-reproducible) with the faer KKT solver when available.
+
+    Returns the status (``"optimal"`` etc. or ``"solver_error (...)"``), the wall
+    time (s) and ``{"solver_s", "iterations", "solves"}`` summed over the retries.
     """
     t0 = time.perf_counter()
     if solver == "CLARABEL":
-        # one thread: multithreaded factorizations are not bit-reproducible, and these SDPs are
-        # ill-conditioned enough for that to change the result
-        base = {"max_iter": 400, "max_threads": 1}
+        base = {"max_iter": 400, "max_threads": 1, "direct_solve_method": _clarabel_kkt_method()}
         ladder = [{**base, "tol_gap_rel": tol, "tol_gap_abs": tol * 1e-3, "tol_feas": _FEAS_TOL},
                   {**base, "tol_gap_rel": max(tol, 1e-3), "tol_gap_abs": 1e-7, "tol_feas": 1e-7},
                   {**base, "tol_gap_rel": max(tol, 1e-3), "tol_gap_abs": 1e-6, "tol_feas": 1e-6}]
     else:
         ladder = [{"eps": min(tol, 1e-6), "max_iters": 100000}]
-    status = ""
+    status, info = "", {"solver_s": 0.0, "iterations": 0, "solves": 0}
     for opts in ladder:
+        info["solves"] += 1
         try:
             prob.solve(solver=solver, **opts)
         except cp.error.SolverError as exc:
             status = f"solver_error ({exc})"
             continue
+        finally:
+            st = prob.solver_stats
+            if st is not None:
+                info["solver_s"] += float(st.solve_time or 0.0)
+                info["iterations"] += int(st.num_iters or 0)
         status = str(prob.status)
         if status in _OK:
             break
-    return status, time.perf_counter() - t0
+    return status, time.perf_counter() - t0, info
 
 
 def _sym(M: cp.Expression) -> cp.Expression:
@@ -338,8 +409,71 @@ def _check_method_solver(method: str, solver: str) -> None:
 
 
 # ----------------------------------------------------------------------------- output feedback
+def _riccati_coordinates(g: dict[str, np.ndarray], rel_reg: float = _RIC_REG
+                         ) -> tuple[np.ndarray, np.ndarray] | None:
+    """State transformation ``x = T x_new`` balancing the two H2 Riccati solutions.
+
+    ``X2`` (control ARE of ``(A, B2, C1, D12)``) and ``Y2`` (filter ARE of
+    ``(A, C2, B1, D21)``), both regularized by ``rel_reg`` times the largest
+    eigenvalue of the two (``Y2`` vanishes when ``w`` can be read off ``y``),
+    become equal and diagonal: ``T' X2 T = T^-1 Y2 T^-T = Sigma``.
+    The LMI variables behave like ``gamma X_inf^-1`` and ``gamma Y_inf^-1``, so in
+    these coordinates both are balanced (see module notes).
+
+    Returns
+    -------
+    (T, T_inv) : tuple of ndarray, shape (n, n), or None
+        ``None`` when a Riccati equation has no stabilizing solution (singular
+        ``D12'D12`` / ``D21 D21'``, no measurement, ...): the caller keeps the
+        diagonal scaling.
+    """
+    A, B1, B2, C1, C2 = g["A"], g["B1"], g["B2"], g["C1"], g["C2"]
+    D12, D21 = g["D12"], g["D21"]
+    n = A.shape[0]
+    if C2.shape[0] == 0:
+        return None
+    try:
+        X2 = la.solve_continuous_are(A, B2, C1.T @ C1, D12.T @ D12, s=C1.T @ D12)
+        Y2 = la.solve_continuous_are(A.T, C2.T, B1 @ B1.T, D21 @ D21.T, s=B1 @ D21.T)
+        X2, Y2 = 0.5 * (X2 + X2.T), 0.5 * (Y2 + Y2.T)
+        top = max(np.linalg.eigvalsh(X2)[-1], np.linalg.eigvalsh(Y2)[-1])
+        if not (np.isfinite(top) and top > 0):
+            return None
+        Lo = np.linalg.cholesky(X2 + rel_reg * top * np.eye(n))
+        Lc = np.linalg.cholesky(Y2 + rel_reg * top * np.eye(n))
+        U, s, Vt = la.svd(Lo.T @ Lc)
+    except (la.LinAlgError, ValueError):
+        return None
+    r = 1.0 / np.sqrt(s)
+    return (Lc @ Vt.T) * r[None, :], r[:, None] * (U.T @ Lo.T)
+
+
+def _lmi_coordinates(X: np.ndarray, Y: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    """``x = T x_new`` making a solution's ``X`` and ``Y`` equal and diagonal (``None`` if not definite)."""
+    try:
+        Lx, Ly = np.linalg.cholesky(X), np.linalg.cholesky(Y)
+    except np.linalg.LinAlgError:
+        return None
+    U, s, Vt = la.svd(Ly.T @ Lx)
+    if not np.all(s > 0):
+        return None
+    r = 1.0 / np.sqrt(s)
+    return (Lx @ Vt.T) * r[None, :], r[:, None] * (U.T @ Ly.T)
+
+
+def _transform_states(g: dict[str, np.ndarray], T: np.ndarray, Ti: np.ndarray) -> dict[str, np.ndarray]:
+    """The plant in coordinates ``x = T x_new`` (``Ti = T^-1``)."""
+    return {**g, "A": Ti @ g["A"] @ T, "B1": Ti @ g["B1"], "B2": Ti @ g["B2"],
+            "C1": g["C1"] @ T, "C2": g["C2"] @ T}
+
+
 class _OutputFeedbackLMI:
-    """The change-of-variables LMIs of the (scaled) plant, gamma a parameter or a variable."""
+    """The change-of-variables LMIs of the (scaled) plant with ``Ahat`` eliminated.
+
+    Variables ``X, Y`` (symmetric), ``Bhat, Chat`` and ``Dhat`` (absent when the
+    controller is strictly proper or there is no measurement); gamma a number,
+    a parameter or a variable.
+    """
 
     def __init__(self, g: dict[str, np.ndarray], strictly_proper: bool = False):
         self.g = g
@@ -350,28 +484,26 @@ class _OutputFeedbackLMI:
         self.dims = (n, m1, m2, p1, p2)
         self.X = cp.Variable((n, n), symmetric=True)
         self.Y = cp.Variable((n, n), symmetric=True)
-        self.Ah = cp.Variable((n, n))
         self.Bh = cp.Variable((n, p2)) if p2 else None
         self.Ch = cp.Variable((m2, n))
         self.Dh = cp.Variable((m2, p2)) if p2 and not strictly_proper else None
 
     def constraints(self, gamma: Any, t: Any = 1.0, margin: Any = _MARGIN) -> list:
+        """``L_X <= -margin I``, ``L_Y <= -margin I``, ``[X tI; tI Y] >= margin I``."""
         g = self.g
         A, B1, B2, C1, C2 = g["A"], g["B1"], g["B2"], g["C1"], g["C2"]
         D11, D12, D21 = g["D11"], g["D12"], g["D21"]
         n, m1, m2, p1, p2 = self.dims
-        X, Y, Ah, Ch = self.X, self.Y, self.Ah, self.Ch
+        X, Y, Ch = self.X, self.Y, self.Ch
         BhC2, BhD21 = (self.Bh @ C2, self.Bh @ D21) if p2 else (np.zeros((n, n)), np.zeros((n, m1)))
         if self.Dh is not None:
             Dh = self.Dh
-            AB2DC2 = A + B2 @ Dh @ C2
             B1B2DD21 = B1 + B2 @ Dh @ D21
             C1D12DC2 = C1 + D12 @ Dh @ C2
             D11D12DD21 = D11 + D12 @ Dh @ D21
         else:  # strictly proper controller (DK = 0) or no measurement
-            AB2DC2, B1B2DD21, C1D12DC2, D11D12DD21 = A, B1, C1, D11
+            B1B2DD21, C1D12DC2, D11D12DD21 = B1, C1, D11
         M11 = A @ X + X @ A.T + B2 @ Ch + (B2 @ Ch).T
-        M21 = Ah + AB2DC2.T
         M22 = A.T @ Y + Y @ A + BhC2 + BhC2.T
         M31 = B1B2DD21.T
         M32 = (Y @ B1 + BhD21).T
@@ -379,27 +511,50 @@ class _OutputFeedbackLMI:
         M42 = C1D12DC2
         M43 = D11D12DD21
         Im1, Ip1 = np.eye(m1), np.eye(p1)
-        L = cp.bmat([[M11, M21.T, M31.T, M41.T],
-                     [M21, M22, M32.T, M42.T],
-                     [M31, M32, -gamma * Im1, M43.T],
-                     [M41, M42, M43, -gamma * Ip1]])
-        N = L.shape[0]
+        LX = cp.bmat([[M11, M31.T, M41.T], [M31, -gamma * Im1, M43.T], [M41, M43, -gamma * Ip1]])
+        LY = cp.bmat([[M22, M32.T, M42.T], [M32, -gamma * Im1, M43.T], [M42, M43, -gamma * Ip1]])
         In = np.eye(n)
         cpl = cp.bmat([[X, t * In], [t * In, Y]])
-        return [_sym(L) << -margin * np.eye(N), _sym(cpl) >> margin * np.eye(2 * n)]
+        N = n + m1 + p1
+        return [_sym(LX) << -margin * np.eye(N), _sym(LY) << -margin * np.eye(N),
+                _sym(cpl) >> margin * np.eye(2 * n)]
 
-    def values(self) -> dict[str, np.ndarray]:
+    def values(self, gamma: float) -> dict[str, np.ndarray]:
+        """The variables' values and the explicit ``Ahat`` (:func:`_ahat`) at level ``gamma``."""
         n, m1, m2, p1, p2 = self.dims
-        v = {"X": self.X.value, "Y": self.Y.value, "Ah": self.Ah.value, "Ch": self.Ch.value,
+        v = {"X": self.X.value, "Y": self.Y.value, "Ch": self.Ch.value,
              "Bh": self.Bh.value if p2 else np.zeros((n, 0)),
              "Dh": self.Dh.value if self.Dh is not None else np.zeros((m2, p2))}
-        return {k: np.asarray(a, float) for k, a in v.items()}
+        v = {k: np.asarray(a, float) for k, a in v.items()}
+        v["X"], v["Y"] = 0.5 * (v["X"] + v["X"].T), 0.5 * (v["Y"] + v["Y"].T)
+        v["Ah"] = _ahat(self.g, v, gamma)
+        return v
+
+
+def _ahat(g: dict[str, np.ndarray], v: dict[str, np.ndarray], gamma: float) -> np.ndarray:
+    """``Ahat`` making the full change-of-variables LMI negative wherever ``L_X, L_Y`` are.
+
+    With the blocks ordered ``(x-side, y-side, w, z)`` and ``L31, L32, L33`` the
+    couplings of the first two with ``(w, z)`` and the ``(w, z)`` block, the choice
+    ``Ahat + (A + B2 Dhat C2)' = L32' L33^-1 L31`` zeroes the off-diagonal block
+    of the Schur complement of ``L33``; what is left are the Schur complements of
+    ``L_X`` and ``L_Y`` (the elimination of ``Ahat``, Gahinet & Apkarian 1994).
+    """
+    A, B1, B2, C1, C2 = g["A"], g["B1"], g["B2"], g["C1"], g["C2"]
+    D11, D12, D21 = g["D11"], g["D12"], g["D21"]
+    X, Y, Bh, Ch, Dh = v["X"], v["Y"], v["Bh"], v["Ch"], v["Dh"]
+    m1, p1 = B1.shape[1], C1.shape[0]
+    L31 = np.vstack([(B1 + B2 @ Dh @ D21).T, C1 @ X + D12 @ Ch])
+    L32 = np.vstack([(Y @ B1 + Bh @ D21).T, C1 + D12 @ Dh @ C2])
+    M43 = D11 + D12 @ Dh @ D21
+    L33 = np.block([[-gamma * np.eye(m1), M43.T], [M43, -gamma * np.eye(p1)]])
+    return L32.T @ la.solve(L33, L31, assume_a="sym") - (A + B2 @ Dh @ C2).T
 
 
 def _reconstruct(g: dict[str, np.ndarray], v: dict[str, np.ndarray]) -> tuple[np.ndarray, ...]:
     """Controller (AK, BK, CK, DK) from the LMI variables, ``M N' = I - XY`` by SVD."""
     A, B2, C2 = g["A"], g["B2"], g["C2"]
-    X, Y = 0.5 * (v["X"] + v["X"].T), 0.5 * (v["Y"] + v["Y"].T)
+    X, Y = v["X"], v["Y"]
     n = A.shape[0]
     U, s, Vt = la.svd(np.eye(n) - X @ Y)
     M = U * np.sqrt(s)
@@ -424,32 +579,53 @@ def _closed_loop(parts: dict[str, np.ndarray], K: control.StateSpace) -> control
     return control.ss(Acl, Bcl, Ccl, Dcl)
 
 
+class _SDPLog:
+    """Per-SDP wall, solver and compile (wall - solver) times, and solver iterations."""
+
+    def __init__(self) -> None:
+        self.rows: list[dict[str, Any]] = []
+
+    def solve(self, prob: cp.Problem, solver: str, tol: float, what: str) -> str:
+        status, dt, info = _solve(prob, solver, tol)
+        self.rows.append({"sdp": what, "status": status, "wall_s": dt, **info})
+        return status
+
+    @property
+    def n_sdp(self) -> int:
+        return len(self.rows)
+
+    def summary(self) -> dict[str, Any]:
+        wall = sum(r["wall_s"] for r in self.rows)
+        solver = sum(r["solver_s"] for r in self.rows)
+        return {"sdp": self.rows, "sdp_wall_s": wall, "sdp_solver_s": solver,
+                "sdp_compile_s": wall - solver}
+
+
 def _min_gamma(lmi: _OutputFeedbackLMI, solver: str, tol: float, method: str,
-               gamma_max: float | None) -> tuple[float, str, int, float]:
-    """The minimized gamma (direct SDP or bisection on feasibility SDPs)."""
+               gamma_max: float | None, log: _SDPLog) -> tuple[float, str]:
+    """The minimized gamma (direct SDP or bisection on feasibility SDPs); the LMI holds its variables."""
     if method == "direct":
         gam = cp.Variable(nonneg=True)
         cons = lmi.constraints(gam)
         if gamma_max is not None:
             cons.append(gam <= gamma_max)
         prob = cp.Problem(cp.Minimize(gam), cons)
-        status, dt = _solve(prob, solver, tol)
+        status = log.solve(prob, solver, tol, "minimize gamma")
         if status not in _OK:
             rng = f"[0, {gamma_max}]" if gamma_max is not None else "[0, inf)"
             raise SynthesisError(f"H-infinity LMI: solver {solver} status '{status}' minimizing gamma "
                                  f"over {rng}; check stabilizability/detectability and the weights")
-        return float(gam.value), status, 1, dt
-    # bisection on feasibility problems
+        return float(gam.value), status
+    # bisection on feasibility problems (one compiled problem, gamma a parameter)
     gpar = cp.Parameter(nonneg=True)
     prob = cp.Problem(cp.Minimize(0), lmi.constraints(gpar))
     hi = gamma_max if gamma_max is not None else 1.0
-    n_sdp, t_all, status = 0, 0.0, ""
+    status = ""
+
     def feasible(gv: float) -> bool:
-        nonlocal n_sdp, t_all, status
+        nonlocal status
         gpar.value = gv
-        status, dt = _solve(prob, solver, tol)
-        n_sdp += 1
-        t_all += dt
+        status = log.solve(prob, solver, tol, f"feasibility at gamma={gv:.6g}")
         return status in _OK
     if gamma_max is None:
         while not feasible(hi):
@@ -468,7 +644,9 @@ def _min_gamma(lmi: _OutputFeedbackLMI, solver: str, tol: float, method: str,
             hi = mid
         else:
             lo = mid
-    return hi, "optimal", n_sdp, t_all
+    if gpar.value != hi:        # the variables of a feasible point at the final level
+        feasible(hi)
+    return hi, "optimal"
 
 
 def hinfsyn_lmi(P: control.StateSpace, nmeas: int, ncon: int, *, gamma_tol: float = 1e-4,
@@ -496,8 +674,9 @@ def hinfsyn_lmi(P: control.StateSpace, nmeas: int, ncon: int, *, gamma_tol: floa
     gamma_max : float, optional
         Upper limit on gamma; no controller below it is a :class:`SynthesisError`.
     cond_limit : float
-        Backoff is doubled (up to nine times) while the rebuilt controller does not
-        stabilize or ``cond(I - XY)`` exceeds it.
+        The backoff is multiplied by 4 (at most three times: 1 % grows to 64 %)
+        while the rebuilt controller does not stabilize, its closed-loop norm
+        exceeds the design level, or ``cond(I - XY)`` exceeds ``cond_limit``.
     require_regular : bool
         Reject problems with rank-deficient ``D12`` / ``D21``.
     strictly_proper : bool
@@ -524,75 +703,72 @@ def hinfsyn_lmi(P: control.StateSpace, nmeas: int, ncon: int, *, gamma_tol: floa
     check_assumptions(P, nmeas, ncon, require_regular=require_regular)
     parts = _partition(P, nmeas, ncon)
     g, sc = _scale(parts)
+    TT = _riccati_coordinates(g)
+    coordinates = "diagonal"
+    if TT is not None:
+        g, coordinates = _transform_states(g, *TT), "riccati_balanced"
     lmi = _OutputFeedbackLMI(g, strictly_proper)
-    gamma_lmi, status, n_sdp, _ = _min_gamma(lmi, solver, gamma_tol, method, gamma_max)
-    if method == "bisection":   # the variables of a feasible point at the final level
-        _solve(cp.Problem(cp.Minimize(0), lmi.constraints(gamma_lmi)), solver, gamma_tol)
-        n_sdp += 1
-    v = lmi.values()
-    # rebalance the states so that X and Y have equal diagonals (x = diag(d2) x_new)
-    dX, dY = np.abs(np.diag(v["X"])), np.abs(np.diag(v["Y"]))
-    d2 = np.where((dX > 0) & (dY > 0), (dX / np.where(dY > 0, dY, 1.0)) ** 0.25, 1.0)
-    d2 = 2.0 ** np.round(np.log2(d2))
-    g2 = _rescale_states(g, d2)
-    lmi2 = _OutputFeedbackLMI(g2, strictly_proper)
-    n = lmi2.dims[0]
-    X2, Y2 = v["X"] / np.outer(d2, d2), v["Y"] * np.outer(d2, d2)
-    if method == "direct" and np.any(d2 != 1.0):
-        # the minimization again, in the rebalanced (better conditioned) coordinates
-        gam2 = cp.Variable(nonneg=True)
-        cons2 = lmi2.constraints(gam2) + ([gam2 <= gamma_max] if gamma_max is not None else [])
-        st2, _ = _solve(cp.Problem(cp.Minimize(gam2), cons2), solver, gamma_tol)
-        n_sdp += 1
-        if st2 in _OK and gam2.value is not None and float(gam2.value) < gamma_lmi:
-            gamma_lmi = float(gam2.value)
-            v2 = lmi2.values()
-            X2, Y2 = v2["X"], v2["Y"]
-    cap = _CAP_FACTOR * max(np.linalg.norm(X2, 2), np.linalg.norm(Y2, 2), 1.0)
-    sc["state"] = sc["state"] * d2
-    bo, margin, stable = backoff, 0.0, False
+    n = lmi.dims[0]
+    log = _SDPLog()
+    gamma_lmi, status = _min_gamma(lmi, solver, gamma_tol, method, gamma_max, log)
+    v0 = lmi.values(gamma_lmi)
+    if method == "direct" and (coordinates == "diagonal"
+                               or np.linalg.cond(np.eye(n) - v0["X"] @ v0["Y"]) > cond_limit):
+        # poorly balanced: minimize again in coordinates balancing this solution's X and Y
+        TT = _lmi_coordinates(v0["X"], v0["Y"])
+        if TT is not None:
+            g2 = _transform_states(g, *TT)
+            lmi2 = _OutputFeedbackLMI(g2, strictly_proper)
+            try:
+                gamma2, status2 = _min_gamma(lmi2, solver, gamma_tol, method, gamma_max, log)
+            except SynthesisError:
+                gamma2 = np.inf
+            if gamma2 < gamma_lmi:
+                g, lmi, gamma_lmi, status = g2, lmi2, gamma2, status2
+                coordinates += "+solution_balanced"
+                v0 = lmi.values(gamma_lmi)
+    cap = _CAP_FACTOR * max(np.linalg.norm(v0["X"], 2), np.linalg.norm(v0["Y"], 2), 1.0)
+    # the backed-off, margin-maximizing SDP: compiled once, gamma a parameter (DPP)
+    gpar, sm = cp.Parameter(nonneg=True), cp.Variable()
+    centre = cp.Problem(cp.Maximize(sm), lmi.constraints(gpar, 1.0, sm)
+                        + [lmi.X << cap * np.eye(n), lmi.Y << cap * np.eye(n)])
+    bo, margin = backoff, 0.0
     for attempt in range(_MAX_BACKOFF_STEPS):
         gd = gamma_lmi * (1.0 + bo)
         if bo == 0:
-            gg, vv = g, v
+            vv, margin = v0, 0.0
         else:
-            sm = cp.Variable()
-            cons = lmi2.constraints(gd, 1.0, sm) + [lmi2.X << cap * np.eye(n), lmi2.Y << cap * np.eye(n)]
-            st, _ = _solve(cp.Problem(cp.Maximize(sm), cons), solver, gamma_tol)
-            n_sdp += 1
+            gpar.value = gd
+            st = log.solve(centre, solver, gamma_tol, f"max margin at gamma={gd:.6g}")
             if st not in _OK + ("optimal_inaccurate",):
                 raise SynthesisError(f"H-infinity LMI: solver {solver} status '{st}' at the backed-off "
                                      f"level gamma={gd:.6g} (gamma range [{gamma_lmi:.6g}, {gd:.6g}])")
-            gg, vv, margin = g2, lmi2.values(), float(sm.value)
+            vv, margin = lmi.values(gd), float(sm.value)
         cIXY = float(np.linalg.cond(np.eye(n) - vv["X"] @ vv["Y"]))
-        AK, BK, CK, DK = _reconstruct(gg, vv)
+        AK, BK, CK, DK = _reconstruct(g, vv)
         # undo the u / y scalings: u = su * u_s, y_s = sy * y
         su, sy = sc["u"], sc["y"]
         K0 = control.ss(AK, BK * sy[None, :], su[:, None] * CK, su[:, None] * DK * sy[None, :])
         cl = _closed_loop(parts, K0)
         stable = bool(np.max(la.eigvals(np.asarray(cl.A)).real) < 0)
-        if (stable and cIXY <= cond_limit) or attempt == _MAX_BACKOFF_STEPS - 1:
+        gamma, w_peak = hinf_norm(cl, rtol=1e-6) if stable else (np.inf, np.nan)
+        if (stable and cIXY <= cond_limit and gamma <= gd * (1 + 1e-6)) or attempt == _MAX_BACKOFF_STEPS - 1:
             break
-        bo = 2 * bo if bo > 0 else 0.01
+        bo = _BACKOFF_GROWTH * bo if bo > 0 else 0.01
     if not stable:
         raise SynthesisError(f"H-infinity LMI: the reconstructed controller does not stabilize the plant "
-                             f"(gamma range [{gamma_lmi:.6g}, {gd:.6g}], cond(I-XY)={cIXY:.3g}); the "
-                             "problem is too ill-conditioned at this backoff")
+                             f"(gamma range [{gamma_lmi:.6g}, {gd:.6g}], backoff {100 * bo:g} %, "
+                             f"cond(I-XY)={cIXY:.3g}); the problem is too ill-conditioned")
     D22 = parts["D22"]
     K = control.feedback(K0, control.ss([], [], [], D22), sign=-1) if np.any(D22) else K0
-    gamma, w_peak = hinf_norm(cl, rtol=1e-6)
+    scaling = {k: np.asarray(a).tolist() for k, a in sc.items()}
+    scaling["coordinates"] = coordinates
     return HinfResult(controller=K, gamma=float(gamma), gamma_lmi=gamma_lmi, gamma_design=gd, backoff=bo,
                       closed_loop=cl, w_peak=float(w_peak), cond_X=float(np.linalg.cond(vv["X"])),
                       cond_Y=float(np.linalg.cond(vv["Y"])), cond_IXY=cIXY, lmi_margin=margin,
                       method=method, solver=solver, status=status,
-                      solve_time=time.perf_counter() - t_start, n_sdp=n_sdp,
-                      scaling={k: np.asarray(a).tolist() for k, a in sc.items()})
-
-
-def _rescale_states(g: dict[str, np.ndarray], d: np.ndarray) -> dict[str, np.ndarray]:
-    """The plant in coordinates ``x = diag(d) x_new``."""
-    return {**g, "A": g["A"] * d[None, :] / d[:, None], "B1": g["B1"] / d[:, None], "B2": g["B2"] / d[:, None],
-            "C1": g["C1"] * d[None, :], "C2": g["C2"] * d[None, :]}
+                      solve_time=time.perf_counter() - t_start, n_sdp=log.n_sdp,
+                      scaling=scaling, timings=log.summary())
 
 
 # ----------------------------------------------------------------------------- state feedback
@@ -638,7 +814,7 @@ def hinf_state_feedback(P: control.StateSpace, ncon: int, *, gamma_tol: float = 
         return [_sym(L) << -_MARGIN * np.eye(L.shape[0]), Q >> _MARGIN * np.eye(n)]
 
     gam = cp.Variable(nonneg=True)
-    status, _ = _solve(cp.Problem(cp.Minimize(gam), cons(gam)), solver, gamma_tol)
+    status, _, _ = _solve(cp.Problem(cp.Minimize(gam), cons(gam)), solver, gamma_tol)
     if status not in _OK:
         raise SynthesisError(f"state-feedback H-infinity LMI: solver {solver} status '{status}' "
                              "minimizing gamma over [0, inf)")
@@ -646,7 +822,7 @@ def hinf_state_feedback(P: control.StateSpace, ncon: int, *, gamma_tol: float = 
     gd = gamma_lmi * (1 + backoff)
     if backoff > 0:  # most-stable-Q solution at the backed-off level: minimize ||Q|| with Q >= I
         r = cp.Variable()
-        st, _ = _solve(cp.Problem(cp.Minimize(r), cons(gd) + [Q >> np.eye(n) * 1e-3, Q << r * np.eye(n)]),
+        st, _, _ = _solve(cp.Problem(cp.Minimize(r), cons(gd) + [Q >> np.eye(n) * 1e-3, Q << r * np.eye(n)]),
                        solver, gamma_tol)
         if st not in _OK + ("optimal_inaccurate",):
             raise SynthesisError(f"state-feedback H-infinity LMI: solver {solver} status '{st}' at "
