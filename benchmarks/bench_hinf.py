@@ -4,8 +4,11 @@ Same generalized plant for both, in the same run: the seed design
 (``designs/hinf.toml``: six-mode model, W1/W2/measured W3, input disturbance)
 and, with ``--quick``, only the small published problem (Skogestad &
 Postlethwaite's S/KS design, gamma_opt = 1.37).  Targets (issue 6): LMI gamma
-within 2 % of the Riccati gamma, LMI synthesis under 10 s for the seed design.
-Prints one JSON object.
+within 2 % of the Riccati gamma, LMI synthesis under 10 s for the seed design
+(the median of ``--repeat`` runs, 3 by default; the spread of their gammas
+shows the synthesis is deterministic).  Per case: number of SDPs, their
+solver / compile (cvxpy canonicalization) split, iterations, and the condition
+numbers of the reconstruction.  Prints one JSON object.
 """
 from __future__ import annotations
 
@@ -43,17 +46,29 @@ def seed_plant():
     return hd.plant, hd.nmeas, hd.ncon, spec.controller_settings
 
 
-def case(name: str, P, nmeas: int, ncon: int, **kw) -> dict:
-    t0 = time.perf_counter()
-    try:
-        r = hinfsyn_lmi(P, nmeas, ncon, **kw)
-    except SynthesisError as exc:
-        return {"case": name, "states": int(P.nstates), "lmi_time_s": time.perf_counter() - t0,
-                "lmi_error": str(exc)}
-    t_lmi = time.perf_counter() - t0
-    out = {"case": name, "states": int(P.nstates), "lmi_time_s": t_lmi, "gamma_lmi": r.gamma_lmi,
-           "gamma_closed_loop": r.gamma, "backoff": r.backoff, "cond_X": r.cond_X, "cond_Y": r.cond_Y,
-           "cond_I_minus_XY": r.cond_IXY, "n_sdp": r.n_sdp}
+def case(name: str, P, nmeas: int, ncon: int, repeat: int = 1, **kw) -> dict:
+    times, results = [], []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        try:
+            results.append(hinfsyn_lmi(P, nmeas, ncon, **kw))
+        except SynthesisError as exc:
+            return {"case": name, "states": int(P.nstates), "lmi_time_s": time.perf_counter() - t0,
+                    "lmi_error": str(exc)}
+        times.append(time.perf_counter() - t0)
+    r = results[int(np.argsort(times)[len(times) // 2])]
+    t_lmi = float(np.median(times))
+    tm = r.timings
+    gammas = [x.gamma_lmi for x in results]
+    out = {"case": name, "states": int(P.nstates), "lmi_time_s": t_lmi, "lmi_times_s": times,
+           "gamma_lmi": r.gamma_lmi, "gamma_closed_loop": r.gamma, "gamma_design": r.gamma_design,
+           "backoff": r.backoff, "cond_X": r.cond_X, "cond_Y": r.cond_Y, "cond_I_minus_XY": r.cond_IXY,
+           "lmi_coordinates": r.scaling.get("coordinates"), "n_sdp": r.n_sdp,
+           "sdp_solver_s": tm["sdp_solver_s"], "sdp_compile_s": tm["sdp_compile_s"],
+           "time_per_sdp_s": tm["sdp_wall_s"] / max(r.n_sdp, 1),
+           "sdp": [{k: x[k] for k in ("sdp", "status", "wall_s", "solver_s", "iterations", "solves")}
+                   for x in tm["sdp"]],
+           "gamma_lmi_spread_over_repeats": float(max(gammas) - min(gammas)) / max(gammas)}
     try:
         import slycot  # noqa: F401
     except ImportError:
@@ -72,12 +87,14 @@ def case(name: str, P, nmeas: int, ncon: int, **kw) -> dict:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="small published problem only (smoke run)")
+    ap.add_argument("--repeat", type=int, default=3, help="seed-design LMI runs (the median is reported)")
     args = ap.parse_args(argv)
     cases = [case("skogestad_S_KS", *skogestad_plant())]
     if not args.quick:
         P, nmeas, ncon, s = seed_plant()
-        c = case("seed_design", P, nmeas, ncon, backoff=s["backoff"], gamma_tol=s["gamma_tol"], solver=s["solver"],
-                 method=s["method"], strictly_proper=s["strictly_proper"])
+        c = case("seed_design", P, nmeas, ncon, repeat=max(1, args.repeat), backoff=s["backoff"],
+                 gamma_tol=s["gamma_tol"], solver=s["solver"], method=s["method"],
+                 strictly_proper=s["strictly_proper"])
         c["lmi_under_10s"] = bool(c["lmi_time_s"] < 10.0)
         cases.append(c)
     print(json.dumps({"benchmark": "hinf", "peer": "control.hinfsyn (SLICOT SB10AD)", "quick": args.quick,
