@@ -9,7 +9,6 @@ anything else a stage raises is shown as *error* by the driver
 """
 from __future__ import annotations
 
-import dataclasses
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -192,20 +191,18 @@ def _synthesis(ctx: Context) -> tuple[Any, list[Section]]:
     spec = ctx.spec
     red = ctx.design_model()
     ctrl = ctx.cached("synthesis", ctx.spec_key(), lambda: design.synthesize(spec, red))
-    margins, note = None, ""
-    lti_ctrl = ctrl
-    if ctrl.lti is None:
-        lin = getattr(ctrl.factory, "linear_equivalent", None)
-        lti_ctrl = dataclasses.replace(ctrl, lti=lin, factory=None) if lin is not None else None
-        note = "of the unconstrained linear equivalent (no bound active)" if lin is not None else ""
-    if lti_ctrl is not None:
-        from .margins import input_loop_margins
+    robustness, note = None, ""
+    if ctrl.lti is None and getattr(ctrl.factory, "linear_equivalent", None) is None:
+        note = "not available: the controller has no LTI form"
+    else:
+        from ..verification.robustness import compare_robustness
 
-        try:
-            margins = ctx.cached("margins", ctx.spec_key(), lambda: input_loop_margins(lti_ctrl, lti_ctrl.design_model))
+        try:        # margins on the reduced model and the full plant (+ H-infinity norms); cached
+            robustness = ctx.cached("robustness", ctx.spec_key(),
+                                    lambda: compare_robustness(spec, ctrl, red, design.modal_for(spec.arm)))
         except Exception as exc:        # margins are an extra; their failure is shown, not fatal
             note = f"could not be computed: {type(exc).__name__}: {exc}"
-    return ctrl, [section_controller(ctrl, spec, margins, note)]
+    return ctrl, [section_controller(ctrl, spec, None, note, robustness)]
 
 
 def _verification(ctx: Context) -> tuple[Any, list[Section]]:

@@ -40,10 +40,13 @@ def plot_poles(poles: Mapping[str, np.ndarray], domain: str) -> bytes:
         return to_png(fig)
 
 
-def section_controller(ctrl: Any, spec: Any, margins: Any = None, margins_note: str = "") -> Section:
+def section_controller(ctrl: Any, spec: Any, margins: Any = None, margins_note: str = "",
+                       robustness: Any = None) -> Section:
     """The synthesized :class:`~flexctl.synthesis.controller.Controller`.
 
     ``margins``: :class:`flexctl.report.margins.LoopMargins` per plant input (or None).
+    ``robustness``: :class:`flexctl.verification.robustness.RobustnessComparison` (or None): the
+    reduced-vs-full table of margins (and, for H-infinity, closed-loop norms).
     """
     info = dict(ctrl.info)
     scalar_info = {k: v for k, v in info.items() if not isinstance(v, (np.ndarray, list, tuple, Mapping))}
@@ -84,6 +87,11 @@ def section_controller(ctrl: Any, spec: Any, margins: Any = None, margins_note: 
         metrics["margins"] = [vars(m) for m in margins]
     elif margins_note:
         blocks.append(Paragraph(f"Loop margins {margins_note}."))
+    if robustness is not None:
+        from .robustness import robustness_blocks
+
+        rb, metrics["robustness"] = robustness_blocks(robustness)
+        blocks.extend(rb)
     poles = _pole_arrays(info)
     domain = str(info.get("pole_domain", "s"))
     for k, p in poles.items():
