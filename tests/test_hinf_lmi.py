@@ -119,3 +119,145 @@ def test_balance_plant_keeps_the_transfer_function():
     assert np.allclose(G0, G1, rtol=1e-12)
     spread = lambda M: np.max(np.abs(M)) / np.min(np.abs(M[np.abs(M) > 0]))
     assert spread(Ab) < spread(A) / 1e3
+
+
+# ----------------------------------------------------------------------------- numerics of the synthesis
+def _scaled(P, nmeas=1, ncon=1):
+    from flexctl.synthesis import hinf_lmi as H
+
+    return H._scale(H._partition(P, nmeas, ncon))[0]
+
+
+def test_riccati_coordinates_balance_the_two_h2_solutions():
+    import scipy.linalg as la
+
+    from flexctl.synthesis import hinf_lmi as H
+
+    g = _scaled(skogestad_plant())
+    T, Ti = H._riccati_coordinates(g)
+    assert np.allclose(T @ Ti, np.eye(4), atol=1e-10)
+    A, B1, B2, C1, C2, D12, D21 = (g[k] for k in ("A", "B1", "B2", "C1", "C2", "D12", "D21"))
+    X2 = la.solve_continuous_are(A, B2, C1.T @ C1, D12.T @ D12, s=C1.T @ D12)
+    Y2 = la.solve_continuous_are(A.T, C2.T, B1 @ B1.T, D21 @ D21.T, s=B1 @ D21.T)
+    e = H._RIC_REG * max(np.linalg.eigvalsh(X2)[-1], np.linalg.eigvalsh(Y2)[-1])
+    Sx = T.T @ (X2 + e * np.eye(4)) @ T
+    Sy = Ti @ (Y2 + e * np.eye(4)) @ Ti.T
+    sig = np.diag(Sx)
+    assert np.allclose(Sx, np.diag(sig), atol=1e-9 * sig.max())
+    assert np.allclose(Sy, np.diag(sig), atol=1e-9 * sig.max())
+    # the transfer function is unchanged
+    gb = H._transform_states(g, T, Ti)
+    s = 3.0j
+    G0 = C1 @ np.linalg.solve(s * np.eye(4) - A, B1)
+    G1 = gb["C1"] @ np.linalg.solve(s * np.eye(4) - gb["A"], gb["B1"])
+    assert np.allclose(G0, G1, rtol=1e-9)
+    # no measurement: no filter Riccati equation, the caller keeps the diagonal scaling
+    assert H._riccati_coordinates({**g, "C2": np.zeros((0, 4)), "D21": np.zeros((0, 1))}) is None
+
+
+@pytest.mark.parametrize("strictly_proper", [False, True])
+def test_explicit_ahat_satisfies_the_full_change_of_variables_lmi(strictly_proper):
+    """With Ahat from _ahat, the full (2n+m1+p1) LMI is negative wherever L_X and L_Y are (Schur argument)."""
+    import cvxpy as cp
+
+    from flexctl.synthesis import hinf_lmi as H
+
+    g = _scaled(skogestad_plant())
+    g = H._transform_states(g, *H._riccati_coordinates(g))
+    lmi = H._OutputFeedbackLMI(g, strictly_proper)
+    gd = 1.45                                   # above the optimum 1.37: strictly feasible
+    sm = cp.Variable()
+    cp.Problem(cp.Maximize(sm), lmi.constraints(gd, 1.0, sm) + [lmi.X << 1e5 * np.eye(4), lmi.Y << 1e5 * np.eye(4)]
+               ).solve(solver="CLARABEL")
+    assert sm.value > 0
+    v = lmi.values(gd)
+    A, B1, B2, C1, C2, D11, D12, D21 = (g[k] for k in ("A", "B1", "B2", "C1", "C2", "D11", "D12", "D21"))
+    X, Y, Ah, Bh, Ch, Dh = (v[k] for k in ("X", "Y", "Ah", "Bh", "Ch", "Dh"))
+    if strictly_proper:
+        assert np.all(Dh == 0)
+    M11 = A @ X + X @ A.T + B2 @ Ch + (B2 @ Ch).T
+    M21 = Ah + (A + B2 @ Dh @ C2).T
+    M22 = A.T @ Y + Y @ A + Bh @ C2 + (Bh @ C2).T
+    M31, M32 = (B1 + B2 @ Dh @ D21).T, (Y @ B1 + Bh @ D21).T
+    M41, M42, M43 = C1 @ X + D12 @ Ch, C1 + D12 @ Dh @ C2, D11 + D12 @ Dh @ D21
+    I1, I2 = np.eye(B1.shape[1]), np.eye(C1.shape[0])
+    L = np.block([[M11, M21.T, M31.T, M41.T], [M21, M22, M32.T, M42.T],
+                  [M31, M32, -gd * I1, M43.T], [M41, M42, M43, -gd * I2]])
+    LX = np.block([[M11, M31.T, M41.T], [M31, -gd * I1, M43.T], [M41, M43, -gd * I2]])
+    LY = np.block([[M22, M32.T, M42.T], [M32, -gd * I1, M43.T], [M42, M43, -gd * I2]])
+    worst = max(np.linalg.eigvalsh(LX)[-1], np.linalg.eigvalsh(LY)[-1])
+    assert worst < 0
+    assert np.linalg.eigvalsh(0.5 * (L + L.T))[-1] < 0
+    # and the rebuilt controller meets the level it was built for
+    AK, BK, CK, DK = H._reconstruct(g, v)
+    parts = {**g}
+    cl = H._closed_loop(parts, control.ss(AK, BK, CK, DK))
+    assert np.max(np.linalg.eigvals(cl.A).real) < 0
+    assert hinf_norm(cl)[0] < gd
+
+
+def test_two_sdps_and_their_timings_are_reported():
+    r = hinfsyn_lmi(skogestad_plant(), 1, 1)
+    assert r.n_sdp == 2 and r.backoff == 0.01 and r.scaling["coordinates"] == "riccati_balanced"
+    rows = r.timings["sdp"]
+    assert [x["sdp"].split(" at")[0] for x in rows] == ["minimize gamma", "max margin"]
+    assert r.timings["sdp_wall_s"] == pytest.approx(sum(x["wall_s"] for x in rows))
+    assert all(0 <= x["solver_s"] <= x["wall_s"] and x["iterations"] > 0 for x in rows)
+    s = r.summary()
+    assert s["n_sdp"] == 2 and s["lmi_coordinates"] == "riccati_balanced"
+    assert s["sdp_solver_time_s"] + s["sdp_compile_time_s"] == pytest.approx(r.timings["sdp_wall_s"])
+
+
+def test_backoff_grows_by_four_while_the_reconstruction_is_rejected():
+    # cond(I - XY) >= 1 always, so cond_limit = 0.5 rejects every attempt: 1 %, 4 %, 16 %, 64 %
+    r = hinfsyn_lmi(skogestad_plant(), 1, 1, cond_limit=0.5)
+    assert r.backoff == pytest.approx(0.64)
+    assert r.n_sdp == 2 + 4        # the ill-conditioned minimum is also re-minimized in its balanced coordinates
+    assert r.gamma_design == pytest.approx(1.64 * r.gamma_lmi, rel=1e-12)
+    assert r.gamma <= r.gamma_design * (1 + 1e-6)
+
+
+def test_solution_balanced_fallback_when_the_riccati_coordinates_are_unavailable(monkeypatch):
+    from flexctl.synthesis import hinf_lmi as H
+
+    monkeypatch.setattr(H, "_riccati_coordinates", lambda g: None)
+    r = hinfsyn_lmi(skogestad_plant(), 1, 1)
+    assert r.scaling["coordinates"].startswith("diagonal")
+    assert r.gamma_lmi == pytest.approx(1.37, abs=0.006)
+    assert r.gamma <= r.gamma_design * (1 + 1e-6)
+
+
+@pytest.mark.parametrize("strictly_proper", [False, True])
+def test_skogestad_strictly_proper_within_2pct_of_riccati(strictly_proper):
+    pytest.importorskip("slycot")
+    P = skogestad_plant()
+    _, _, gam, _ = control.hinfsyn(P, 1, 1)
+    r = hinfsyn_lmi(P, 1, 1, strictly_proper=strictly_proper)
+    assert abs(r.gamma_lmi - gam) / gam < 0.02 and abs(r.gamma - gam) / gam < 0.02
+    assert (np.count_nonzero(np.asarray(r.controller.D)) == 0) == strictly_proper or not strictly_proper
+
+
+@pytest.mark.slow
+def test_seed_design_synthesis_is_deterministic_and_matches_riccati():
+    """The seed design's generalized plant (designs/hinf.toml): repeated syntheses give the same gamma
+    (single-threaded solver), 2 SDPs, the controller stabilizes, LMI gamma within 2 % of SB10AD."""
+    from pathlib import Path
+
+    from flexctl.design import load_design, modal_for, reduce_for
+    from flexctl.synthesis.hinf import design_generalized_plant
+
+    spec = load_design(Path(__file__).resolve().parents[1] / "designs" / "hinf.toml")
+    s = spec.controller_settings
+    hd = design_generalized_plant(reduce_for(spec).system, spec.measurements.outputs, s,
+                                  modal=modal_for(spec.arm), file=spec.file)
+    kw = dict(backoff=s["backoff"], gamma_tol=s["gamma_tol"], strictly_proper=s["strictly_proper"])
+    runs = [hinfsyn_lmi(hd.plant, hd.nmeas, hd.ncon, **kw) for _ in range(3)]
+    g0 = runs[0].gamma_lmi
+    for r in runs:
+        assert r.gamma_lmi == pytest.approx(g0, rel=1e-6) and r.gamma == pytest.approx(runs[0].gamma, rel=1e-6)
+        assert r.n_sdp <= 3 and r.backoff == s["backoff"]
+        assert np.max(np.linalg.eigvals(r.closed_loop.A).real) < 0
+        assert r.gamma <= r.gamma_design * (1 + 1e-6)
+    if pytest.importorskip("slycot", reason="Riccati cross-check needs slycot"):
+        _, _, gam, _ = control.hinfsyn(hd.plant, hd.nmeas, hd.ncon)
+        assert abs(g0 - gam) / gam < 0.02
