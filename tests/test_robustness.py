@@ -248,9 +248,69 @@ def test_seed_hinf_design_reduced_norm_reproduces_gamma(seed_hinf):
     modes = closed_loop_modes(lin, full_plant(modal, ctrl.measurements))
     assert rc.full.spectral_radius == pytest.approx(modes.spectral_radius, rel=1e-9)
     assert rc.full.closed_loop_stable == modes.stable
+    bare = closed_loop_modes(lin, red.system, red.kept_modes)          # the harness's 'reduced' plant
+    assert rc.bare_reduced.spectral_radius == pytest.approx(bare.spectral_radius, rel=1e-9)
     if rc.norm_full.stable:
         gp = hinf_generalized_plants(spec, ctrl, red, modal)
         g, _ = _grid_peak(lower_lft(gp["P_full"], gp["K_scaled"], gp["nmeas"], gp["ncon"]))
         assert g <= rc.norm_full.gamma * (1 + 1e-6) and g == pytest.approx(rc.norm_full.gamma, rel=1e-3)
     else:
         assert rc.norm_full.gamma == np.inf
+
+
+def test_controller_section_shows_the_comparison_table():
+    """The controller section draws the comparison from the result object: one row per quantity,
+    reduced | full columns (plus the bare reduced model when present), values copied as stored."""
+    from flexctl.report.sections.synthesis import section_controller
+    from flexctl.synthesis.controller import Controller
+    from flexctl.verification.robustness import ClosedLoopNorm, RobustnessComparison
+
+    g = _named(control.ss(control.tf([1.0], [1.0, 3.0, 3.0, 1.0])))
+    red = loop_margins(control.ss([], [], [], [[2.0]]), g, ["y1"], DT, label="reduced")
+    full = loop_margins(control.ss([], [], [], [[3.0]]), g, ["y1"], DT, label="full")
+    rc = RobustnessComparison("hinf", red, full, "reduced model", ClosedLoopNorm(2.5, 1.0, 4),
+                              ClosedLoopNorm(3.5, 2.0, 9), 2.5, bare_reduced=full)
+    ctrl = Controller("hinf", DT, ("y1",), g, lti=control.ss([], [], [], [[2.0]]))
+    sec = section_controller(ctrl, None, robustness=rc)
+    t = [t for t in sec.tables if t.id == "controller-robustness"][0]
+    assert t.columns == ("quantity", "reduced model", "reduced model (bare)", "full plant")
+    rows = {r[0]: r[1:] for r in t.rows}
+    assert rows["closed-loop ||T_zw||_inf (weighted, scaled)"] == (2.5, None, 3.5)
+    assert rows["tau1: gain margin (factor)"] == (red.loops[0].gain_margin, full.loops[0].gain_margin,
+                                                  full.loops[0].gain_margin)
+    assert rows["MIMO margin min sigma_min(I+L)"][0] == red.mimo_margin
+    assert sec.metrics["robustness"]["norm_full"]["gamma"] == 3.5
+
+
+def test_seed_lqg_full_plant_margins_independent_check():
+    """The seed LQG design (discrete controller): the full-plant figures agree with the harness's
+    eigen-analysis (spectral radius) and, at the reported frequency, with python-control's own ZOH
+    of the full plant: sigma_min(I + K(z) G(z)) = the MIMO margin, and no lower value nearby."""
+    import dataclasses
+
+    from flexctl.design import load_design, modal_for, reduce_for, synthesize
+    from flexctl.plant import full_plant
+    from flexctl.verification.modes import closed_loop_modes
+    from flexctl.verification.robustness import compare_robustness
+
+    spec = load_design("designs/lqg.toml")
+    red = reduce_for(spec)
+    ctrl = synthesize(spec, red)
+    modal = modal_for(spec.arm)
+    rc = compare_robustness(spec, ctrl, red, modal)
+    assert rc.norm_reduced is None and rc.bare_reduced is None and rc.full.plant_states == 404
+    Gf = full_plant(modal, ctrl.measurements)
+    modes = closed_loop_modes(ctrl, Gf)
+    assert rc.full.spectral_radius == pytest.approx(modes.spectral_radius, rel=1e-9)
+    assert rc.full.closed_loop_stable == modes.stable
+    Gd = control.c2d(Gf, ctrl.dt, "zoh")
+    Kd = ctrl.discrete()
+
+    def smin(hz):
+        z = np.exp(2j * np.pi * hz * ctrl.dt)
+        return np.linalg.svd(np.eye(2) + Kd(z) @ Gd(z), compute_uv=False)[-1]
+    f0 = rc.full.mimo_margin_hz
+    assert smin(f0) == pytest.approx(rc.full.mimo_margin, rel=1e-7)
+    near = min(smin(f) for f in np.linspace(0.98 * f0, 1.02 * f0, 401))
+    assert rc.full.mimo_margin <= near * (1 + 1e-9)
+    assert dataclasses.asdict(rc)["full"]["plant"] == "full"

@@ -161,6 +161,9 @@ class RobustnessComparison:
     gamma_design : float or None
         ``Controller.info["gamma"]`` (the design's own independent closed-loop norm).
     notes : tuple of str
+    bare_reduced : MarginReport or None
+        H-infinity with ``static_correction``: the margins on the bare reduced model (without the
+        truncated modes' static compliance), the plant the harness verifies as ``reduced``.
     """
 
     kind: str
@@ -171,6 +174,7 @@ class RobustnessComparison:
     norm_full: ClosedLoopNorm | None = None
     gamma_design: float | None = None
     notes: tuple[str, ...] = ()
+    bare_reduced: MarginReport | None = None
 
 
 # ----------------------------------------------------------------------------- frequency responses
@@ -532,7 +536,7 @@ def compare_robustness(spec: Any, controller: Any, reduced: Any, modal: Any = No
         notes.append("feedback part: factory.linear_equivalent"
                      + (" (the feed-forward prefilter is outside the loop)" if controller.kind == "hinf"
                         else " (unconstrained, no bound active)"))
-    nr = nf = gamma = None
+    nr = nf = gamma = bare = None
     if controller.kind == "hinf":
         gp = hinf_generalized_plants(spec, controller, reduced, modal)
         red_model = gp["design_model"]
@@ -542,10 +546,13 @@ def compare_robustness(spec: Any, controller: Any, reduced: Any, modal: Any = No
         nf = closed_loop_norm(gp["P_full"], gp["K_scaled"], gp["nmeas"], gp["ncon"])
         gamma = controller.info.get("gamma")
         gamma = None if gamma is None else float(gamma)
+        if spec.controller_settings.get("static_correction"):
+            bare = loop_margins(K, getattr(reduced, "system", reduced), meas, dt, label="reduced (bare)")
     else:
         red_model = getattr(reduced, "system", reduced)
         desc = "reduced model"
     red = loop_margins(K, red_model, meas, dt, label="reduced")
     full = loop_margins(K, full_plant(modal, meas), meas, dt, label="full")
     return RobustnessComparison(kind=controller.kind, reduced=red, full=full, reduced_model=desc,
-                                norm_reduced=nr, norm_full=nf, gamma_design=gamma, notes=tuple(notes))
+                                norm_reduced=nr, norm_full=nf, gamma_design=gamma, notes=tuple(notes),
+                                bare_reduced=bare)

@@ -32,43 +32,57 @@ def robustness_blocks(rc: Any) -> tuple[list[Any], dict[str, Any]]:
         JSON-ready copy of ``rc`` (SI; degrees where the key says so).
     """
     red, full = rc.reduced, rc.full
+    reps = [red] + ([rc.bare_reduced] if rc.bare_reduced is not None else []) + [full]
+    heads = ["reduced model"] + (["reduced model (bare)"] if rc.bare_reduced is not None else []) + ["full plant"]
+
+    def row(name: str, get: Any) -> tuple[Any, ...]:
+        return (name, *[get(r) for r in reps])
+
+    def norm_row(name: str, get: Any) -> tuple[Any, ...]:
+        vals = [get(rc.norm_reduced)] + ([None] if rc.bare_reduced is not None else []) + [get(rc.norm_full)]
+        return (name, *vals)
+
     rows: list[tuple[Any, ...]] = [
-        ("plant states", red.plant_states, full.plant_states),
-        ("sampled-data closed loop", "stable" if red.closed_loop_stable else "UNSTABLE",
-         "stable" if full.closed_loop_stable else "UNSTABLE"),
-        ("spectral radius max|z| of the closed loop", red.spectral_radius, full.spectral_radius),
+        row("plant states", lambda r: r.plant_states),
+        row("sampled-data closed loop", lambda r: "stable" if r.closed_loop_stable else "UNSTABLE"),
+        row("spectral radius max|z| of the closed loop", lambda r: r.spectral_radius),
     ]
     if rc.norm_reduced is not None and rc.norm_full is not None:
-        rows += [("closed-loop ||T_zw||_inf (weighted, scaled)", rc.norm_reduced.gamma, rc.norm_full.gamma),
-                 ("frequency of the peak (Hz)", _hz(rc.norm_reduced.peak_hz), _hz(rc.norm_full.peak_hz))]
-    for a, b in zip(red.loops, full.loops):
-        rows += [(f"{a.loop}: gain margin (factor)", a.gain_margin, b.gain_margin),
-                 (f"{a.loop}: gain margin (dB)", _db(a.gain_margin), _db(b.gain_margin)),
-                 (f"{a.loop}: phase crossover (Hz)", _hz(a.phase_crossover_hz), _hz(b.phase_crossover_hz)),
-                 (f"{a.loop}: phase margin (deg)", a.phase_margin_deg, b.phase_margin_deg),
-                 (f"{a.loop}: gain crossover (Hz)", _hz(a.gain_crossover_hz), _hz(b.gain_crossover_hz)),
-                 (f"{a.loop}: stability margin min|1+L|", a.stability_margin, b.stability_margin),
-                 (f"{a.loop}: at (Hz)", _hz(a.stability_margin_hz), _hz(b.stability_margin_hz))]
-    rows += [("MIMO margin min sigma_min(I+L)", red.mimo_margin, full.mimo_margin),
-             ("MIMO margin at (Hz)", red.mimo_margin_hz, full.mimo_margin_hz),
-             ("simultaneous gain factors, lower", red.disk_gain_margin[0], full.disk_gain_margin[0]),
-             ("simultaneous gain factors, upper", red.disk_gain_margin[1], full.disk_gain_margin[1]),
-             ("simultaneous phase margin (deg)", red.disk_phase_margin_deg, full.disk_phase_margin_deg)]
+        rows += [norm_row("closed-loop ||T_zw||_inf (weighted, scaled)", lambda n: n.gamma),
+                 norm_row("frequency of the peak (Hz)", lambda n: _hz(n.peak_hz))]
+    for j, lp in enumerate(red.loops):
+        name = lp.loop
+        rows += [row(f"{name}: gain margin (factor)", lambda r: r.loops[j].gain_margin),
+                 row(f"{name}: gain margin (dB)", lambda r: _db(r.loops[j].gain_margin)),
+                 row(f"{name}: phase crossover (Hz)", lambda r: _hz(r.loops[j].phase_crossover_hz)),
+                 row(f"{name}: phase margin (deg)", lambda r: r.loops[j].phase_margin_deg),
+                 row(f"{name}: gain crossover (Hz)", lambda r: _hz(r.loops[j].gain_crossover_hz)),
+                 row(f"{name}: stability margin min|1+L|", lambda r: r.loops[j].stability_margin),
+                 row(f"{name}: at (Hz)", lambda r: _hz(r.loops[j].stability_margin_hz))]
+    rows += [row("MIMO margin min sigma_min(I+L)", lambda r: r.mimo_margin),
+             row("MIMO margin at (Hz)", lambda r: r.mimo_margin_hz),
+             row("simultaneous gain factors, lower", lambda r: r.disk_gain_margin[0]),
+             row("simultaneous gain factors, upper", lambda r: r.disk_gain_margin[1]),
+             row("simultaneous phase margin (deg)", lambda r: r.disk_phase_margin_deg)]
     text = (f"Robustness at the plant input, reduced model ({rc.reduced_model}) vs the full "
             f"{full.plant_states}-state linear plant: sampled-data loop as the harness runs it (plant ZOH at "
             f"dt = {red.dt:g} s, controller as run); loop-at-a-time gain, phase and stability margins with the "
             "other torque loop closed; the MIMO margin alpha = min over frequency of sigma_min(I + L) "
             "guarantees stability for simultaneous, independent gain changes in (1/(1+alpha), 1/(1-alpha)) "
-            "or phase changes of +-2 asin(alpha/2) in every loop.  Margins only mean something for a stable "
-            "closed loop (row 2).")
+            "or phase changes of +-2 asin(alpha/2) in every loop.  Gain margin: the factor nearest 1 at a "
+            "-180 deg crossing (python-control's convention; below 1 the loop goes unstable when its gain drops by "
+            "that factor).  Margins only mean something for a stable closed loop (row 2).")
     if rc.norm_reduced is not None:
         text += ("  ||T_zw||_inf: the design's weighted generalized plant (same W1, W2, W3, scalings) closed with "
                  "the controller, continuous time, with the reduced model and with the full plant in its place"
                  + (f" (the design's gamma: {rc.gamma_design:.6g})" if rc.gamma_design is not None else "") + ".")
+    if rc.bare_reduced is not None:
+        text += ("  Bare reduced model: without the truncated modes' static compliance, the plant the "
+                 "verification runs as 'reduced'.")
     if rc.notes:
         text += "  " + "; ".join(rc.notes) + "."
     blocks = [Paragraph(text),
-              Table(("quantity", "reduced model", "full plant"), tuple(rows),
+              Table(("quantity", *heads), tuple(rows),
                     "Robustness: reduced design model vs full linear plant", "controller-robustness", ".4g")]
     metrics = _jsonable(dataclasses.asdict(rc))
     return blocks, metrics
