@@ -540,8 +540,9 @@ def compare_robustness(spec: Any, controller: Any, reduced: Any, modal: Any = No
     if controller.kind == "hinf":
         gp = hinf_generalized_plants(spec, controller, reduced, modal)
         red_model = gp["design_model"]
-        desc = "reduced model as designed (with the static compliance of the truncated modes)" \
-            if spec.controller_settings.get("static_correction") else "reduced model"
+        n = int(getattr(reduced, "system", reduced).nstates)
+        desc = (f"the {n}-state design model with the static compliance of the truncated modes, as designed"
+                if spec.controller_settings.get("static_correction") else f"the {n}-state design model")
         nr = closed_loop_norm(gp["P_reduced"], gp["K_scaled"], gp["nmeas"], gp["ncon"])
         nf = closed_loop_norm(gp["P_full"], gp["K_scaled"], gp["nmeas"], gp["ncon"])
         gamma = controller.info.get("gamma")
@@ -550,7 +551,7 @@ def compare_robustness(spec: Any, controller: Any, reduced: Any, modal: Any = No
             bare = loop_margins(K, getattr(reduced, "system", reduced), meas, dt, label="reduced (bare)")
     else:
         red_model = getattr(reduced, "system", reduced)
-        desc = "reduced model"
+        desc = f"the {red_model.nstates}-state design model"
     red = loop_margins(K, red_model, meas, dt, label="reduced")
     full = loop_margins(K, full_plant(modal, meas), meas, dt, label="full")
     return RobustnessComparison(kind=controller.kind, reduced=red, full=full, reduced_model=desc,

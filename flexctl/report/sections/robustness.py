@@ -64,7 +64,7 @@ def robustness_blocks(rc: Any) -> tuple[list[Any], dict[str, Any]]:
              row("simultaneous gain factors, lower", lambda r: r.disk_gain_margin[0]),
              row("simultaneous gain factors, upper", lambda r: r.disk_gain_margin[1]),
              row("simultaneous phase margin (deg)", lambda r: r.disk_phase_margin_deg)]
-    text = (f"Robustness at the plant input, reduced model ({rc.reduced_model}) vs the full "
+    text = (f"Robustness at the plant input on the reduced model ({rc.reduced_model}) and on the full "
             f"{full.plant_states}-state linear plant: sampled-data loop as the harness runs it (plant ZOH at "
             f"dt = {red.dt:g} s, controller as run); loop-at-a-time gain, phase and stability margins with the "
             "other torque loop closed; the MIMO margin alpha = min over frequency of sigma_min(I + L) "
