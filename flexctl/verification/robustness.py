@@ -225,7 +225,7 @@ def _plant_response(plant: control.StateSpace, rows: Sequence[int], dt: float) -
 def _grid(dt: float, poles: np.ndarray, n_log: int = 3000, per_pole: int = 24) -> np.ndarray:
     """Log grid from FREQ_MIN_HZ to Nyquist plus clusters around every discrete pole's frequency."""
     wn = np.pi / dt
-    w = [np.geomspace(2 * np.pi * FREQ_MIN_HZ, wn, n_log)]
+    w = [np.geomspace(2 * np.pi * FREQ_MIN_HZ, wn, n_log)] if n_log else [np.zeros(0)]
     p = poles[np.abs(poles) > 1e-12]
     if p.size:
         s = np.log(p.astype(complex)) / dt                  # continuous equivalents (principal branch)
@@ -236,6 +236,16 @@ def _grid(dt: float, poles: np.ndarray, n_log: int = 3000, per_pole: int = 24) -
         w.append((wp[:, None] + half[:, None] * offs[None, :]).ravel())
     g = np.concatenate(w)
     return np.unique(g[(g >= 2 * np.pi * FREQ_MIN_HZ) & (g <= wn)])
+
+
+def _discrete_loop(Ap: np.ndarray, Bp: np.ndarray, Cp: np.ndarray, Dp: np.ndarray, Ak: np.ndarray,
+                   Bk: np.ndarray, Ck: np.ndarray, Dk: np.ndarray) -> np.ndarray:
+    """State matrix of ``x+ = Ap x + Bp u, y = Cp x + Dp u`` with ``xk+ = Ak xk - Bk y, u = Ck xk - Dk y``."""
+    m = Bp.shape[1]
+    E = np.linalg.inv(np.eye(m) + Dk @ Dp)                # u = E (Ck xk - Dk Cp x)
+    F = np.eye(Cp.shape[0]) - Dp @ E @ Dk                 # y = F Cp x + Dp E Ck xk
+    return np.block([[Ap - Bp @ E @ Dk @ Cp, Bp @ E @ Ck],
+                     [-Bk @ F @ Cp, Ak - Bk @ Dp @ E @ Ck]])
 
 
 def _loop_at_a_time(L: np.ndarray, j: int) -> np.ndarray:
@@ -346,6 +356,12 @@ def loop_margins(K: control.StateSpace, plant: control.StateSpace, measurements:
     def Lf(w: np.ndarray) -> np.ndarray:
         return Kr(w) @ Gr(w)                              # (nf, m, m)
 
+    Ap, Bp = zm.dense(), np.asarray(zm.Bd, float)
+
+    def closed(S: np.ndarray) -> np.ndarray:
+        """Discrete loop matrix with the loops selected by the diagonal ``S`` closed (u_plant = S u)."""
+        return _discrete_loop(Ap, Bp @ S, Gr.C, Gr.D @ S, Ak, Bk, Ck, Dk)
+
     w = _grid(dt, np.concatenate([Gr.poles, Kr.poles]))
     L = Lf(w)
     names = list(plant.input_labels)
@@ -353,20 +369,19 @@ def loop_margins(K: control.StateSpace, plant: control.StateSpace, measurements:
     for j in range(m):
         def Lj(x, j=j):
             return _loop_at_a_time(Lf(np.atleast_1d(x)), j)[0]
-        loops.append(_siso_margins(names[j] if j < len(names) else f"u{j + 1}", Lj, w, _loop_at_a_time(L, j)))
+        # L_j also has the poles of the other loops closed: cluster grid points around them too
+        S = np.eye(m)
+        S[j, j] = 0.0
+        wj = np.union1d(w, _grid(dt, np.linalg.eigvals(closed(S)), n_log=0)) if m > 1 else w
+        loops.append(_siso_margins(names[j] if j < len(names) else f"u{j + 1}", Lj, wj,
+                                   _loop_at_a_time(Lf(wj), j)))
 
     def smin(x):
         return float(np.linalg.svd(np.eye(m) + Lf(np.atleast_1d(x))[0], compute_uv=False)[-1])
     sv = np.linalg.svd(np.eye(m)[None] + L, compute_uv=False)[:, -1]
     wm, alpha = _minimum(smin, w, sv)
     gm_range, pm_disk = disk_margins(alpha)
-    # discrete closed loop: x+ = Ap x + Bp u, y = Cp x + Dp u, u = Ck xk + Dk (-y)
-    Ap, Bp, Cp, Dp = zm.dense(), np.asarray(zm.Bd, float), Gr.C, Gr.D
-    E = np.linalg.inv(np.eye(m) + Dk @ Dp)                # u = E (Ck xk - Dk Cp x)
-    F = np.eye(len(rows)) - Dp @ E @ Dk                   # y = F Cp x + Dp E Ck xk
-    Acl = np.block([[Ap - Bp @ E @ Dk @ Cp, Bp @ E @ Ck],
-                    [-Bk @ F @ Cp, Ak - Bk @ Dp @ E @ Ck]])
-    rho = float(np.max(np.abs(np.linalg.eigvals(Acl))))
+    rho = float(np.max(np.abs(np.linalg.eigvals(closed(np.eye(m))))))
     return MarginReport(plant=label, plant_states=int(plant.nstates), dt=float(dt), loops=tuple(loops),
                         mimo_margin=float(alpha), mimo_margin_hz=wm / (2 * np.pi), disk_gain_margin=gm_range,
                         disk_phase_margin_deg=pm_disk, closed_loop_stable=bool(rho < 1.0), spectral_radius=rho)
