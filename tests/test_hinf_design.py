@@ -204,3 +204,37 @@ def test_feedforward_prefilter_runtime_feeds_back_the_deviation_from_the_quasi_s
     rt.reset()
     ref.reset()
     assert np.allclose(rt.step(np.ones(3), r), ref.step(np.ones(3), r))   # no preview: plain r - y
+
+
+def test_plateau_w3_covers_every_truncated_resonance(seed_modal):
+    """The grid holds every modal frequency in the band, so the zeta = 0.002 peaks are bounded."""
+    from flexctl.synthesis.hinf import static_residual
+
+    G = full_plant(seed_modal, OUTS, modes=range(6))
+    Gc = control.ss(G.A, G.B, G.C, np.asarray(G.D) + static_residual(seed_modal, OUTS, range(6)))
+    fit = measured_w3(seed_modal, Gc, OUTS, np.full(3, 1e-3), from_hz=1.0, to_hz=2000.0, order=4,
+                      n_freq=600, shape="plateau", band_hz=20.0)
+    fm = seed_modal.frequencies_hz[(seed_modal.frequencies_hz > 1.0) & (seed_modal.frequencies_hz < 2000.0)]
+    assert np.all(np.isin(2 * np.pi * fm, fit.w))
+    assert np.all(fit.bound >= 1.1 * fit.error * (1 - 1e-12))
+    i66 = int(np.argmin(np.abs(fit.w - 2 * np.pi * seed_modal.frequencies_hz[6])))
+    assert fit.error[i66] > 50.0                       # first truncated mode: the worst error (~96)
+    assert fit.wp < 2 * np.pi * 2000.0                  # levels off inside the band
+    with pytest.raises(ValueError, match="plateau"):
+        measured_w3(seed_modal, Gc, OUTS, np.full(3, 1e-3), from_hz=1.0, to_hz=10.0, shape="flat")
+
+
+def test_disturbance_band_needs_a_modal_design_model(seed_modal):
+    G = full_plant(seed_modal, OUTS, modes=range(6))
+    hd = design_generalized_plant(G, OUTS, settings(w3="none", disturbance_below_hz=20.0))
+    ng = G.nstates
+    Bd = np.asarray(hd.plant.B)[:ng, 3:5]
+    f = np.repeat(seed_modal.frequencies_hz[:6], 2)
+    assert np.all(Bd[f >= 20.0] == 0.0) and np.any(Bd[f < 20.0] != 0.0)
+    T = np.linalg.qr(np.random.default_rng(0).standard_normal((ng, ng)))[0]   # not in modal form
+    Gb = control.ss(T @ np.asarray(G.A) @ T.T, T @ np.asarray(G.B), np.asarray(G.C) @ T.T, G.D,
+                    outputs=list(G.output_labels))
+    with pytest.raises(DesignError, match="disturbance_below_hz"):
+        design_generalized_plant(Gb, OUTS, settings(w3="none", disturbance_below_hz=20.0), file="x.toml")
+    with pytest.raises(DesignError, match="hinf.w3_shape"):
+        design_from_mapping(mapping(w3_shape="flat"), file="x.toml", base=ROOT / "designs")

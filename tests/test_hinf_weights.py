@@ -69,3 +69,42 @@ def test_fitted_weight_bounds_the_error():
     assert np.allclose(mag(fit.system, w), fit.bound, rtol=1e-9)
     # tight somewhere: the least gain that bounds the data
     assert np.min(fit.bound / (1.1 * err)) == pytest.approx(1.0, rel=1e-9)
+
+
+def test_plateau_fit_levels_off_and_bounds_a_peaked_error():
+    # an error that rises to a sharp peak at 400 rad/s and decays above it (truncated modes)
+    w = np.geomspace(1.0, 1e4, 3000)
+    err = 1e-3 * (w / 10.0) ** 2 / (1 + (w / 300.0) ** 2) + 50.0 / np.abs(1 - (w / 400.0) ** 2 + 0.004j * w / 400.0) * (w / 400.0) ** 2 / (1 + (w / 400.0) ** 2)
+    rising = fit_uncertainty_weight(w, err, order=2, margin=1.1, wp=2e4)
+    flat = fit_uncertainty_weight(w, err, order=2, margin=1.1, fit_wp=True)
+    for fit in (rising, flat):       # (repeated poles: python-control's own evaluation, not eig)
+        assert np.all(fit.bound >= 1.1 * err * (1 - 1e-12))
+        assert np.allclose(np.abs(control.frequency_response(fit.system, w).magnitude), fit.bound, rtol=1e-6)
+    assert flat.wp < 1e4                                   # the upper corner was fitted inside the grid
+    # the plateau k (wp/wz)^q is the high-frequency gain of the state-space weight
+    assert mag(flat.system, 1e9)[0] == pytest.approx(flat.k * (flat.wp / flat.wz) ** 2, rel=1e-6)
+    # far tighter than the rising weight at the top of the grid, never above it where the error peaks
+    assert flat.bound[-1] < 0.1 * rising.bound[-1]
+
+
+def test_disturbance_without_feedthrough_and_masked_states():
+    G = control.ss(control.tf([[[1.0], [0.5]], [[0.2], [2.0]]], [[[1, 1], [1, 3]], [[1, 2], [1, 1]]]))
+    G = control.ss(G.A, G.B, G.C, np.array([[0.3, 0.1], [0.0, 0.2]]))
+    W1 = control.append(makeweight(50, 1, 0.5), makeweight(20, 2, 0.5))
+    W2 = control.append(makeweight(0.1, 10, 5), makeweight(0.2, 10, 5))
+    Wd = np.diag([0.3, 0.7])
+    P1, _, _ = mixed_sensitivity_plant(G, W1, W2, None, Wd)
+    P0, _, _ = mixed_sensitivity_plant(G, W1, W2, None, Wd, disturbance_feedthrough=False)
+    ng = G.nstates
+    # d -> e (last two outputs, inputs 2..3): -G Wd with the feedthrough, -(G - D) Wd without
+    assert np.allclose(np.asarray(P1.D)[-2:, 2:4], -np.asarray(G.D) @ Wd)
+    assert np.allclose(np.asarray(P0.D)[-2:, 2:4], 0.0)
+    # r -> z and u -> (z, e) are unchanged
+    for M1, M0 in ((P1.A, P0.A), (P1.C, P0.C)):
+        assert np.allclose(M1, M0)
+    assert np.allclose(np.asarray(P1.B)[:, [0, 1, 4, 5]], np.asarray(P0.B)[:, [0, 1, 4, 5]])
+    mask = np.zeros(ng, bool)
+    mask[:2] = True
+    Pm, _, _ = mixed_sensitivity_plant(G, W1, W2, None, Wd, disturbance_states=mask)
+    Bd, Bd1 = np.asarray(Pm.B)[:ng, 2:4], np.asarray(P1.B)[:ng, 2:4]
+    assert np.allclose(Bd[:2], Bd1[:2]) and np.allclose(Bd[2:], 0.0)

@@ -73,6 +73,9 @@ __all__ = ["SCHEMA", "synthesize", "HinfDesign", "design_generalized_plant", "me
 _JOINT_OUTPUTS = ("theta1", "theta2", "alpha", "tip")
 
 #: default scale of one unit of each measured error (rad -> mrad, m -> mm, strain -> 1e-6)
+#: shapes of the measured W3 (:func:`measured_w3`)
+W3_SHAPES = ("rising", "plateau")
+
 OUTPUT_SCALE_DEFAULT = {"theta1": 1e-3, "theta2": 1e-3, "alpha": 1e-3, "tip": 1e-3,
                         "tip_deflection": 1e-3, "strain1": 1e-6, "strain2": 1e-6}
 
@@ -100,11 +103,24 @@ SCHEMA: dict[str, Field] = {
     "w3_den": Field("list[float]", (0.0,), doc="W3 transfer function denominator (w3 = 'tf')"),
     "w3_from_hz": Field("float", 45.0, positive, doc="lower edge of the band where W3 bounds the error (Hz)"),
     "w3_to_hz": Field("float", 500.0, positive, doc="upper edge of the error grid (Hz)"),
+    "w3_shape": Field("str", "rising", one_of(*W3_SHAPES),
+                      doc="measured W3: levels off above the truncated modes (plateau, upper corner fitted) "
+                          "or keeps rising up to 2 w3_to_hz (rising)"),
+    "w3_band_hz": Field("float", 20.0, positive,
+                        doc="plateau W3: the fit makes |W3| smallest on average below this frequency (Hz), the "
+                            "band where the loop needs |T| near 1"),
     "w3_order": Field("int", 2, int_at_least(1), doc="order of the fitted W3"),
     "w3_margin": Field("float", 1.1, in_range(1.0, 10.0), doc="W3 over the measured error (factor)"),
     "w3_scale": Field("float", 1.0, positive, doc="factor on W3 in the design (1 = the bound itself)"),
     "disturbance_gain": Field("list[float]", (1.0,), nonnegative,
                               doc="input-disturbance weight per torque (N m); 0 removes the channel"),
+    "disturbance_feedthrough": Field("bool", True,
+                                     doc="the disturbance also reaches y through the static correction D "
+                                         "(false: it drives the design model's states only, so W3 D Wd, "
+                                         "which no controller can reduce, does not bound gamma)"),
+    "disturbance_below_hz": Field("float", 0.0, nonnegative,
+                                  doc="the disturbance channel drives only the modes below this frequency (Hz; "
+                                      "0 = every mode); modes above it are left to be gain-stabilized"),
     "performance": Field("str", "rigid", one_of("rigid", "measured"),
                          doc="W1 weighs the rigid-body part of the measured joint angles (rigid) or the "
                              "measured errors themselves (measured)"),
@@ -192,9 +208,14 @@ def _gain_weight(s: Mapping[str, Any], name: str, n: int, file: str) -> control.
 
 
 def measured_w3(modal: Any, design: control.StateSpace, outputs: Sequence[str], scale: np.ndarray, *,
-                from_hz: float, to_hz: float, order: int = 2, margin: float = 1.1, n_freq: int = 3000
-                ) -> UncertaintyWeight:
+                from_hz: float, to_hz: float, order: int = 2, margin: float = 1.1, n_freq: int = 3000,
+                shape: str = "rising", band_hz: float | None = None) -> UncertaintyWeight:
     """Fit ``w3`` to the output multiplicative error between the full plant and ``design``.
+
+    The grid is ``n_freq`` log-spaced points plus the natural frequency of every
+    vibration mode of the full plant in the band: the truncated modes are damped
+    by ``zeta = 0.002`` only, so the error peaks there are a fraction of a percent
+    wide, and a grid point on each peak keeps the bound from missing it.
 
     Parameters
     ----------
@@ -206,6 +227,14 @@ def measured_w3(modal: Any, design: control.StateSpace, outputs: Sequence[str], 
         Output scaling (errors are measured in scaled units, ``y_s = y / scale``).
     from_hz, to_hz : float
         Band (Hz) where the weight must bound the error.
+    order, margin : int, float
+        See :func:`~flexctl.synthesis.weights.fit_uncertainty_weight`.
+    shape : {'rising', 'plateau'}
+        ``rising``: upper corner fixed at ``2 to_hz``; ``plateau``: the upper corner
+        is fitted too, so the weight levels off above the first truncated modes.
+    band_hz : float, optional
+        Plateau shape: the band (Hz, from ``from_hz``) where ``|w3|`` is made smallest
+        on average (default the whole grid).
 
     Returns
     -------
@@ -214,11 +243,17 @@ def measured_w3(modal: Any, design: control.StateSpace, outputs: Sequence[str], 
     """
     from ..plant import frequency_response as modal_response
 
-    fhz = np.geomspace(from_hz, to_hz, n_freq)
+    if shape not in W3_SHAPES:
+        raise ValueError(f"shape={shape!r}: must be one of {W3_SHAPES}")
+    fm = np.asarray(modal.frequencies_hz, float)
+    fhz = np.union1d(np.geomspace(from_hz, to_hz, n_freq), fm[(fm > from_hz) & (fm < to_hz)])
     S = np.diag(1.0 / scale)
     Gf = np.einsum("ij,jkf->ikf", S, modal_response(modal, fhz, tuple(outputs)))
     Gr = np.einsum("ij,jkf->ikf", S, frequency_response(design, 2 * np.pi * fhz))
     err = multiplicative_error(Gf, Gr)
+    if shape == "plateau":
+        band = None if band_hz is None else 2 * np.pi * band_hz
+        return fit_uncertainty_weight(2 * np.pi * fhz, err, order=order, margin=margin, fit_wp=True, band=band)
     return fit_uncertainty_weight(2 * np.pi * fhz, err, order=order, margin=margin, wp=2 * np.pi * to_hz * 2)
 
 
@@ -282,7 +317,8 @@ def design_generalized_plant(design: control.StateSpace, measurements: Sequence[
     fit = None
     if modal is not None:      # the measured bound, for the design (w3 = 'measured') and the report
         fit = measured_w3(modal, Gsi, measurements, scale, from_hz=s["w3_from_hz"], to_hz=s["w3_to_hz"],
-                          order=s["w3_order"], margin=s["w3_margin"])
+                          order=s["w3_order"], margin=s["w3_margin"], shape=s["w3_shape"],
+                          band_hz=s["w3_band_hz"])
     if s["w3"] == "none":
         W3 = None
     elif s["w3"] == "tf":
@@ -304,7 +340,16 @@ def design_generalized_plant(design: control.StateSpace, measurements: Sequence[
                 Cz[i, nr:] = 0.0
                 Dz[i] = 0.0
         perf = (Cz, Dz)
-    P, nmeas, ncon = mixed_sensitivity_plant(G, W1, W2, W3, Wd, perf)
+    dmask = None
+    if s["disturbance_below_hz"] > 0:
+        fz = _modal_state_frequencies_hz(A)
+        if fz is None:
+            raise DesignError(file, "hinf.disturbance_below_hz", s["disturbance_below_hz"],
+                              "0 for a design model that is not in modal form (balanced reduction)")
+        dmask = fz < s["disturbance_below_hz"]
+    P, nmeas, ncon = mixed_sensitivity_plant(G, W1, W2, W3, Wd, perf,
+                                             disturbance_feedthrough=s["disturbance_feedthrough"],
+                                             disturbance_states=dmask)
     return HinfDesign(plant=P, nmeas=nmeas, ncon=ncon, design_model=G, output_scale=scale, W1=W1, W2=W2,
                       W3=W3, w3_fit=fit)
 
@@ -365,6 +410,23 @@ class HinfFactory:
 
     def __call__(self) -> HinfRuntime:
         return HinfRuntime(self._Kd, self.C_ff)
+
+
+def _modal_state_frequencies_hz(A: np.ndarray) -> np.ndarray | None:
+    """Natural frequency (Hz) of the mode each state belongs to, for ``A`` in modal form (2x2 blocks
+    ``[[0, 1], [-w^2, -2 zeta w]]``); ``None`` when ``A`` is not."""
+    n = A.shape[0]
+    if n % 2:
+        return None
+    f = np.empty(n)
+    for i in range(n // 2):
+        blk = A[2 * i:2 * i + 2, 2 * i:2 * i + 2]
+        off = A[2 * i:2 * i + 2].copy()
+        off[:, 2 * i:2 * i + 2] = 0.0
+        if np.any(off != 0.0) or blk[0, 0] != 0.0 or blk[0, 1] != 1.0 or blk[1, 0] > 0.0:
+            return None
+        f[2 * i:2 * i + 2] = np.sqrt(-blk[1, 0]) / (2 * np.pi)
+    return f
 
 
 def _shift_rigid(A: np.ndarray, shift: float) -> np.ndarray:

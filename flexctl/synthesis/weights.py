@@ -131,13 +131,14 @@ def _shape(w: np.ndarray, wz: np.ndarray, wp: float, q: int) -> np.ndarray:
 
 
 def fit_uncertainty_weight(w: np.ndarray, error: np.ndarray, *, order: int = 2, margin: float = 1.1,
-                           band: float | None = None, wp: float | None = None) -> UncertaintyWeight:
+                           band: float | None = None, wp: float | None = None,
+                           fit_wp: bool = False) -> UncertaintyWeight:
     """Fit ``w3(s) = k ((s/wz + 1)/(s/wp + 1))^q`` with ``|w3| >= margin * error`` on the grid.
 
-    For each trial corner ``wz`` (log grid over the data) the least ``k`` that
-    bounds the data is taken; the corner that makes ``log|w3|`` smallest on
-    average over ``w <= band`` (the control band) wins, so the weight is as
-    small as the data allow where the loop needs gain.
+    For each trial corner ``wz`` (log grid over the data; with ``fit_wp`` each
+    pair ``wz < wp``) the least ``k`` that bounds the data is taken; the corners
+    that make ``log|w3|`` smallest on average over ``w <= band`` win, so the
+    weight is as small as the data allow where the loop needs gain.
 
     Parameters
     ----------
@@ -151,21 +152,42 @@ def fit_uncertainty_weight(w: np.ndarray, error: np.ndarray, *, order: int = 2, 
         Factor (> 1) over the data.
     band : float, optional
         Upper end (rad/s) of the band where the weight should be small (default:
-        the geometric middle of the grid).
+        the geometric middle of the grid; the whole grid with ``fit_wp``).
     wp : float, optional
-        Upper corner (rad/s); default ten times the top of the grid.
+        Upper corner (rad/s); default ten times the top of the grid.  Ignored
+        with ``fit_wp``.
+    fit_wp : bool
+        Also choose ``wp`` (log grid over the data): the weight then levels off at
+        ``k (wp/wz)^q`` above ``wp``, which bounds an error that peaks at the first
+        truncated modes and decays above them far more tightly than a weight that
+        keeps rising.  The score is then the average of ``log|w3|`` over ``w <=
+        band`` plus its average over the whole grid, so the plateau is kept as
+        low as the data allow too.
     """
     w = np.asarray(w, float)
     err = np.asarray(error, float) * margin
-    wp = 10.0 * w[-1] if wp is None else float(wp)
-    band = np.sqrt(w[0] * w[-1]) if band is None else float(band)
     wz = np.geomspace(w[0], w[-1], 200)
-    S = _shape(w, wz, wp, order)
-    k = np.max(err[None, :] / S, axis=1)
+    if fit_wp:
+        band = w[-1] if band is None else float(band)
+        wps = np.geomspace(w[0], 10.0 * w[-1], 120)
+    else:
+        band = np.sqrt(w[0] * w[-1]) if band is None else float(band)
+        wps = np.array([10.0 * w[-1] if wp is None else float(wp)])
     inband = w <= band
-    score = np.log(k) + np.mean(np.log(S[:, inband]), axis=1)
-    i = int(np.argmin(score))
-    kz, wzi = float(k[i]), float(wz[i])
+    best = (np.inf, 0.0, 0.0, 0.0)
+    for wpi in wps:
+        ok = wz < wpi
+        if not np.any(ok):
+            continue
+        S = _shape(w, wz[ok], wpi, order)
+        k = np.max(err[None, :] / S, axis=1)
+        score = np.log(k) + np.mean(np.log(S[:, inband]), axis=1)
+        if fit_wp:          # and as small as the data allow over the whole grid (the plateau)
+            score = score + np.log(k) + np.mean(np.log(S), axis=1)
+        i = int(np.argmin(score))
+        if score[i] < best[0]:
+            best = (float(score[i]), float(k[i]), float(wz[ok][i]), float(wpi))
+    _, kz, wzi, wp = best
     num = np.poly1d([1.0 / wzi, 1.0]) ** order
     den = np.poly1d([1.0 / wp, 1.0]) ** order
     sys = control.ss(control.tf(kz * num.coeffs, den.coeffs))
@@ -176,8 +198,9 @@ def fit_uncertainty_weight(w: np.ndarray, error: np.ndarray, *, order: int = 2, 
 
 def mixed_sensitivity_plant(G: control.StateSpace, W1: control.StateSpace, W2: control.StateSpace,
                             W3: control.StateSpace | None = None, Wd: np.ndarray | None = None,
-                            perf: tuple[np.ndarray, np.ndarray] | None = None
-                            ) -> tuple[control.StateSpace, int, int]:
+                            perf: tuple[np.ndarray, np.ndarray] | None = None,
+                            disturbance_feedthrough: bool = True,
+                            disturbance_states: np.ndarray | None = None) -> tuple[control.StateSpace, int, int]:
     """Generalized plant of the mixed-sensitivity problem (see the module notes).
 
     Parameters
@@ -197,6 +220,18 @@ def mixed_sensitivity_plant(G: control.StateSpace, W1: control.StateSpace, W2: c
         as the measurements) for ``z1 = W1 (r - y_z)``; default ``y_z = y``
         (``z1 = W1 e``).  Used to weigh the rigid-body part of the joint angles
         rather than the measured ones, which include the elastic root slope.
+    disturbance_feedthrough : bool
+        ``False``: the disturbance drives the states of ``G`` only, ``y = Cg x +
+        Dg u`` (``Dg`` does not act on ``Wd d``).  With a static correction in
+        ``Dg`` (the truncated modes' compliance) the disturbance would otherwise
+        reach ``W3 y`` through ``W3 Dg Wd`` at every frequency, a term no
+        controller can reduce (``S -> I`` above the bandwidth) that would dominate
+        gamma; ``T_{z r}`` (``W3 T`` included) is the same either way.
+    disturbance_states : ndarray of bool, shape (n_G,), optional
+        States of ``G`` the disturbance drives (default all): ``B_d = mask * Bg Wd``.
+        Leaving out the upper kept modes lets the controller gain-stabilize them
+        (keep ``|T|`` small at their resonances, as a steep ``W3`` demands) instead
+        of being pushed to damp them actively.
 
     Returns
     -------
@@ -227,18 +262,20 @@ def mixed_sensitivity_plant(G: control.StateSpace, W1: control.StateSpace, W2: c
     D = np.zeros((nz + p, nin))
     # signals as linear maps of [x; r; d; u]: y = Cg xg + Dg (u + Wd d)
     y_x = np.hstack([Cg, np.zeros((p, n - ng))])
-    y_w = np.hstack([np.zeros((p, p)), Dg @ Wd, Dg])
+    Dd = Dg @ Wd if disturbance_feedthrough else np.zeros((p, md))
+    y_w = np.hstack([np.zeros((p, p)), Dd, Dg])
     e_x, e_w = -y_x, np.hstack([np.eye(p), np.zeros((p, md + m))]) - y_w
     u_x, u_w = np.zeros((m, n)), np.hstack([np.zeros((m, p + md)), np.eye(m)])
     if perf is not None:
         Cz, Dz = (np.atleast_2d(np.asarray(M, float)) for M in perf)
         yz_x = np.hstack([Cz, np.zeros((p, n - ng))])
-        yz_w = np.hstack([np.zeros((p, p)), Dz @ Wd, Dz])
+        yz_w = np.hstack([np.zeros((p, p)), Dz @ Wd if disturbance_feedthrough else np.zeros((p, md)), Dz])
         ez_x, ez_w = -yz_x, np.hstack([np.eye(p), np.zeros((p, md + m))]) - yz_w
     else:
         ez_x, ez_w = e_x, e_w
     A[:ng, :ng] = Ag
-    B[:ng, p:p + md] = Bg @ Wd
+    mask = np.ones(ng) if disturbance_states is None else np.asarray(disturbance_states, float)
+    B[:ng, p:p + md] = mask[:, None] * (Bg @ Wd)
     B[:ng, p + md:] = Bg
     inputs = [(ez_x, ez_w), (u_x, u_w), (y_x, y_w)]
     off, row = ng, 0
