@@ -227,6 +227,22 @@ def test_full_plant_weighted_norm_matches_dense_grid(seed_hinf):
 
 
 @pytest.mark.slow
+def test_rebuilt_plant_must_match_the_design(seed_hinf, monkeypatch):
+    """The full-plant generalized plant is only built when the same construction reproduces the
+    design's own plant exactly: a drifted rule (here: no rigid performance outputs) is refused."""
+    from flexctl.synthesis.controller import Controller
+    from flexctl.verification import robustness
+
+    spec, red, modal = seed_hinf
+    K = control.ss([], [], [], np.zeros((2, 3)))
+    ctrl = Controller("hinf", spec.sample_time, tuple(spec.measurements.outputs), red.system, lti=K)
+    assert robustness.hinf_generalized_plants(spec, ctrl, red, modal)["mismatch"] is None
+    monkeypatch.setattr(robustness, "JOINT_OUTPUTS", ())
+    gp = robustness.hinf_generalized_plants(spec, ctrl, red, modal)
+    assert gp["P_full"] is None and "differs from the design's" in gp["mismatch"]
+
+
+@pytest.mark.slow
 def test_seed_hinf_design_reduced_norm_reproduces_gamma(seed_hinf):
     """The synthesized seed H-infinity controller: ||T_zw|| with the reduced model reproduces
     info['gamma'] to 1e-3; with the full plant, a stable loop's norm agrees with a dense grid to

@@ -485,14 +485,14 @@ def hinf_generalized_plants(spec: Any, controller: Any, reduced: Any, modal: Any
     the rigid-mode part of the joint angles, the first ``2 n_rigid`` states of both plants), the
     full plant (all modes, so no static correction) in place of the design model.  The same
     construction applied to the design model must reproduce the design's plant exactly
-    (checked; ``ValueError`` otherwise).
+    (checked: otherwise ``P_full`` is None and ``mismatch`` says why).
 
     Returns
     -------
     dict
-        ``P_reduced``, ``P_full`` (StateSpace), ``nmeas``, ``ncon``, ``K_scaled`` (the controller
-        from scaled errors), ``design_model`` (reduced model as designed, SI outputs, true rigid
-        poles), ``design`` (the HinfDesign).
+        ``P_reduced``, ``P_full`` (StateSpace or None), ``nmeas``, ``ncon``, ``K_scaled`` (the
+        controller from scaled errors), ``design_model`` (reduced model as designed, SI outputs, true
+        rigid poles), ``design`` (the HinfDesign), ``mismatch`` (None or the reason ``P_full`` is None).
     """
     from ..plant import full_plant
     from ..synthesis.hinf import design_generalized_plant
@@ -503,22 +503,24 @@ def hinf_generalized_plants(spec: Any, controller: Any, reduced: Any, modal: Any
     kept = getattr(reduced, "kept_modes", None)
     hd = design_generalized_plant(design, meas, s, modal=modal, file=spec.file, kept=kept)
     again, _, _ = _weighted_plant(hd.design_model, hd, s, meas, modal.n_rigid, spec.file)
+    mismatch = None
     for name in "ABCD":
         a, b = np.asarray(getattr(again, name)), np.asarray(getattr(hd.plant, name))
         if a.shape != b.shape or not np.allclose(a, b, rtol=1e-12, atol=1e-12 * max(np.abs(b).max(), 1.0)):
-            raise ValueError("the generalized plant rebuilt around the design model differs from the "
-                             f"design's ({name} matrix): the full-plant norm would not use the same weights")
+            mismatch = (f"the generalized plant rebuilt around the design model differs from the design's "
+                        f"({name} matrix): the full-plant plant would not carry the same weights")
+            break
     sc = np.asarray(hd.output_scale, float)
     K = feedback_controller(controller)
     Ks = control.ss(K.A, np.asarray(K.B) * sc[None, :], K.C, np.asarray(K.D) * sc[None, :])
     Gf = full_plant(modal, meas)
     G = control.ss(Gf.A, Gf.B, np.asarray(Gf.C, float) / sc[:, None], np.asarray(Gf.D, float) / sc[:, None])
-    P_full, nmeas, ncon = _weighted_plant(G, hd, s, meas, modal.n_rigid, spec.file)
+    P_full, _, _ = _weighted_plant(G, hd, s, meas, modal.n_rigid, spec.file)
     Gd = hd.design_model
     Gm = control.ss(design.A, Gd.B, np.asarray(Gd.C) * sc[:, None], np.asarray(Gd.D) * sc[:, None],
                     inputs=list(design.input_labels), outputs=list(meas))
-    return {"P_reduced": hd.plant, "P_full": P_full, "nmeas": nmeas, "ncon": ncon, "K_scaled": Ks,
-            "design_model": Gm, "design": hd}
+    return {"P_reduced": hd.plant, "P_full": None if mismatch else P_full, "nmeas": hd.nmeas, "ncon": hd.ncon,
+            "K_scaled": Ks, "design_model": Gm, "design": hd, "mismatch": mismatch}
 
 
 def compare_robustness(spec: Any, controller: Any, reduced: Any, modal: Any = None) -> RobustnessComparison:
@@ -559,7 +561,10 @@ def compare_robustness(spec: Any, controller: Any, reduced: Any, modal: Any = No
         desc = (f"the {n}-state design model with the static compliance of the truncated modes, as designed"
                 if spec.controller_settings.get("static_correction") else f"the {n}-state design model")
         nr = closed_loop_norm(gp["P_reduced"], gp["K_scaled"], gp["nmeas"], gp["ncon"])
-        nf = closed_loop_norm(gp["P_full"], gp["K_scaled"], gp["nmeas"], gp["ncon"])
+        if gp["P_full"] is not None:
+            nf = closed_loop_norm(gp["P_full"], gp["K_scaled"], gp["nmeas"], gp["ncon"])
+        else:
+            notes.append(f"full-plant norm not computed: {gp['mismatch']}")
         gamma = controller.info.get("gamma")
         gamma = None if gamma is None else float(gamma)
         if spec.controller_settings.get("static_correction"):

@@ -47,9 +47,9 @@ def robustness_blocks(rc: Any) -> tuple[list[Any], dict[str, Any]]:
         row("sampled-data closed loop", lambda r: "stable" if r.closed_loop_stable else "UNSTABLE"),
         row("spectral radius max|z| of the closed loop", lambda r: r.spectral_radius),
     ]
-    if rc.norm_reduced is not None and rc.norm_full is not None:
-        rows += [norm_row("closed-loop ||T_zw||_inf (weighted, scaled)", lambda n: n.gamma),
-                 norm_row("frequency of the peak (Hz)", lambda n: _hz(n.peak_hz))]
+    if rc.norm_reduced is not None:
+        rows += [norm_row("closed-loop ||T_zw||_inf (weighted, scaled)", lambda n: None if n is None else n.gamma),
+                 norm_row("frequency of the peak (Hz)", lambda n: None if n is None else _hz(n.peak_hz))]
     for j, lp in enumerate(red.loops):
         name = lp.loop
         rows += [row(f"{name}: gain margin (factor)", lambda r: r.loops[j].gain_margin),
