@@ -296,6 +296,10 @@ def test_controller_section_shows_the_comparison_table():
                                                   full.loops[0].gain_margin)
     assert rows["MIMO margin min sigma_min(I+L)"][0] == red.mimo_margin
     assert sec.metrics["robustness"]["norm_full"]["gamma"] == 3.5
+    assert "sigma_min" not in sec.metrics["robustness"]["full"]          # curves only in the figure
+    fig = [f for f in sec.figures if f.name == "return_difference"][0]
+    assert fig.data()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert section_controller(ctrl, None, robustness=rc).figures[-1].data() == fig.data()   # deterministic
 
 
 def test_seed_lqg_full_plant_margins_independent_check():

@@ -109,6 +109,8 @@ class MarginReport:
         Spectral radius of the discrete closed loop below 1.
     spectral_radius : float
         Largest ``|z|`` of the discrete closed loop.
+    frequency_hz, sigma_min : ndarray, shape (nf,), optional
+        The search grid (Hz) and ``sigma_min(I + L)`` on it (for the report's figure).
     """
 
     plant: str
@@ -121,6 +123,8 @@ class MarginReport:
     disk_phase_margin_deg: float
     closed_loop_stable: bool
     spectral_radius: float
+    frequency_hz: np.ndarray | None = None
+    sigma_min: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -384,7 +388,8 @@ def loop_margins(K: control.StateSpace, plant: control.StateSpace, measurements:
     rho = float(np.max(np.abs(np.linalg.eigvals(closed(np.eye(m))))))
     return MarginReport(plant=label, plant_states=int(plant.nstates), dt=float(dt), loops=tuple(loops),
                         mimo_margin=float(alpha), mimo_margin_hz=wm / (2 * np.pi), disk_gain_margin=gm_range,
-                        disk_phase_margin_deg=pm_disk, closed_loop_stable=bool(rho < 1.0), spectral_radius=rho)
+                        disk_phase_margin_deg=pm_disk, closed_loop_stable=bool(rho < 1.0), spectral_radius=rho,
+                        frequency_hz=w / (2 * np.pi), sigma_min=sv)
 
 
 # ----------------------------------------------------------------------------- closed-loop H-infinity norm

@@ -9,9 +9,26 @@ import dataclasses
 import math
 from typing import Any
 
-from .._section import Paragraph, Table
+from .._mpl import figure, to_png
+from .._section import Figure, Paragraph, Table
 
-__all__ = ["robustness_blocks"]
+__all__ = ["robustness_blocks", "plot_return_difference"]
+
+_CURVES = ("frequency_hz", "sigma_min")
+
+
+def plot_return_difference(reports: list[Any]) -> bytes:
+    """``sigma_min(I + L)`` over frequency for each :class:`MarginReport` (as stored), with its minimum."""
+    with figure(width=7.0, height=3.6) as (fig, ax):
+        for r, style in zip(reports, ("-", "--", ":")):
+            ax.loglog(r.frequency_hz, r.sigma_min, style, lw=1.0,
+                        label=f"{r.plant} ({r.plant_states} states), min {r.mimo_margin:.3g} at {r.mimo_margin_hz:.3g} Hz")
+        ax.axhline(1.0, color="k", lw=0.5)
+        ax.set_xlabel("frequency (Hz)")
+        ax.set_ylabel("sigma_min(I + L) at the plant input")
+        ax.set_title("Return difference (sampled-data loop): reduced model vs full plant")
+        ax.legend(fontsize=7)
+        return to_png(fig)
 
 
 def _db(gm: float) -> float | None:
@@ -84,13 +101,17 @@ def robustness_blocks(rc: Any) -> tuple[list[Any], dict[str, Any]]:
     blocks = [Paragraph(text),
               Table(("quantity", *heads), tuple(rows),
                     "Robustness: reduced design model vs full linear plant", "controller-robustness", ".4g")]
+    if all(r.frequency_hz is not None for r in reps):
+        blocks.append(Figure("return_difference", plot_return_difference(reps),
+                             "sigma_min(I + L) at the plant input over frequency: where the full plant's "
+                             "truncated modes eat the margin"))
     metrics = _jsonable(dataclasses.asdict(rc))
     return blocks, metrics
 
 
 def _jsonable(v: Any) -> Any:
-    if isinstance(v, dict):
-        return {k: _jsonable(x) for k, x in v.items()}
+    if isinstance(v, dict):                 # the curves stay in the figure, not in metrics.json
+        return {k: _jsonable(x) for k, x in v.items() if k not in _CURVES}
     if isinstance(v, (list, tuple)):
         return [_jsonable(x) for x in v]
     return v
