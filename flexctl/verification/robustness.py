@@ -26,9 +26,10 @@ in its place:
   :func:`flexctl.lti.norms.hinf_norm` (Hamiltonian iteration, certified to its
   relative tolerance; ~1 s for the 428-state loop of the seed design).
 
-Frequencies are searched on a grid (log-spaced, plus a cluster around every
-lightly damped pole of the plant and the controller, where the Nyquist curve moves
-fast) and refined locally: crossings by Brent's method, minima by a bounded scalar
+Frequencies are searched on a grid (3000 log-spaced points from 1 mHz to Nyquist, plus
+24 points across +-5 |Re s| of every pole of the plant and the controller, and for a
+loop-at-a-time margin of the loop with the other loops closed, where the Nyquist curve
+moves fast) and refined locally: crossings by Brent's method, minima by a bounded scalar
 search.  A margin is only meaningful for a stable nominal loop: ``closed_loop_stable``
 (spectral radius of the discrete loop < 1) is reported with it.
 """
