@@ -237,6 +237,15 @@ def test_rebuilt_plant_must_match_the_design(seed_hinf, monkeypatch):
     K = control.ss([], [], [], np.zeros((2, 3)))
     ctrl = Controller("hinf", spec.sample_time, tuple(spec.measurements.outputs), red.system, lti=K)
     assert robustness.hinf_generalized_plants(spec, ctrl, red, modal)["mismatch"] is None
+    import dataclasses                  # the disturbance options are mirrored too
+
+    alt = dataclasses.replace(spec, controller_settings={**spec.controller_settings, "disturbance_below_hz": 30.0,
+                                                         "disturbance_feedthrough": False})
+    gp = robustness.hinf_generalized_plants(alt, ctrl, red, modal)
+    assert gp["mismatch"] is None
+    Bd = np.asarray(gp["P_full"].B)[:404, 3:5]          # d columns on the full plant's states
+    f = np.repeat(modal.frequencies_hz, 2)
+    assert np.all(Bd[f >= 30.0] == 0) and np.any(Bd[f < 30.0] != 0)
     monkeypatch.setattr(robustness, "JOINT_OUTPUTS", ())
     gp = robustness.hinf_generalized_plants(spec, ctrl, red, modal)
     assert gp["P_full"] is None and "differs from the design's" in gp["mismatch"]

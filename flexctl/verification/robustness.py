@@ -35,7 +35,6 @@ search.  A margin is only meaningful for a stable nominal loop: ``closed_loop_st
 """
 from __future__ import annotations
 
-import inspect
 from dataclasses import dataclass
 from typing import Any, Sequence
 
@@ -474,12 +473,30 @@ def _weighted_plant(G: control.StateSpace, hd: Any, settings: Any, meas: Sequenc
         perf = (Cz, Dz)
     dg = per_channel(settings["disturbance_gain"], G.ninputs, file, "hinf.disturbance_gain")
     Wd = np.diag(dg) if np.any(dg > 0) else None
-    kw = {}
-    if "disturbance_feedthrough" in inspect.signature(mixed_sensitivity_plant).parameters:
-        # as design_generalized_plant: d does not reach y through the static correction (no effect on
-        # the full plant, whose D is zero)
-        kw["disturbance_feedthrough"] = not settings["static_correction"]
-    return mixed_sensitivity_plant(G, hd.W1, hd.W2, hd.W3, Wd, perf, **kw)
+    mask = None
+    below = float(settings.get("disturbance_below_hz", 0.0))
+    if below > 0:                                 # d drives only the modes below this frequency, as designed
+        f = _state_frequencies_hz(np.asarray(G.A, float))
+        if f is None:
+            raise ValueError("disturbance_below_hz > 0 needs a plant in modal form")
+        mask = f < below
+    return mixed_sensitivity_plant(G, hd.W1, hd.W2, hd.W3, Wd, perf,
+                                   disturbance_feedthrough=bool(settings.get("disturbance_feedthrough", True)),
+                                   disturbance_states=mask)
+
+
+def _state_frequencies_hz(A: np.ndarray) -> np.ndarray | None:
+    """Natural frequency (Hz) of the mode of each state for ``A`` in modal form (2x2 blocks
+    ``[[0, 1], [-w^2, -2 zeta w]]``); None otherwise."""
+    from .linear import is_modal
+
+    n = A.shape[0]
+    if n % 2 or not is_modal(A):
+        return None
+    i = np.arange(n // 2)
+    if np.any(A[2 * i, 2 * i] != 0.0) or np.any(A[2 * i, 2 * i + 1] != 1.0) or np.any(A[2 * i + 1, 2 * i] > 0.0):
+        return None
+    return np.repeat(np.sqrt(-A[2 * i + 1, 2 * i]) / (2 * np.pi), 2)
 
 
 def hinf_generalized_plants(spec: Any, controller: Any, reduced: Any, modal: Any) -> dict[str, Any]:
