@@ -69,7 +69,7 @@ def frequency_response(sys: control.StateSpace, w: np.ndarray) -> np.ndarray:
     """``G(jw)`` of a state-space system, shape (p, m, len(w)); ``w`` in rad/s."""
     A, B, C, D = (np.asarray(M, float) for M in (sys.A, sys.B, sys.C, sys.D))
     lam, V = np.linalg.eig(A)
-    if A.shape[0] and np.linalg.cond(V) < 1e8:
+    if A.shape[0] and np.linalg.cond(V) < 1e5:
         Bv, Cv = np.linalg.solve(V, B.astype(complex)), C @ V
         H = np.einsum("pk,kf,km->pmf", Cv, 1.0 / (1j * w[None, :] - lam[:, None]), Bv)
         return H + D[:, :, None]
@@ -114,6 +114,9 @@ class UncertaintyWeight:
     k, wz, wp : float
         Gain and corner frequencies (rad/s).
     order : int
+    zeta : float
+        Damping ratio of the upper poles: 1 = ``(s/wp + 1)^q``; below 1 (even ``q``)
+        ``(s^2/wp^2 + 2 zeta s/wp + 1)^(q/2)``.
     """
 
     system: control.StateSpace
@@ -124,10 +127,21 @@ class UncertaintyWeight:
     wz: float
     wp: float
     order: int
+    zeta: float = 1.0
 
 
-def _shape(w: np.ndarray, wz: np.ndarray, wp: float, q: int) -> np.ndarray:
-    return (np.abs(1 + 1j * w[None, :] / wz[:, None]) / np.abs(1 + 1j * w[None, :] / wp)) ** q
+def _shape(w: np.ndarray, wz: np.ndarray, wp: float, q: int, zeta: float = 1.0) -> np.ndarray:
+    """``|(1 + jw/wz)^q / den(jw)|`` with ``den = (1 + jw/wp)^q`` (``zeta = 1``) or, for even ``q``,
+    ``(1 - (w/wp)^2 + 2 j zeta w/wp)^(q/2)`` (complex upper poles: a sharper knee)."""
+    num = np.abs(1 + 1j * w[None, :] / wz[:, None]) ** q
+    if zeta == 1.0:
+        return num / np.abs(1 + 1j * w / wp) ** q
+    x = w / wp
+    return num / np.abs(1 - x**2 + 2j * zeta * x) ** (q // 2)
+
+
+#: damping ratios of the upper (plateau) poles tried by the plateau fit (1 = real double poles)
+PLATEAU_ZETAS = (1.0, 0.7, 0.5)
 
 
 def fit_uncertainty_weight(w: np.ndarray, error: np.ndarray, *, order: int = 2, margin: float = 1.1,
@@ -160,7 +174,8 @@ def fit_uncertainty_weight(w: np.ndarray, error: np.ndarray, *, order: int = 2, 
         Also choose ``wp`` (log grid over the data): the weight then levels off at
         ``k (wp/wz)^q`` above ``wp``, which bounds an error that peaks at the first
         truncated modes and decays above them far more tightly than a weight that
-        keeps rising.  The score is then the average of ``log|w3|`` over ``w <=
+        keeps rising; for an even order the upper poles may also be complex
+        (damping ratios :data:`PLATEAU_ZETAS`), a sharper knee.  The score is then the average of ``log|w3|`` over ``w <=
         band`` plus its average over the whole grid, so the plateau is kept as
         low as the data allow too.
     """
@@ -174,26 +189,31 @@ def fit_uncertainty_weight(w: np.ndarray, error: np.ndarray, *, order: int = 2, 
         band = np.sqrt(w[0] * w[-1]) if band is None else float(band)
         wps = np.array([10.0 * w[-1] if wp is None else float(wp)])
     inband = w <= band
-    best = (np.inf, 0.0, 0.0, 0.0)
-    for wpi in wps:
-        ok = wz < wpi
-        if not np.any(ok):
-            continue
-        S = _shape(w, wz[ok], wpi, order)
-        k = np.max(err[None, :] / S, axis=1)
-        score = np.log(k) + np.mean(np.log(S[:, inband]), axis=1)
-        if fit_wp:          # and as small as the data allow over the whole grid (the plateau)
-            score = score + np.log(k) + np.mean(np.log(S), axis=1)
-        i = int(np.argmin(score))
-        if score[i] < best[0]:
-            best = (float(score[i]), float(k[i]), float(wz[ok][i]), float(wpi))
-    _, kz, wzi, wp = best
+    zetas = PLATEAU_ZETAS if fit_wp and order % 2 == 0 else (1.0,)
+    best = (np.inf, 0.0, 0.0, 0.0, 1.0)
+    for zeta in zetas:
+        for wpi in wps:
+            ok = wz < wpi
+            if not np.any(ok):
+                continue
+            S = _shape(w, wz[ok], wpi, order, zeta)
+            k = np.max(err[None, :] / S, axis=1)
+            score = np.log(k) + np.mean(np.log(S[:, inband]), axis=1)
+            if fit_wp:          # and as small as the data allow over the whole grid (the plateau)
+                score = score + np.log(k) + np.mean(np.log(S), axis=1)
+            i = int(np.argmin(score))
+            if score[i] < best[0]:
+                best = (float(score[i]), float(k[i]), float(wz[ok][i]), float(wpi), zeta)
+    _, kz, wzi, wp, zeta = best
     num = np.poly1d([1.0 / wzi, 1.0]) ** order
-    den = np.poly1d([1.0 / wp, 1.0]) ** order
+    if zeta == 1.0:
+        den = np.poly1d([1.0 / wp, 1.0]) ** order
+    else:
+        den = np.poly1d([1.0 / wp**2, 2.0 * zeta / wp, 1.0]) ** (order // 2)
     sys = control.ss(control.tf(kz * num.coeffs, den.coeffs))
-    bound = kz * _shape(w, np.array([wzi]), wp, order)[0]
+    bound = kz * _shape(w, np.array([wzi]), wp, order, zeta)[0]
     return UncertaintyWeight(system=sys, w=w, error=np.asarray(error, float), bound=bound, k=kz, wz=wzi,
-                             wp=wp, order=order)
+                             wp=wp, order=order, zeta=zeta)
 
 
 def mixed_sensitivity_plant(G: control.StateSpace, W1: control.StateSpace, W2: control.StateSpace,
