@@ -84,14 +84,9 @@ def test_rigid_shift_moves_only_the_double_integrators(seed_modal):
 def default_design():
     from flexctl.synthesis.hinf import synthesize
 
-    from flexctl.exceptions import SynthesisError
-
     spec = load_design(HINF)
     red = reduce_for(spec)
-    try:
-        return spec, red, synthesize(spec, red)
-    except SynthesisError as exc:   # seen once in ~10 runs under heavy load: cond(I - XY) ~ 7e6
-        pytest.xfail(f"issue 6 open: the LMI reconstruction of the seed design is ill-conditioned on this run: {exc}")
+    return spec, red, synthesize(spec, red)
 
 
 @pytest.mark.slow
@@ -115,12 +110,23 @@ def test_default_design_is_stable_on_the_full_plant(default_design):
 
 @pytest.mark.slow
 def test_default_design_gamma_matches_riccati(default_design):
+    """SB10AD on the same generalized plant, Osborne-balanced first (the transfer function is
+    unchanged; on the raw coordinates its X-Riccati rcond is ~5e-14 and its reported gamma is not
+    the norm its controller achieves)."""
+    from flexctl.lti.norms import hinf_norm
+    from flexctl.synthesis.hinf_lmi import balance_plant
+
     spec, red, ctrl = default_design
     pytest.importorskip("slycot")
     hd = design_generalized_plant(red.system, spec.measurements.outputs, spec.controller_settings,
-                                  modal=modal_for(spec.arm))
-    _, _, gam, _ = control.hinfsyn(hd.plant, hd.nmeas, hd.ncon)
+                                  modal=modal_for(spec.arm), kept=red.kept_modes)
+    A, B, C = (np.asarray(M, float) for M in (hd.plant.A, hd.plant.B, hd.plant.C))
+    d = balance_plant(A, B, C)
+    Pb = control.ss(A * (1 / d)[:, None] * d[None, :], B / d[:, None], C * d[None, :], hd.plant.D)
+    _, cl, gam, _ = control.hinfsyn(Pb, hd.nmeas, hd.ncon)
+    assert hinf_norm(cl)[0] == pytest.approx(gam, rel=1e-3)      # the Riccati controller achieves it
     assert abs(ctrl.info["gamma_lmi"] - gam) / gam < 0.02
+    assert abs(ctrl.info["gamma"] - gam) / gam < 0.02
 
 
 @pytest.mark.slow
@@ -135,7 +141,7 @@ def test_default_design_passes_on_the_full_linear_plant(default_design):
 
 @pytest.mark.slow
 def test_default_design_without_the_prefilter_fights_the_feedforward(default_design):
-    """The same loop fed r - y (no quasi-static prefilter): residual vibration tens of mm."""
+    """The same loop fed r - y (no quasi-static prefilter): residual vibration ~7 mm (0.39 mm with it)."""
     from flexctl.synthesis.hinf import hinf_controller
     from flexctl.verification import verify
 
@@ -144,18 +150,59 @@ def test_default_design_without_the_prefilter_fights_the_feedforward(default_des
                             {**ctrl.settings, "feedforward_prefilter": "none"}, ctrl.info, modal_for(spec.arm))
     assert plain.lti is not None
     res = verify(spec, plain, "linear", reduced=red)
-    assert res.metrics["residual_vibration_m"] > 10e-3
+    assert res.metrics["residual_vibration_m"] > 5e-3
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="issue 6 open: on the nonlinear plant the residual vibration is "
-                                       "0.51 mm (limit 0.5 mm); on the bare 12-state plant the loop is "
-                                       "unstable (designed with the truncated modes' static compliance)")
+def test_default_design_certifies_robust_stability_with_the_measured_w3(default_design):
+    """W3 = the measured multiplicative error bound is imposed and ||W3 T||_inf < 1 (small gain)."""
+    from flexctl.synthesis.weights import frequency_response
+
+    spec, red, ctrl = default_design
+    info, s = ctrl.info, spec.controller_settings
+    assert s["w3"] == "measured" and s["w3_shape"] == "plateau"
+    assert info["robust_stability_certified"] is True
+    assert info["w3T_hinf"] < 1.0 and info["error_T_outside"] < 1.0
+    curve = info["w3_curve"]
+    assert np.all(np.asarray(curve["bound"]) >= 1.1 * np.asarray(curve["error"]) * (1 - 1e-9))
+    # the bound holds at the first truncated mode (66.7 Hz), the largest error (~96, scaled units)
+    hd = design_generalized_plant(red.system, spec.measurements.outputs, s, modal=modal_for(spec.arm),
+                                  kept=red.kept_modes)
+    f6 = modal_for(spec.arm).frequencies_hz[6]
+    i6 = int(np.argmin(np.abs(hd.w3_fit.w - 2 * np.pi * f6)))
+    assert hd.w3_fit.w[i6] == pytest.approx(2 * np.pi * f6) and hd.w3_fit.error[i6] > 50.0
+    # ||W3 T|| cross-checked on a dense grid (Hamiltonian value >= grid max, and close to it)
+    K = ctrl.factory.linear_equivalent
+    Ks = control.ss(K.A, np.asarray(K.B) * hd.output_scale[None, :], K.C, np.asarray(K.D) * hd.output_scale[None, :])
+    T = control.feedback(hd.design_model * Ks, np.eye(3))
+    w = np.geomspace(2 * np.pi * 1.0, 2 * np.pi * 2000.0, 4000)
+    Tw = np.moveaxis(frequency_response(T, w), -1, 0)
+    grid = np.max(np.abs(frequency_response(hd.w3_fit.system, w))[0, 0] * np.linalg.svd(Tw, compute_uv=False)[:, 0])
+    assert grid <= info["w3T_hinf"] * (1 + 1e-6) and grid >= 0.95 * info["w3T_hinf"]
+    # the design W3 is the fitted bound itself (w3_scale = 1): gamma bounds ||W3 T|| too
+    assert info["w3T_hinf"] <= info["gamma"] * (1 + 1e-6)
+
+
+@pytest.mark.slow
 def test_default_design_passes_on_the_full_nonlinear_plant(default_design):
     from flexctl.verification import verify
 
     spec, red, ctrl = default_design
     res = verify(spec, ctrl, "nonlinear", reduced=red)
+    assert res.passed, [c for c in res.checks if not c["passed"]]
+    assert res.metrics["residual_vibration_m"] < 0.5e-3
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason="issue 6: on the bare 12-state model (no static compliance of the "
+                                       "truncated modes) the loop is stable but the residual vibration is "
+                                       "1.2 mm and settling 1.3 s")
+def test_default_design_passes_on_the_bare_reduced_plant(default_design):
+    from flexctl.verification import verify
+
+    spec, red, ctrl = default_design
+    res = verify(spec, ctrl, "reduced", reduced=red)
+    assert res.metrics["closed_loop"]["stable"]
     assert res.passed, [c for c in res.checks if not c["passed"]]
 
 

@@ -448,14 +448,27 @@ def _loop_summary(G: control.StateSpace, K: control.StateSpace) -> dict[str, Any
     return {"max_real_part": float(np.max(ev.real)), "min_damping": float(np.min(zeta)), "poles": ev}
 
 
-def robust_stability_index(hd: HinfDesign, Ks: control.StateSpace) -> dict[str, Any]:
+def robust_stability_index(hd: HinfDesign, Ks: control.StateSpace, *, modal: Any = None,
+                           outputs: Sequence[str] | None = None, n_freq: int = 400) -> dict[str, Any]:
     """``||w3 T||_inf`` with the *measured* bound ``w3`` (whatever W3 the design used).
 
     ``T = G K (I + G K)^-1`` is the output complementary sensitivity on the
     (scaled) design model; below 1 the small-gain theorem certifies stability
     against every output multiplicative perturbation bounded by ``|w3|``, in
     particular the truncated modes.  The peak is taken over the band where the
-    bound was fitted (``w3_from_hz .. w3_to_hz``).
+    bound was fitted (``w3_from_hz .. w3_to_hz``).  With ``modal`` and
+    ``outputs``, the frequencies outside that band are checked directly:
+    ``max sigma(Delta(jw)) sigma(T(jw))`` on a log grid from 0.01 Hz to the band
+    and from the band to 1.2 x the highest modal frequency, plus every modal
+    frequency there (``error_T_outside``; below 1: the small-gain condition holds
+    there too, and the certificate covers the whole frequency axis the full plant
+    has modes on).
+
+    Returns
+    -------
+    dict
+        ``w3T_hinf``, ``w3T_peak_hz``, ``robust_stability_certified`` and, with
+        ``modal``, ``error_T_outside`` and ``error_T_outside_hz``.
     """
     from ..lti.norms import hinf_norm
 
@@ -468,8 +481,27 @@ def robust_stability_index(hd: HinfDesign, Ks: control.StateSpace) -> dict[str, 
         val, w = hinf_norm(W * T, band=band)
     except (ValueError, ArithmeticError) as exc:
         return {"w3T_hinf": None, "w3T_note": str(exc)}
-    return {"w3T_hinf": float(val), "w3T_peak_hz": float(w / (2 * np.pi)),
-            "robust_stability_certified": bool(val < 1.0)}
+    out: dict[str, Any] = {"w3T_hinf": float(val), "w3T_peak_hz": float(w / (2 * np.pi))}
+    ok = val < 1.0
+    if modal is not None and outputs is not None:
+        from ..plant import frequency_response as modal_response
+
+        lo, hi = band[0] / (2 * np.pi), band[1] / (2 * np.pi)
+        fm = np.asarray(modal.frequencies_hz, float)
+        top = 1.2 * max(float(fm.max()), hi)
+        fhz = np.concatenate([np.geomspace(0.01, lo, n_freq, endpoint=False),
+                              np.geomspace(hi, top, n_freq)[1:], fm[(fm > 0) & ((fm < lo) | (fm > hi))]])
+        S = np.diag(1.0 / hd.output_scale)
+        Gf = np.einsum("ij,jkf->ikf", S, modal_response(modal, fhz, tuple(outputs)))
+        Gr = frequency_response(G, 2 * np.pi * fhz)
+        err = multiplicative_error(Gf, Gr)
+        Tf = np.moveaxis(frequency_response(T, 2 * np.pi * fhz), -1, 0)
+        prod = err * np.linalg.svd(Tf, compute_uv=False)[:, 0]
+        i = int(np.argmax(prod))
+        out.update(error_T_outside=float(prod[i]), error_T_outside_hz=float(fhz[i]))
+        ok = ok and prod[i] < 1.0
+    out["robust_stability_certified"] = bool(ok)
+    return out
 
 
 def synthesize(spec: Any, reduced: Any) -> Controller:
@@ -525,7 +557,8 @@ def synthesize(spec: Any, reduced: Any) -> Controller:
                             "closed_loop_poles": loop["poles"], "min_damping_design": loop["min_damping"],
                             "pole_domain": "s (1/s), continuous controller on the design model"}
     if hd.w3_fit is not None:
-        info.update(robust_stability_index(hd, Ks))
+        info.update(robust_stability_index(hd, Ks, modal=modal if s["rigid_shift"] == 0 else None,
+                                           outputs=meas))
     if hd.w3_fit is not None:
         f = hd.w3_fit
         k = max(1, len(f.w) // 300)
