@@ -18,24 +18,31 @@ The design (see :mod:`flexctl.synthesis.weights` for the loop)
   ``D12`` full rank and forces roll-off beyond the modelled modes).
 * ``W3``: by default **measured**: the output multiplicative error
   ``sigma_max(Delta(jw))``, ``G_full = (I + Delta) G_red``, between the full
-  404-state plant and the design model is computed on a frequency grid and a
-  scalar weight ``w3(s) I`` is fitted so that ``|w3| >= margin * sigma_max(Delta)``
-  for ``w3_from_hz <= f <= w3_to_hz``.  Below ``w3_from_hz`` the error is not
-  bounded: there it is dominated by the lightly damped transmission zeros of the
-  locked-joint arm (near 0.7 Hz), where ``G_red^-1`` is huge, and an unstructured
-  multiplicative bound there would forbid tracking.  ``||W3 T||_inf < 1``
-  certifies robust stability against every perturbation below that bound; the
-  report shows both curves and the verification checks the full plant directly.
+  404-state plant and the design model is computed on a frequency grid (plus
+  every modal frequency in the band: the truncated modes' peaks are a fraction of
+  a percent wide) and a scalar weight ``w3(s) I`` is fitted so that
+  ``|w3| >= margin * sigma_max(Delta)`` for ``w3_from_hz <= f <= w3_to_hz``
+  (``w3_shape = "plateau"``: the upper corner is fitted too, so ``w3`` levels off
+  above the truncated modes, whose error peaks decay).  ``||W3 T||_inf < 1``
+  certifies robust stability against every perturbation below that bound, the
+  truncated modes included; :func:`robust_stability_index` also checks
+  ``sigma(Delta) sigma(T) < 1`` outside the band, up to the top modal frequency.
+  ``w3 = "none"`` only reports the index.  The default design imposes it:
+  ``||W3 T|| = 0.71``.
 * ``static_correction`` (default on): the static compliance of the truncated
   modes, ``sum Omega_p f_p' / omega_p^2``, is added to the design model as a
   feedthrough on the measurements (for this very flexible arm it is a quarter of
-  theta1's flexible compliance; without it the loop closed on the full plant
-  goes unstable near 20 Hz).  ``D22 != 0`` is handled by the LMI module's loop shift.
+  theta1's flexible compliance; with it the measured multiplicative error is
+  below 0.1 up to 20 Hz, without it 0.5-2.3 over 1-10 Hz, too much for a W3 the
+  loop can meet).  ``D22 != 0`` is handled by the LMI module's loop shift.
 * ``performance = "rigid"`` (default): ``W1`` weighs the rigid-body part of the
   joint angles (the rigid modal states), not the measured angles, which include
   the elastic root slope; the controller still sees the measured error.
 * The disturbance channel ``d`` (``disturbance_gain``, N m) makes the controller
-  damp the flexible modes instead of cancelling them.
+  damp the flexible modes instead of cancelling them.  ``disturbance_feedthrough =
+  false`` keeps it off the static correction ``D`` (``W3 D Wd`` would otherwise set
+  gamma); ``disturbance_below_hz`` limits it to the lower modes, so the ones W3
+  forbids the loop to touch are gain-stabilized.
 * Synthesis: :func:`flexctl.synthesis.hinf_lmi.hinfsyn_lmi` (LMIs, cvxpy + Clarabel,
   gamma minimized directly, 1 % backoff by default).  The controller maps the
   error ``e = r - y`` (SI units, ordered as ``measurements``) to the torque
@@ -46,7 +53,7 @@ The design (see :mod:`flexctl.synthesis.weights` for the loop)
   the quasi-static compliance of every vibration mode (:func:`quasi_static_compliance`):
   the loop acts on the deviation from the arm's expected shape under the feed-forward
   instead of fighting the elastic root slope it causes (seed design, full linear
-  plant: residual vibration 68 mm without it, 0.34 mm with it).  The prefilter is
+  plant: residual vibration 7.1 mm without it, 0.39 mm with it).  The prefilter is
   outside the loop: closed-loop modes and margins are those of ``linear_equivalent``.
 """
 from __future__ import annotations
