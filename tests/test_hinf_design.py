@@ -283,5 +283,8 @@ def test_disturbance_band_needs_a_modal_design_model(seed_modal):
                     outputs=list(G.output_labels))
     with pytest.raises(DesignError, match="disturbance_below_hz"):
         design_generalized_plant(Gb, OUTS, settings(w3="none", disturbance_below_hz=20.0), file="x.toml")
+    with pytest.raises(DesignError, match="hinf.w3_band_hz"):
+        design_generalized_plant(G, OUTS, settings(w3_shape="plateau", w3_from_hz=45.0, w3_band_hz=20.0),
+                                 modal=seed_modal, file="x.toml")
     with pytest.raises(DesignError, match="hinf.w3_shape"):
         design_from_mapping(mapping(w3_shape="flat"), file="x.toml", base=ROOT / "designs")

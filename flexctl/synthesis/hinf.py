@@ -321,6 +321,8 @@ def design_generalized_plant(design: control.StateSpace, measurements: Sequence[
     W2 = _gain_weight(s, "w2", m, file)
     if s["w3_to_hz"] <= s["w3_from_hz"]:
         raise DesignError(file, "hinf.w3_to_hz", s["w3_to_hz"], f"> w3_from_hz = {s['w3_from_hz']}")
+    if s["w3_shape"] == "plateau" and s["w3_band_hz"] <= s["w3_from_hz"]:
+        raise DesignError(file, "hinf.w3_band_hz", s["w3_band_hz"], f"> w3_from_hz = {s['w3_from_hz']}")
     fit = None
     if modal is not None:      # the measured bound, for the design (w3 = 'measured') and the report
         fit = measured_w3(modal, Gsi, measurements, scale, from_hz=s["w3_from_hz"], to_hz=s["w3_to_hz"],
@@ -571,7 +573,7 @@ def synthesize(spec: Any, reduced: Any) -> Controller:
         k = max(1, len(f.w) // 300)
         info["w3_curve"] = {"freq_hz": f.w[::k] / (2 * np.pi), "error": f.error[::k], "bound": f.bound[::k],
                             "k": f.k, "wz_hz": f.wz / (2 * np.pi), "wp_hz": f.wp / (2 * np.pi),
-                            "order": f.order}
+                            "order": f.order, "zeta": f.zeta}
     return hinf_controller(K, spec, design, s, info, modal)
 
 
