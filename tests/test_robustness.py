@@ -246,8 +246,11 @@ def test_rebuilt_plant_must_match_the_design(seed_hinf, monkeypatch):
     Bd = np.asarray(gp["P_full"].B)[:404, 3:5]          # d columns on the full plant's states
     f = np.repeat(modal.frequencies_hz, 2)
     assert np.all(Bd[f >= 30.0] == 0) and np.any(Bd[f < 30.0] != 0)
+    # the drift: the rigid performance rule (which only acts with performance = "rigid") forgotten
+    rigid = dataclasses.replace(spec, controller_settings={**spec.controller_settings, "performance": "rigid"})
+    assert robustness.hinf_generalized_plants(rigid, ctrl, red, modal)["mismatch"] is None
     monkeypatch.setattr(robustness, "JOINT_OUTPUTS", ())
-    gp = robustness.hinf_generalized_plants(spec, ctrl, red, modal)
+    gp = robustness.hinf_generalized_plants(rigid, ctrl, red, modal)
     assert gp["P_full"] is None and "differs from the design's" in gp["mismatch"]
 
 
