@@ -197,15 +197,31 @@ def test_explicit_ahat_satisfies_the_full_change_of_variables_lmi(strictly_prope
 
 
 def test_two_sdps_and_their_timings_are_reported():
-    r = hinfsyn_lmi(skogestad_plant(), 1, 1)
+    r = hinfsyn_lmi(skogestad_plant(), 1, 1, rebuild="always")
     assert r.n_sdp == 2 and r.backoff == 0.01 and r.scaling["coordinates"] == "riccati_balanced"
+    assert r.scaling["rebuilt_from"] == "max_margin" and r.lmi_margin > 0
     rows = r.timings["sdp"]
     assert [x["sdp"].split(" at")[0] for x in rows] == ["minimize gamma", "max margin"]
     assert r.timings["sdp_wall_s"] == pytest.approx(sum(x["wall_s"] for x in rows))
     assert all(0 <= x["solver_s"] <= x["wall_s"] and x["iterations"] > 0 for x in rows)
     s = r.summary()
-    assert s["n_sdp"] == 2 and s["lmi_coordinates"] == "riccati_balanced"
+    assert s["n_sdp"] == 2 and s["lmi_coordinates"] == "riccati_balanced" and s["rebuilt_from"] == "max_margin"
     assert s["sdp_solver_time_s"] + s["sdp_compile_time_s"] == pytest.approx(r.timings["sdp_wall_s"])
+
+
+def test_minimizing_solution_is_kept_when_it_meets_the_backed_off_level():
+    # one SDP: the controller rebuilt from the minimum meets (1 + backoff) gamma_lmi, checked independently
+    P = skogestad_plant()
+    r = hinfsyn_lmi(P, 1, 1)
+    assert r.n_sdp == 1 and r.scaling["rebuilt_from"] == "minimum" and r.lmi_margin == 0.0
+    assert r.gamma_design == pytest.approx(1.01 * r.gamma_lmi, rel=1e-12)
+    assert r.gamma <= r.gamma_design * (1 + 1e-6)
+    assert r.gamma == pytest.approx(hinf_norm(r.closed_loop)[0], rel=1e-6)
+    # with no tolerance above the minimum (backoff 0) the same solution is kept only if it meets gamma_lmi
+    r0 = hinfsyn_lmi(P, 1, 1, backoff=0.0)
+    assert r0.gamma <= r0.gamma_design * (1 + 1e-6)
+    with pytest.raises(ValueError, match="'if_needed', 'always'"):
+        hinfsyn_lmi(P, 1, 1, rebuild="sometimes")
 
 
 def test_backoff_grows_by_four_while_the_reconstruction_is_rejected():

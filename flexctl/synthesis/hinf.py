@@ -69,7 +69,7 @@ from .._validate import Field, in_range, int_at_least, nonnegative, one_of, posi
 from ..exceptions import DesignError, SynthesisError
 from .controller import Controller, LTIRuntime, discretize_controller
 from .lqg import per_channel
-from .hinf_lmi import METHODS, SOLVERS, HinfResult, hinfsyn_lmi
+from .hinf_lmi import METHODS, REBUILDS, SOLVERS, HinfResult, hinfsyn_lmi
 from .weights import (UncertaintyWeight, diag_weight, fit_uncertainty_weight, frequency_response,
                       makeweight, mixed_sensitivity_plant, multiplicative_error, tf_weight)
 
@@ -143,6 +143,9 @@ SCHEMA: dict[str, Field] = {
     "gamma_tol": Field("float", 1e-4, in_range(1e-9, 0.1), doc="relative tolerance on gamma"),
     "solver": Field("str", "CLARABEL", one_of(*SOLVERS), doc="SDP solver"),
     "method": Field("str", "direct", one_of(*METHODS), doc="gamma minimized directly or by bisection"),
+    "rebuild": Field("str", "if_needed", one_of(*REBUILDS),
+                     doc="controller from the minimizing solution when it meets (1 + backoff) gamma (if_needed, "
+                         "one SDP) or always from the backed-off margin-maximizing SDP (always)"),
     "feedforward_prefilter": Field("str", "quasi_static", one_of("quasi_static", "none"),
                                    doc="add the quasi-static elastic response to the feed-forward torque to "
                                        "the reference (quasi_static) or feed back r - y as is (none)"),
@@ -545,7 +548,8 @@ def synthesize(spec: Any, reduced: Any) -> Controller:
                           "false for a balanced design model (the residual is defined for modal truncation)")
     hd = design_generalized_plant(design, meas, s, modal=modal, file=spec.file, kept=kept)
     res = hinfsyn_lmi(hd.plant, hd.nmeas, hd.ncon, gamma_tol=s["gamma_tol"], backoff=s["backoff"],
-                      solver=s["solver"], method=s["method"], strictly_proper=s["strictly_proper"])
+                      solver=s["solver"], method=s["method"], strictly_proper=s["strictly_proper"],
+                      rebuild=s["rebuild"])
     Ks = res.controller
     # e (SI) -> e_s = e / scale -> u
     K = control.ss(Ks.A, np.asarray(Ks.B) / hd.output_scale[None, :], Ks.C,

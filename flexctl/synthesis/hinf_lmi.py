@@ -61,18 +61,25 @@ Numerics
   or the minimizing ``I - XY`` is worse conditioned than ``cond_limit``, gamma is
   minimized once more in coordinates balancing that solution's ``X`` and ``Y``
   and the smaller value kept.
-* The minimizing solution sits on the boundary of the feasible set, where
-  ``I - XY`` is close to singular and the LMIs hold only to the solver
-  tolerance.  The controller is rebuilt from a second SDP at the backed-off
-  level ``gamma_design = (1 + backoff) gamma_lmi`` (1 % by default) that
+* The controller is first rebuilt from the minimizing solution (``rebuild =
+  "if_needed"``, the default) and kept when it stabilizes, ``cond(I - XY) <=
+  cond_limit`` and its closed-loop norm, computed independently, is at most
+  ``gamma_design = (1 + backoff) gamma_lmi``: one SDP in all (on the seed design
+  the interior-point method stops inside the feasible set, at a gamma 0.4 %
+  above the closed-loop norm it reaches).  Otherwise (and always with
+  ``rebuild = "always"``) the minimizing solution is taken to sit on the
+  boundary of the feasible set, where ``I - XY`` is close to singular and the
+  LMIs hold only to the solver tolerance, and the controller is rebuilt from a
+  second SDP at the backed-off level ``gamma_design`` (1 % by default) that
   **maximizes the margin** ``s`` in ``L_X, L_Y <= -s I``, ``[X I; I Y] >= s I``
   with ``X, Y`` capped at ten times the norms of the minimizing solution (a
   well-centred, robustly feasible point; compiled once, gamma a Parameter).  If
   the rebuilt controller does not stabilize, its closed-loop norm exceeds
   ``gamma_design`` or ``cond(I - XY)`` exceeds ``cond_limit``, the backoff is
   multiplied by 4 (at most three times: 1 % grows to 64 %) and the step
-  repeated.  The backoff used is stated in the result, with ``cond(X)``,
-  ``cond(Y)`` and ``cond(I - XY)``.
+  repeated.  The backoff, the solution the controller came from
+  (``scaling["rebuilt_from"]``: ``minimum`` or ``max_margin``), ``cond(X)``,
+  ``cond(Y)`` and ``cond(I - XY)`` are stated in the result.
 * ``M N' = I - XY`` is factored by an SVD (balanced factors), ``D22`` is
   handled by the loop shift ``K = (I + K0 D22)^-1 K0``.
 * The closed-loop H-infinity norm is computed afterwards, independently of the
@@ -102,9 +109,10 @@ from ..exceptions import SynthesisError
 from ..lti.norms import hinf_norm
 
 __all__ = ["HinfResult", "StateFeedbackResult", "hinfsyn_lmi", "hinf_state_feedback",
-           "balance_plant", "check_assumptions", "METHODS", "SOLVERS"]
+           "balance_plant", "check_assumptions", "METHODS", "SOLVERS", "REBUILDS"]
 
 METHODS = ("direct", "bisection")
+REBUILDS = ("if_needed", "always")
 SOLVERS = ("CLARABEL", "SCS")
 _FEAS_TOL = 1e-8           # solver primal/dual feasibility tolerance (Clarabel tol_feas)
 _MARGIN = 100 * _FEAS_TOL  # strict-inequality margin on the scaled LMIs
@@ -129,9 +137,12 @@ class HinfResult:
     gamma_lmi : float
         The minimized LMI bound (the optimal gamma to the solver tolerance).
     gamma_design : float
-        ``(1 + backoff) gamma_lmi``, the level at which the controller was built.
+        ``(1 + backoff) gamma_lmi``, the level the controller was built for and
+        checked against (its closed-loop norm is at most this).
     backoff : float
-        The backoff actually used (fraction).
+        The backoff actually used (fraction).  The controller may still come from
+        the minimizing solution (``scaling["rebuilt_from"] == "minimum"``) when
+        that one meets ``gamma_design``.
     closed_loop : control.StateSpace
         ``T_zw`` (``2n`` states).
     w_peak : float
@@ -152,7 +163,8 @@ class HinfResult:
     scaling : dict
         The state, input and output scalings applied before solving, and the
         state ``coordinates`` the LMIs were solved in (``"riccati_balanced"`` or
-        ``"diagonal"``).
+        ``"diagonal"``) and ``rebuilt_from`` (``"minimum"``: the minimizing
+        solution; ``"max_margin"``: the backed-off margin SDP).
     timings : dict
         Per SDP: wall, solver and compile (wall - solver) times (s), iterations,
         status; and their sums ``sdp_wall_s``, ``sdp_solver_s``, ``sdp_compile_s``.
@@ -187,6 +199,7 @@ class HinfResult:
                 "sdp_solver_time_s": self.timings.get("sdp_solver_s", float("nan")),
                 "sdp_compile_time_s": self.timings.get("sdp_compile_s", float("nan")),
                 "lmi_coordinates": self.scaling.get("coordinates", ""),
+                "rebuilt_from": self.scaling.get("rebuilt_from", ""),
                 "gamma_lmi_consistent": bool(self.gamma >= self.gamma_lmi * (1 - 1e-3)),
                 "order": int(self.controller.nstates)}
 
@@ -652,7 +665,8 @@ def _min_gamma(lmi: _OutputFeedbackLMI, solver: str, tol: float, method: str,
 def hinfsyn_lmi(P: control.StateSpace, nmeas: int, ncon: int, *, gamma_tol: float = 1e-4,
                 backoff: float = 0.01, solver: str = "CLARABEL", method: str = "direct",
                 gamma_max: float | None = None, cond_limit: float = 1e10,
-                require_regular: bool = True, strictly_proper: bool = False) -> HinfResult:
+                require_regular: bool = True, strictly_proper: bool = False,
+                rebuild: str = "if_needed") -> HinfResult:
     """Full-order output-feedback H-infinity synthesis by LMIs.
 
     Parameters
@@ -682,6 +696,13 @@ def hinfsyn_lmi(P: control.StateSpace, nmeas: int, ncon: int, *, gamma_tol: floa
     strictly_proper : bool
         Constrain ``DK = 0`` (``Dhat = 0``): the controller rolls off at high
         frequency (gamma is then the optimum over strictly proper controllers).
+    rebuild : str
+        ``"if_needed"`` (default): the controller is first rebuilt from the
+        minimizing solution and kept (one SDP in all) when it stabilizes,
+        ``cond(I - XY) <= cond_limit`` and its independently computed closed-loop
+        norm is at most ``(1 + backoff) gamma_lmi``; otherwise, and always with
+        ``"always"``, it is rebuilt from the margin-maximizing SDP at the
+        backed-off level (see the module notes).
 
     Returns
     -------
@@ -697,6 +718,8 @@ def hinfsyn_lmi(P: control.StateSpace, nmeas: int, ncon: int, *, gamma_tol: floa
         Unknown ``method`` or ``solver`` (the message lists the valid ones).
     """
     _check_method_solver(method, solver)
+    if rebuild not in REBUILDS:
+        raise ValueError(f"rebuild={rebuild!r}: valid values are " + ", ".join(map(repr, REBUILDS)))
     if backoff < 0:
         raise ValueError(f"backoff={backoff}: must be >= 0")
     t_start = time.perf_counter()
@@ -727,23 +750,9 @@ def hinfsyn_lmi(P: control.StateSpace, nmeas: int, ncon: int, *, gamma_tol: floa
                 g, lmi, gamma_lmi, status = g2, lmi2, gamma2, status2
                 coordinates += "+solution_balanced"
                 v0 = lmi.values(gamma_lmi)
-    cap = _CAP_FACTOR * max(np.linalg.norm(v0["X"], 2), np.linalg.norm(v0["Y"], 2), 1.0)
-    # the backed-off, margin-maximizing SDP: compiled once, gamma a parameter (DPP)
-    gpar, sm = cp.Parameter(nonneg=True), cp.Variable()
-    centre = cp.Problem(cp.Maximize(sm), lmi.constraints(gpar, 1.0, sm)
-                        + [lmi.X << cap * np.eye(n), lmi.Y << cap * np.eye(n)])
-    bo, margin = backoff, 0.0
-    for attempt in range(_MAX_BACKOFF_STEPS):
-        gd = gamma_lmi * (1.0 + bo)
-        if bo == 0:
-            vv, margin = v0, 0.0
-        else:
-            gpar.value = gd
-            st = log.solve(centre, solver, gamma_tol, f"max margin at gamma={gd:.6g}")
-            if st not in _OK + ("optimal_inaccurate",):
-                raise SynthesisError(f"H-infinity LMI: solver {solver} status '{st}' at the backed-off "
-                                     f"level gamma={gd:.6g} (gamma range [{gamma_lmi:.6g}, {gd:.6g}])")
-            vv, margin = lmi.values(gd), float(sm.value)
+
+    def build(vv: dict[str, np.ndarray]) -> tuple:
+        """Controller from the LMI variables, with its independent checks."""
         cIXY = float(np.linalg.cond(np.eye(n) - vv["X"] @ vv["Y"]))
         AK, BK, CK, DK = _reconstruct(g, vv)
         # undo the u / y scalings: u = su * u_s, y_s = sy * y
@@ -752,9 +761,38 @@ def hinfsyn_lmi(P: control.StateSpace, nmeas: int, ncon: int, *, gamma_tol: floa
         cl = _closed_loop(parts, K0)
         stable = bool(np.max(la.eigvals(np.asarray(cl.A)).real) < 0)
         gamma, w_peak = hinf_norm(cl, rtol=1e-6) if stable else (np.inf, np.nan)
-        if (stable and cIXY <= cond_limit and gamma <= gd * (1 + 1e-6)) or attempt == _MAX_BACKOFF_STEPS - 1:
-            break
-        bo = _BACKOFF_GROWTH * bo if bo > 0 else 0.01
+        return cIXY, K0, cl, stable, gamma, w_peak
+
+    bo, margin, vv = backoff, 0.0, v0
+    accepted = False
+    if rebuild == "if_needed":
+        # the minimizing solution itself: kept when its controller meets the backed-off level
+        gd = gamma_lmi * (1.0 + backoff)
+        cIXY, K0, cl, stable, gamma, w_peak = build(v0)
+        accepted = stable and cIXY <= cond_limit and gamma <= gd * (1 + 1e-6)
+        if accepted:
+            rebuilt_from = "minimum"
+    if not accepted:
+        cap = _CAP_FACTOR * max(np.linalg.norm(v0["X"], 2), np.linalg.norm(v0["Y"], 2), 1.0)
+        # the backed-off, margin-maximizing SDP: compiled once, gamma a parameter (DPP)
+        gpar, sm = cp.Parameter(nonneg=True), cp.Variable()
+        centre = cp.Problem(cp.Maximize(sm), lmi.constraints(gpar, 1.0, sm)
+                            + [lmi.X << cap * np.eye(n), lmi.Y << cap * np.eye(n)])
+        for attempt in range(_MAX_BACKOFF_STEPS):
+            gd = gamma_lmi * (1.0 + bo)
+            if bo == 0:
+                vv, margin, rebuilt_from = v0, 0.0, "minimum"
+            else:
+                gpar.value = gd
+                st = log.solve(centre, solver, gamma_tol, f"max margin at gamma={gd:.6g}")
+                if st not in _OK + ("optimal_inaccurate",):
+                    raise SynthesisError(f"H-infinity LMI: solver {solver} status '{st}' at the backed-off "
+                                         f"level gamma={gd:.6g} (gamma range [{gamma_lmi:.6g}, {gd:.6g}])")
+                vv, margin, rebuilt_from = lmi.values(gd), float(sm.value), "max_margin"
+            cIXY, K0, cl, stable, gamma, w_peak = build(vv)
+            if (stable and cIXY <= cond_limit and gamma <= gd * (1 + 1e-6)) or attempt == _MAX_BACKOFF_STEPS - 1:
+                break
+            bo = _BACKOFF_GROWTH * bo if bo > 0 else 0.01
     if not stable:
         raise SynthesisError(f"H-infinity LMI: the reconstructed controller does not stabilize the plant "
                              f"(gamma range [{gamma_lmi:.6g}, {gd:.6g}], backoff {100 * bo:g} %, "
@@ -763,6 +801,7 @@ def hinfsyn_lmi(P: control.StateSpace, nmeas: int, ncon: int, *, gamma_tol: floa
     K = control.feedback(K0, control.ss([], [], [], D22), sign=-1) if np.any(D22) else K0
     scaling = {k: np.asarray(a).tolist() for k, a in sc.items()}
     scaling["coordinates"] = coordinates
+    scaling["rebuilt_from"] = rebuilt_from
     return HinfResult(controller=K, gamma=float(gamma), gamma_lmi=gamma_lmi, gamma_design=gd, backoff=bo,
                       closed_loop=cl, w_peak=float(w_peak), cond_X=float(np.linalg.cond(vv["X"])),
                       cond_Y=float(np.linalg.cond(vv["Y"])), cond_IXY=cIXY, lmi_margin=margin,
