@@ -1,7 +1,8 @@
 """Benchmark: LMI H-infinity synthesis (cvxpy + Clarabel) vs ``control.hinfsyn`` (SLICOT SB10AD).
 
 Same generalized plant for both, in the same run: the seed design
-(``designs/hinf.toml``: six-mode model, W1/W2/measured W3, input disturbance)
+(``designs/hinf.toml``: six-mode model, W1/W2/measured W3, input disturbance;
+SB10AD on its Osborne-balanced coordinates, see ``case``)
 and, with ``--quick``, only the small published problem (Skogestad &
 Postlethwaite's S/KS design, gamma_opt = 1.37).  Targets (issue 6): LMI gamma
 within 2 % of the Riccati gamma, LMI synthesis under 10 s for the seed design
@@ -16,13 +17,15 @@ import argparse
 import json
 import os
 import time
+import warnings
 from pathlib import Path
 
 import control
 import numpy as np
 
 from flexctl.exceptions import SynthesisError
-from flexctl.synthesis.hinf_lmi import hinfsyn_lmi
+from flexctl.lti.norms import hinf_norm
+from flexctl.synthesis.hinf_lmi import balance_plant, hinfsyn_lmi
 from flexctl.synthesis.weights import mixed_sensitivity_plant
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -63,7 +66,8 @@ def case(name: str, P, nmeas: int, ncon: int, repeat: int = 1, **kw) -> dict:
     out = {"case": name, "states": int(P.nstates), "lmi_time_s": t_lmi, "lmi_times_s": times,
            "gamma_lmi": r.gamma_lmi, "gamma_closed_loop": r.gamma, "gamma_design": r.gamma_design,
            "backoff": r.backoff, "cond_X": r.cond_X, "cond_Y": r.cond_Y, "cond_I_minus_XY": r.cond_IXY,
-           "lmi_coordinates": r.scaling.get("coordinates"), "n_sdp": r.n_sdp,
+           "lmi_coordinates": r.scaling.get("coordinates"), "rebuilt_from": r.scaling.get("rebuilt_from"),
+           "n_sdp": r.n_sdp,
            "sdp_solver_s": tm["sdp_solver_s"], "sdp_compile_s": tm["sdp_compile_s"],
            "time_per_sdp_s": tm["sdp_wall_s"] / max(r.n_sdp, 1),
            "sdp": [{k: x[k] for k in ("sdp", "status", "wall_s", "solver_s", "iterations", "solves")}
@@ -74,9 +78,18 @@ def case(name: str, P, nmeas: int, ncon: int, repeat: int = 1, **kw) -> dict:
     except ImportError:
         out["riccati"] = "slycot not installed"
         return out
+    # SB10AD on the Osborne-balanced plant (same transfer function): on the seed design's raw
+    # coordinates its X-Riccati is so badly conditioned that the gamma it reports (5.36) is not the
+    # norm its own controller achieves (6.48); balanced, it is (4.6326)
+    A, B, C = (np.asarray(M, float) for M in (P.A, P.B, P.C))
     t0 = time.perf_counter()
-    _, _, gam, _ = control.hinfsyn(P, nmeas, ncon)
+    d = balance_plant(A, B, C)
+    Pb = control.ss(A * (1 / d)[:, None] * d[None, :], B / d[:, None], C * d[None, :], P.D)
+    _, cl, gam, _ = control.hinfsyn(Pb, nmeas, ncon)
     t_ric = time.perf_counter() - t0
+    with warnings.catch_warnings():    # the rigid-body integrators make (jw I - A) singular near w = 0
+        warnings.simplefilter("ignore")
+        out["riccati_closed_loop"] = float(hinf_norm(cl)[0])
     out.update({"riccati_time_s": t_ric, "gamma_riccati": float(gam),
                 "gamma_rel_diff": abs(r.gamma_lmi - gam) / gam,
                 "closed_loop_rel_diff": abs(r.gamma - gam) / gam, "time_ratio_lmi_over_riccati": t_lmi / t_ric,
@@ -94,7 +107,7 @@ def main(argv: list[str] | None = None) -> int:
         P, nmeas, ncon, s = seed_plant()
         c = case("seed_design", P, nmeas, ncon, repeat=max(1, args.repeat), backoff=s["backoff"],
                  gamma_tol=s["gamma_tol"], solver=s["solver"], method=s["method"],
-                 strictly_proper=s["strictly_proper"])
+                 strictly_proper=s["strictly_proper"], rebuild=s["rebuild"])
         c["lmi_under_10s"] = bool(c["lmi_time_s"] < 10.0)
         cases.append(c)
     print(json.dumps({"benchmark": "hinf", "peer": "control.hinfsyn (SLICOT SB10AD)", "quick": args.quick,

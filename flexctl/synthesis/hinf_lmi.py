@@ -120,6 +120,7 @@ _OK = ("optimal",)
 _MAX_BACKOFF_STEPS = 4     # backoff, 4x, 16x, 64x before giving up (1 % -> 64 %)
 _BACKOFF_GROWTH = 4.0
 _CAP_FACTOR = 10.0         # backed-off SDP: X, Y <= 10 x the norms of the minimizing solution
+_CLARABEL_THREADS = 1      # single-threaded: bit-reproducible factorizations
 _RIC_REG = 1e-9            # relative regularization of the H2 Riccati solutions used as coordinates
 
 
@@ -385,7 +386,7 @@ def _solve(prob: cp.Problem, solver: str, tol: float) -> tuple[str, float, dict[
     """
     t0 = time.perf_counter()
     if solver == "CLARABEL":
-        base = {"max_iter": 400, "max_threads": 1, "direct_solve_method": _clarabel_kkt_method()}
+        base = {"max_iter": 400, "max_threads": _CLARABEL_THREADS, "direct_solve_method": _clarabel_kkt_method()}
         ladder = [{**base, "tol_gap_rel": tol, "tol_gap_abs": tol * 1e-3, "tol_feas": _FEAS_TOL},
                   {**base, "tol_gap_rel": max(tol, 1e-3), "tol_gap_abs": 1e-7, "tol_feas": 1e-7},
                   {**base, "tol_gap_rel": max(tol, 1e-3), "tol_gap_abs": 1e-6, "tol_feas": 1e-6}]
