@@ -141,7 +141,7 @@ def test_default_design_passes_on_the_full_linear_plant(default_design):
 
 @pytest.mark.slow
 def test_default_design_without_the_prefilter_fights_the_feedforward(default_design):
-    """The same loop fed r - y (no quasi-static prefilter): residual vibration ~7 mm (0.39 mm with it)."""
+    """The same loop fed r - y (no quasi-static prefilter): residual vibration ~7 mm (0.36 mm with it)."""
     from flexctl.synthesis.hinf import hinf_controller
     from flexctl.verification import verify
 
@@ -196,7 +196,7 @@ def test_default_design_passes_on_the_full_nonlinear_plant(default_design):
 @pytest.mark.slow
 @pytest.mark.xfail(strict=True, reason="issue 6: on the bare 12-state model (no static compliance of the "
                                        "truncated modes) the loop is stable but the residual vibration is "
-                                       "1.2 mm and settling 1.3 s")
+                                       "2.0 mm and settling 1.3 s")
 def test_default_design_passes_on_the_bare_reduced_plant(default_design):
     from flexctl.verification import verify
 

@@ -255,8 +255,14 @@ def test_skogestad_strictly_proper_within_2pct_of_riccati(strictly_proper):
 
 @pytest.mark.slow
 def test_seed_design_synthesis_is_deterministic_and_matches_riccati():
-    """The seed design's generalized plant (designs/hinf.toml): repeated syntheses give the same gamma
-    (single-threaded solver), 2 SDPs, the controller stabilizes, LMI gamma within 2 % of SB10AD."""
+    """The seed design's generalized plant (designs/hinf.toml, 28 states): repeated syntheses give the
+    same gamma (single-threaded solver), one SDP (the minimizing solution's controller meets the
+    backed-off level), the controller stabilizes, LMI gamma within 2 % of SB10AD.
+
+    SB10AD runs on the Osborne-balanced plant (:func:`balance_plant`, same transfer function): on the
+    raw coordinates its X-Riccati is so badly conditioned that the gamma it reports (5.36 on the
+    30-state plant) is not the norm its own controller achieves (6.48); balanced it reports 4.6326
+    and its controller achieves it."""
     from pathlib import Path
 
     from flexctl.design import load_design, modal_for, reduce_for
@@ -266,14 +272,19 @@ def test_seed_design_synthesis_is_deterministic_and_matches_riccati():
     s = spec.controller_settings
     hd = design_generalized_plant(reduce_for(spec).system, spec.measurements.outputs, s,
                                   modal=modal_for(spec.arm), file=spec.file)
-    kw = dict(backoff=s["backoff"], gamma_tol=s["gamma_tol"], strictly_proper=s["strictly_proper"])
+    assert hd.plant.nstates == 28
+    kw = dict(backoff=s["backoff"], gamma_tol=s["gamma_tol"], strictly_proper=s["strictly_proper"],
+              rebuild=s["rebuild"])
     runs = [hinfsyn_lmi(hd.plant, hd.nmeas, hd.ncon, **kw) for _ in range(3)]
     g0 = runs[0].gamma_lmi
     for r in runs:
         assert r.gamma_lmi == pytest.approx(g0, rel=1e-6) and r.gamma == pytest.approx(runs[0].gamma, rel=1e-6)
-        assert r.n_sdp <= 3 and r.backoff == s["backoff"]
+        assert r.n_sdp == 1 and r.scaling["rebuilt_from"] == "minimum" and r.backoff == s["backoff"]
         assert np.max(np.linalg.eigvals(r.closed_loop.A).real) < 0
         assert r.gamma <= r.gamma_design * (1 + 1e-6)
-    if pytest.importorskip("slycot", reason="Riccati cross-check needs slycot"):
-        _, _, gam, _ = control.hinfsyn(hd.plant, hd.nmeas, hd.ncon)
-        assert abs(g0 - gam) / gam < 0.02
+    pytest.importorskip("slycot", reason="Riccati cross-check needs slycot")
+    A, B, C = (np.asarray(M, float) for M in (hd.plant.A, hd.plant.B, hd.plant.C))
+    d = balance_plant(A, B, C)
+    Pb = control.ss(A * (1 / d)[:, None] * d[None, :], B / d[:, None], C * d[None, :], hd.plant.D)
+    _, _, gam, _ = control.hinfsyn(Pb, hd.nmeas, hd.ncon)
+    assert abs(g0 - gam) / gam < 0.02 and abs(runs[0].gamma - gam) / gam < 0.02
