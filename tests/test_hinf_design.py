@@ -141,7 +141,7 @@ def test_default_design_passes_on_the_full_linear_plant(default_design):
 
 @pytest.mark.slow
 def test_default_design_without_the_prefilter_fights_the_feedforward(default_design):
-    """The same loop fed r - y (no quasi-static prefilter): residual vibration ~7 mm (0.36 mm with it)."""
+    """The same loop fed r - y (no quasi-static prefilter): residual vibration > 5 mm (0.29 mm with it)."""
     from flexctl.synthesis.hinf import hinf_controller
     from flexctl.verification import verify
 
@@ -155,31 +155,34 @@ def test_default_design_without_the_prefilter_fights_the_feedforward(default_des
 
 @pytest.mark.slow
 def test_default_design_certifies_robust_stability_with_the_measured_w3(default_design):
-    """W3 = the measured multiplicative error bound is imposed and ||W3 T||_inf < 1 (small gain)."""
+    """W3 = the measured additive-error bound is imposed on the torques and ||W3 K S||_inf < 1 (small
+    gain on the loop E K S, E = G_full - G_red; = Delta T for the output-multiplicative Delta)."""
     from flexctl.synthesis.weights import frequency_response
 
     spec, red, ctrl = default_design
     info, s = ctrl.info, spec.controller_settings
-    assert s["w3"] == "measured" and s["w3_shape"] == "plateau"
-    assert info["robust_stability_certified"] is True
+    assert s["w3"] == "measured" and s["w3_shape"] == "plateau" and s["uncertainty"] == "additive"
+    assert info["robust_stability_certified"] is True and info["certificate"] == "||W3 K S||"
     assert info["w3T_hinf"] < 1.0 and info["error_T_outside"] < 1.0
     curve = info["w3_curve"]
     assert np.all(np.asarray(curve["bound"]) >= 1.1 * np.asarray(curve["error"]) * (1 - 1e-9))
-    # the bound holds at the first truncated mode (66.7 Hz), the largest error (~96, scaled units)
+    # the grid has the first truncated mode (66.7 Hz) on it, where the error (4.1e4 scaled units per N m) peaks
     hd = design_generalized_plant(red.system, spec.measurements.outputs, s, modal=modal_for(spec.arm),
                                   kept=red.kept_modes)
+    assert hd.plant.nstates == 12 + 2 + 2 + 2 * 4        # G, W1 (2 dynamic), W2 (first order), W3 on 2 torques
     f6 = modal_for(spec.arm).frequencies_hz[6]
     i6 = int(np.argmin(np.abs(hd.w3_fit.w - 2 * np.pi * f6)))
-    assert hd.w3_fit.w[i6] == pytest.approx(2 * np.pi * f6) and hd.w3_fit.error[i6] > 50.0
-    # ||W3 T|| cross-checked on a dense grid (Hamiltonian value >= grid max, and close to it)
+    assert hd.w3_fit.w[i6] == pytest.approx(2 * np.pi * f6) and hd.w3_fit.error[i6] > 1e4
+    assert hd.w3_fit.bound[i6] >= 1.1 * hd.w3_fit.error[i6] * (1 - 1e-9)
+    # ||W3 K S|| cross-checked on a dense grid (Hamiltonian value >= grid max, and close to it)
     K = ctrl.factory.linear_equivalent
     Ks = control.ss(K.A, np.asarray(K.B) * hd.output_scale[None, :], K.C, np.asarray(K.D) * hd.output_scale[None, :])
-    T = control.feedback(hd.design_model * Ks, np.eye(3))
+    KS = Ks * control.feedback(control.ss([], [], [], np.eye(3)), hd.design_model * Ks)
     w = np.geomspace(2 * np.pi * 1.0, 2 * np.pi * 2000.0, 4000)
-    Tw = np.moveaxis(frequency_response(T, w), -1, 0)
-    grid = np.max(np.abs(frequency_response(hd.w3_fit.system, w))[0, 0] * np.linalg.svd(Tw, compute_uv=False)[:, 0])
+    Mw = np.moveaxis(frequency_response(KS, w), -1, 0)
+    grid = np.max(np.abs(frequency_response(hd.w3_fit.system, w))[0, 0] * np.linalg.svd(Mw, compute_uv=False)[:, 0])
     assert grid <= info["w3T_hinf"] * (1 + 1e-6) and grid >= 0.95 * info["w3T_hinf"]
-    # the design W3 is the fitted bound itself (w3_scale = 1): gamma bounds ||W3 T|| too
+    # the design W3 is the fitted bound itself (w3_scale = 1): gamma bounds ||W3 K S|| too
     assert info["w3T_hinf"] <= info["gamma"] * (1 + 1e-6)
 
 
@@ -194,9 +197,9 @@ def test_default_design_passes_on_the_full_nonlinear_plant(default_design):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="issue 6: on the bare 12-state model (no static compliance of the "
-                                       "truncated modes) the loop is stable but the residual vibration is "
-                                       "2.0 mm and settling 1.3 s")
+@pytest.mark.xfail(strict=True, reason="issue 6: the bare 12-state model (no static compliance of the "
+                                       "truncated modes) is outside the certified set: the loop is unstable "
+                                       "there (14.18 Hz mode, |z| = 1.0006)")
 def test_default_design_passes_on_the_bare_reduced_plant(default_design):
     from flexctl.verification import verify
 

@@ -108,3 +108,44 @@ def test_disturbance_without_feedthrough_and_masked_states():
     Pm, _, _ = mixed_sensitivity_plant(G, W1, W2, None, Wd, disturbance_states=mask)
     Bd, Bd1 = np.asarray(Pm.B)[:ng, 2:4], np.asarray(P1.B)[:ng, 2:4]
     assert np.allclose(Bd[:2], Bd1[:2]) and np.allclose(Bd[2:], 0.0)
+
+
+def test_additive_error_and_w3_on_the_controls():
+    from flexctl.synthesis.weights import additive_error, diag_weight
+
+    G = control.ss(control.tf([[[1.0], [0.5]], [[0.2], [2.0]], [[1.0], [1.0]]],
+                              [[[1, 1], [1, 3]], [[1, 2], [1, 1]], [[1, 4], [1, 5]]]))
+    Gf = frequency_response(G, np.array([0.0, 1.0]))
+    E = np.zeros_like(Gf)
+    E[0, 1] = 3.0                                     # a rank-one additive error of norm 3
+    assert np.allclose(additive_error(Gf + E, Gf), 3.0)
+    W1 = diag_weight([makeweight(50, 1, 0.5)] * 3)
+    W2 = diag_weight([makeweight(0.1, 10, 5)] * 2)
+    w3 = makeweight(0.1, 10, 10)
+    Py, _, _ = mixed_sensitivity_plant(G, W1, W2, diag_weight([w3] * 3))
+    Pu, nmeas, ncon = mixed_sensitivity_plant(G, W1, W2, diag_weight([w3] * 2), w3_input="u")
+    assert (nmeas, ncon) == (3, 2)
+    assert Pu.nstates == Py.nstates - 1 and Pu.noutputs == Py.noutputs - 1
+    # z3 = W3 u: u -> z3 is w3 I_2 exactly, r -> z3 is zero
+    for s0 in (0.3j, 2.0j, 40.0j):
+        H = np.asarray(Pu(s0))
+        assert np.allclose(H[5:7, 3:5], np.asarray(w3(s0)) * np.eye(2))     # inputs [r (3); u (2)]
+        assert np.allclose(H[5:7, :3], 0.0)
+    with pytest.raises(ValueError, match="W3 must be 2x2"):
+        mixed_sensitivity_plant(G, W1, W2, diag_weight([w3] * 3), w3_input="u")
+    with pytest.raises(ValueError, match="'y' or 'u'"):
+        mixed_sensitivity_plant(G, W1, W2, None, w3_input="x")
+
+
+def test_odd_order_plateau_uses_complex_upper_poles_and_bounds_the_data():
+    w = np.geomspace(1.0, 1e4, 3000)
+    err = 1e-3 * (w / 10.0) ** 3 / (1 + (w / 300.0) ** 3) + 50.0 / np.abs(1 - (w / 400.0) ** 2 + 0.004j * w / 400.0) * (w / 400.0) ** 2 / (1 + (w / 400.0) ** 2)
+    fit = fit_uncertainty_weight(w, err, order=3, margin=1.1, fit_wp=True)
+    assert np.all(fit.bound >= 1.1 * err * (1 - 1e-12))
+    assert np.allclose(np.abs(control.frequency_response(fit.system, w).magnitude), fit.bound, rtol=1e-6)
+    assert fit.system.nstates == 3
+    poles = np.linalg.eigvals(np.asarray(fit.system.A))
+    if fit.zeta < 1.0:        # one complex pair with that damping ratio and one real pole, all at |wp|
+        assert np.sum(np.abs(poles.imag) > 0) == 2
+        assert np.allclose(np.abs(poles), fit.wp, rtol=1e-6)
+        assert np.min(-poles.real / np.abs(poles)) == pytest.approx(fit.zeta, rel=1e-6)

@@ -27,8 +27,12 @@ The design (see :mod:`flexctl.synthesis.weights` for the loop)
   certifies robust stability against every perturbation below that bound, the
   truncated modes included; :func:`robust_stability_index` also checks
   ``sigma(Delta) sigma(T) < 1`` outside the band, up to the top modal frequency.
-  ``w3 = "none"`` only reports the index.  The default design imposes it:
-  ``||W3 T|| = 0.71``.
+  ``w3 = "none"`` only reports the index.  ``uncertainty = "additive"`` fits the
+  weight to the additive error ``sigma_max(G_full - G_red)`` instead and puts it
+  on the torques (``z3 = W3 u``): the loop ``Delta T = E K S`` is the same, the
+  certificate is ``||w3 K S|| < 1``, and the weight needs one channel per torque
+  (2) instead of per output (3), four fewer generalized-plant states for a
+  4th-order W3.  The default design does so: ``||W3 K S|| = 0.69``.
 * ``static_correction`` (default on): the static compliance of the truncated
   modes, ``sum Omega_p f_p' / omega_p^2``, is added to the design model as a
   feedthrough on the measurements (for this very flexible arm it is a quarter of
@@ -70,8 +74,8 @@ from ..exceptions import DesignError, SynthesisError
 from .controller import Controller, LTIRuntime, discretize_controller
 from .lqg import per_channel
 from .hinf_lmi import METHODS, REBUILDS, SOLVERS, HinfResult, hinfsyn_lmi
-from .weights import (UncertaintyWeight, diag_weight, fit_uncertainty_weight, frequency_response,
-                      makeweight, mixed_sensitivity_plant, multiplicative_error, tf_weight)
+from .weights import (UncertaintyWeight, additive_error, diag_weight, fit_uncertainty_weight,
+                      frequency_response, makeweight, mixed_sensitivity_plant, multiplicative_error, tf_weight)
 
 __all__ = ["SCHEMA", "synthesize", "HinfDesign", "design_generalized_plant", "measured_w3",
            "OUTPUT_SCALE_DEFAULT", "HinfRuntime", "HinfFactory", "quasi_static_compliance"]
@@ -82,6 +86,8 @@ _JOINT_OUTPUTS = ("theta1", "theta2", "alpha", "tip")
 #: default scale of one unit of each measured error (rad -> mrad, m -> mm, strain -> 1e-6)
 #: shapes of the measured W3 (:func:`measured_w3`)
 W3_SHAPES = ("rising", "plateau")
+#: what the measured W3 bounds (:func:`measured_w3`)
+UNCERTAINTIES = ("output", "additive")
 
 OUTPUT_SCALE_DEFAULT = {"theta1": 1e-3, "theta2": 1e-3, "alpha": 1e-3, "tip": 1e-3,
                         "tip_deflection": 1e-3, "strain1": 1e-6, "strain2": 1e-6}
@@ -106,6 +112,10 @@ SCHEMA: dict[str, Field] = {
     "w2_den": Field("list[float]", (0.0,), doc="W2 as a transfer function: denominator"),
     "w3": Field("str", "measured", one_of("measured", "none", "tf"),
                 doc="W3: fitted to the measured multiplicative error, none, or w3_num/w3_den"),
+    "uncertainty": Field("str", "output", one_of(*UNCERTAINTIES),
+                         doc="what W3 bounds: the output multiplicative error (z3 = W3 y, certificate "
+                             "||W3 T|| < 1) or the additive error G_full - G_red (z3 = W3 u, certificate "
+                             "||W3 K S|| < 1; one W3 channel per torque instead of per output)"),
     "w3_num": Field("list[float]", (0.0,), doc="W3 transfer function numerator (w3 = 'tf')"),
     "w3_den": Field("list[float]", (0.0,), doc="W3 transfer function denominator (w3 = 'tf')"),
     "w3_from_hz": Field("float", 45.0, positive, doc="lower edge of the band where W3 bounds the error (Hz)"),
@@ -170,6 +180,9 @@ class HinfDesign:
     w3_fit : UncertaintyWeight or None
         The measured error curve and its bound (``w3 = "measured"``).
     result : HinfResult
+    uncertainty : str
+        ``"output"`` (W3 on ``y``, bounds the output multiplicative error) or
+        ``"additive"`` (W3 on ``u``, bounds ``G_full - G_red``).
     """
 
     plant: control.StateSpace
@@ -182,6 +195,7 @@ class HinfDesign:
     W3: control.StateSpace | None
     w3_fit: UncertaintyWeight | None
     result: HinfResult | None = None
+    uncertainty: str = "output"
 
 
 def _siso_weight(dc: float, wc_hz: float, hf: float, file: str, key: str) -> control.StateSpace:
@@ -219,8 +233,8 @@ def _gain_weight(s: Mapping[str, Any], name: str, n: int, file: str) -> control.
 
 def measured_w3(modal: Any, design: control.StateSpace, outputs: Sequence[str], scale: np.ndarray, *,
                 from_hz: float, to_hz: float, order: int = 2, margin: float = 1.1, n_freq: int = 3000,
-                shape: str = "rising", band_hz: float | None = None) -> UncertaintyWeight:
-    """Fit ``w3`` to the output multiplicative error between the full plant and ``design``.
+                shape: str = "rising", band_hz: float | None = None, kind: str = "output") -> UncertaintyWeight:
+    """Fit ``w3`` to the output multiplicative (or additive) error between the full plant and ``design``.
 
     The grid is ``n_freq`` log-spaced points plus the natural frequency of every
     vibration mode of the full plant in the band: the truncated modes are damped
@@ -245,6 +259,8 @@ def measured_w3(modal: Any, design: control.StateSpace, outputs: Sequence[str], 
     band_hz : float, optional
         Plateau shape: the band (Hz, from ``from_hz``) where ``|w3|`` is made smallest
         on average (default the whole grid).
+    kind : {'output', 'additive'}
+        ``sigma_max((G_full - G_red) G_red^+)`` or ``sigma_max(G_full - G_red)`` (scaled units).
 
     Returns
     -------
@@ -260,7 +276,9 @@ def measured_w3(modal: Any, design: control.StateSpace, outputs: Sequence[str], 
     S = np.diag(1.0 / scale)
     Gf = np.einsum("ij,jkf->ikf", S, modal_response(modal, fhz, tuple(outputs)))
     Gr = np.einsum("ij,jkf->ikf", S, frequency_response(design, 2 * np.pi * fhz))
-    err = multiplicative_error(Gf, Gr)
+    if kind not in UNCERTAINTIES:
+        raise ValueError(f"kind={kind!r}: must be one of {UNCERTAINTIES}")
+    err = multiplicative_error(Gf, Gr) if kind == "output" else additive_error(Gf, Gr)
     if shape == "plateau":
         band = None if band_hz is None else 2 * np.pi * band_hz
         return fit_uncertainty_weight(2 * np.pi * fhz, err, order=order, margin=margin, fit_wp=True, band=band)
@@ -330,17 +348,18 @@ def design_generalized_plant(design: control.StateSpace, measurements: Sequence[
     if modal is not None:      # the measured bound, for the design (w3 = 'measured') and the report
         fit = measured_w3(modal, Gsi, measurements, scale, from_hz=s["w3_from_hz"], to_hz=s["w3_to_hz"],
                           order=s["w3_order"], margin=s["w3_margin"], shape=s["w3_shape"],
-                          band_hz=s["w3_band_hz"])
+                          band_hz=s["w3_band_hz"], kind=s["uncertainty"])
+    n3 = p if s["uncertainty"] == "output" else m
     if s["w3"] == "none":
         W3 = None
     elif s["w3"] == "tf":
-        W3 = _tf_weight(s, "w3", p, file)
+        W3 = _tf_weight(s, "w3", n3, file)
         if W3 is None:
             raise DesignError(file, "hinf.w3_num", "<missing>", "w3 = 'tf' needs w3_num and w3_den")
     else:
         if fit is None:
             raise SynthesisError("w3 = 'measured' needs the full modal model")
-        W3 = diag_weight([fit.system * s["w3_scale"]] * p)
+        W3 = diag_weight([fit.system * s["w3_scale"]] * n3)
     dg = per_channel(s["disturbance_gain"], m, file, "hinf.disturbance_gain")
     Wd = np.diag(dg) if np.any(dg > 0) else None
     perf = None
@@ -361,9 +380,10 @@ def design_generalized_plant(design: control.StateSpace, measurements: Sequence[
         dmask = fz < s["disturbance_below_hz"]
     P, nmeas, ncon = mixed_sensitivity_plant(G, W1, W2, W3, Wd, perf,
                                              disturbance_feedthrough=s["disturbance_feedthrough"],
-                                             disturbance_states=dmask)
+                                             disturbance_states=dmask,
+                                             w3_input="y" if s["uncertainty"] == "output" else "u")
     return HinfDesign(plant=P, nmeas=nmeas, ncon=ncon, design_model=G, output_scale=scale, W1=W1, W2=W2,
-                      W3=W3, w3_fit=fit)
+                      W3=W3, w3_fit=fit, uncertainty=s["uncertainty"])
 
 
 def quasi_static_compliance(modal: Any, outputs: Sequence[str]) -> np.ndarray:
@@ -462,24 +482,28 @@ def _loop_summary(G: control.StateSpace, K: control.StateSpace) -> dict[str, Any
 
 def robust_stability_index(hd: HinfDesign, Ks: control.StateSpace, *, modal: Any = None,
                            outputs: Sequence[str] | None = None, n_freq: int = 400) -> dict[str, Any]:
-    """``||w3 T||_inf`` with the *measured* bound ``w3`` (whatever W3 the design used).
+    """``||w3 T||_inf`` (or ``||w3 K S||_inf``) with the *measured* bound ``w3`` (whatever W3 the design used).
 
     ``T = G K (I + G K)^-1`` is the output complementary sensitivity on the
     (scaled) design model; below 1 the small-gain theorem certifies stability
     against every output multiplicative perturbation bounded by ``|w3|``, in
-    particular the truncated modes.  The peak is taken over the band where the
-    bound was fitted (``w3_from_hz .. w3_to_hz``).  With ``modal`` and
-    ``outputs``, the frequencies outside that band are checked directly:
-    ``max sigma(Delta(jw)) sigma(T(jw))`` on a log grid from 0.01 Hz to the band
-    and from the band to 1.2 x the highest modal frequency, plus every modal
-    frequency there (``error_T_outside``; below 1: the small-gain condition holds
-    there too, and the certificate covers the whole frequency axis the full plant
-    has modes on).
+    particular the truncated modes.  With ``hd.uncertainty == "additive"`` the
+    bound is on the additive error ``E = G_full - G_red`` and the map is
+    ``K S = K (I + G K)^-1`` (the loop ``E K S``; the same small-gain argument,
+    ``E`` is stable since both models carry the same rigid-body modes).  The peak
+    is taken over the band where the bound was fitted (``w3_from_hz .. w3_to_hz``).
+    With ``modal`` and ``outputs``, the frequencies outside that band are checked
+    directly: ``max sigma(Delta(jw)) sigma(T(jw))`` (``sigma(E) sigma(K S)``) on a
+    log grid from 0.01 Hz to the band and from the band to 1.2 x the highest modal
+    frequency, plus every modal frequency there (``error_T_outside``; below 1: the
+    small-gain condition holds there too, and the certificate covers the whole
+    frequency axis the full plant has modes on).
 
     Returns
     -------
     dict
-        ``w3T_hinf``, ``w3T_peak_hz``, ``robust_stability_certified`` and, with
+        ``w3T_hinf`` (the certificate norm, ``||w3 T||`` or ``||w3 K S||``: see
+        ``certificate``), ``w3T_peak_hz``, ``robust_stability_certified`` and, with
         ``modal``, ``error_T_outside`` and ``error_T_outside_hz``.
     """
     from ..lti.norms import hinf_norm
@@ -487,13 +511,19 @@ def robust_stability_index(hd: HinfDesign, Ks: control.StateSpace, *, modal: Any
     G = hd.design_model
     L = G * Ks
     T = control.feedback(L, np.eye(G.noutputs))
-    W = diag_weight([hd.w3_fit.system] * G.noutputs)
+    additive = hd.uncertainty == "additive"
+    if additive:
+        M = Ks * control.feedback(control.ss([], [], [], np.eye(G.noutputs)), L)     # K S
+    else:
+        M = T
+    W = diag_weight([hd.w3_fit.system] * M.noutputs)
     band = (float(hd.w3_fit.w[0]), float(hd.w3_fit.w[-1]))
     try:
-        val, w = hinf_norm(W * T, band=band)
+        val, w = hinf_norm(W * M, band=band)
     except (ValueError, ArithmeticError) as exc:
         return {"w3T_hinf": None, "w3T_note": str(exc)}
-    out: dict[str, Any] = {"w3T_hinf": float(val), "w3T_peak_hz": float(w / (2 * np.pi))}
+    out: dict[str, Any] = {"w3T_hinf": float(val), "w3T_peak_hz": float(w / (2 * np.pi)),
+                           "uncertainty": hd.uncertainty, "certificate": "||W3 K S||" if additive else "||W3 T||"}
     ok = val < 1.0
     if modal is not None and outputs is not None:
         from ..plant import frequency_response as modal_response
@@ -506,8 +536,8 @@ def robust_stability_index(hd: HinfDesign, Ks: control.StateSpace, *, modal: Any
         S = np.diag(1.0 / hd.output_scale)
         Gf = np.einsum("ij,jkf->ikf", S, modal_response(modal, fhz, tuple(outputs)))
         Gr = frequency_response(G, 2 * np.pi * fhz)
-        err = multiplicative_error(Gf, Gr)
-        Tf = np.moveaxis(frequency_response(T, 2 * np.pi * fhz), -1, 0)
+        err = additive_error(Gf, Gr) if additive else multiplicative_error(Gf, Gr)
+        Tf = np.moveaxis(frequency_response(M, 2 * np.pi * fhz), -1, 0)
         prod = err * np.linalg.svd(Tf, compute_uv=False)[:, 0]
         i = int(np.argmax(prod))
         out.update(error_T_outside=float(prod[i]), error_T_outside_hz=float(fhz[i]))

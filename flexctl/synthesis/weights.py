@@ -23,7 +23,7 @@ from typing import Sequence
 import control
 import numpy as np
 
-__all__ = ["makeweight", "tf_weight", "diag_weight", "multiplicative_error", "UncertaintyWeight",
+__all__ = ["makeweight", "tf_weight", "diag_weight", "multiplicative_error", "additive_error", "UncertaintyWeight",
            "fit_uncertainty_weight", "mixed_sensitivity_plant", "frequency_response"]
 
 
@@ -97,6 +97,20 @@ def multiplicative_error(G_full: np.ndarray, G_red: np.ndarray) -> np.ndarray:
     return np.linalg.svd(E @ Gp, compute_uv=False)[:, 0]
 
 
+def additive_error(G_full: np.ndarray, G_red: np.ndarray) -> np.ndarray:
+    """``sigma_max(E(jw))`` of the additive error ``G_full = G_red + E``.
+
+    Parameters
+    ----------
+    G_full, G_red : ndarray, complex, shape (p, m, nf)
+
+    Returns
+    -------
+    ndarray, shape (nf,)
+    """
+    return np.linalg.svd(np.moveaxis(G_full - G_red, -1, 0), compute_uv=False)[:, 0]
+
+
 @dataclass(frozen=True, eq=False)
 class UncertaintyWeight:
     """A scalar weight ``w3(s) = k ((s/wz + 1) / (s/wp + 1))^q`` bounding a measured error.
@@ -115,8 +129,8 @@ class UncertaintyWeight:
         Gain and corner frequencies (rad/s).
     order : int
     zeta : float
-        Damping ratio of the upper poles: 1 = ``(s/wp + 1)^q``; below 1 (even ``q``)
-        ``(s^2/wp^2 + 2 zeta s/wp + 1)^(q/2)``.
+        Damping ratio of the upper poles: 1 = ``(s/wp + 1)^q``; below 1
+        ``(s^2/wp^2 + 2 zeta s/wp + 1)^(q // 2) (s/wp + 1)^(q % 2)``.
     """
 
     system: control.StateSpace
@@ -131,13 +145,14 @@ class UncertaintyWeight:
 
 
 def _shape(w: np.ndarray, wz: np.ndarray, wp: float, q: int, zeta: float = 1.0) -> np.ndarray:
-    """``|(1 + jw/wz)^q / den(jw)|`` with ``den = (1 + jw/wp)^q`` (``zeta = 1``) or, for even ``q``,
-    ``(1 - (w/wp)^2 + 2 j zeta w/wp)^(q/2)`` (complex upper poles: a sharper knee)."""
+    """``|(1 + jw/wz)^q / den(jw)|`` with ``den = (1 + jw/wp)^q`` (``zeta = 1``) or
+    ``(1 - (w/wp)^2 + 2 j zeta w/wp)^(q // 2) (1 + jw/wp)^(q % 2)`` (complex upper poles, plus one real
+    pole for an odd ``q``: a sharper knee)."""
     num = np.abs(1 + 1j * w[None, :] / wz[:, None]) ** q
     if zeta == 1.0:
         return num / np.abs(1 + 1j * w / wp) ** q
     x = w / wp
-    return num / np.abs(1 - x**2 + 2j * zeta * x) ** (q // 2)
+    return num / (np.abs(1 - x**2 + 2j * zeta * x) ** (q // 2) * np.abs(1 + 1j * x) ** (q % 2))
 
 
 #: damping ratios of the upper (plateau) poles tried by the plateau fit (1 = real double poles)
@@ -174,8 +189,8 @@ def fit_uncertainty_weight(w: np.ndarray, error: np.ndarray, *, order: int = 2, 
         Also choose ``wp`` (log grid over the data): the weight then levels off at
         ``k (wp/wz)^q`` above ``wp``, which bounds an error that peaks at the first
         truncated modes and decays above them far more tightly than a weight that
-        keeps rising; for an even order the upper poles may also be complex
-        (damping ratios :data:`PLATEAU_ZETAS`), a sharper knee.  The score is then the average of ``log|w3|`` over ``w <=
+        keeps rising; for an order >= 2 the upper poles may also be complex
+        (damping ratios :data:`PLATEAU_ZETAS`; an odd order keeps one real pole), a sharper knee.  The score is then the average of ``log|w3|`` over ``w <=
         band`` plus its average over the whole grid, so the plateau is kept as
         low as the data allow too.
     """
@@ -189,7 +204,7 @@ def fit_uncertainty_weight(w: np.ndarray, error: np.ndarray, *, order: int = 2, 
         band = np.sqrt(w[0] * w[-1]) if band is None else float(band)
         wps = np.array([10.0 * w[-1] if wp is None else float(wp)])
     inband = w <= band
-    zetas = PLATEAU_ZETAS if fit_wp and order % 2 == 0 else (1.0,)
+    zetas = PLATEAU_ZETAS if fit_wp and order >= 2 else (1.0,)
     best = (np.inf, 0.0, 0.0, 0.0, 1.0)
     for zeta in zetas:
         for wpi in wps:
@@ -209,7 +224,7 @@ def fit_uncertainty_weight(w: np.ndarray, error: np.ndarray, *, order: int = 2, 
     if zeta == 1.0:
         den = np.poly1d([1.0 / wp, 1.0]) ** order
     else:
-        den = np.poly1d([1.0 / wp**2, 2.0 * zeta / wp, 1.0]) ** (order // 2)
+        den = np.poly1d([1.0 / wp**2, 2.0 * zeta / wp, 1.0]) ** (order // 2) * np.poly1d([1.0 / wp, 1.0]) ** (order % 2)
     sys = control.ss(control.tf(kz * num.coeffs, den.coeffs))
     bound = kz * _shape(w, np.array([wzi]), wp, order, zeta)[0]
     return UncertaintyWeight(system=sys, w=w, error=np.asarray(error, float), bound=bound, k=kz, wz=wzi,
@@ -220,7 +235,8 @@ def mixed_sensitivity_plant(G: control.StateSpace, W1: control.StateSpace, W2: c
                             W3: control.StateSpace | None = None, Wd: np.ndarray | None = None,
                             perf: tuple[np.ndarray, np.ndarray] | None = None,
                             disturbance_feedthrough: bool = True,
-                            disturbance_states: np.ndarray | None = None) -> tuple[control.StateSpace, int, int]:
+                            disturbance_states: np.ndarray | None = None,
+                            w3_input: str = "y") -> tuple[control.StateSpace, int, int]:
     """Generalized plant of the mixed-sensitivity problem (see the module notes).
 
     Parameters
@@ -232,7 +248,7 @@ def mixed_sensitivity_plant(G: control.StateSpace, W1: control.StateSpace, W2: c
     W2 : control.StateSpace
         ``m x m`` weight on ``u`` (biproper: its high-frequency gain makes ``D12`` full rank).
     W3 : control.StateSpace, optional
-        ``p x p`` weight on ``y`` (omitted: no ``z3``).
+        ``p x p`` weight on ``y`` (omitted: no ``z3``), or ``m x m`` on ``u`` (``w3_input = "u"``).
     Wd : ndarray, shape (m, m), optional
         Input-disturbance scaling (omitted: no ``d`` channel).
     perf : (Cz, Dz), optional
@@ -253,10 +269,15 @@ def mixed_sensitivity_plant(G: control.StateSpace, W1: control.StateSpace, W2: c
         (keep ``|T|`` small at their resonances, as a steep ``W3`` demands) instead
         of being pushed to damp them actively.
 
+    w3_input : {'y', 'u'}
+        ``z3 = W3 y`` (output multiplicative uncertainty: ``T_{z3 r} = W3 T``) or
+        ``z3 = W3 u`` (additive uncertainty: ``T_{z3 r} = W3 K S``; ``m`` weight
+        channels instead of ``p``).
+
     Returns
     -------
     P : control.StateSpace
-        Inputs ``[r (p); d (m); u (m)]``, outputs ``[z1 (p); z2 (m); z3 (p); e (p)]``.
+        Inputs ``[r (p); d (m); u (m)]``, outputs ``[z1 (p); z2 (m); z3 (p or m); e (p)]``.
     nmeas, ncon : int
         ``p`` and ``m``.
     """
@@ -267,14 +288,17 @@ def mixed_sensitivity_plant(G: control.StateSpace, W1: control.StateSpace, W2: c
     if W1.ninputs != p or W1.noutputs != p or W2.ninputs != m or W2.noutputs != m:
         raise ValueError(f"W1 must be {p}x{p} and W2 {m}x{m} (got {W1.noutputs}x{W1.ninputs}, "
                          f"{W2.noutputs}x{W2.ninputs})")
-    if W3 is not None and (W3.ninputs != p or W3.noutputs != p):
-        raise ValueError(f"W3 must be {p}x{p} (got {W3.noutputs}x{W3.ninputs})")
+    if w3_input not in ("y", "u"):
+        raise ValueError(f"w3_input={w3_input!r}: must be 'y' or 'u'")
+    n3 = p if w3_input == "y" else m
+    if W3 is not None and (W3.ninputs != n3 or W3.noutputs != n3):
+        raise ValueError(f"W3 must be {n3}x{n3} (got {W3.noutputs}x{W3.ninputs})")
     Wd = np.zeros((m, 0)) if Wd is None else np.atleast_2d(np.asarray(Wd, float))
     md = Wd.shape[1]
     ng = Ag.shape[0]
     nw = [M[0].shape[0] for M in mats]
     n = ng + sum(nw)
-    nz = p + m + (p if W3 is not None else 0)
+    nz = p + m + (n3 if W3 is not None else 0)
     nin = p + md + m
     A = np.zeros((n, n))
     B = np.zeros((n, nin))
@@ -297,7 +321,7 @@ def mixed_sensitivity_plant(G: control.StateSpace, W1: control.StateSpace, W2: c
     mask = np.ones(ng) if disturbance_states is None else np.asarray(disturbance_states, float)
     B[:ng, p:p + md] = mask[:, None] * (Bg @ Wd)
     B[:ng, p + md:] = Bg
-    inputs = [(ez_x, ez_w), (u_x, u_w), (y_x, y_w)]
+    inputs = [(ez_x, ez_w), (u_x, u_w), (y_x, y_w) if w3_input == "y" else (u_x, u_w)]
     off, row = ng, 0
     for (Aw, Bw, Cw, Dw), (sx, sw), k in zip(mats, inputs, nw):
         A[off:off + k, off:off + k] = Aw
@@ -312,5 +336,5 @@ def mixed_sensitivity_plant(G: control.StateSpace, W1: control.StateSpace, W2: c
     C[nz:], D[nz:] = e_x, e_w
     names_in = [f"r{i}" for i in range(p)] + [f"d{i}" for i in range(md)] + [f"u{i}" for i in range(m)]
     names_out = ([f"z1_{i}" for i in range(p)] + [f"z2_{i}" for i in range(m)]
-                 + ([f"z3_{i}" for i in range(p)] if W3 is not None else []) + [f"e{i}" for i in range(p)])
+                 + ([f"z3_{i}" for i in range(n3)] if W3 is not None else []) + [f"e{i}" for i in range(p)])
     return control.ss(A, B, C, D, inputs=names_in, outputs=names_out), p, m
