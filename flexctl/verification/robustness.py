@@ -482,7 +482,8 @@ def _weighted_plant(G: control.StateSpace, hd: Any, settings: Any, meas: Sequenc
         mask = f < below
     return mixed_sensitivity_plant(G, hd.W1, hd.W2, hd.W3, Wd, perf,
                                    disturbance_feedthrough=bool(settings.get("disturbance_feedthrough", True)),
-                                   disturbance_states=mask)
+                                   disturbance_states=mask,
+                                   w3_input="u" if getattr(hd, "uncertainty", "output") == "additive" else "y")
 
 
 def _state_frequencies_hz(A: np.ndarray) -> np.ndarray | None:
