@@ -1,8 +1,10 @@
 """Benchmark: LMI H-infinity synthesis (cvxpy + Clarabel) vs ``control.hinfsyn`` (SLICOT SB10AD).
 
 Same generalized plant for both, in the same run: the seed design
-(``designs/hinf.toml``: six-mode model, W1/W2/measured W3, input disturbance;
-SB10AD on its Osborne-balanced coordinates, see ``case``)
+(``designs/hinf.toml``: six-mode model, W1/W2/measured output-multiplicative W3,
+input disturbance; 28 states), its additive-uncertainty variant
+(``designs/hinf_additive.toml``, 24 states; SB10AD on their Osborne-balanced
+coordinates, see ``case``)
 and, with ``--quick``, only the small published problem (Skogestad &
 Postlethwaite's S/KS design, gamma_opt = 1.37).  Targets (issue 6): LMI gamma
 within 2 % of the Riccati gamma, LMI synthesis under 10 s for the seed design
@@ -38,11 +40,11 @@ def skogestad_plant():
     return P, nmeas, ncon
 
 
-def seed_plant():
+def seed_plant(design: str = "hinf.toml"):
     from flexctl.design import load_design, modal_for, reduce_for
     from flexctl.synthesis.hinf import design_generalized_plant
 
-    spec = load_design(ROOT / "designs" / "hinf.toml")
+    spec = load_design(ROOT / "designs" / design)
     red = reduce_for(spec)
     hd = design_generalized_plant(red.system, spec.measurements.outputs, spec.controller_settings,
                                   modal=modal_for(spec.arm), file=spec.file)
@@ -104,12 +106,14 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     cases = [case("skogestad_S_KS", *skogestad_plant())]
     if not args.quick:
-        P, nmeas, ncon, s = seed_plant()
-        c = case("seed_design", P, nmeas, ncon, repeat=max(1, args.repeat), backoff=s["backoff"],
-                 gamma_tol=s["gamma_tol"], solver=s["solver"], method=s["method"],
-                 strictly_proper=s["strictly_proper"], rebuild=s["rebuild"])
-        c["lmi_under_10s"] = bool(c["lmi_time_s"] < 10.0)
-        cases.append(c)
+        for name, design in (("seed_design", "hinf.toml"), ("seed_design_additive", "hinf_additive.toml")):
+            P, nmeas, ncon, s = seed_plant(design)
+            c = case(name, P, nmeas, ncon, repeat=max(1, args.repeat), backoff=s["backoff"],
+                     gamma_tol=s["gamma_tol"], solver=s["solver"], method=s["method"],
+                     strictly_proper=s["strictly_proper"], rebuild=s["rebuild"])
+            c["design"] = f"designs/{design}"
+            c["lmi_under_10s"] = bool(c["lmi_time_s"] < 10.0)
+            cases.append(c)
     print(json.dumps({"benchmark": "hinf", "peer": "control.hinfsyn (SLICOT SB10AD)", "quick": args.quick,
                       "load_average_1min": os.getloadavg()[0], "cases": cases}, indent=2))
     return 0

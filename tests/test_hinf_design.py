@@ -13,6 +13,8 @@ from flexctl.synthesis.hinf import SCHEMA, design_generalized_plant, measured_w3
 
 ROOT = Path(__file__).resolve().parents[1]
 HINF = ROOT / "designs" / "hinf.toml"
+#: the shipped H-infinity designs: W3 on the output multiplicative error (the default) and on the additive error
+SHIPPED = ("hinf.toml", "hinf_additive.toml")
 OUTS = ("theta1", "theta2", "tip_deflection")
 
 
@@ -80,11 +82,11 @@ def test_rigid_shift_moves_only_the_double_integrators(seed_modal):
     assert np.allclose(np.sort_complex(ev[~np.isclose(ev, -0.5, atol=1e-6)]), flex)
 
 
-@pytest.fixture(scope="module")
-def default_design():
+@pytest.fixture(scope="module", params=SHIPPED)
+def default_design(request):
     from flexctl.synthesis.hinf import synthesize
 
-    spec = load_design(HINF)
+    spec = load_design(ROOT / "designs" / request.param)
     red = reduce_for(spec)
     return spec, red, synthesize(spec, red)
 
@@ -155,31 +157,39 @@ def test_default_design_without_the_prefilter_fights_the_feedforward(default_des
 
 @pytest.mark.slow
 def test_default_design_certifies_robust_stability_with_the_measured_w3(default_design):
-    """W3 = the measured additive-error bound is imposed on the torques and ||W3 K S||_inf < 1 (small
-    gain on the loop E K S, E = G_full - G_red; = Delta T for the output-multiplicative Delta)."""
+    """W3 = the measured error bound is imposed and the small-gain certificate holds: ||W3 T||_inf < 1
+    for the output multiplicative error Delta (hinf.toml, W3 on the three outputs), ||W3 K S||_inf < 1
+    for the additive error E = G_full - G_red (hinf_additive.toml, W3 on the two torques; Delta T = E K S)."""
     from flexctl.synthesis.weights import frequency_response
 
     spec, red, ctrl = default_design
     info, s = ctrl.info, spec.controller_settings
-    assert s["w3"] == "measured" and s["w3_shape"] == "plateau" and s["uncertainty"] == "additive"
-    assert info["robust_stability_certified"] is True and info["certificate"] == "||W3 K S||"
+    additive = s["uncertainty"] == "additive"
+    assert s["w3"] == "measured" and s["w3_shape"] == "plateau"
+    assert s["uncertainty"] == ("additive" if spec.name == "hinf_additive" else "output")
+    assert info["robust_stability_certified"] is True
+    assert info["certificate"] == ("||W3 K S||" if additive else "||W3 T||")
     assert info["w3T_hinf"] < 1.0 and info["error_T_outside"] < 1.0
     curve = info["w3_curve"]
     assert np.all(np.asarray(curve["bound"]) >= 1.1 * np.asarray(curve["error"]) * (1 - 1e-9))
-    # the grid has the first truncated mode (66.7 Hz) on it, where the error (4.1e4 scaled units per N m) peaks
+    # the grid has the first truncated mode (66.7 Hz) on it, where the error peaks (additive: 4.1e4 scaled
+    # units per N m; output multiplicative: 96)
     hd = design_generalized_plant(red.system, spec.measurements.outputs, s, modal=modal_for(spec.arm),
                                   kept=red.kept_modes)
-    assert hd.plant.nstates == 12 + 2 + 2 + 2 * 4        # G, W1 (2 dynamic), W2 (first order), W3 on 2 torques
+    # G, W1 (2 dynamic), W2 (first order), 4th-order W3 on 2 torques or on 3 outputs
+    assert hd.plant.nstates == 12 + 2 + 2 + (2 if additive else 3) * 4
     f6 = modal_for(spec.arm).frequencies_hz[6]
     i6 = int(np.argmin(np.abs(hd.w3_fit.w - 2 * np.pi * f6)))
-    assert hd.w3_fit.w[i6] == pytest.approx(2 * np.pi * f6) and hd.w3_fit.error[i6] > 1e4
+    assert hd.w3_fit.w[i6] == pytest.approx(2 * np.pi * f6) and hd.w3_fit.error[i6] > (1e4 if additive else 50.0)
     assert hd.w3_fit.bound[i6] >= 1.1 * hd.w3_fit.error[i6] * (1 - 1e-9)
     # ||W3 K S|| cross-checked on a dense grid (Hamiltonian value >= grid max, and close to it)
     K = ctrl.factory.linear_equivalent
     Ks = control.ss(K.A, np.asarray(K.B) * hd.output_scale[None, :], K.C, np.asarray(K.D) * hd.output_scale[None, :])
-    KS = Ks * control.feedback(control.ss([], [], [], np.eye(3)), hd.design_model * Ks)
+    L = hd.design_model * Ks
+    S = control.feedback(control.ss([], [], [], np.eye(3)), L)
+    M = Ks * S if additive else L * S                     # K S, or T = L S
     w = np.geomspace(2 * np.pi * 1.0, 2 * np.pi * 2000.0, 4000)
-    Mw = np.moveaxis(frequency_response(KS, w), -1, 0)
+    Mw = np.moveaxis(frequency_response(M, w), -1, 0)
     grid = np.max(np.abs(frequency_response(hd.w3_fit.system, w))[0, 0] * np.linalg.svd(Mw, compute_uv=False)[:, 0])
     assert grid <= info["w3T_hinf"] * (1 + 1e-6) and grid >= 0.95 * info["w3T_hinf"]
     # the design W3 is the fitted bound itself (w3_scale = 1): gamma bounds ||W3 K S|| too
@@ -198,8 +208,9 @@ def test_default_design_passes_on_the_full_nonlinear_plant(default_design):
 
 @pytest.mark.slow
 @pytest.mark.xfail(strict=True, reason="issue 6: the bare 12-state model (no static compliance of the "
-                                       "truncated modes) is outside the certified set: the loop is unstable "
-                                       "there (14.18 Hz mode, |z| = 1.0006)")
+                                       "truncated modes) is outside the certified set: hinf.toml is stable "
+                                       "there but misses the residual (2.0 mm) and settling (1.30 s); "
+                                       "hinf_additive.toml is unstable there (14.18 Hz mode, |z| = 1.0006)")
 def test_default_design_passes_on_the_bare_reduced_plant(default_design):
     from flexctl.verification import verify
 
@@ -207,6 +218,21 @@ def test_default_design_passes_on_the_bare_reduced_plant(default_design):
     res = verify(spec, ctrl, "reduced", reduced=red)
     assert res.metrics["closed_loop"]["stable"]
     assert res.passed, [c for c in res.checks if not c["passed"]]
+
+
+@pytest.mark.slow
+def test_bare_reduced_plant_stability_depends_on_the_uncertainty_form(default_design):
+    """W3 on the outputs (hinf.toml) keeps the bare 12-state loop stable, with damping; the additive
+    form (hinf_additive.toml) does not (its certificate covers the full plant, not the bare model)."""
+    from flexctl.verification import verify
+
+    spec, red, ctrl = default_design
+    res = verify(spec, ctrl, "reduced", reduced=red)
+    cl = res.metrics["closed_loop"]
+    if spec.controller_settings["uncertainty"] == "output":
+        assert cl["stable"] and not res.diverged and cl["min_damping"] > spec.requirements.min_damping
+    else:
+        assert not cl["stable"] and cl["spectral_radius"] > 1.0
 
 
 def test_static_residual_is_the_low_frequency_truncation_error(seed_modal):

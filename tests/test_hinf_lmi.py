@@ -255,7 +255,7 @@ def test_skogestad_strictly_proper_within_2pct_of_riccati(strictly_proper):
 
 @pytest.mark.slow
 def test_seed_design_synthesis_is_deterministic_and_matches_riccati():
-    """The seed design's generalized plant (designs/hinf.toml, 24 states): repeated syntheses give the
+    """The seed design's generalized plant (designs/hinf.toml, 28 states): repeated syntheses give the
     same gamma (single-threaded solver), one SDP (the minimizing solution's controller meets the
     backed-off level), the controller stabilizes, LMI gamma within 2 % of SB10AD.
 
@@ -272,7 +272,7 @@ def test_seed_design_synthesis_is_deterministic_and_matches_riccati():
     s = spec.controller_settings
     hd = design_generalized_plant(reduce_for(spec).system, spec.measurements.outputs, s,
                                   modal=modal_for(spec.arm), file=spec.file)
-    assert hd.plant.nstates == 24
+    assert hd.plant.nstates == 28
     kw = dict(backoff=s["backoff"], gamma_tol=s["gamma_tol"], strictly_proper=s["strictly_proper"],
               rebuild=s["rebuild"])
     runs = [hinfsyn_lmi(hd.plant, hd.nmeas, hd.ncon, **kw) for _ in range(3)]
