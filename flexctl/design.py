@@ -51,6 +51,10 @@ class ReductionSpec:
         Modal ranking of the vibration modes: ``band`` (lowest in the band) or ``hinf``.
     band_hz : tuple of float
         Frequency band (Hz) of the ranking / frequency-weighted balancing.
+    static_correction : bool
+        Add the truncated part's exact static compliance as a feedthrough ``D``
+        (:func:`flexctl.reduction.reduce_model`): the design model, and the plant the
+        harness verifies as ``reduced``, is then the corrected one.
     """
 
     method: str = "modal"
@@ -58,6 +62,7 @@ class ReductionSpec:
     order: int = 12
     ranking: str = "band"
     band_hz: tuple[float, float] = (0.0, 50.0)
+    static_correction: bool = False
 
 
 @dataclass(frozen=True)
@@ -198,6 +203,7 @@ REDUCTION_SCHEMA = {
     "order": Field("int", 12, int_at_least(4), doc="balanced: number of states"),
     "ranking": Field("str", "band", one_of("band", "hinf"), doc="modal ranking of vibration modes"),
     "band_hz": Field("list[float]", (0.0, 50.0), nonnegative, doc="frequency band (Hz)"),
+    "static_correction": Field("bool", False, doc="add the truncated modes' static compliance (feedthrough D)"),
 }
 MEASUREMENTS_SCHEMA = {
     "outputs": Field("list[str]", ("theta1", "theta2", "tip_deflection"), one_of(*MEASURABLE),
@@ -280,7 +286,7 @@ def design_from_mapping(data: Mapping[str, Any], *, file: str = "<input>", base:
     if len(band) != 2 or band[1] <= band[0]:
         raise DesignError(file, "reduction.band_hz", list(band), "two values [lo, hi] with hi > lo (Hz)")
     reduction = ReductionSpec(method=r["method"], modes=r["modes"], order=r["order"], ranking=r["ranking"],
-                              band_hz=(band[0], band[1]))
+                              band_hz=(band[0], band[1]), static_correction=r["static_correction"])
 
     m = read_table(top["measurements"], MEASUREMENTS_SCHEMA, file=file, prefix="measurements")
     outs = m["outputs"]
@@ -376,7 +382,8 @@ def reduce_for(spec: DesignSpec):
         from .plant import full_plant
         return _Truncation(full_plant(modal, design_outputs(spec), modes=range(r.modes)))
     # measure=False: the certified error norms belong to the reduction report, not to synthesis
-    kwargs: dict[str, Any] = {"outputs": design_outputs(spec), "measure": False}
+    kwargs: dict[str, Any] = {"outputs": design_outputs(spec), "measure": False,
+                              "static_correction": r.static_correction}
     if r.method == "modal":
         kwargs.update(n_modes=r.modes, ranking=r.ranking, band_hz=r.band_hz)
     else:

@@ -207,32 +207,33 @@ def test_default_design_passes_on_the_full_nonlinear_plant(default_design):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="issue 6: the bare 12-state model (no static compliance of the "
-                                       "truncated modes) is outside the certified set: hinf.toml is stable "
-                                       "there but misses the residual (2.0 mm) and settling (1.30 s); "
-                                       "hinf_additive.toml is unstable there (14.18 Hz mode, |z| = 1.0006)")
-def test_default_design_passes_on_the_bare_reduced_plant(default_design):
+def test_verification_on_the_reduced_design_model(default_design):
+    """The harness's 'reduced' plant is the design model itself: the six modes plus the truncated modes'
+    static compliance ([reduction] static_correction).  hinf.toml passes every requirement there; the
+    additive variant's continuous loop is stable on it, but its sampled-data loop (Tustin controller,
+    ZOH plant at dt) is not quite: |z| = 1.0006 at the 14.18 Hz mode (the full plant's loop is stable)."""
     from flexctl.verification import verify
 
     spec, red, ctrl = default_design
-    res = verify(spec, ctrl, "reduced", reduced=red)
-    assert res.metrics["closed_loop"]["stable"]
-    assert res.passed, [c for c in res.checks if not c["passed"]]
-
-
-@pytest.mark.slow
-def test_bare_reduced_plant_stability_depends_on_the_uncertainty_form(default_design):
-    """W3 on the outputs (hinf.toml) keeps the bare 12-state loop stable, with damping; the additive
-    form (hinf_additive.toml) does not (its certificate covers the full plant, not the bare model)."""
-    from flexctl.verification import verify
-
-    spec, red, ctrl = default_design
+    assert spec.reduction.static_correction and red.static_correction is not None
+    assert not spec.controller_settings["static_correction"]      # not added twice
     res = verify(spec, ctrl, "reduced", reduced=red)
     cl = res.metrics["closed_loop"]
     if spec.controller_settings["uncertainty"] == "output":
-        assert cl["stable"] and not res.diverged and cl["min_damping"] > spec.requirements.min_damping
+        assert res.passed, [c for c in res.checks if not c["passed"]]
+        assert res.metrics["residual_vibration_m"] < 0.5e-3
     else:
-        assert not cl["stable"] and cl["spectral_radius"] > 1.0
+        assert ctrl.info["min_damping_design"] > 0               # continuous loop on the design model
+        assert not cl["stable"] and 1.0 < cl["spectral_radius"] < 1.01
+
+
+def test_static_correction_is_not_added_twice(seed_modal):
+    from flexctl.synthesis.hinf import synthesize
+
+    spec = load_design(HINF)
+    on = dataclasses.replace(spec, controller_settings={**spec.controller_settings, "static_correction": True})
+    with pytest.raises(DesignError, match="already"):
+        synthesize(on, reduce_for(spec))
 
 
 def test_static_residual_is_the_low_frequency_truncation_error(seed_modal):
@@ -317,3 +318,26 @@ def test_disturbance_band_needs_a_modal_design_model(seed_modal):
                                  modal=seed_modal, file="x.toml")
     with pytest.raises(DesignError, match="hinf.w3_shape"):
         design_from_mapping(mapping(w3_shape="flat"), file="x.toml", base=ROOT / "designs")
+
+
+@pytest.mark.slow
+def test_rigid_shift_certificate_is_on_the_unshifted_model():
+    """With rigid_shift > 0 the LMI sees shifted rigid poles, but the certificate is computed on the
+    model the controller runs on (W3 was fitted to it), and the out-of-band check is kept."""
+    from flexctl.synthesis.hinf import robust_stability_index, synthesize
+
+    spec = load_design(HINF)
+    red = reduce_for(spec)
+    sp = dataclasses.replace(spec, controller_settings={**spec.controller_settings, "rigid_shift": 0.5})
+    ctrl = synthesize(sp, red)
+    info = ctrl.info
+    assert info["error_T_outside"] is not None and info["robust_stability_certified"] is True
+    hd = design_generalized_plant(red.system, sp.measurements.outputs, sp.controller_settings,
+                                  modal=modal_for(sp.arm), kept=red.kept_modes)
+    K = ctrl.factory.linear_equivalent
+    Ks = control.ss(K.A, np.asarray(K.B) * hd.output_scale[None, :], K.C, np.asarray(K.D) * hd.output_scale[None, :])
+    shifted = robust_stability_index(hd, Ks)["w3T_hinf"]
+    run = dataclasses.replace(hd, design_model=control.ss(red.system.A, hd.design_model.B, hd.design_model.C,
+                                                          hd.design_model.D))
+    assert info["w3T_hinf"] == pytest.approx(robust_stability_index(run, Ks)["w3T_hinf"], rel=1e-6)
+    assert abs(shifted - info["w3T_hinf"]) > 1e-6 * info["w3T_hinf"]

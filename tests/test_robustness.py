@@ -276,8 +276,11 @@ def test_seed_hinf_design_reduced_norm_reproduces_gamma(seed_hinf):
     modes = closed_loop_modes(lin, full_plant(modal, ctrl.measurements))
     assert rc.full.spectral_radius == pytest.approx(modes.spectral_radius, rel=1e-9)
     assert rc.full.closed_loop_stable == modes.stable
-    bare = closed_loop_modes(lin, red.system, red.kept_modes)          # the harness's 'reduced' plant
-    assert rc.bare_reduced.spectral_radius == pytest.approx(bare.spectral_radius, rel=1e-9)
+    # the design model carries the static correction ([reduction] static_correction): it is the
+    # harness's 'reduced' plant, so there is no separate bare-model column
+    assert spec.reduction.static_correction and rc.bare_reduced is None
+    own = closed_loop_modes(lin, red.system, red.kept_modes)            # the harness's 'reduced' plant
+    assert rc.reduced.spectral_radius == pytest.approx(own.spectral_radius, rel=1e-9)
     if rc.norm_full.stable:
         gp = hinf_generalized_plants(spec, ctrl, red, modal)
         g, _ = _grid_peak(lower_lft(gp["P_full"], gp["K_scaled"], gp["nmeas"], gp["ncon"]))
@@ -346,3 +349,29 @@ def test_seed_lqg_full_plant_margins_independent_check():
     near = min(smin(f) for f in np.linspace(0.98 * f0, 1.02 * f0, 401))
     assert rc.full.mimo_margin <= near * (1 + 1e-9)
     assert dataclasses.asdict(rc)["full"]["plant"] == "full"
+
+
+def test_feedthrough_acts_on_the_held_torque_as_in_the_harness():
+    """y = 1.5 u (pure feedthrough) with a summing integrator: the harness reads D on the torque held
+    over the previous sample, so the loop is x+ = x - 1.5 h, h+ = x (eigenvalues of [[1, -1.5],
+    [1, 0]]: |z| = sqrt(1.5) = 1.2247, unstable).  With D on the current torque it would be
+    x+ = x - 1.5 x, |z| = 0.5, stable: the margins must see the harness's loop."""
+    from flexctl.verification.lifted import lift_loop, run_lifted
+    from flexctl.verification.linear import LinearPlant
+
+    w = 2 * np.pi * 5
+    A = np.kron(np.eye(2), np.array([[0, 1.0], [-w**2, -2 * 2.0 * w]]))   # over-damped, unreached blocks
+    B = np.zeros((4, 2))
+    B[1, 0] = B[3, 1] = 1.0
+    G = control.ss(A, B, np.zeros((2, 4)), 1.5 * np.eye(2), outputs=["a", "b"], inputs=["tau1", "tau2"])
+    Kd = control.ss(np.eye(2), np.eye(2), np.eye(2), np.zeros((2, 2)), DT)
+    rep = loop_margins(Kd, G, ["a", "b"], DT)
+    assert not rep.closed_loop_stable and rep.spectral_radius == pytest.approx(np.sqrt(1.5), rel=1e-9)
+    n = 120
+    rv = np.zeros((n, 2))
+    rv[:, 0] = 1e-3
+    _, u, _ = run_lifted(lift_loop(LinearPlant(G, DT, ("a", "b")), Kd, (0, 1), 16), np.zeros((n, 2)), rv,
+                         np.array([1e30, 1e30]))           # no saturation reached
+    env = lambda k: np.max(np.abs(u[k - 20:k, 0]))           # envelope (the poles are complex)
+    growth = (env(n) / env(n - 100)) ** (1 / 100)
+    assert growth == pytest.approx(np.sqrt(1.5), rel=1e-2)

@@ -188,3 +188,34 @@ def test_default_design_passes_on_reduced_and_full_linear(spec, reduced, control
         assert 0.865 < r.metrics["settling_time_s"] <= spec.requirements.settling_time
     names = [c["name"] for c in res["linear"].checks]
     assert {"residual_vibration", "settling_time", "min_damping", "max_torque_fraction"} <= set(names)
+
+
+def test_closed_loop_modes_with_a_plant_feedthrough_hold_the_torque(spec, reduced, controller):
+    """A design model with a static correction (D != 0): the harness reads y_k = C x_k + D tau_(k-1),
+    so the loop is python-control's feedback of the ZOH plant augmented with the held torque."""
+    from dataclasses import replace as dc_replace
+
+    from flexctl.reduction import reduce_model
+
+    r = spec.reduction
+    sc = reduce_model(modal_for(spec.arm), method="modal", outputs=list(reduced.system.output_labels), measure=False,
+                      n_modes=r.modes, ranking=r.ranking, band_hz=r.band_hz, static_correction=True)
+    labels = list(sc.system.output_labels)
+    rows = [labels.index(o) for o in controller.measurements]
+    G = sc.system
+    Gm = control.ss(G.A, G.B, np.asarray(G.C)[rows], np.asarray(G.D)[rows])
+    assert np.abs(np.asarray(Gm.D)).max() > 0.1
+    cl = closed_loop_modes(controller, G, sc.kept_modes)
+    Gd = control.sample_system(control.ss(Gm.A, Gm.B, Gm.C, 0 * np.asarray(Gm.D)), controller.dt, "zoh")
+    n, m = Gd.nstates, Gd.ninputs
+    Ah = np.block([[np.asarray(Gd.A), np.zeros((n, m))], [np.zeros((m, n + m))]])
+    Bh = np.vstack([np.asarray(Gd.B), np.eye(m)])
+    Ch = np.hstack([np.asarray(Gd.C), np.asarray(Gm.D)])
+    held = control.ss(Ah, Bh, Ch, np.zeros((len(rows), m)), controller.dt)
+    z_ref = np.linalg.eigvals(control.feedback(held, controller.discrete(), sign=-1).A)
+    d = np.abs(np.sort_complex(cl.z)[:, None] - z_ref[None, :]).min(axis=1)
+    assert cl.z.shape == z_ref.shape and d.max() < 1e-8
+    # and it is not the loop that ignores D
+    no_d = closed_loop_modes(controller, control.ss(G.A, G.B, G.C, 0 * np.asarray(G.D), outputs=labels,
+                                                    inputs=list(G.input_labels)), sc.kept_modes)
+    assert abs(no_d.spectral_radius - cl.spectral_radius) > 1e-9 or no_d.z.shape != cl.z.shape

@@ -63,7 +63,7 @@ The design (see :mod:`flexctl.synthesis.weights` for the loop)
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any, Mapping, Sequence
 
 import control
@@ -576,6 +576,10 @@ def synthesize(spec: Any, reduced: Any) -> Controller:
     if kept is None and s["static_correction"] and getattr(reduced, "method", "modal") != "modal":
         raise DesignError(spec.file, "hinf.static_correction", True,
                           "false for a balanced design model (the residual is defined for modal truncation)")
+    if s["static_correction"] and getattr(reduced, "static_correction", None) is not None:
+        raise DesignError(spec.file, "hinf.static_correction", True,
+                          "false when [reduction] static_correction = true (the design model already "
+                          "carries the truncated modes' static compliance)")
     hd = design_generalized_plant(design, meas, s, modal=modal, file=spec.file, kept=kept)
     res = hinfsyn_lmi(hd.plant, hd.nmeas, hd.ncon, gamma_tol=s["gamma_tol"], backoff=s["backoff"],
                       solver=s["solver"], method=s["method"], strictly_proper=s["strictly_proper"],
@@ -600,8 +604,10 @@ def synthesize(spec: Any, reduced: Any) -> Controller:
                             "closed_loop_poles": loop["poles"], "min_damping_design": loop["min_damping"],
                             "pole_domain": "s (1/s), continuous controller on the design model"}
     if hd.w3_fit is not None:
-        info.update(robust_stability_index(hd, Ks, modal=modal if s["rigid_shift"] == 0 else None,
-                                           outputs=meas))
+        # certified on the model that is run: with rigid_shift > 0 the unshifted one (W3 was fitted to it)
+        hd_run = hd if s["rigid_shift"] == 0 else replace(
+            hd, design_model=control.ss(design.A, hd.design_model.B, hd.design_model.C, hd.design_model.D))
+        info.update(robust_stability_index(hd_run, Ks, modal=modal, outputs=meas))
     if hd.w3_fit is not None:
         f = hd.w3_fit
         k = max(1, len(f.w) // 300)

@@ -798,6 +798,10 @@ def hinfsyn_lmi(P: control.StateSpace, nmeas: int, ncon: int, *, gamma_tol: floa
         raise SynthesisError(f"H-infinity LMI: the reconstructed controller does not stabilize the plant "
                              f"(gamma range [{gamma_lmi:.6g}, {gd:.6g}], backoff {100 * bo:g} %, "
                              f"cond(I-XY)={cIXY:.3g}); the problem is too ill-conditioned")
+    if gamma > gd * (1 + 1e-6):
+        raise SynthesisError(f"H-infinity LMI: the reconstructed controller's closed-loop norm {gamma:.6g} "
+                             f"exceeds the design level {gd:.6g} (gamma range [{gamma_lmi:.6g}, {gd:.6g}], "
+                             f"backoff {100 * bo:g} %, cond(I-XY)={cIXY:.3g}); the problem is too ill-conditioned")
     D22 = parts["D22"]
     K = control.feedback(K0, control.ss([], [], [], D22), sign=-1) if np.any(D22) else K0
     scaling = {k: np.asarray(a).tolist() for k, a in sc.items()}

@@ -135,11 +135,21 @@ def closed_loop_modes(controller: Controller, plant: control.StateSpace,
     labels = list(plant.output_labels)
     zm = zoh_discretize(plant, dt)
     Ap, Bp = zm.dense(), zm.Bd
-    Cp = zm.C[[labels.index(o) for o in controller.measurements]]
+    rows = [labels.index(o) for o in controller.measurements]
+    Cp, Dp = zm.C[rows], zm.D[rows]
     Ak, Bk, Ck, Dk = (np.asarray(v, float) for v in (Kd.A, Kd.B, Kd.C, Kd.D))
-    A = np.block([[Ap - Bp @ Dk @ Cp, Bp @ Ck], [-Bk @ Cp, Ak]])
+    if np.any(Dp):
+        # a plant feedthrough (e.g. a static correction) is read as the harness reads it: y_k = C x_k
+        # + D tau_(k-1), the torque held over the last sample; that torque is a state of the loop
+        m = Bp.shape[1]
+        A = np.block([[Ap - Bp @ Dk @ Cp, Bp @ Ck, -Bp @ Dk @ Dp],
+                      [-Bk @ Cp, Ak, -Bk @ Dp],
+                      [-Dk @ Cp, Ck, -Dk @ Dp]])
+    else:
+        m = 0
+        A = np.block([[Ap - Bp @ Dk @ Cp, Bp @ Ck], [-Bk @ Cp, Ak]])
     z, V = np.linalg.eig(A)
-    n_p, n_k = Ap.shape[0], Ak.shape[0]
+    n_p, n_k = Ap.shape[0], Ak.shape[0] + m
     Ac = np.asarray(plant.A, float)
     modal = zm.blocks
     m = n_p // 2

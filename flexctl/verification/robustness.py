@@ -183,10 +183,15 @@ class RobustnessComparison:
 
 # ----------------------------------------------------------------------------- frequency responses
 class _DiscreteResponse:
-    """``H(e^{jw dt})`` of a discrete system ``x+ = A x + B u, y = C x + D u``; 2x2 blocks in closed form."""
+    """``H(e^{jw dt})`` of a discrete system ``x+ = A x + B u, y = C x + D u``; 2x2 blocks in closed form.
 
-    def __init__(self, A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray, dt: float, blocks: bool):
-        self.B, self.C, self.D, self.dt, self.blocks = B, C, D, dt, blocks
+    ``held``: the feedthrough acts on the input held over the previous sample, ``y_k = C x_k + D u_(k-1)``
+    (how the harness reads a plant with a feedthrough, e.g. a static correction): ``D z^-1``.
+    """
+
+    def __init__(self, A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray, dt: float, blocks: bool,
+                 held: bool = False):
+        self.B, self.C, self.D, self.dt, self.blocks, self.held = B, C, D, dt, blocks, held
         self.A = A
         if blocks:                                    # A: (k, 2, 2)
             self.poles = np.concatenate([np.linalg.eigvals(a) for a in A]) if len(A) else np.zeros(0)
@@ -198,10 +203,11 @@ class _DiscreteResponse:
         w = np.atleast_1d(np.asarray(w, float))
         z = np.exp(1j * w * self.dt)
         p, m = self.D.shape
+        Dz = self.D[None] / z[:, None, None] if self.held else self.D[None]
         if self.blocks:
             k = self.A.shape[0]
             if k == 0:
-                return np.broadcast_to(self.D, (w.size, p, m)).astype(complex)
+                return np.broadcast_to(Dz, (w.size, p, m)).astype(complex)
             a, b, c, d = self.A[:, 0, 0], self.A[:, 0, 1], self.A[:, 1, 0], self.A[:, 1, 1]
             zz = z[:, None]
             det = (zz - a) * (zz - d) - b * c                 # (nf, k)
@@ -210,20 +216,20 @@ class _DiscreteResponse:
             x0 = ((zz - d)[:, :, None] * B2[None, :, 0, :] + b[None, :, None] * B2[None, :, 1, :]) / det[:, :, None]
             x1 = (c[None, :, None] * B2[None, :, 0, :] + (zz - a)[:, :, None] * B2[None, :, 1, :]) / det[:, :, None]
             return (np.einsum("pk,fkm->fpm", C2[:, :, 0], x0) + np.einsum("pk,fkm->fpm", C2[:, :, 1], x1)
-                    + self.D[None])
+                    + Dz)
         n = self.A.shape[0]
         if n == 0:
-            return np.broadcast_to(self.D, (w.size, p, m)).astype(complex)
+            return np.broadcast_to(Dz, (w.size, p, m)).astype(complex)
         M = z[:, None, None] * np.eye(n)[None] - self.A[None]
         X = np.linalg.solve(M, np.broadcast_to(self.B.astype(complex), (w.size, n, m)))
-        return np.einsum("pn,fnm->fpm", self.C, X) + self.D[None]
+        return np.einsum("pn,fnm->fpm", self.C, X) + Dz
 
 
 def _plant_response(plant: control.StateSpace, rows: Sequence[int], dt: float) -> tuple[_DiscreteResponse, Any]:
     zm = zoh_discretize(plant, dt)
     C = np.asarray(zm.C, float)[list(rows)]
     D = np.asarray(zm.D, float)[list(rows)]
-    return _DiscreteResponse(zm.Ad, zm.Bd, C, D, dt, zm.blocks), zm
+    return _DiscreteResponse(zm.Ad, zm.Bd, C, D, dt, zm.blocks, held=True), zm
 
 
 def _grid(dt: float, poles: np.ndarray, n_log: int = 3000, per_pole: int = 24) -> np.ndarray:
@@ -364,7 +370,14 @@ def loop_margins(K: control.StateSpace, plant: control.StateSpace, measurements:
 
     def closed(S: np.ndarray) -> np.ndarray:
         """Discrete loop matrix with the loops selected by the diagonal ``S`` closed (u_plant = S u)."""
-        return _discrete_loop(Ap, Bp @ S, Gr.C, Gr.D @ S, Ak, Bk, Ck, Dk)
+        if not np.any(Gr.D):
+            return _discrete_loop(Ap, Bp @ S, Gr.C, Gr.D @ S, Ak, Bk, Ck, Dk)
+        # feedthrough on the held torque h: x+ = Ap x + Bp S u, h+ = S u, y = C x + D h
+        n = Ap.shape[0]
+        Aa = np.zeros((n + m, n + m))
+        Aa[:n, :n] = Ap
+        return _discrete_loop(Aa, np.vstack([Bp @ S, S]), np.hstack([Gr.C, Gr.D]), np.zeros_like(Gr.D),
+                              Ak, Bk, Ck, Dk)
 
     w = _grid(dt, np.concatenate([Gr.poles, Kr.poles]))
     L = Lf(w)
