@@ -209,22 +209,18 @@ def test_default_design_passes_on_the_full_nonlinear_plant(default_design):
 @pytest.mark.slow
 def test_verification_on_the_reduced_design_model(default_design):
     """The harness's 'reduced' plant is the design model itself: the six modes plus the truncated modes'
-    static compliance ([reduction] static_correction).  hinf.toml passes every requirement there; the
-    additive variant's continuous loop is stable on it, but its sampled-data loop (Tustin controller,
-    ZOH plant at dt) is not quite: |z| = 1.0006 at the 14.18 Hz mode (the full plant's loop is stable)."""
+    static compliance ([reduction] static_correction), read on the held torque.  Both designs pass
+    every requirement there (ignoring the feedthrough in the eigen-analysis once made the additive
+    design look unstable, |z| = 1.0006, while its simulation was not)."""
     from flexctl.verification import verify
 
     spec, red, ctrl = default_design
     assert spec.reduction.static_correction and red.static_correction is not None
     assert not spec.controller_settings["static_correction"]      # not added twice
     res = verify(spec, ctrl, "reduced", reduced=red)
-    cl = res.metrics["closed_loop"]
-    if spec.controller_settings["uncertainty"] == "output":
-        assert res.passed, [c for c in res.checks if not c["passed"]]
-        assert res.metrics["residual_vibration_m"] < 0.5e-3
-    else:
-        assert ctrl.info["min_damping_design"] > 0               # continuous loop on the design model
-        assert not cl["stable"] and 1.0 < cl["spectral_radius"] < 1.01
+    assert res.passed, [c for c in res.checks if not c["passed"]]
+    assert res.metrics["residual_vibration_m"] < 0.5e-3
+    assert res.metrics["closed_loop"]["stable"]
 
 
 def test_static_correction_is_not_added_twice(seed_modal):
