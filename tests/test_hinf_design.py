@@ -132,13 +132,23 @@ def test_default_design_gamma_matches_riccati(default_design):
 
 
 @pytest.mark.slow
-def test_default_design_passes_on_the_full_linear_plant(default_design):
+@pytest.mark.parametrize("plant", ["reduced", "linear", "nonlinear"])
+def test_default_design_passes_on_every_plant(default_design, plant):
+    """Every requirement on the reduced, full linear and nonlinear plants.  The harness's 'reduced'
+    plant is the design model itself: the six modes plus the truncated modes' static compliance
+    ([reduction] static_correction), read on the held torque (ignoring the feedthrough in the
+    eigen-analysis once made the additive design look unstable, |z| = 1.0006, while its simulation
+    was not)."""
     from flexctl.verification import verify
 
     spec, red, ctrl = default_design
-    res = verify(spec, ctrl, "linear", reduced=red)
+    res = verify(spec, ctrl, plant, reduced=red)
     assert res.passed, [c for c in res.checks if not c["passed"]]
     assert res.metrics["residual_vibration_m"] < 0.5e-3
+    if plant == "reduced":
+        assert spec.reduction.static_correction and red.static_correction is not None
+        assert not spec.controller_settings["static_correction"]      # not added twice
+        assert res.metrics["closed_loop"]["stable"]
 
 
 @pytest.mark.slow
@@ -196,34 +206,7 @@ def test_default_design_certifies_robust_stability_with_the_measured_w3(default_
     assert info["w3T_hinf"] <= info["gamma"] * (1 + 1e-6)
 
 
-@pytest.mark.slow
-def test_default_design_passes_on_the_full_nonlinear_plant(default_design):
-    from flexctl.verification import verify
-
-    spec, red, ctrl = default_design
-    res = verify(spec, ctrl, "nonlinear", reduced=red)
-    assert res.passed, [c for c in res.checks if not c["passed"]]
-    assert res.metrics["residual_vibration_m"] < 0.5e-3
-
-
-@pytest.mark.slow
-def test_verification_on_the_reduced_design_model(default_design):
-    """The harness's 'reduced' plant is the design model itself: the six modes plus the truncated modes'
-    static compliance ([reduction] static_correction), read on the held torque.  Both designs pass
-    every requirement there (ignoring the feedthrough in the eigen-analysis once made the additive
-    design look unstable, |z| = 1.0006, while its simulation was not)."""
-    from flexctl.verification import verify
-
-    spec, red, ctrl = default_design
-    assert spec.reduction.static_correction and red.static_correction is not None
-    assert not spec.controller_settings["static_correction"]      # not added twice
-    res = verify(spec, ctrl, "reduced", reduced=red)
-    assert res.passed, [c for c in res.checks if not c["passed"]]
-    assert res.metrics["residual_vibration_m"] < 0.5e-3
-    assert res.metrics["closed_loop"]["stable"]
-
-
-def test_static_correction_is_not_added_twice(seed_modal):
+def test_static_correction_is_not_added_twice():
     from flexctl.synthesis.hinf import synthesize
 
     spec = load_design(HINF)

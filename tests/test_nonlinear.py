@@ -4,6 +4,7 @@ import pytest
 
 from flexctl.dynamics import build_nonlinear_arm, linear_frequencies
 from flexctl.plant import build_fe_model, modal_analysis
+from nonlinear_helpers import random_state, rel
 
 EXTRAS = dict(payload_mass=0.02, payload_inertia=1e-5, hub_inertia=2e-4, joint2_mass=0.05,
               joint2_stator_inertia=3e-5, joint2_rotor_inertia=4e-5)
@@ -24,25 +25,13 @@ def nl6(loaded_arm):
     return build_nonlinear_arm(loaded_arm, 6)
 
 
-def _state(arm, seed=0, scale=1e-2):
-    rng = np.random.default_rng(seed)
-    n = arm.ndof
-    q = rng.normal(size=n) * scale
-    q[:2] = [0.3, 1.4]
-    return q, rng.normal(size=n), rng.normal(size=n) * 10
-
-
-def _rel(a, b):
-    return np.abs(a - b).max() / np.abs(b).max()
-
-
 def test_linearization_at_alpha0_is_the_lumped_fe_model(nl50, loaded_arm):
     fe = build_fe_model(loaded_arm, mass="lumped")
     T = nl50.T_fe
     assert nl50.ndof == 202 and T.shape == (202, 202)
     M, C, K, F = nl50.linearize(theta1=0.0, alpha=0.0)
-    assert _rel(M, T.T @ fe.M.toarray() @ T) < 1e-9
-    assert _rel(K, T.T @ fe.K.toarray() @ T) < 1e-9
+    assert rel(M, T.T @ fe.M.toarray() @ T) < 1e-9
+    assert rel(K, T.T @ fe.K.toarray() @ T) < 1e-9
     np.testing.assert_array_equal(F, T.T @ fe.F)
     # the map is the FE tie: full nodal coordinates = fe.T q_fe
     modal = modal_analysis(fe)
@@ -58,7 +47,7 @@ def test_linearization_at_alpha0_is_the_lumped_fe_model(nl50, loaded_arm):
 
 
 def test_mass_matrix_is_kinetic_energy_of_node_kinematics(nl6):
-    q, v, _ = _state(nl6)
+    q, v, _ = random_state(nl6)
     eps = 1e-6
     rd = (nl6.node_positions(q + eps * v) - nl6.node_positions(q - eps * v)) / (2 * eps)
     l1, l2 = nl6.links
@@ -73,43 +62,43 @@ def test_mass_matrix_is_kinetic_energy_of_node_kinematics(nl6):
 
 def test_velocity_terms_from_lagrange_by_finite_differences(nl6):
     # h(q, v) = (dM/dq . v) v - dT/dq  (Lagrange), against the Newton-Euler evaluation
-    q, v, a = _state(nl6, 1)
+    q, v, a = random_state(nl6, 1)
     eps = 1e-6
     Mdot = (nl6.mass_matrix(q + eps * v) - nl6.mass_matrix(q - eps * v)) / (2 * eps)
     dT = np.array([(nl6.kinetic_energy(q + eps * e, v) - nl6.kinetic_energy(q - eps * e, v)) / (2 * eps)
                    for e in np.eye(nl6.ndof)])
     h = nl6.inertial_force(q, v, np.zeros_like(a))
-    assert _rel(h, Mdot @ v - dT) < 1e-6
+    assert rel(h, Mdot @ v - dT) < 1e-6
     np.testing.assert_allclose(nl6.inertial_force(q, v, a) - h, nl6.mass_matrix(q) @ a, rtol=1e-12, atol=1e-12)
     np.testing.assert_allclose(nl6._inertial_1d(q, v, a), nl6.inertial_force(q, v, a), rtol=1e-13, atol=1e-13)
 
 
 def test_tangent_matches_finite_differences_and_structured_form(nl6):
-    q, v, a = _state(nl6, 2)
+    q, v, a = random_state(nl6, 2)
     tau = np.array([0.1, -0.05])
     Kt, Ct = nl6.tangent(q, v, a)
     eps = 1e-6
     R = lambda q_, v_: nl6.residual(q_, v_, a, tau)  # noqa: E731
     fdq = np.column_stack([(R(q + eps * e, v) - R(q - eps * e, v)) / (2 * eps) for e in np.eye(nl6.ndof)])
     fdv = np.column_stack([(R(q, v + eps * e) - R(q, v - eps * e)) / (2 * eps) for e in np.eye(nl6.ndof)])
-    assert _rel(Kt, fdq) < 1e-6
-    assert _rel(Ct, fdv) < 1e-6
+    assert rel(Kt, fdq) < 1e-6
+    assert rel(Ct, fdv) < 1e-6
     cq, cv = 3e-4, 2e-2
     b, rows, cols, diag = nl6.iteration_parts(q, v, a, cq, cv)
     S = np.diag(diag)
     S[b, :] += rows
     S[:, b] += cols
-    assert _rel(S, nl6.mass_matrix(q) + cq * (Kt - nl6.K) + cv * (Ct - nl6.C)) < 1e-12
+    assert rel(S, nl6.mass_matrix(q) + cq * (Kt - nl6.K) + cv * (Ct - nl6.C)) < 1e-12
 
 
 def test_solve_mass_and_forward_dynamics(nl50):
-    q, v, _ = _state(nl50, 3)
+    q, v, _ = random_state(nl50, 3)
     rhs = np.random.default_rng(4).normal(size=(nl50.ndof, 3))
     M = nl50.mass_matrix(q)
-    assert _rel(M @ nl50.solve_mass(q, rhs), rhs) < 1e-11
+    assert rel(M @ nl50.solve_mass(q, rhs), rhs) < 1e-11
     tau = np.array([0.2, 0.1])
     qdd = nl50.acceleration(q, v, tau)
-    assert _rel(nl50.residual(q, v, qdd, tau), nl50.rhs(q, v, tau)) < 1e-9 or \
+    assert rel(nl50.residual(q, v, qdd, tau), nl50.rhs(q, v, tau)) < 1e-9 or \
         np.abs(nl50.residual(q, v, qdd, tau)).max() < 1e-9 * np.abs(nl50.rhs(q, v, tau)).max()
 
 

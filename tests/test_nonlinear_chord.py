@@ -5,6 +5,7 @@ import scipy.linalg as la
 
 from flexctl.dynamics import build_nonlinear_arm, pulse_torque, simulate_nonlinear
 from flexctl.plant import build_fe_model, modal_analysis
+from nonlinear_helpers import random_state, rel
 
 EXTRAS = dict(payload_mass=0.02, payload_inertia=1e-5, hub_inertia=2e-4, joint2_mass=0.05,
               joint2_stator_inertia=3e-5, joint2_rotor_inertia=4e-5)
@@ -26,18 +27,6 @@ def ch6(loaded_arm):
     return build_nonlinear_arm(loaded_arm, 6, frame="chord")
 
 
-def _state(arm, seed=0, scale=1e-2):
-    rng = np.random.default_rng(seed)
-    n = arm.ndof
-    q = rng.normal(size=n) * scale
-    q[:2] = [0.3, 1.4]
-    return q, rng.normal(size=n), rng.normal(size=n) * 10
-
-
-def _rel(a, b):
-    return np.abs(a - b).max() / np.abs(b).max()
-
-
 def test_frame_is_validated(seed_arm):
     with pytest.raises(ValueError, match="frame='tip'.*root.*chord"):
         build_nonlinear_arm(seed_arm, 2, frame="tip")
@@ -48,8 +37,8 @@ def test_linearization_at_alpha0_is_the_lumped_fe_model(ch50, loaded_arm):
     T = ch50.T_fe
     assert ch50.ndof == 202 and T.shape == (202, 202) and ch50.frame == "chord"
     M, C, K, F = ch50.linearize(theta1=0.0, alpha=0.0)
-    assert _rel(M, T.T @ fe.M.toarray() @ T) < 1e-9
-    assert _rel(K, T.T @ fe.K.toarray() @ T) < 1e-9
+    assert rel(M, T.T @ fe.M.toarray() @ T) < 1e-9
+    assert rel(K, T.T @ fe.K.toarray() @ T) < 1e-9
     np.testing.assert_array_equal(F, T.T @ fe.F)
     # the same plant as the root frame: identical frequencies and damping
     root = build_nonlinear_arm(loaded_arm)
@@ -68,7 +57,7 @@ def test_outputs_keep_their_meaning(ch50, loaded_arm):
     np.testing.assert_allclose(np.array([y1[k] - y0[k] for k in NAMES]), Cfe @ d, rtol=1e-6, atol=1e-16)
     # a large configuration: the motor angles are the root tangents, the tip deflection is
     # measured across link 2's root tangent, both from the node geometry
-    q, _, _ = _state(ch50, 7, 3e-2)
+    q, _, _ = random_state(ch50, 7, 3e-2)
     P = ch50.node_positions(q)
     y = ch50.outputs(q)
     _, ip1, _, ip2 = ch50._cidx
@@ -84,7 +73,7 @@ def test_outputs_keep_their_meaning(ch50, loaded_arm):
 
 
 def test_mass_matrix_is_kinetic_energy_of_node_kinematics(ch6):
-    q, v, _ = _state(ch6)
+    q, v, _ = random_state(ch6)
     eps = 1e-6
     rd = (ch6.node_positions(q + eps * v) - ch6.node_positions(q - eps * v)) / (2 * eps)
     l1, l2 = ch6.links
@@ -98,13 +87,13 @@ def test_mass_matrix_is_kinetic_energy_of_node_kinematics(ch6):
 
 
 def test_velocity_terms_and_tangent_by_finite_differences(ch6):
-    q, v, a = _state(ch6, 1)
+    q, v, a = random_state(ch6, 1)
     n, eps = ch6.ndof, 1e-6
     Mdot = (ch6.mass_matrix(q + eps * v) - ch6.mass_matrix(q - eps * v)) / (2 * eps)
     dT = np.array([(ch6.kinetic_energy(q + eps * e, v) - ch6.kinetic_energy(q - eps * e, v)) / (2 * eps)
                    for e in np.eye(n)])
     h = ch6.inertial_force(q, v, np.zeros_like(a))
-    assert _rel(h, Mdot @ v - dT) < 1e-6
+    assert rel(h, Mdot @ v - dT) < 1e-6
     np.testing.assert_allclose(ch6.inertial_force(q, v, a) - h, ch6.mass_matrix(q) @ a, rtol=1e-12, atol=1e-12)
     np.testing.assert_allclose(ch6._inertial_1d(q, v, a), ch6.inertial_force(q, v, a), rtol=1e-13, atol=1e-13)
     tau = np.array([0.1, -0.05])
@@ -112,15 +101,15 @@ def test_velocity_terms_and_tangent_by_finite_differences(ch6):
     R = lambda q_, v_: ch6.residual(q_, v_, a, tau)  # noqa: E731
     fdq = np.column_stack([(R(q + eps * e, v) - R(q - eps * e, v)) / (2 * eps) for e in np.eye(n)])
     fdv = np.column_stack([(R(q, v + eps * e) - R(q, v - eps * e)) / (2 * eps) for e in np.eye(n)])
-    assert _rel(Kt, fdq) < 1e-6 and _rel(Ct, fdv) < 1e-6
+    assert rel(Kt, fdq) < 1e-6 and rel(Ct, fdv) < 1e-6
     cq, cv = 3e-4, 2e-2
     b, rows, cols, diag = ch6.iteration_parts(q, v, a, cq, cv)
     S = np.diag(diag)
     S[b, :] += rows
     S[:, b] += cols
-    assert _rel(S, ch6.mass_matrix(q) + cq * (Kt - ch6.K) + cv * (Ct - ch6.C)) < 1e-12
+    assert rel(S, ch6.mass_matrix(q) + cq * (Kt - ch6.K) + cv * (Ct - ch6.C)) < 1e-12
     rhs = np.random.default_rng(4).normal(size=(n, 3))
-    assert _rel(ch6.mass_matrix(q) @ ch6.solve_mass(q, rhs), rhs) < 1e-11
+    assert rel(ch6.mass_matrix(q) @ ch6.solve_mass(q, rhs), rhs) < 1e-11
 
 
 def _zero(t, q, v):
@@ -189,7 +178,7 @@ def test_small_pulse_agrees_with_root_frame(seed_arm):
         assert r.completed
         out[frame] = arm.outputs(r.q)
     for name in ("tip", "theta1", "alpha", "tip_deflection"):
-        assert _rel(out["chord"][name], out["root"][name]) < 1e-3, name
+        assert rel(out["chord"][name], out["root"][name]) < 1e-3, name
 
 
 def test_divergence_stops_cleanly_in_the_chord_frame(seed_arm):

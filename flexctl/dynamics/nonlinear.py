@@ -79,7 +79,7 @@ import numpy as np
 import scipy.linalg as la
 
 from ..params import ArmParams
-from ..plant.fe import FEModel, build_fe_model, element_stiffness
+from ..plant.fe import FEModel, _link_matrices, build_fe_model
 from ..plant.modal import modal_analysis
 from ._masses import LinkMasses, mass_distribution
 
@@ -103,15 +103,15 @@ NL_OUTPUT_NAMES = {
 }
 
 
+def _free_link_stiffness(link, n_e: int) -> np.ndarray:
+    """Free-free stiffness of one link in (w_1, psi_1, ..., w_N, psi_N), dense (2N)^2: the FE
+    model's own assembly (:func:`flexctl.plant.fe._link_matrices`)."""
+    return _link_matrices(link, n_e, "lumped", 1.0)[0].toarray()
+
+
 def _link_stiffness(link, n_e: int) -> np.ndarray:
     """Clamped-root stiffness of one link in (w_2, psi_2, ..., w_N, psi_N), dense (2N-2)^2."""
-    le = link.length / n_e
-    ke = element_stiffness(link.EI, le)
-    n = 2 * (n_e + 1)
-    K = np.zeros((n, n))
-    for e in range(n_e):
-        K[2 * e:2 * e + 4, 2 * e:2 * e + 4] += ke
-    return K[2:, 2:]
+    return _free_link_stiffness(link, n_e)[2:, 2:]
 
 
 @dataclass(frozen=True, eq=False)
@@ -764,13 +764,8 @@ def _rigid_fe_map(links: tuple[LinkMasses, LinkMasses], N: int, n: int) -> np.nd
 
 def _link_stiffness_chord(link, n_e: int) -> np.ndarray:
     """Pinned-pinned stiffness of one link in (psi_1, w_2, psi_2, ..., w_{N-1}, psi_{N-1}, psi_N)."""
-    le = link.length / n_e
-    ke = element_stiffness(link.EI, le)
-    n = 2 * (n_e + 1)
-    K = np.zeros((n, n))
-    for e in range(n_e):
-        K[2 * e:2 * e + 4, 2 * e:2 * e + 4] += ke
-    keep = np.setdiff1d(np.arange(n), [0, n - 2])
+    K = _free_link_stiffness(link, n_e)
+    keep = np.setdiff1d(np.arange(K.shape[0]), [0, K.shape[0] - 2])
     return K[np.ix_(keep, keep)]
 
 

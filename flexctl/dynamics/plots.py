@@ -44,16 +44,21 @@ def plot_simulation(series: list[SimulationSeries], out_dir: str | Path, title: 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     paths = []
+
+    def save(fig, axes, name: str) -> None:
+        for a in axes:
+            a.grid(True, alpha=0.3)
+            a.legend()
+        fig.tight_layout()
+        paths.append(out / name)
+        fig.savefig(paths[-1], dpi=110, metadata={"Software": None})
+        plt.close(fig)
+
     fig, ax = plt.subplots(figsize=(7, 3.5))
     for s in series:
         ax.plot(s.t, s.tip_deflection_mm, label=s.plant, lw=1)
     ax.set(xlabel="time (s)", ylabel="tip deflection (mm)", title=title)
-    ax.grid(True, alpha=0.3)
-    ax.legend()
-    fig.tight_layout()
-    paths.append(out / "simulate_tip.png")
-    fig.savefig(paths[-1], dpi=110, metadata={"Software": None})
-    plt.close(fig)
+    save(fig, [ax], "simulate_tip.png")
 
     fig, axs = plt.subplots(2, 1, figsize=(7, 5), sharex=True)
     for s in series:
@@ -61,23 +66,12 @@ def plot_simulation(series: list[SimulationSeries], out_dir: str | Path, title: 
         axs[1].plot(s.t, s.alpha_deg, label=s.plant, lw=1)
     axs[0].set(ylabel="theta1 (deg)", title=title)
     axs[1].set(xlabel="time (s)", ylabel="alpha (deg)")
-    for a in axs:
-        a.grid(True, alpha=0.3)
-        a.legend()
-    fig.tight_layout()
-    paths.append(out / "simulate_joints.png")
-    fig.savefig(paths[-1], dpi=110, metadata={"Software": None})
-    plt.close(fig)
+    save(fig, axs, "simulate_joints.png")
 
     fig, ax = plt.subplots(figsize=(7, 3))
     s = series[0]
     ax.step(s.t, s.tau[:, 0], where="post", label="tau1")
     ax.step(s.t, s.tau[:, 1], where="post", label="tau2")
     ax.set(xlabel="time (s)", ylabel="torque (N m)", title=title)
-    ax.grid(True, alpha=0.3)
-    ax.legend()
-    fig.tight_layout()
-    paths.append(out / "simulate_torque.png")
-    fig.savefig(paths[-1], dpi=110, metadata={"Software": None})
-    plt.close(fig)
+    save(fig, [ax], "simulate_torque.png")
     return paths
