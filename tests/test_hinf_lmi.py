@@ -250,7 +250,8 @@ def test_skogestad_strictly_proper_within_2pct_of_riccati(strictly_proper):
     _, _, gam, _ = control.hinfsyn(P, 1, 1)
     r = hinfsyn_lmi(P, 1, 1, strictly_proper=strictly_proper)
     assert abs(r.gamma_lmi - gam) / gam < 0.02 and abs(r.gamma - gam) / gam < 0.02
-    assert (np.count_nonzero(np.asarray(r.controller.D)) == 0) == strictly_proper or not strictly_proper
+    if strictly_proper:
+        assert np.count_nonzero(np.asarray(r.controller.D)) == 0
 
 
 @pytest.mark.slow

@@ -53,7 +53,8 @@ def test_default_mpc_is_stable_on_the_full_linear_plant_and_holds_the_limits():
     from flexctl.verification.modes import closed_loop_modes
 
     spec, red, ctrl, ref, wrapped, runtimes = _setup("mpc.toml")
-    assert ctrl.dt == 0.005 and ctrl.info["horizon"] == 40 and red.system.nstates == 12
+    assert ctrl.dt == spec.sample_time and ctrl.info["horizon"] == spec.controller_settings["horizon"]
+    assert red.system.nstates == 2 * spec.reduction.modes
     lin = dataclasses.replace(ctrl, lti=ctrl.factory.linear_equivalent, factory=None)
     modes = closed_loop_modes(lin, full_plant(modal_for(spec.arm), ctrl.measurements))
     assert modes.stable and modes.min_damping >= spec.requirements.min_damping    # 404-state plant

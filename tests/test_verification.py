@@ -156,6 +156,11 @@ def test_settling_time_known_answers(err, t0, band, expected):
     assert got == (pytest.approx(expected) if expected is not None else None)
 
 
+def _rigid_settling(ref):
+    """2 % settling time of the rigid reference tip itself (s)."""
+    return settling_time(ref.t, np.linalg.norm(ref.tip_xy - ref.tip_xy[-1], axis=1), 0.0, 0.02 * ref.tip_travel)
+
+
 def test_settling_of_the_rigid_arm_is_the_quintic_closed_form(spec):
     """A rigid arm following the reference: the tip (radius R, pure joint-1 move by Theta) is within
     2 % of its travel R Theta of the target once the chord 2 R sin(d/2) <= 0.02 R Theta, d = Theta (1 - s),
@@ -168,8 +173,7 @@ def test_settling_of_the_rigid_arm_is_the_quintic_closed_form(spec):
     d = 2 * np.arcsin(0.02 * Theta / 2)                      # angle to go when settled
     T = ref.t_motion_end
     u = brentq(lambda u: Theta * (1 - (10 * u**3 - 15 * u**4 + 6 * u**5)) - d, 0.5, 1.0)
-    dist = np.linalg.norm(ref.tip_xy - ref.tip_xy[-1], axis=1)
-    got = settling_time(ref.t, dist, 0.0, 0.02 * ref.tip_travel)
+    got = _rigid_settling(ref)
     assert u * T == pytest.approx(0.8645, abs=5e-4)          # the seed maneuver's figure
     assert got == pytest.approx(u * T, abs=ref.dt)           # first sample inside the band
 
@@ -183,9 +187,10 @@ def test_default_design_passes_on_reduced_and_full_linear(spec, reduced, control
     # the truncated modes are visible but small: reduced-vs-full tip deflection differs
     assert 0.0 < lin["discrepancy_tip_deflection_m"] < 0.05
     assert lin["closed_loop"]["plant_states"] == 404
-    # the arm lags the rigid reference: it settles after the rigid 0.865 s, within the 1 s move
+    # the arm lags the rigid reference: it settles after the rigid arm (0.865 s), within the 1 s move
+    rigid = _rigid_settling(build_reference(spec))
     for r in res.values():
-        assert 0.865 < r.metrics["settling_time_s"] <= spec.requirements.settling_time
+        assert rigid < r.metrics["settling_time_s"] <= spec.requirements.settling_time
     names = [c["name"] for c in res["linear"].checks]
     assert {"residual_vibration", "settling_time", "min_damping", "max_torque_fraction"} <= set(names)
 
@@ -218,4 +223,4 @@ def test_closed_loop_modes_with_a_plant_feedthrough_hold_the_torque(spec, reduce
     # and it is not the loop that ignores D
     no_d = closed_loop_modes(controller, control.ss(G.A, G.B, G.C, 0 * np.asarray(G.D), outputs=labels,
                                                     inputs=list(G.input_labels)), sc.kept_modes)
-    assert abs(no_d.spectral_radius - cl.spectral_radius) > 1e-9 or no_d.z.shape != cl.z.shape
+    assert np.abs(no_d.z[:, None] - cl.z[None, :]).min(axis=1).max() > 1e-3
