@@ -328,27 +328,6 @@ def test_controller_design_report_matches_the_harness(tmp_path):
         assert row["residual_vibration_mm"] == pytest.approx(1e3 * nl["residual_vibration_m"], rel=1e-12)
 
 
-@pytest.mark.filterwarnings("ignore:stability_margins")
-def test_loop_margins_known_answer():
-    """K = 2 on 1/(s+1)^3 (each of two decoupled loops): GM -> 4 (12.04 dB) at sqrt(3) rad/s,
-    PM = 180 - 3 atan(sqrt(2^(2/3) - 1)) deg at the gain crossover; ZOH at 1 ms moves them < 0.2 %."""
-    import control
-    from flexctl.report.margins import input_loop_margins
-    from flexctl.synthesis.controller import Controller
-
-    g = control.ss(control.tf([1], [1, 3, 3, 1]))
-    G = control.append(g, g)
-    G = control.ss(G.A, G.B, G.C, G.D, inputs=["tau1", "tau2"], outputs=["y1", "y2"])
-    ctrl = Controller("lqg", 1e-3, ("y1", "y2"), G, lti=control.ss([], [], [], 2 * np.eye(2)))
-    margins = input_loop_margins(ctrl, G)
-    wgc = np.sqrt(2 ** (2 / 3) - 1)
-    for m in margins:
-        assert m.gain_margin == pytest.approx(4.0, rel=2e-3)
-        assert m.phase_crossover_hz == pytest.approx(np.sqrt(3) / (2 * np.pi), rel=2e-3)
-        assert m.phase_margin_deg == pytest.approx(180 - 3 * np.degrees(np.arctan(wgc)), rel=2e-3)
-        assert m.gain_crossover_hz == pytest.approx(wgc / (2 * np.pi), rel=2e-3)
-
-
 def test_default_discovery(tmp_path):
     from flexctl.report.designs import resolve_inputs
 

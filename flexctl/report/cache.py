@@ -91,7 +91,7 @@ def canonical(obj: Any) -> str:
 #: Parts of flexctl that cannot change a computed result (writing, command line, sweeps);
 #: left out of the fingerprint, except the report's adapter that computes the plant checks.
 _NOT_COMPUTATION = ("report/", "cli/", "sweep/")
-_COMPUTATION_IN_REPORT = ("report/plant_checks.py", "report/cache.py", "report/margins.py")
+_COMPUTATION_IN_REPORT = ("report/plant_checks.py", "report/cache.py")
 
 
 @lru_cache(maxsize=32)
@@ -129,7 +129,7 @@ STAGE_SOURCES: dict[str, tuple[str, ...]] = {
     "reduction-curves": _REDUCTION,
     "reduction-fallback": _BASE + ("design.py",),
     "synthesis": _REDUCTION + ("synthesis/",),
-    "margins": _REDUCTION + ("synthesis/", "report/margins.py"),
+    "robustness": _REDUCTION + ("synthesis/", "verification/"),
 }
 
 

@@ -202,7 +202,7 @@ def _synthesis(ctx: Context) -> tuple[Any, list[Section]]:
                                     lambda: compare_robustness(spec, ctrl, red, design.modal_for(spec.arm)))
         except Exception as exc:        # margins are an extra; their failure is shown, not fatal
             note = f"could not be computed: {type(exc).__name__}: {exc}"
-    return ctrl, [section_controller(ctrl, spec, None, note, robustness)]
+    return ctrl, [section_controller(ctrl, spec, note, robustness)]
 
 
 def _verification(ctx: Context) -> tuple[Any, list[Section]]:

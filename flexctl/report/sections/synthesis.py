@@ -40,11 +40,10 @@ def plot_poles(poles: Mapping[str, np.ndarray], domain: str) -> bytes:
         return to_png(fig)
 
 
-def section_controller(ctrl: Any, spec: Any, margins: Any = None, margins_note: str = "",
-                       robustness: Any = None) -> Section:
+def section_controller(ctrl: Any, spec: Any, margins_note: str = "", robustness: Any = None) -> Section:
     """The synthesized :class:`~flexctl.synthesis.controller.Controller`.
 
-    ``margins``: :class:`flexctl.report.margins.LoopMargins` per plant input (or None).
+    ``margins_note``: why the margins are missing ('' when shown).
     ``robustness``: :class:`flexctl.verification.robustness.RobustnessComparison` (or None): the
     reduced-vs-full table of margins (and, for H-infinity, closed-loop norms).
     """
@@ -75,17 +74,7 @@ def section_controller(ctrl: Any, spec: Any, margins: Any = None, margins_note: 
         blocks.append(Table(cols, tuple((i + 1, *map(float, a[i])) for i in range(a.shape[0])),
                             f"{k} ({a.shape[0]} x {a.shape[1]})", f"controller-{k}", ".4g"))
         metrics[k] = a.tolist()
-    if margins:
-        blocks.append(Table(("loop broken at", "gain margin (factor)", "gain margin (dB)", "phase margin (deg)",
-                             "stability margin min|1+L|", "gain crossover (Hz)", "phase crossover (Hz)"),
-                            tuple((m.loop, m.gain_margin, 20 * np.log10(m.gain_margin) if m.gain_margin > 0 else None,
-                                   m.phase_margin_deg, m.stability_margin, m.gain_crossover_hz, m.phase_crossover_hz)
-                                  for m in margins),
-                            "Loop-at-a-time margins at the plant input on the design model (sampled-data, other "
-                            "loop closed" + (f"; {margins_note}" if margins_note else "") + ")",
-                            "controller-margins", ".4g"))
-        metrics["margins"] = [vars(m) for m in margins]
-    elif margins_note:
+    if margins_note:
         blocks.append(Paragraph(f"Loop margins {margins_note}."))
     if robustness is not None:
         from .robustness import robustness_blocks
