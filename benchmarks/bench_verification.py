@@ -75,7 +75,6 @@ def python_control_loop(spec, controller, ref, noise, outputs):
                         - u[2 * len(meas):], inputs=[f"r{i}" for i in range(len(meas))]
                         + [f"y{i}" for i in range(len(meas))] + [f"n{i}" for i in range(len(meas))],
                         outputs=[f"e{i}" for i in range(len(meas))], dt=dt, name="err")
-    conns = [["sat.ff1", "-ff1"]]
     sys_ = control.interconnect(
         [plant, ctrl, sat, err],
         connections=[[f"err.y{i}", f"plant.{o}"] for i, o in enumerate(meas)]
@@ -84,7 +83,6 @@ def python_control_loop(spec, controller, ref, noise, outputs):
         inplist=["sat.ff1", "sat.ff2"] + [f"err.r{i}" for i in range(len(meas))]
         + [f"err.n{i}" for i in range(len(meas))],
         outlist=["plant.tip_deflection", "plant.tip"], dt=dt)
-    del conns
     r = ref.outputs(tuple(meas), "linear")
     U = np.hstack([ref.tau_ff, r, noise]).T
     resp = control.input_output_response(sys_, T=ref.t, U=U)

@@ -14,7 +14,7 @@ from functools import lru_cache
 from pathlib import Path
 from typing import Any, Mapping
 
-from ._validate import Field, int_at_least, load_toml, nonnegative, one_of, positive, read_table
+from ._validate import Field, in_range, int_at_least, load_toml, nonnegative, one_of, positive, read_table
 from .exceptions import DesignError
 from .params import ArmParams, load_arm
 
@@ -233,8 +233,7 @@ REQUIREMENTS_SCHEMA = {
 }
 VERIFICATION_SCHEMA = {
     "substeps": Field("int", 2, int_at_least(1), doc="nonlinear integrator steps per controller sample"),
-    "rho_inf": Field("float", 0.9, lambda v: None if 0.0 <= v <= 1.0 else "must lie in [0, 1]",
-                     doc="generalized-alpha spectral radius at infinity"),
+    "rho_inf": Field("float", 0.9, in_range(0.0, 1.0), doc="generalized-alpha spectral radius at infinity"),
     "divergence_tip": Field("float", 0.2, positive, doc="|tip deflection| (m) declared divergence"),
     "divergence_joint": Field("float", 1.0, positive, doc="joint tracking error (rad) declared divergence"),
 }
@@ -374,13 +373,8 @@ def reduce_for(spec: DesignSpec):
     """The reduced design model of ``spec`` (a ``ReductionResult``; ``.system`` is the StateSpace)."""
     r = spec.reduction
     modal = modal_for(spec.arm)
-    try:
-        from .reduction import reduce_model
-    except ImportError:        # reduction stage not built yet: modal truncation only
-        if r.method != "modal":
-            raise DesignError(spec.file, "reduction.method", r.method, "'modal' (no reduction module)") from None
-        from .plant import full_plant
-        return _Truncation(full_plant(modal, design_outputs(spec), modes=range(r.modes)))
+    from .reduction import reduce_model
+
     # measure=False: the certified error norms belong to the reduction report, not to synthesis
     kwargs: dict[str, Any] = {"outputs": design_outputs(spec), "measure": False,
                               "static_correction": r.static_correction}
@@ -389,12 +383,6 @@ def reduce_for(spec: DesignSpec):
     else:
         kwargs.update(order=r.order, band_hz=r.band_hz)
     return reduce_model(modal, method=r.method, **kwargs)
-
-
-@dataclass(frozen=True)
-class _Truncation:
-    system: Any
-    method: str = "modal"
 
 
 def synthesize(spec: DesignSpec, reduced: Any = None):

@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 
@@ -11,7 +10,7 @@ import numpy as np
 from ..design import load_design, reduce_for, synthesize
 from ..exceptions import DesignError, SynthesisError
 from ..verification import PLANTS, verify_all
-from ._common import add_design_argument, dump_json, to_jsonable
+from ._common import add_design_argument, dump_json
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -81,7 +80,7 @@ def run(args: argparse.Namespace) -> int:
                "plants": {p: r.summary() for p, r in results.items()}}
     if out_dir is not None:
         out_dir.mkdir(parents=True, exist_ok=True)
-        (out_dir / "verification.json").write_text(json.dumps(to_jsonable(summary), indent=2) + "\n")
+        (out_dir / "verification.json").write_text(dump_json(summary) + "\n")
         for p, r in results.items():
             (out_dir / f"{p}_series.csv").write_text(_series_csv(r))
     if args.json:

@@ -30,9 +30,9 @@ class ModesContext:
 
 
 def _frequencies(arm: ArmParams) -> np.ndarray:
-    from ..plant import build_fe_model, modal_analysis
+    from ..design import modal_for
 
-    modal = modal_analysis(build_fe_model(arm))
+    modal = modal_for(arm)
     return modal.frequencies_hz[modal.n_rigid:modal.n_rigid + N_MODES]
 
 

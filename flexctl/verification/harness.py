@@ -29,7 +29,7 @@ from .metrics import requirement_checks, run_metrics
 from .modes import ClosedLoopModes, closed_loop_modes
 from .reference import Reference, build_reference
 
-__all__ = ["VerificationResult", "verify", "verify_all", "PLANTS"]
+__all__ = ["VerificationResult", "verify", "verify_all", "linear_form", "PLANTS"]
 
 PLANTS = ("reduced", "linear", "nonlinear")
 
@@ -215,7 +215,7 @@ def verify(spec: DesignSpec, controller: Controller, plant: str = "linear", *, r
     rec = run_loop(runner, controller, ref, r_all, torque_limit=spec.torque_limit, noise=noise,
                    divergence_tip=v.divergence_tip, divergence_joint=v.divergence_joint, extra=extra)
 
-    linear = _linear_form(controller)
+    linear = linear_form(controller)
     if modes is None and linear is not None:
         if plant == "reduced":
             red = reduced if reduced is not None else reduce_for(spec)
@@ -235,7 +235,7 @@ def verify(spec: DesignSpec, controller: Controller, plant: str = "linear", *, r
     return res
 
 
-def _linear_form(controller: Controller) -> Controller | None:
+def linear_form(controller: Controller) -> Controller | None:
     """The controller as an LTI one for the eigen-analysis: itself, or for a stateful
     controller its documented unconstrained linear equivalent (MPC: ``factory.linear_equivalent``,
     exact while no bound is active), or None."""
@@ -294,7 +294,7 @@ def verify_all(spec: DesignSpec, controller: Controller, plants: tuple[str, ...]
     reduced = reduce_for(spec) if reduced is None else reduced
     base = verify(spec, controller, "reduced", reduced=reduced, reference=ref)
     full_modes = None
-    linear = _linear_form(controller)
+    linear = linear_form(controller)
     if linear is not None and any(p != "reduced" for p in plants):
         full_modes = closed_loop_modes(linear, full_plant(modal_for(spec.arm), controller.measurements))
     out: dict[str, VerificationResult] = {}

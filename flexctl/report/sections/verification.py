@@ -6,7 +6,6 @@ call per plant so the progress bar moves); :func:`section_verification` and
 """
 from __future__ import annotations
 
-import dataclasses
 from typing import Any, Callable, Mapping
 
 import numpy as np
@@ -58,10 +57,9 @@ def run_verification(ctx: Any, importer: Callable[..., Any], missing: type[Excep
 
     # the eigen-analysis needs an LTI form: the controller's, or a stateful MPC's documented
     # linear equivalent (what it is while no bound is active; docs/CONTRACTS.md)
-    lti_ctrl = ctrl
-    if ctrl.lti is None:
-        lin = getattr(ctrl.factory, "linear_equivalent", None)
-        lti_ctrl = dataclasses.replace(ctrl, lti=lin, factory=None) if lin is not None else None
+    from ...verification.harness import linear_form
+
+    lti_ctrl = linear_form(ctrl)
 
     def compute() -> dict[str, Any]:
         ref = verification.build_reference(spec)
@@ -69,10 +67,6 @@ def run_verification(ctx: Any, importer: Callable[..., Any], missing: type[Excep
         modes = None
         for plant in PLANTS:
             try:
-                plant_modes = None
-                if plant == "reduced" and ctrl.lti is None and lti_ctrl is not None:
-                    plant_modes = verification.closed_loop_modes(lti_ctrl, reduced.system,
-                                                                 getattr(reduced, "kept_modes", None))
                 if plant != "reduced" and modes is None and lti_ctrl is not None:
                     # shared by the linear and nonlinear runs, as verify_all does
                     from ...design import modal_for
@@ -81,7 +75,7 @@ def run_verification(ctx: Any, importer: Callable[..., Any], missing: type[Excep
                     modes = verification.closed_loop_modes(lti_ctrl, full_plant(modal_for(spec.arm),
                                                                                 lti_ctrl.measurements))
                 out[plant] = verification.verify(spec, ctrl, plant, reduced=reduced, baseline=out.get("reduced"),
-                                                 modes=plant_modes if plant == "reduced" else modes, reference=ref)
+                                                 modes=None if plant == "reduced" else modes, reference=ref)
             except KeyboardInterrupt:
                 raise
             except Exception as exc:       # the other plants still run; the report shows the error
