@@ -589,11 +589,13 @@ def synthesize(spec: Any, reduced: Any) -> Controller:
     K = control.ss(Ks.A, np.asarray(Ks.B) / hd.output_scale[None, :], Ks.C,
                    np.asarray(Ks.D) / hd.output_scale[None, :], inputs=[f"e_{o}" for o in meas],
                    outputs=["tau1", "tau2"])
+    # checked and certified on the model that is run: with rigid_shift > 0 the unshifted one
+    # (W3 was fitted to it)
+    hd_run = hd if s["rigid_shift"] == 0 else replace(
+        hd, design_model=control.ss(design.A, hd.design_model.B, hd.design_model.C, hd.design_model.D))
     sc = hd.output_scale
-    Gm = control.ss(hd.design_model.A, hd.design_model.B, np.asarray(hd.design_model.C) * sc[:, None],
-                    np.asarray(hd.design_model.D) * sc[:, None])
-    if s["rigid_shift"] > 0:        # check on the unshifted model
-        Gm = control.ss(design.A, Gm.B, Gm.C, Gm.D)
+    G_run = hd_run.design_model
+    Gm = control.ss(G_run.A, G_run.B, np.asarray(G_run.C) * sc[:, None], np.asarray(G_run.D) * sc[:, None])
     loop = _loop_summary(Gm, K)
     if loop["max_real_part"] >= 0:
         raise SynthesisError("H-infinity controller does not stabilize the design model "
@@ -604,9 +606,6 @@ def synthesize(spec: Any, reduced: Any) -> Controller:
                             "closed_loop_poles": loop["poles"], "min_damping_design": loop["min_damping"],
                             "pole_domain": "s (1/s), continuous controller on the design model"}
     if hd.w3_fit is not None:
-        # certified on the model that is run: with rigid_shift > 0 the unshifted one (W3 was fitted to it)
-        hd_run = hd if s["rigid_shift"] == 0 else replace(
-            hd, design_model=control.ss(design.A, hd.design_model.B, hd.design_model.C, hd.design_model.D))
         info.update(robust_stability_index(hd_run, Ks, modal=modal, outputs=meas))
     if hd.w3_fit is not None:
         f = hd.w3_fit

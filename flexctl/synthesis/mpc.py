@@ -448,11 +448,9 @@ def _with_static_correction(spec: Any, reduced: Any, design: control.StateSpace)
     if kept is None:
         return design
     from ..design import modal_for
+    from .hinf import static_residual
 
-    modal = modal_for(spec.arm)
     labels = list(design.output_labels)
-    drop = np.setdiff1d(np.flatnonzero(modal.omega > 0), np.asarray(kept, int))
-    Om = modal.Omega(labels)[:, drop]
-    D = (Om / modal.omega[drop] ** 2) @ modal.f[drop]
+    D = static_residual(modal_for(spec.arm), labels, kept)
     return control.ss(design.A, design.B, design.C, D, inputs=list(design.input_labels), outputs=labels,
                       states=list(design.state_labels))
