@@ -27,7 +27,7 @@ import numpy as np
 
 from flexctl.exceptions import SynthesisError
 from flexctl.lti.norms import hinf_norm
-from flexctl.synthesis.hinf_lmi import balance_plant, hinfsyn_lmi
+from flexctl.synthesis.hinf_lmi import balanced_system, hinfsyn_lmi
 from flexctl.synthesis.weights import mixed_sensitivity_plant
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -83,10 +83,8 @@ def case(name: str, P, nmeas: int, ncon: int, repeat: int = 1, **kw) -> dict:
     # SB10AD on the Osborne-balanced plant (same transfer function): on the seed design's raw
     # coordinates its X-Riccati is so badly conditioned that the gamma it reports (5.36) is not the
     # norm its own controller achieves (6.48); balanced, it is (4.6326)
-    A, B, C = (np.asarray(M, float) for M in (P.A, P.B, P.C))
     t0 = time.perf_counter()
-    d = balance_plant(A, B, C)
-    Pb = control.ss(A * (1 / d)[:, None] * d[None, :], B / d[:, None], C * d[None, :], P.D)
+    Pb = balanced_system(P)
     _, cl, gam, _ = control.hinfsyn(Pb, nmeas, ncon)
     t_ric = time.perf_counter() - t0
     with warnings.catch_warnings():    # the rigid-body integrators make (jw I - A) singular near w = 0

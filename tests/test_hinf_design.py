@@ -116,15 +116,13 @@ def test_default_design_gamma_matches_riccati(default_design):
     unchanged; on the raw coordinates its X-Riccati rcond is ~5e-14 and its reported gamma is not
     the norm its controller achieves)."""
     from flexctl.lti.norms import hinf_norm
-    from flexctl.synthesis.hinf_lmi import balance_plant
+    from flexctl.synthesis.hinf_lmi import balanced_system
 
     spec, red, ctrl = default_design
     pytest.importorskip("slycot")
     hd = design_generalized_plant(red.system, spec.measurements.outputs, spec.controller_settings,
                                   modal=modal_for(spec.arm), kept=red.kept_modes)
-    A, B, C = (np.asarray(M, float) for M in (hd.plant.A, hd.plant.B, hd.plant.C))
-    d = balance_plant(A, B, C)
-    Pb = control.ss(A * (1 / d)[:, None] * d[None, :], B / d[:, None], C * d[None, :], hd.plant.D)
+    Pb = balanced_system(hd.plant)
     _, cl, gam, _ = control.hinfsyn(Pb, hd.nmeas, hd.ncon)
     assert hinf_norm(cl)[0] == pytest.approx(gam, rel=1e-3)      # the Riccati controller achieves it
     assert abs(ctrl.info["gamma_lmi"] - gam) / gam < 0.02

@@ -5,7 +5,7 @@ import pytest
 
 from flexctl.exceptions import SynthesisError
 from flexctl.lti.norms import hinf_norm
-from flexctl.synthesis.hinf_lmi import balance_plant, hinf_state_feedback, hinfsyn_lmi
+from flexctl.synthesis.hinf_lmi import balance_plant, balanced_system, hinf_state_feedback, hinfsyn_lmi
 from flexctl.synthesis.weights import mixed_sensitivity_plant
 
 
@@ -284,8 +284,6 @@ def test_seed_design_synthesis_is_deterministic_and_matches_riccati():
         assert np.max(np.linalg.eigvals(r.closed_loop.A).real) < 0
         assert r.gamma <= r.gamma_design * (1 + 1e-6)
     pytest.importorskip("slycot", reason="Riccati cross-check needs slycot")
-    A, B, C = (np.asarray(M, float) for M in (hd.plant.A, hd.plant.B, hd.plant.C))
-    d = balance_plant(A, B, C)
-    Pb = control.ss(A * (1 / d)[:, None] * d[None, :], B / d[:, None], C * d[None, :], hd.plant.D)
+    Pb = balanced_system(hd.plant)
     _, _, gam, _ = control.hinfsyn(Pb, hd.nmeas, hd.ncon)
     assert abs(g0 - gam) / gam < 0.02 and abs(runs[0].gamma - gam) / gam < 0.02

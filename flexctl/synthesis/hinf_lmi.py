@@ -109,7 +109,7 @@ from ..exceptions import SynthesisError
 from ..lti.norms import hinf_norm
 
 __all__ = ["HinfResult", "StateFeedbackResult", "hinfsyn_lmi", "hinf_state_feedback",
-           "balance_plant", "check_assumptions", "METHODS", "SOLVERS", "REBUILDS"]
+           "balance_plant", "balanced_system", "check_assumptions", "METHODS", "SOLVERS", "REBUILDS"]
 
 METHODS = ("direct", "bisection")
 REBUILDS = ("if_needed", "always")
@@ -288,6 +288,13 @@ def balance_plant(A: np.ndarray, B: np.ndarray, C: np.ndarray, *, n_iter: int = 
         if not changed:
             break
     return d
+
+
+def balanced_system(P: control.StateSpace) -> control.StateSpace:
+    """``P`` in the state coordinates of :func:`balance_plant` (same transfer function, same D)."""
+    A, B, C = (np.asarray(M, float) for M in (P.A, P.B, P.C))
+    d = balance_plant(A, B, C)
+    return control.ss(A * (1 / d)[:, None] * d[None, :], B / d[:, None], C * d[None, :], P.D)
 
 
 def _scale(parts: dict[str, np.ndarray]) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
