@@ -169,7 +169,8 @@ def radau(arm, fn, ours, window: float, budget_s: float) -> dict:
 
 def closed_loop() -> dict:
     import flexctl.verification.harness as harness
-    from flexctl.design import load_design, reduce_for, synthesize
+    from flexctl.design import load_design
+    from flexctl.pipeline import reduce_for, synthesize
     from flexctl.verification import verify
 
     spec = load_design(ROOT / "designs" / "lqg.toml")

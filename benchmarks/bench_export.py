@@ -139,7 +139,8 @@ def _c_times(spec, ctrl, red, y, r, ff, reps, tmp: Path, extra_flags=()):
 
 
 def bench_one(key, file, reps_c, reps_py, tmp):
-    from flexctl.design import load_design, reduce_for, synthesize
+    from flexctl.design import load_design
+    from flexctl.pipeline import reduce_for, synthesize
     from flexctl.export._systems import codegen_controller
 
     spec = load_design(ROOT / "designs" / file)

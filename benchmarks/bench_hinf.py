@@ -41,7 +41,8 @@ def skogestad_plant():
 
 
 def seed_plant(design: str = "hinf.toml"):
-    from flexctl.design import load_design, modal_for, reduce_for
+    from flexctl.design import load_design
+    from flexctl.pipeline import modal_for, reduce_for
     from flexctl.synthesis.hinf import design_generalized_plant
 
     spec = load_design(ROOT / "designs" / design)

@@ -70,7 +70,9 @@ def main(argv=None) -> int:
 
     from bench_verification import python_control_loop
 
-    from flexctl.design import design_outputs, load_design, modal_for, reduce_for, synthesize
+    from flexctl.design import load_design
+    from flexctl.spec import design_outputs
+    from flexctl.pipeline import modal_for, reduce_for, synthesize
     from flexctl.plant import full_plant
     from flexctl.uncertainty import feedforward_arm, scenario_arm, scenario_set
     from flexctl.verification import build_reference

@@ -44,7 +44,8 @@ DESIGN = ROOT / "designs" / "lqg.toml"
 COLD = """
 import time, sys
 t0 = time.perf_counter()
-from flexctl.design import load_design, reduce_for, synthesize
+from flexctl.design import load_design
+from flexctl.pipeline import reduce_for, synthesize
 from flexctl.verification import verify_all
 spec = load_design(sys.argv[1])
 red = reduce_for(spec)
@@ -56,7 +57,7 @@ print(time.perf_counter() - t0, int(all(r.passed for r in res.values())))
 
 def python_control_loop(spec, controller, ref, noise, outputs):
     """The same closed loop with python-control; returns (tip_deflection, tip) and the wall time."""
-    from flexctl.design import modal_for
+    from flexctl.pipeline import modal_for
     from flexctl.plant import full_plant
 
     t0 = time.perf_counter()
@@ -94,7 +95,8 @@ def main(argv=None) -> int:
     ap.add_argument("--quick", action="store_true", help="short smoke run")
     args = ap.parse_args(argv)
 
-    from flexctl.design import load_design, reduce_for, synthesize
+    from flexctl.design import load_design
+    from flexctl.pipeline import reduce_for, synthesize
     from flexctl.verification import build_reference, verify
     from flexctl.verification.loop import measurement_noise
 
@@ -112,7 +114,8 @@ def main(argv=None) -> int:
     ctl = synthesize(spec, red)
     ref = build_reference(spec)
     reps = 1 if args.quick else 3
-    from flexctl.design import design_outputs, modal_for
+    from flexctl.spec import design_outputs
+    from flexctl.pipeline import modal_for
     from flexctl.plant import full_plant
     from flexctl.verification.linear import LinearPlant
     from flexctl.verification.loop import run_loop

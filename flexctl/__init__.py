@@ -19,7 +19,7 @@ _EXPORTS = {
                      "mpc", "reference", "verify", "load_design", "run_report", "DESIGN_OUTPUTS"), "api"),
     **dict.fromkeys(("LQGSettings", "HinfSettings", "MPCSettings"), "settings"),
     **dict.fromkeys(("Verification", "Check"), "results"),
-    **dict.fromkeys(("ManeuverSpec", "Requirements", "VerificationSettings"), "design"),
+    **dict.fromkeys(("ManeuverSpec", "Requirements", "VerificationSettings"), "spec"),
     "ArmParams": "params",
     "Controller": "synthesis.controller",
     "Reference": "verification.reference",

@@ -22,10 +22,12 @@ from __future__ import annotations
 from pathlib import Path
 from typing import TYPE_CHECKING, Sequence
 
+from .spec import DESIGN_OUTPUTS as _DESIGN_OUTPUTS
+
 if TYPE_CHECKING:
     import control
 
-    from .design import DesignSpec, ManeuverSpec, Requirements, VerificationSettings
+    from .spec import DesignSpec, ManeuverSpec, Requirements, VerificationSettings
     from .params import ArmParams
     from .plant.fe import FEModel
     from .plant.modal import ModalModel
@@ -40,7 +42,7 @@ __all__ = ["load_arm", "build_fe_model", "modal_analysis", "full_plant", "reduce
 
 #: outputs of the plants the API builds by default: the joint angles, the relative joint-2
 #: angle, the tip and the elastic tip deflection (what synthesis and verification read)
-DESIGN_OUTPUTS = ("theta1", "theta2", "alpha", "tip", "tip_deflection")
+DESIGN_OUTPUTS = _DESIGN_OUTPUTS
 
 
 def load_arm(path: str | Path) -> "ArmParams":
@@ -538,12 +540,13 @@ def verify(controller: "Controller", plant: "control.StateSpace | ArmParams", re
     import control
     import numpy as np
 
-    from .design import Requirements, VerificationSettings, modal_for
     from .params import ArmParams
+    from .pipeline import modal_for
     from .results import Verification
     from .verification.harness import linear_form, run_verification
     from .verification.modes import closed_loop_modes
     from .plant.modal import full_plant as _full
+    from .spec import Requirements, VerificationSettings
 
     if not isinstance(plant, (control.StateSpace, ArmParams)):
         raise TypeError(f"verify: plant must be a control.StateSpace or an ArmParams, not {type(plant).__name__}")

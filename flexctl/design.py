@@ -1,4 +1,9 @@
-"""Controller design files: ``load_design(path) -> DesignSpec`` and the synthesis registry.
+"""Controller design files: ``load_design(path) -> DesignSpec``.
+
+A pure loader: it parses and validates a design file into the records of
+:mod:`flexctl.spec` (and the controller table into its :mod:`flexctl.settings` dataclass)
+and computes nothing but the size checks of the run.  The pipeline that reduces,
+synthesizes and verifies a loaded design is :mod:`flexctl.pipeline`.
 
 The schema (every key, unit and default) is documented in ``designs/README.md``
 and mirrored by the ``*_SCHEMA`` tables below; every user error is a
@@ -7,10 +12,7 @@ allowed.  Angles are degrees in the file and radians in :class:`DesignSpec`.
 """
 from __future__ import annotations
 
-import importlib
 import math
-from dataclasses import dataclass, field
-from functools import lru_cache
 from pathlib import Path
 from typing import Any, Mapping
 
@@ -18,238 +20,13 @@ from ._validate import (SAMPLE_BUDGET, Field, all_of, bounded, check_budget, in_
                         load_toml, name_check, nonnegative, one_of, positive, read_table)
 from .exceptions import DesignError
 from .params import ArmParams, fe_coordinates, load_arm
+from .settings import SETTINGS
+from .spec import (MEASURABLE, DesignSpec, ManeuverSpec, MeasurementSpec, ReductionSpec, Requirements,
+                   VerificationSettings)
 
-__all__ = ["DesignSpec", "ReductionSpec", "MeasurementSpec", "ManeuverSpec", "Requirements",
-           "VerificationSettings", "load_design", "design_from_mapping", "SYNTHESIS", "synthesis_module",
-           "modal_for", "reduce_for", "synthesize", "DESIGN_SCHEMA", "REDUCTION_SCHEMA",
-           "MEASUREMENTS_SCHEMA", "MANEUVER_SCHEMA", "LIMITS_SCHEMA", "REQUIREMENTS_SCHEMA",
-           "VERIFICATION_SCHEMA", "MEASURABLE"]
-
-#: controller kind -> module exporting ``SCHEMA`` and ``synthesize(spec, reduced)``
-SYNTHESIS: dict[str, str] = {
-    "lqg": "flexctl.synthesis.lqg",
-    "hinf": "flexctl.synthesis.hinf",
-    "mpc": "flexctl.synthesis.mpc",
-}
-
-#: outputs a design may measure: joint angles, tip, root strains
-MEASURABLE = ("theta1", "theta2", "alpha", "tip", "tip_deflection", "strain1", "strain2")
-
-
-@dataclass(frozen=True)
-class ReductionSpec:
-    """``[reduction]``: how the design model is obtained from the full plant.
-
-    Attributes
-    ----------
-    method : str
-        ``modal``, ``balanced`` or ``balanced-band``.
-    modes : int
-        Modal truncation: modes kept including the 2 rigid ones (6 -> 12 states).
-    order : int
-        Balanced methods: number of states (12 by default).
-    ranking : str
-        Modal ranking of the vibration modes: ``band`` (lowest in the band) or ``hinf``.
-    band_hz : tuple of float
-        Frequency band (Hz) of the ranking / frequency-weighted balancing.
-    static_correction : bool
-        Add the truncated part's exact static compliance as a feedthrough ``D``
-        (:func:`flexctl.reduction.reduce_model`): the design model, and the plant the
-        harness verifies as ``reduced``, is then the corrected one.
-    """
-
-    method: str = "modal"
-    modes: int = 6
-    order: int = 12
-    ranking: str = "band"
-    band_hz: tuple[float, float] = (0.0, 50.0)
-    static_correction: bool = False
-
-
-@dataclass(frozen=True)
-class MeasurementSpec:
-    """``[measurements]``: measured outputs and their white noise.
-
-    ``outputs`` names from :data:`MEASURABLE`; ``noise_std`` one standard deviation
-    per output in the output's unit (rad, m, strain), 0 for noiseless; ``seed`` of
-    the noise generator.
-    """
-
-    outputs: tuple[str, ...]
-    noise_std: tuple[float, ...]
-    seed: int = 1
-
-
-@dataclass(frozen=True)
-class ManeuverSpec:
-    """``[maneuver]``: the reference motion, in SI (radians).
-
-    Attributes
-    ----------
-    kind : str
-        ``quintic``, ``minimum_jerk`` or ``waypoints``.
-    theta1 : tuple of float
-        Joint-1 angles (rad): start and end, or one per waypoint.
-    alpha : tuple of float
-        Relative joint-2 angles (rad), same length.
-    times : tuple of float
-        Waypoint times (s) from 0 to ``duration`` (``(0, duration)`` otherwise).
-    duration : float
-        Time of motion (s).
-    hold : float
-        Time simulated after the motion (s).
-
-    Examples
-    --------
-    >>> import math
-    >>> from flexctl import ManeuverSpec
-    >>> ManeuverSpec(kind="quintic", theta1=(0.0, math.pi / 2), alpha=(0.0, 0.0), times=(0.0, 1.0),
-    ...              duration=1.0, hold=1.0).t_final
-    2.0
-    """
-
-    kind: str
-    theta1: tuple[float, ...]
-    alpha: tuple[float, ...]
-    times: tuple[float, ...]
-    duration: float
-    hold: float
-
-    @property
-    def t_final(self) -> float:
-        """Simulated time (s): motion plus hold."""
-        return self.duration + self.hold
-
-
-@dataclass(frozen=True)
-class Requirements:
-    """``[requirements]``: each ``None`` when absent (not checked).
-
-    Attributes
-    ----------
-    residual_vibration_mm : float or None
-        Peak ``|tip deflection|`` (mm) in ``residual_window``.
-    residual_window : (float, float)
-        Window (s after the end of the motion) of the residual vibration.
-    settling_time : float or None
-        Time (s) from the start of the motion until the tip stays within
-        ``settling_band_mm`` of its final target (within 2 % of the tip travel when no band
-        is given).
-    settling_band_mm : float or None
-        Absolute settling band (mm).
-    min_damping : float or None
-        Least closed-loop damping ratio (1) on the full linear plant.
-    max_torque_fraction : float or None
-        Peak commanded ``|tau_j| / limit_j`` (1).
-    max_tip_error_mm : float or None
-        Peak tip tracking error (mm) over the whole run.
-    final_tip_error_mm : float or None
-        Largest distance (mm) of the tip to its target over the last 0.1 s of the run.
-    overshoot_mm : float or None
-        Tip travel (mm) past the target along the path.
-    robust_pass_fraction : float or None
-        Least fraction (1) of the ``[uncertainty]`` scenarios meeting every requirement,
-        over the plants they are run on.
-    robust_stable : bool or None
-        Every scenario's full linear loop stable.
-
-    Examples
-    --------
-    >>> from flexctl import Requirements
-    >>> Requirements(residual_vibration_mm=0.5, settling_time=1.5, settling_band_mm=2.0).min_damping is None
-    True
-    """
-
-    residual_vibration_mm: float | None = None
-    residual_window: tuple[float, float] = (0.5, 1.0)
-    settling_time: float | None = None
-    settling_band_mm: float | None = None
-    min_damping: float | None = None
-    max_torque_fraction: float | None = None
-    max_tip_error_mm: float | None = None
-    final_tip_error_mm: float | None = None
-    overshoot_mm: float | None = None
-    robust_pass_fraction: float | None = None
-    robust_stable: bool | None = None
-
-
-@dataclass(frozen=True)
-class VerificationSettings:
-    """``[verification]``: numerical settings of the harness (all optional).
-
-    Attributes
-    ----------
-    substeps : int
-        Nonlinear-plant integrator steps per controller sample.
-    rho_inf : float
-        Spectral radius at infinity of the generalized-alpha integrator.
-    divergence_tip : float
-        ``|tip deflection|`` (m) beyond which a run is declared diverged.
-    divergence_joint : float
-        Joint tracking error (rad) beyond which a run is declared diverged.
-
-    Examples
-    --------
-    >>> from flexctl import VerificationSettings
-    >>> VerificationSettings(substeps=4).rho_inf
-    0.9
-    """
-
-    substeps: int = 2
-    rho_inf: float = 0.9
-    divergence_tip: float = 0.2
-    divergence_joint: float = 1.0
-
-
-@dataclass(frozen=True)
-class DesignSpec:
-    """A validated controller design file (SI units).
-
-    Attributes
-    ----------
-    file : str
-        The design file (for error messages).
-    name : str
-        Report folder name.
-    plant_file : str
-        The arm file (resolved path).
-    arm : ArmParams
-    controller : str
-        ``lqg``, ``hinf`` or ``mpc``.
-    sample_time : float
-        Controller sample time (s).
-    reduction, measurements, maneuver, requirements, verification
-        The tables above.
-    torque_limit : tuple of float
-        |tau_j| limits (N m) on the total torque.
-    controller_settings : LQGSettings, HinfSettings or MPCSettings
-        The controller's own table (:mod:`flexctl.settings`), validated by its module's ``SCHEMA``.
-    expected : str
-        ``pass``, or ``fail`` for a design kept as a deliberate failure (``expected_reason`` says why).
-    uncertainty : UncertaintySpec or None
-        The ``[uncertainty]`` table (:mod:`flexctl.uncertainty`): the scenarios the report verifies.
-    tune : TuneSpec or None
-        The ``[tune]`` table (:mod:`flexctl.tune.spec`): the controller keys ``flexctl tune`` may change.
-    """
-
-    file: str
-    name: str
-    plant_file: str
-    arm: ArmParams
-    controller: str
-    sample_time: float
-    reduction: ReductionSpec
-    measurements: MeasurementSpec
-    maneuver: ManeuverSpec
-    torque_limit: tuple[float, float]
-    requirements: Requirements
-    verification: VerificationSettings = field(default_factory=VerificationSettings)
-    controller_settings: Mapping[str, Any] = field(default_factory=dict)
-    expected: str = "pass"
-    expected_reason: str = ""
-    uncertainty: Any = None
-    tune: Any = None
-
+__all__ = ["load_design", "design_from_mapping", "DESIGN_SCHEMA", "REDUCTION_SCHEMA", "MEASUREMENTS_SCHEMA",
+           "MANEUVER_SCHEMA", "LIMITS_SCHEMA", "REQUIREMENTS_SCHEMA", "VERIFICATION_SCHEMA", "DesignSpec",
+           "ReductionSpec", "MeasurementSpec", "ManeuverSpec", "Requirements", "VerificationSettings"]
 
 #: largest joint angle of a maneuver (deg) and longest motion or hold (s)
 MAX_ANGLE_DEG = 360.0
@@ -258,7 +35,7 @@ MAX_RUN_S = 3600.0
 DESIGN_SCHEMA = {
     "name": Field("str", check=name_check, doc="report folder name"),
     "plant": Field("str", doc="arm design file, relative to this file"),
-    "controller": Field("str", check=one_of(*SYNTHESIS), doc="lqg | hinf | mpc"),
+    "controller": Field("str", check=one_of(*SETTINGS), doc="lqg | hinf | mpc"),
     "sample_time": Field("float", 0.001, all_of(positive, bounded(1e-6, 1.0, "s", lo_open=False,
                                                                   why="a digital controller of 1 MHz to 1 Hz")),
                          doc="controller sample time (s)"),
@@ -329,19 +106,6 @@ VERIFICATION_SCHEMA = {
     "divergence_joint": Field("float", 1.0, all_of(positive, bounded(0.0, 100.0, "rad")),
                               doc="joint tracking error (rad) declared divergence"),
 }
-
-
-def synthesis_module(kind: str, file: str = "<input>") -> Any:
-    """The synthesis module of controller ``kind`` (imported on demand)."""
-    if kind not in SYNTHESIS:
-        raise DesignError(file, "design.controller", kind, "must be one of " + ", ".join(map(repr, SYNTHESIS)))
-    try:
-        return importlib.import_module(SYNTHESIS[kind])
-    except ModuleNotFoundError as exc:
-        if exc.name != SYNTHESIS[kind]:
-            raise
-        raise DesignError(file, "design.controller", kind,
-                          f"synthesis module {SYNTHESIS[kind]} is not available in this build") from None
 
 
 def _same_length(file: str, key: str, values: tuple, n: int, what: str) -> tuple:
@@ -421,12 +185,12 @@ def design_from_mapping(data: Mapping[str, Any], *, file: str = "<input>", base:
     top_spec["design"] = Field("table")
     top_spec["uncertainty"] = Field("table", None)
     top_spec["tune"] = Field("table", None)
-    for kind in SYNTHESIS:
+    for kind in SETTINGS:
         top_spec[kind] = Field("table", {})
     top = read_table(data, top_spec, file=file, prefix="")
     d = read_table(top["design"], DESIGN_SCHEMA, file=file, prefix="design")
     kind = d["controller"]
-    for other in SYNTHESIS:
+    for other in SETTINGS:
         if other != kind and other in data:
             raise DesignError(file, other, "<table>", f"settings table of another controller; this design "
                               f"uses controller = {kind!r}, whose table is [{kind}]")
@@ -491,9 +255,6 @@ def design_from_mapping(data: Mapping[str, Any], *, file: str = "<input>", base:
     requirements = Requirements(**{**q, "residual_window": (win[0], win[1])})
 
     v = read_table(top["verification"], VERIFICATION_SCHEMA, file=file, prefix="verification")
-    module = synthesis_module(kind, file)
-    from .settings import SETTINGS
-
     settings = SETTINGS[kind].from_mapping(top.get(kind, {}), file=file)
     _check_sizes(file, arm, reduction, maneuver, d["sample_time"], v["substeps"], kind, settings)
     uncertainty = None
@@ -505,7 +266,7 @@ def design_from_mapping(data: Mapping[str, Any], *, file: str = "<input>", base:
     if top["tune"] is not None:
         from .tune.spec import tune_from_mapping
 
-        tune = tune_from_mapping(top["tune"], kind, module.SCHEMA, settings, file=file)
+        tune = tune_from_mapping(top["tune"], kind, SETTINGS[kind].schema(), settings, file=file)
     for key in ("robust_pass_fraction", "robust_stable"):
         if getattr(requirements, key) is not None and uncertainty is None:
             raise DesignError(file, f"requirements.{key}", q[key], "needs an [uncertainty] table (the scenarios)")
@@ -527,46 +288,3 @@ def load_design(path: str | Path) -> DesignSpec:
     """
     p = Path(path)
     return design_from_mapping(load_toml(p, kind="design"), file=str(path), base=p.parent)
-
-
-# --------------------------------------------------------------------------- pipeline helpers
-@lru_cache(maxsize=64)
-def modal_for(arm: ArmParams):
-    """The complete modal model of ``arm`` (cached: the 202-DOF solve takes ~0.1 s; the cache holds
-    the arms of a scenario set)."""
-    from .plant import build_fe_model, modal_analysis
-
-    return modal_analysis(build_fe_model(arm))
-
-
-#: outputs every design model carries (the harness reads them), before any others measured
-DESIGN_OUTPUTS = ("theta1", "theta2", "alpha", "tip", "tip_deflection")
-
-
-def design_outputs(spec: DesignSpec) -> tuple[str, ...]:
-    """Outputs of the design model: :data:`DESIGN_OUTPUTS` then any other measurements."""
-    return DESIGN_OUTPUTS + tuple(o for o in spec.measurements.outputs if o not in DESIGN_OUTPUTS)
-
-
-def reduce_for(spec: DesignSpec):
-    """The reduced design model of ``spec`` (a ``ReductionResult``; ``.system`` is the StateSpace)."""
-    r = spec.reduction
-    modal = modal_for(spec.arm)
-    from .reduction import reduce_model
-
-    # measure=False: the certified error norms belong to the reduction report, not to synthesis
-    kwargs: dict[str, Any] = {"outputs": design_outputs(spec), "measure": False,
-                              "static_correction": r.static_correction}
-    if r.method == "modal":
-        kwargs.update(n_modes=r.modes, ranking=r.ranking, band_hz=r.band_hz)
-    else:
-        kwargs.update(order=r.order, band_hz=r.band_hz)
-    return reduce_model(modal, method=r.method, **kwargs)
-
-
-def synthesize(spec: DesignSpec, reduced: Any = None):
-    """Run the synthesis of ``spec`` on ``reduced`` (default :func:`reduce_for`) -> Controller."""
-    if reduced is None:
-        reduced = reduce_for(spec)
-    return synthesis_module(spec.controller, spec.file).synthesize(spec, reduced)
-

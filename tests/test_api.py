@@ -18,7 +18,8 @@ import numpy as np
 import pytest
 
 import flexctl
-from flexctl.design import load_design, modal_for, reduce_for, synthesize
+from flexctl.design import load_design
+from flexctl.pipeline import modal_for, reduce_for, synthesize
 from flexctl.exceptions import DesignError
 from flexctl.settings import SETTINGS, HinfSettings, LQGSettings, MPCSettings
 
@@ -181,10 +182,10 @@ def test_synthesis_takes_one_documented_type(seed):
 
 # --------------------------------------------------------------------------- verify == harness
 def _harness_and_api(spec, modal, red, plants):
-    from flexctl.verification import verify_all
+    from flexctl.pipeline import verify_design
 
     K0 = synthesize(spec, reduce_for(spec))
-    harness = verify_all(spec, K0, plants)
+    harness = verify_design(spec, K0, plants)
     K = flexctl.lqg(red.system, spec.measurements.outputs, spec.controller_settings, spec.sample_time,
                     noise_std=spec.measurements.noise_std)
     ref = flexctl.reference(spec.arm, spec.maneuver, spec.sample_time)
@@ -371,7 +372,8 @@ def _run_doctests(module, skip=()) -> doctest.TestResults:
     return runner.summarize(verbose=False)
 
 
-@pytest.mark.parametrize("module", ["flexctl.settings", "flexctl.results", "flexctl.design", "flexctl.params"])
+@pytest.mark.parametrize("module", ["flexctl.settings", "flexctl.results", "flexctl.spec", "flexctl.params",
+                                    "flexctl.pipeline"])
 def test_docstring_examples_run(module, monkeypatch):
     """The Examples blocks are doctests (run from the repository root, where they read designs/)."""
     monkeypatch.chdir(ROOT)

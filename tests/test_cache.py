@@ -87,8 +87,8 @@ def test_code_closure_follows_imports_and_module_names():
     conv = module_closure(["flexctl.plant.convergence"])
     assert {"flexctl.plant.fe", "flexctl.plant.modal", "flexctl.params", "flexctl.plant"} <= set(conv)
     assert not any(m.startswith(("flexctl.synthesis", "flexctl.reduction", "flexctl.report")) for m in conv)
-    design = set(module_closure(["flexctl.design"]))
-    # loaded only through importlib by controller kind, and lazily inside functions
+    design = set(module_closure(["flexctl.pipeline"]))
+    # loaded by controller kind, lazily inside functions
     assert {"flexctl.synthesis.hinf", "flexctl.synthesis.mpc_qp", "flexctl.reduction._reduce"} <= design
     assert module_closure(["flexctl.no_such_module"]) == ()
 
@@ -112,10 +112,10 @@ def test_code_fingerprint_changes_with_the_code_that_computes_the_stage(tmp_path
     root, cache = _copy_package(tmp_path, monkeypatch)
     try:
         conv = cache.code_fingerprint("flexctl.plant.convergence")
-        synth = cache.code_fingerprint("flexctl.design")
+        synth = cache.code_fingerprint("flexctl.pipeline")
         (root / "synthesis" / "hinf.py").write_text((root / "synthesis" / "hinf.py").read_text() + "\n# edit\n")
         assert cache.code_fingerprint("flexctl.plant.convergence") == conv      # not a dependency
-        assert cache.code_fingerprint("flexctl.design") != synth                # named by the dispatch table
+        assert cache.code_fingerprint("flexctl.pipeline") != synth              # imported by the dispatch
         (root / "plant" / "modal.py").write_text((root / "plant" / "modal.py").read_text() + "\n# edit\n")
         assert cache.code_fingerprint("flexctl.plant.convergence") != conv      # imported by it
         k = cache.input_hash("convergence", (1, 2), "flexctl.plant.convergence")

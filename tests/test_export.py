@@ -15,7 +15,8 @@ LQG = ROOT / "designs" / "lqg.toml"
 
 @pytest.fixture(scope="module")
 def lqg():
-    from flexctl.design import load_design, reduce_for, synthesize
+    from flexctl.design import load_design
+    from flexctl.pipeline import reduce_for, synthesize
 
     spec = load_design(LQG)
     red = reduce_for(spec)
@@ -214,7 +215,8 @@ def test_report_stage_ships_the_bundle_in_the_design_folder(lqg, tmp_path):
 
 
 def test_mpc_bundle_holds_its_linear_equivalent_and_qp_data():
-    from flexctl.design import load_design, reduce_for, synthesize
+    from flexctl.design import load_design
+    from flexctl.pipeline import reduce_for, synthesize
     from flexctl.export.bundle import build_bundle
 
     spec = load_design(ROOT / "designs" / "mpc.toml")

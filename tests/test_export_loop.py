@@ -12,7 +12,8 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def _design(name):
-    from flexctl.design import load_design, reduce_for, synthesize
+    from flexctl.design import load_design
+    from flexctl.pipeline import reduce_for, synthesize
 
     spec = load_design(ROOT / "designs" / name)
     red = reduce_for(spec)
@@ -70,7 +71,7 @@ def test_lqg_c_saturates_the_total_torque_as_the_harness(lqg, tmp_path):
 def test_prefilter_c_matches_python_to_1e12_every_sample(lqg, tmp_path):
     # the H-infinity runtime (quasi-static prefilter e = r + C_ff tau_ff - y) around a known stable
     # controller (the LQG's): the prefilter's C path, fast; the shipped H-infinity design is the slow test
-    from flexctl.design import modal_for
+    from flexctl.pipeline import modal_for
     from flexctl.synthesis.controller import Controller
     from flexctl.synthesis.hinf import HinfFactory, quasi_static_compliance
 
@@ -111,11 +112,11 @@ def test_mpc_c_with_active_torque_bounds_matches_python_to_1e7(mpc, tmp_path):
     # limits below the feed-forward's peaks (0.225, 0.070 N m): the QP's bounds are active over parts
     # of the horizon (tighter ones, 0.14 / 0.05 N m, lose the arm)
     from flexctl.export._systems import codegen_controller
-    from flexctl.synthesis import mpc as mpc_mod
+    from flexctl.pipeline import synthesize
 
     spec, red, _ = mpc
     tight = dataclasses.replace(spec, torque_limit=(0.2, 0.06))
-    ctrl = mpc_mod.synthesize(tight, red)
+    ctrl = synthesize(tight, red)
     rec, out = _both_loops(tight, ctrl, codegen_controller(ctrl), red, tmp_path)
     assert rec.controller_stats["bound_active_steps"] > 50
     assert np.max(np.abs(out["tau"] - rec.tau)) <= 1e-7
@@ -160,12 +161,12 @@ def test_generated_replay_check_program_passes_on_this_machine(lqg, tmp_path):
 @pytest.mark.slow
 def test_mpc_c_of_the_sparse_formulation_matches_python_to_1e7(mpc, tmp_path):
     # states as QP variables, the initial state pinned by equal bounds (the C's IZ0 path)
-    from flexctl.synthesis import mpc as mpc_mod
+    from flexctl.pipeline import synthesize
 
     spec, red, _ = mpc
     settings = {**spec.controller_settings, "formulation": "sparse", "solver": "qrqp"}
     sparse = dataclasses.replace(spec, controller_settings=settings)
-    ctrl = mpc_mod.synthesize(sparse, red)
+    ctrl = synthesize(sparse, red)
     assert ctrl.factory().qp.data().iz0 is not None
     rec, out = _both_loops(sparse, ctrl, ctrl, red, tmp_path)
     assert rec.controller_stats["failures"] == 0
@@ -180,11 +181,11 @@ def test_mpc_c_warm_start_does_not_change_the_torques_with_active_bounds(mpc, tm
     # design's own solver (daqp, a different active-set method) finds
     from flexctl.export._systems import codegen_controller
     from flexctl.export.inloop import c_loop, loop_setup, python_loop
-    from flexctl.synthesis import mpc as mpc_mod
+    from flexctl.pipeline import synthesize
 
     spec, red, _ = mpc
     tight = dataclasses.replace(spec, torque_limit=(0.2, 0.06))
-    design = mpc_mod.synthesize(tight, red)
+    design = synthesize(tight, red)
     assert design.factory.solver == "daqp"
     ctrl = codegen_controller(design)
     cold = codegen_controller(ctrl, warm_start=False)

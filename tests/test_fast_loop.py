@@ -8,7 +8,9 @@ import control
 import numpy as np
 import pytest
 
-from flexctl.design import design_outputs, load_design, modal_for, reduce_for, synthesize
+from flexctl.design import load_design
+from flexctl.spec import design_outputs
+from flexctl.pipeline import modal_for, reduce_for, synthesize
 from flexctl.plant import full_plant
 from flexctl.synthesis.controller import Controller
 from flexctl.verification import build_reference

@@ -30,9 +30,10 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from flexctl.cli import main
-from flexctl.design import (DESIGN_SCHEMA, synthesis_module, LIMITS_SCHEMA, MANEUVER_SCHEMA, MEASUREMENTS_SCHEMA, REDUCTION_SCHEMA,
+from flexctl.design import (DESIGN_SCHEMA, LIMITS_SCHEMA, MANEUVER_SCHEMA, MEASUREMENTS_SCHEMA, REDUCTION_SCHEMA,
                             REQUIREMENTS_SCHEMA, VERIFICATION_SCHEMA)
 from flexctl.params import ARM_SCHEMA, LINK_SCHEMA, MASSES_SCHEMA
+from flexctl.settings import SETTINGS
 
 ROOT = Path(__file__).resolve().parents[1]
 ARM_TEXT = (ROOT / "designs" / "seed_arm.toml").read_text()
@@ -53,7 +54,7 @@ ARM_TABLES = {"arm": ARM_SCHEMA, "link1": LINK_SCHEMA, "link2": LINK_SCHEMA, "ma
 DESIGN_TABLES = {"design": DESIGN_SCHEMA, "reduction": REDUCTION_SCHEMA, "measurements": MEASUREMENTS_SCHEMA,
                  "maneuver": MANEUVER_SCHEMA, "limits": LIMITS_SCHEMA, "requirements": REQUIREMENTS_SCHEMA,
                  "verification": VERIFICATION_SCHEMA,
-                 **{kind: synthesis_module(kind).SCHEMA for kind in ("lqg", "hinf", "mpc")}}
+                 **{kind: SETTINGS[kind].schema() for kind in ("lqg", "hinf", "mpc")}}
 
 
 # ----------------------------------------------------------------------------- a TOML writer

@@ -6,7 +6,8 @@ import control
 import numpy as np
 import pytest
 
-from flexctl.design import design_from_mapping, load_design, modal_for, reduce_for
+from flexctl.design import design_from_mapping, load_design
+from flexctl.pipeline import modal_for, reduce_for
 from flexctl.exceptions import DesignError
 from flexctl.plant import full_plant
 from flexctl.synthesis.hinf import SCHEMA, design_generalized_plant, measured_w3
@@ -84,7 +85,7 @@ def test_rigid_shift_moves_only_the_double_integrators(seed_modal):
 
 @pytest.fixture(scope="module", params=SHIPPED)
 def default_design(request):
-    from flexctl.synthesis.hinf import synthesize
+    from flexctl.pipeline import synthesize
 
     spec = load_design(ROOT / "designs" / request.param)
     red = reduce_for(spec)
@@ -211,7 +212,7 @@ def test_default_design_certifies_robust_stability_with_the_measured_w3(default_
 
 
 def test_static_correction_is_not_added_twice():
-    from flexctl.synthesis.hinf import synthesize
+    from flexctl.pipeline import synthesize
 
     spec = load_design(HINF)
     on = dataclasses.replace(spec, controller_settings={**spec.controller_settings, "static_correction": True})
@@ -307,7 +308,8 @@ def test_disturbance_band_needs_a_modal_design_model(seed_modal):
 def test_rigid_shift_certificate_is_on_the_unshifted_model():
     """With rigid_shift > 0 the LMI sees shifted rigid poles, but the certificate is computed on the
     model the controller runs on (W3 was fitted to it), and the out-of-band check is kept."""
-    from flexctl.synthesis.hinf import robust_stability_index, synthesize
+    from flexctl.pipeline import synthesize
+    from flexctl.synthesis.hinf import robust_stability_index
 
     spec = load_design(HINF)
     red = reduce_for(spec)

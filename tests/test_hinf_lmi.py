@@ -266,7 +266,8 @@ def test_seed_design_synthesis_is_deterministic_and_matches_riccati():
     and its controller achieves it."""
     from pathlib import Path
 
-    from flexctl.design import load_design, modal_for, reduce_for
+    from flexctl.design import load_design
+    from flexctl.pipeline import modal_for, reduce_for
     from flexctl.synthesis.hinf import design_generalized_plant
 
     spec = load_design(Path(__file__).resolve().parents[1] / "designs" / "hinf.toml")

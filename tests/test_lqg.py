@@ -22,7 +22,7 @@ def lqg_spec():
 
 @pytest.fixture(scope="module")
 def lqg_reduced(lqg_spec):
-    from flexctl.design import reduce_for
+    from flexctl.pipeline import reduce_for
 
     return reduce_for(lqg_spec)
 
@@ -138,9 +138,9 @@ def _variant(spec, **changes):
 ])
 def test_separation_principle_on_the_design_model(lqg_spec, lqg_reduced, changes):
     """Closed-loop poles (controller + design model) = regulator poles + estimator poles."""
-    from flexctl.synthesis import lqg
+    from flexctl.pipeline import synthesize
 
-    c = lqg.synthesize(_variant(lqg_spec, **changes), lqg_reduced)
+    c = synthesize(_variant(lqg_spec, **changes), lqg_reduced)
     cl = np.sort_complex(np.asarray(c.info["closed_loop_poles"]))
     sep = np.sort_complex(np.concatenate([c.info["regulator_poles"], c.info["estimator_poles"]]))
     assert cl.shape == sep.shape
@@ -155,14 +155,14 @@ def test_separation_principle_on_the_design_model(lqg_spec, lqg_reduced, changes
 
 def test_integral_action_removes_steady_joint_error(lqg_spec, lqg_reduced):
     """With integral action a constant torque disturbance leaves no steady rigid joint error."""
-    from flexctl.synthesis import lqg
+    from flexctl.pipeline import synthesize
 
     G = lqg_reduced.system
     labels = list(G.output_labels)
 
     def dc_gain(integral: bool) -> np.ndarray:
         spec = _variant(lqg_spec, variant="continuous", integral=integral, q_integral=[10.0], rolloff_hz=0.0)
-        c = lqg.synthesize(spec, lqg_reduced)
+        c = synthesize(spec, lqg_reduced)
         Gm = G[[labels.index(o) for o in c.measurements], :]
         loop = control.feedback(Gm, c.lti, sign=-1)      # u = K(-y) + d
         idx = [c.measurements.index(o) for o in ("theta1", "alpha") if o in c.measurements]
@@ -175,11 +175,11 @@ def test_integral_action_removes_steady_joint_error(lqg_spec, lqg_reduced):
 
 def test_bad_weights_are_design_errors(lqg_spec, lqg_reduced):
     from flexctl.exceptions import DesignError
-    from flexctl.synthesis import lqg
+    from flexctl.pipeline import synthesize
 
     with pytest.raises(DesignError, match="lqg.q_joint"):
-        lqg.synthesize(_variant(lqg_spec, q_joint=(1.0, 2.0, 3.0)), lqg_reduced)
+        synthesize(_variant(lqg_spec, q_joint=(1.0, 2.0, 3.0)), lqg_reduced)
     with pytest.raises(DesignError, match="lqg.integral"):
         spec = replace(lqg_spec, measurements=replace(lqg_spec.measurements, outputs=("tip_deflection",),
                                                       noise_std=(1e-5,)))
-        lqg.synthesize(_variant(spec, integral=True), lqg_reduced)
+        synthesize(_variant(spec, integral=True), lqg_reduced)

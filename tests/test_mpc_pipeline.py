@@ -27,13 +27,13 @@ class _FeedForwardRuntime:
 
 
 def _setup(name):
-    from flexctl.design import load_design, reduce_for
-    from flexctl.synthesis import mpc
+    from flexctl.design import load_design
+    from flexctl.pipeline import reduce_for, synthesize
     from flexctl.verification.reference import build_reference
 
     spec = load_design(ROOT / "designs" / name)
     red = reduce_for(spec)
-    ctrl = mpc.synthesize(spec, red)
+    ctrl = synthesize(spec, red)
     ref = build_reference(spec)
     runtimes = []
 
@@ -47,7 +47,7 @@ def _setup(name):
 
 @pytest.mark.slow
 def test_default_mpc_is_stable_on_the_full_linear_plant_and_holds_the_limits():
-    from flexctl.design import modal_for
+    from flexctl.pipeline import modal_for
     from flexctl.plant.modal import full_plant
     from flexctl.verification.harness import verify
     from flexctl.verification.modes import closed_loop_modes
@@ -81,7 +81,8 @@ def test_aggressive_maneuver_mpc_holds_the_limits_its_linear_equivalent_saturate
     # the limits (the harness saturates it)
     import tomllib
 
-    from flexctl.design import design_from_mapping, synthesize
+    from flexctl.design import design_from_mapping
+    from flexctl.pipeline import synthesize
 
     lqg = tomllib.loads((ROOT / "designs" / "lqg.toml").read_text())
     agg = tomllib.loads((ROOT / "designs" / "mpc_aggressive.toml").read_text())
@@ -93,11 +94,11 @@ def test_aggressive_maneuver_mpc_holds_the_limits_its_linear_equivalent_saturate
 
 def _check_mpc_on(plants):
     # the harness itself passes the feed-forward preview (runtime.set_feedforward before each step)
-    from flexctl.design import load_design, synthesize
-    from flexctl.verification.harness import verify_all
+    from flexctl.design import load_design
+    from flexctl.pipeline import synthesize, verify_design
 
     spec = load_design(ROOT / "designs" / "mpc.toml")
-    res = verify_all(spec, synthesize(spec), plants)
+    res = verify_design(spec, synthesize(spec), plants)
     for plant, r in res.items():
         failed = [(c["name"], c["value"]) for c in r.checks if not c["passed"]]
         assert r.passed, (plant, failed)

@@ -80,7 +80,8 @@ def test_controller_design_file_gives_defaults(capsys):
     if not path.exists():
         pytest.skip("no designs/lqg.toml")
     out = _json(capsys, ["reduce", str(path), "--json"])
-    from flexctl.design import design_outputs, load_design
+    from flexctl.design import load_design
+    from flexctl.spec import design_outputs
 
     spec = load_design(path)
     assert out["method"] == spec.reduction.method and out["outputs"] == list(design_outputs(spec))

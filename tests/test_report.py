@@ -285,7 +285,6 @@ def test_controller_design_report_matches_the_harness(tmp_path):
 
     import flexctl.report.stages as stages
     from flexctl.design import load_design
-    from flexctl.verification import verify_all
 
     mp = pytest.MonkeyPatch()
     mp.setattr(stages, "CONVERGENCE_ELEMENTS", (5, 10, 20))
@@ -304,9 +303,9 @@ def test_controller_design_report_matches_the_harness(tmp_path):
     for k in ("plant", "convergence", "reduction", "synthesis", "verification", "requirements"):
         assert sec[k]["status"] in ("ok", "pass", "fail"), (k, sec[k]["metrics"])
     spec = load_design(path)
-    from flexctl.design import synthesize
+    from flexctl.pipeline import synthesize, verify_design
     ctrl = synthesize(spec)
-    ref = verify_all(spec, ctrl)
+    ref = verify_design(spec, ctrl)
     checks = {c["key"]: c for c in sec["requirements"]["metrics"]["checks"]}
     for plant, res in ref.items():
         for c in res.checks:

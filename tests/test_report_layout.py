@@ -206,7 +206,8 @@ def test_arm_pictures_are_drawn_from_the_verified_runs_node_positions(tmp_path):
     """The nonlinear verification keeps node positions a few hundred times in the run; they are
     the run's own: the tip node is the recorded tip position at every snapshot, the first node of
     link 1 sits at the joint, and the frames the pictures use are spread over the run."""
-    from flexctl.design import load_design, reduce_for, synthesize
+    from flexctl.design import load_design
+    from flexctl.pipeline import reduce_for, synthesize
     from flexctl.report.figures_arm import ANIMATION_FRAMES, FILMSTRIP_FRAMES, arm_motion
     from flexctl.verification import verify
     from flexctl.verification.harness import NODE_SNAPSHOTS

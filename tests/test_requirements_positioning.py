@@ -124,7 +124,7 @@ def test_a_run_that_does_not_complete_has_no_final_error_or_overshoot():
 def test_harness_reports_the_positioning_metrics_of_the_default_design():
     """On the full linear plant the default LQG's final error and overshoot are measured; the band
     of the design file is the one reported."""
-    from flexctl.design import reduce_for, synthesize
+    from flexctl.pipeline import reduce_for, synthesize
     from flexctl.verification import verify
 
     spec = load_design(ROOT / "designs" / "lqg.toml")

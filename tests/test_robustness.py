@@ -197,7 +197,8 @@ def _grid_peak(cl: control.StateSpace) -> tuple[float, float]:
 
 @pytest.fixture(scope="module")
 def seed_hinf():
-    from flexctl.design import load_design, modal_for, reduce_for
+    from flexctl.design import load_design
+    from flexctl.pipeline import modal_for, reduce_for
 
     spec = load_design("designs/hinf.toml")
     return spec, reduce_for(spec), modal_for(spec.arm)
@@ -261,7 +262,7 @@ def test_seed_hinf_design_reduced_norm_reproduces_gamma(seed_hinf):
     1e-3 and an unstable one is the harness's own verdict (closed_loop_modes spectral radius)."""
     import dataclasses
 
-    from flexctl.design import synthesize
+    from flexctl.pipeline import synthesize
     from flexctl.plant import full_plant
     from flexctl.verification.modes import closed_loop_modes
     from flexctl.verification.robustness import compare_robustness, feedback_controller, hinf_generalized_plants
@@ -323,7 +324,8 @@ def test_seed_lqg_full_plant_margins_independent_check():
     of the full plant: sigma_min(I + K(z) G(z)) = the MIMO margin, and no lower value nearby."""
     import dataclasses
 
-    from flexctl.design import load_design, modal_for, reduce_for, synthesize
+    from flexctl.design import load_design
+    from flexctl.pipeline import modal_for, reduce_for, synthesize
     from flexctl.plant import full_plant
     from flexctl.verification.modes import closed_loop_modes
     from flexctl.verification.robustness import compare_robustness

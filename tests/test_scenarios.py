@@ -8,7 +8,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from flexctl.design import Requirements, load_design, modal_for, reduce_for, synthesize
+from flexctl.design import Requirements, load_design
+from flexctl.pipeline import modal_for, reduce_for, synthesize
 from flexctl.plant import full_plant
 from flexctl.uncertainty import Scenario, UncertainParameter, UncertaintySpec, map_scenarios, scenario_set
 from flexctl.verification import build_reference, closed_loop_modes, verify_all

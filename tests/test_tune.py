@@ -114,7 +114,7 @@ def tuned(small):
 
 
 def test_arm_has_one_modelled_flexible_mode(small):
-    from flexctl.design import modal_for
+    from flexctl.pipeline import modal_for
 
     _, problem = small
     f = modal_for(problem.spec.arm).frequencies_hz
@@ -123,7 +123,7 @@ def test_arm_has_one_modelled_flexible_mode(small):
 
 def test_tuner_finds_a_point_the_start_fails(small, tuned):
     from flexctl.tune.problem import candidate_spec
-    from flexctl.design import reduce_for, synthesize
+    from flexctl.pipeline import reduce_for, synthesize
     from flexctl.verification.scenarios import verify_scenario
 
     _, problem = small

@@ -7,7 +7,8 @@ import control
 import numpy as np
 import pytest
 
-from flexctl.design import load_design, modal_for, reduce_for, synthesize
+from flexctl.design import load_design
+from flexctl.pipeline import modal_for, reduce_for, synthesize
 from flexctl.plant import full_plant
 from flexctl.synthesis.controller import Controller
 from flexctl.verification import build_reference, closed_loop_modes, verify, verify_all

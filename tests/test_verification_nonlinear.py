@@ -7,7 +7,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from flexctl.design import load_design, reduce_for, synthesize
+from flexctl.design import load_design
+from flexctl.pipeline import reduce_for, synthesize
 from flexctl.verification import verify
 
 ROOT = Path(__file__).resolve().parents[1]

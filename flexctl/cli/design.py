@@ -6,8 +6,9 @@ import sys
 
 import numpy as np
 
-from ..design import load_design, reduce_for, synthesize
+from ..design import load_design
 from ..exceptions import SynthesisError
+from ..pipeline import synthesize
 from ._common import add_design_argument, dump_json
 
 
@@ -90,7 +91,7 @@ def run(args: argparse.Namespace) -> int:
         return 0
     spec = load_design(args.design)
     try:
-        controller = synthesize(spec, reduce_for(spec))
+        controller = synthesize(spec)
     except SynthesisError as exc:
         print(f"flexctl design: error: {args.design}: synthesis failed: {exc}", file=sys.stderr)
         return 2

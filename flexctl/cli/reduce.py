@@ -77,7 +77,8 @@ def _defaults(path: str) -> tuple[Any, dict[str, Any]]:
 
     if "design" not in load_toml(path):         # one reading path: encoding, empty file, kind
         return load_arm(path), {}
-    from ..design import design_outputs, load_design
+    from ..design import load_design
+    from ..spec import design_outputs
 
     spec = load_design(path)
     r = spec.reduction

@@ -63,8 +63,8 @@ def _print_text(spec, results) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..design import load_design, reduce_for, synthesize
-    from ..verification import verify_all
+    from ..design import load_design
+    from ..pipeline import ModelCache, reduce_for, synthesize, verify_design
 
     spec = load_design(args.design)
     scenario = None if args.scenario is None else _scenario(spec, args.scenario)
@@ -74,19 +74,20 @@ def run(args: argparse.Namespace) -> int:
         if out_dir.exists() and not out_dir.is_dir():
             raise DesignError("<cli>", "--out", args.out, "a directory (or a path to create)")
     try:
-        reduced = reduce_for(spec)
-        controller = synthesize(spec, reduced)
+        models = ModelCache()
+        reduced = reduce_for(spec, models)
+        controller = synthesize(spec, reduced, models)
     except SynthesisError as exc:
         print(f"flexctl verify: error: {args.design}: synthesis failed: {exc}", file=sys.stderr)
         return 2
     plants = PLANTS if args.plant == "all" else (args.plant,)
     if scenario is None:
-        results = verify_all(spec, controller, plants, reduced=reduced)
+        results = verify_design(spec, controller, plants, reduced=reduced, cache=models)
     else:
         from ..verification.scenarios import verify_scenario
 
         plants = ("linear", "nonlinear") if args.plant == "all" else plants
-        run = verify_scenario(spec, controller, scenario, plants, reduced=reduced)
+        run = verify_scenario(spec, controller, scenario, plants, reduced=reduced, modal_of=models.modal)
         results = run.series
     passed = all(r.passed for r in results.values())
     summary = {"design": spec.file, "name": spec.name, "controller": spec.controller, "passed": passed,

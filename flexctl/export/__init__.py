@@ -82,7 +82,7 @@ def export_design(spec: Any, fmt: str, out: str | Path, controller: Any = None,
     """
     check_exportable(spec, fmt)
     if controller is None:
-        from ..design import reduce_for, synthesize
+        from ..pipeline import reduce_for, synthesize
 
         reduced = reduce_for(spec) if reduced is None else reduced
         controller = synthesize(spec, reduced)

@@ -103,7 +103,8 @@ def _dense(M) -> np.ndarray:
 def plant_records(spec: Any, controller: Controller) -> dict[str, Any]:
     """The controller's design model (the reduced model it was synthesized on) and the full linear
     plant, continuous and ZOH-discrete at ``dt``."""
-    from ..design import design_outputs, modal_for
+    from ..pipeline import modal_for
+    from ..spec import design_outputs
     from ..plant.modal import full_plant
     from ..verification.linear import zoh_discretize
 

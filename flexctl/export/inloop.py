@@ -28,7 +28,8 @@ class LoopSetup:
 
 def loop_setup(spec: Any, controller: Controller) -> LoopSetup:
     """The full linear plant and the maneuver of ``spec``, as the verification harness builds them."""
-    from ..design import design_outputs, modal_for
+    from ..pipeline import modal_for
+    from ..spec import design_outputs
     from ..plant.modal import full_plant
     from ..verification.linear import LinearPlant
     from ..verification.loop import measurement_noise

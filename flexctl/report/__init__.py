@@ -9,7 +9,7 @@ Public interface
 """
 from .._lazy import lazy_exports
 
-_EXPORTS = {**dict.fromkeys(("Figure", "Paragraph", "Section", "Table", "error_section", "missing_section",
+_EXPORTS = {**dict.fromkeys(("Figure", "Paragraph", "Section", "Table", "error_section",
                              "skipped_section"), "_section"),
             **dict.fromkeys(("atomic_directory", "atomic_write_bytes", "atomic_write_text"), "atomic"),
             "Cache": "cache", "input_hash": "cache", "STAGES": "pipeline", "build_report": "pipeline",

@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
-__all__ = ["Paragraph", "Heading", "Table", "Cell", "Figure", "Section", "missing_section", "error_section",
+__all__ = ["Paragraph", "Heading", "Table", "Cell", "Figure", "Section", "error_section",
            "skipped_section", "STATUSES", "COLLAPSE_ROWS"]
 
 #: Tables longer than this are collapsed (``<details>``) under a one-line summary.
@@ -24,7 +24,7 @@ STATUSES = {
     "ok": "computed",
     "pass": "all checks pass",
     "fail": "at least one check fails",
-    "missing": "capability not available in this build",
+    "missing": "not verified: no measured value to judge",
     "error": "the stage raised an error",
     "skipped": "not run because an earlier stage did not produce its input",
 }
@@ -168,12 +168,6 @@ class Section:
     def figures(self) -> list[Figure]:
         """Every figure, the opening screen's first."""
         return [b for b in self.lead + self.blocks if isinstance(b, Figure)]
-
-
-def missing_section(key: str, title: str, reason: str) -> Section:
-    """A section for a capability that is not available: says so, computes nothing."""
-    return Section(key, title, "missing", (Paragraph(f"Not available: {reason}"),),
-                   {"status": "missing", "reason": reason})
 
 
 def error_section(key: str, title: str, exc: BaseException) -> Section:

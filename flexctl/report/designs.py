@@ -9,11 +9,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Sequence
 
 from .._validate import NAME_MAX_CHARS, load_toml
+from ..design import load_design
 from ..exceptions import DesignError
 from ..params import ArmParams, load_arm
+from ..spec import DesignSpec
 
 __all__ = ["ReportInput", "resolve_inputs", "DEFAULT_DESIGNS_DIR"]
 
@@ -33,16 +35,12 @@ class ReportInput:
     arm : ArmParams
     spec : DesignSpec or None
         The validated controller design; ``None`` for a plant-only report.
-    unavailable : str
-        Non-empty when the design names a capability this build lacks (its
-        report says so, the run does not pass).
     """
 
     path: Path
     name: str
     arm: ArmParams
-    spec: Any = None
-    unavailable: str = ""
+    spec: DesignSpec | None = None
 
 
 def _slug(text: str) -> str:
@@ -58,17 +56,7 @@ def _load_one(path: Path) -> ReportInput:
             raise DesignError(str(path), "<file name>", path.name,
                               f"a file name of at most {NAME_MAX_CHARS} characters (it names the report folder)")
         return ReportInput(path, _slug(path.stem), arm)
-    from ..design import load_design
-
-    try:
-        spec = load_design(path)
-    except DesignError as exc:
-        if exc.key == "design.controller" and "not available in this build" in exc.allowed:
-            d = data["design"]
-            arm = load_arm((path.parent / str(d.get("plant", ""))).resolve())
-            return ReportInput(path, _slug(str(d.get("name", path.stem))), arm, None,
-                               f"controller {exc.value!r}: {exc.allowed}")
-        raise
+    spec = load_design(path)
     return ReportInput(path, _slug(spec.name), spec.arm, spec)
 
 

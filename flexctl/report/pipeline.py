@@ -7,10 +7,10 @@ functions, turns each result into a :class:`~flexctl.report.Section`, and writes
 side-by-side ``<out>/index.html`` and ``summary.json`` are rebuilt from every
 report in ``<out>``.
 
-A stage whose module cannot be imported is shown as *missing*; a stage that
-raises is shown as *error* with its message; the stages that need its result are
-*skipped*.  Nothing is faked: a design passes only when every requirement was
-measured and met.
+A stage that raises is shown as *error* with its message; the stages that need
+its result are *skipped*.  Nothing is faked: a design passes only when every
+requirement was measured and met.  The design's models are computed once per run,
+in one :class:`~flexctl.pipeline.ModelCache` shared by its designs.
 """
 from __future__ import annotations
 
@@ -25,13 +25,14 @@ from typing import Any, Callable, Sequence
 from .._interrupt import check as check_interrupt
 from .._json import json_default, to_jsonable
 from .._progress import Progress
-from ._section import Section, error_section, missing_section, skipped_section
+from ..pipeline import ModelCache
+from ._section import Section, error_section, skipped_section
 from .atomic import atomic_directory, folder_lock, remove_stale
 from .cache import DEFAULT_CACHE_DIR, Cache, source_fingerprint
 from .designs import DEFAULT_DESIGNS_DIR, ReportInput, resolve_inputs
 from .html import render_page
 from .sections import section_inputs, section_run, section_versions
-from .stages import STAGES, Context, Missing, Stage, run_stage  # noqa: F401  (Stage re-exported)
+from .stages import STAGES, Context, Stage, run_stage  # noqa: F401  (Stage re-exported)
 from .summary import write_summary
 from .versions import git_commit, versions
 
@@ -59,7 +60,7 @@ def _verdict(inp: ReportInput, sections: Sequence[Section]) -> tuple[str, str]:
     body = [s for s in sections if s.key not in ("versions", "run")]
     errors = [s.title for s in body if s.status == "error"]
     fails = [s.title for s in body if s.status == "fail"]
-    missing = [s.title for s in body if s.status in ("missing", "skipped")]
+    unverified = [s.title for s in body if s.status in ("missing", "skipped")]
     if errors:
         return "error", "Stages failed with an error: " + ", ".join(errors) + "."
     if fails:
@@ -74,10 +75,8 @@ def _verdict(inp: ReportInput, sections: Sequence[Section]) -> tuple[str, str]:
         parts = (["requirements not met: " + "; ".join(failed)] if failed else []) + \
             ([", ".join(others) + " (see those sections)"] if others else [])
         return "fail", "Fails: " + ("; ".join(parts) if parts else ", ".join(fails)) + "."
-    if inp.unavailable:
-        return "incomplete", f"Not verified: {inp.unavailable}."
-    if missing:
-        return "incomplete", "Not verified; not available in this build: " + ", ".join(missing) + "."
+    if unverified:
+        return "incomplete", "Not verified: " + ", ".join(unverified) + "."
     if inp.spec is None:
         return "pass", "Plant-only report: every plant check passes (no controller design)."
     return "pass", "Every requirement is met on every plant."
@@ -107,7 +106,7 @@ def _sha256(path: Path) -> str:
 
 
 def _input_files(inp: ReportInput) -> list[tuple[str, str, str]]:
-    files = [("design file" if inp.spec is not None or inp.unavailable else "arm file", str(inp.path),
+    files = [("design file" if inp.spec is not None else "arm file", str(inp.path),
               _sha256(inp.path))]
     plant = getattr(inp.spec, "plant_file", None) if inp.spec is not None else None
     if plant:
@@ -131,9 +130,11 @@ def _warning_counts(caught: list) -> list[tuple[str, int]]:
                   key=lambda kv: (-kv[1], kv[0]))
 
 
-def build_report(inp: ReportInput, cache: Cache, progress: Progress) -> DesignReport:
-    """Run the stages of one design and collect its sections (nothing written)."""
-    ctx = Context(inp, cache)
+def build_report(inp: ReportInput, cache: Cache, progress: Progress,
+                 models: ModelCache | None = None) -> DesignReport:
+    """Run the stages of one design and collect its sections (nothing written); ``models``
+    holds the modal models the run has computed (a new cache when not given)."""
+    ctx = Context(inp, cache, ModelCache() if models is None else models)
     sections: list[Section] = []
     timings: list[tuple[str, str, float, bool]] = []
     stage_warnings: list[tuple[str, str, int]] = []
@@ -141,10 +142,6 @@ def build_report(inp: ReportInput, cache: Cache, progress: Progress) -> DesignRe
         check_interrupt()
         label = f"{inp.name}: {st.key}"
         if st.controller and inp.spec is None:
-            if inp.unavailable:
-                sec = missing_section(st.key, st.title, inp.unavailable)
-                sections.append(sec)
-                timings.append((st.key, sec.status, 0.0, False))
             continue
         t0 = time.perf_counter()
         with progress.stage(label, st.steps) as bar:
@@ -163,9 +160,6 @@ def build_report(inp: ReportInput, cache: Cache, progress: Progress) -> DesignRe
                     ctx.results[st.key] = result
                     if st.key in ctx.results.get("_hits", set()):
                         bar.note = "cached"
-                except Missing as exc:
-                    new = [missing_section(st.key, st.title, str(exc))]
-                    bar.note = "missing"
                 except KeyboardInterrupt:
                     raise
                 except Exception as exc:     # a stage's failure is a finding of the report
@@ -294,13 +288,14 @@ def run_report(design_paths: Sequence[str | Path] | None = None, out_dir: str | 
         _check_writable(Path(cache_dir), "--cache-dir")
     remove_stale(out)                   # what a killed run left behind
     store = Cache(cache_dir, enabled=cache)
+    models = ModelCache()               # the designs of one arm share its modal model
     prog = progress if progress is not None else Progress(quiet=quiet)
     statuses = []
     from .._blas import single_threaded_blas
 
     for inp in inputs:
         with single_threaded_blas():    # dense eigenproblems and SDPs: on shared cores threads only contend
-            rep = build_report(inp, store, prog)
+            rep = build_report(inp, store, prog, models)
         path = write_design_report(rep, out)
         statuses.append(rep.metrics["as_expected"])
         if on_done is not None:

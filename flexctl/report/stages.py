@@ -2,10 +2,10 @@
 returns its result and its sections.
 
 A stage is ``Stage(key, title, run)`` with ``run(ctx) -> (result, [Section, ...])``.
-A module that cannot be imported raises :class:`Missing` (shown as *missing*);
-anything else a stage raises is shown as *error* by the driver
-(:mod:`flexctl.report.pipeline`).  Results go through the on-disk cache
-(:class:`~flexctl.report.cache.Cache`), keyed by their exact inputs.
+Anything a stage raises is shown as *error* by the driver (:mod:`flexctl.report.pipeline`)
+and the stages that need its result are *skipped*.  The design's models come from
+:mod:`flexctl.pipeline` through the run's :class:`~flexctl.pipeline.ModelCache`; results go
+through the on-disk cache (:class:`~flexctl.report.cache.Cache`), keyed by their exact inputs.
 """
 from __future__ import annotations
 
@@ -14,24 +14,23 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable
 
+from ..pipeline import ModelCache, reduce_for, synthesize
+from ..spec import design_outputs
 from ._section import Figure, Section
 from .cache import Cache
 from .designs import ReportInput
 
-__all__ = ["Missing", "Context", "Stage", "STAGES", "CONVERGENCE_ELEMENTS", "CONVERGENCE_PULSE_ELEMENTS",
-           "FallbackTruncation", "run_stage"]
-
-
-class Missing(Exception):
-    """A capability this build does not have (module not present)."""
+__all__ = ["Context", "Stage", "STAGES", "CONVERGENCE_ELEMENTS", "CONVERGENCE_PULSE_ELEMENTS", "run_stage"]
 
 
 @dataclass
 class Context:
-    """What the stages of one design share: its input, the cache, the results so far."""
+    """What the stages of one design share: its input, the on-disk cache, the run's models,
+    the results so far."""
 
     inp: ReportInput
     cache: Cache
+    models: ModelCache = field(default_factory=ModelCache)
     results: dict[str, Any] = field(default_factory=dict)
     bar: Any = None
 
@@ -46,14 +45,8 @@ class Context:
         return {f.name: getattr(self.spec, f.name) for f in fields(self.spec) if f.name != "file"}
 
     def design_model(self) -> Any:
-        """The reduction result the controller is designed on (the fallback when reduction is missing)."""
-        red = self.results.get("reduction")
-        if red is None:
-            red = self.results.get("reduction-fallback")
-        if red is None:
-            red = _reduction_fallback(self)
-            self.results["reduction-fallback"] = red
-        return red
+        """The reduction result the controller is designed on (the reduction stage's result)."""
+        return self.results["reduction"]
 
     def cached(self, stage: str, inputs: Any, compute: Callable[[], Any], code: Any = None) -> Any:
         """``compute()`` through the cache, keyed by ``inputs`` and the source of ``code`` (the
@@ -83,23 +76,6 @@ class Stage:
     steps: int = 1
 
 
-def _import(module: str, attr: str | None = None) -> Any:
-    import importlib
-
-    try:
-        mod = importlib.import_module(module)
-    except ModuleNotFoundError as exc:
-        if exc.name and (module == exc.name or module.startswith(exc.name + ".")):
-            raise Missing(f"module {module} cannot be imported") from None
-        raise
-    if attr is None:
-        return mod
-    try:
-        return getattr(mod, attr)
-    except AttributeError:
-        raise Missing(f"{module}.{attr} cannot be imported") from None
-
-
 # ----------------------------------------------------------------------------- stages
 def _plant(ctx: Context) -> tuple[Any, list[Section]]:
     from .plant_checks import plant_stage
@@ -116,36 +92,29 @@ CONVERGENCE_PULSE_ELEMENTS: tuple[int, ...] | None = None
 
 
 def _convergence(ctx: Context) -> tuple[Any, list[Section]]:
+    from ..plant.convergence import DEFAULT_ELEMENTS, PAPER_PULSE_ELEMENTS, convergence_study
     from .sections import section_convergence
 
-    conv = _import("flexctl.plant.convergence")
-    elements = tuple(conv.DEFAULT_ELEMENTS if CONVERGENCE_ELEMENTS is None else CONVERGENCE_ELEMENTS)
-    pulse = tuple(conv.PAPER_PULSE_ELEMENTS if CONVERGENCE_PULSE_ELEMENTS is None else CONVERGENCE_PULSE_ELEMENTS)
+    elements = tuple(DEFAULT_ELEMENTS if CONVERGENCE_ELEMENTS is None else CONVERGENCE_ELEMENTS)
+    pulse = tuple(PAPER_PULSE_ELEMENTS if CONVERGENCE_PULSE_ELEMENTS is None else CONVERGENCE_PULSE_ELEMENTS)
     study = ctx.cached("convergence", (ctx.inp.arm, elements, pulse),
-                       lambda: conv.convergence_study(ctx.inp.arm, elements, pulse_elements=pulse),
-                       conv.convergence_study)
+                       lambda: convergence_study(ctx.inp.arm, elements, pulse_elements=pulse), convergence_study)
     return study, [section_convergence(study, ctx.inp.arm.elements_per_link)]
 
 
 def _reduction(ctx: Context) -> tuple[Any, list[Section]]:
+    from ..reduction.curves import reduction_curves
+    from ..reduction.figures import reduction_figures
     from .sections.reduction import section_reduction
 
-    design = _import("flexctl.design")
     spec = ctx.spec
-    if _import_optional("flexctl.reduction", "reduce_model") is None:
-        raise Missing("flexctl.reduction.reduce_model cannot be imported (the controller below is "
-                      "designed on a plain modal truncation of the first modes instead)")
-    key = (spec.arm, spec.reduction, design.design_outputs(spec))
-    red = ctx.cached("reduction", key, lambda: design.reduce_for(spec), design.reduce_for)
-    figures: list[Figure] = []
-    curves_fn = _import_optional("flexctl.reduction.curves", "reduction_curves")
-    figures_fn = _import_optional("flexctl.reduction.figures", "reduction_figures")
-    if curves_fn is not None and figures_fn is not None:
-        curves = ctx.cached("reduction-curves", key, lambda: curves_fn(design.modal_for(spec.arm), [red]),
-                            (curves_fn, design.reduce_for))
-        with tempfile.TemporaryDirectory() as tmp:
-            figures = [Figure(p.stem, p.read_bytes(), _REDUCTION_CAPTIONS.get(p.stem, p.stem.replace("_", " ")))
-                       for p in figures_fn(curves, Path(tmp))]
+    key = (spec.arm, spec.reduction, design_outputs(spec))
+    red = ctx.cached("reduction", key, lambda: reduce_for(spec, ctx.models), reduce_for)
+    curves = ctx.cached("reduction-curves", key, lambda: reduction_curves(ctx.models.modal(spec.arm), [red]),
+                        (reduction_curves, reduce_for))
+    with tempfile.TemporaryDirectory() as tmp:
+        figures = [Figure(p.stem, p.read_bytes(), _REDUCTION_CAPTIONS.get(p.stem, p.stem.replace("_", " ")))
+                   for p in reduction_figures(curves, Path(tmp))]
     return red, [section_reduction(red, spec, figures)]
 
 
@@ -160,55 +129,21 @@ _REDUCTION_CAPTIONS = {
 }
 
 
-@dataclass(frozen=True, eq=False)
-class FallbackTruncation:
-    """The design model when flexctl.reduction is missing: the first ``modes`` modes of the
-    full plant (plain modal truncation), with the attributes the harness reads."""
-
-    system: Any
-    kept_modes: tuple[int, ...]
-    method: str = "modal (fallback: first modes, no ranking)"
-
-
-def _reduction_fallback(ctx: Context) -> Any:
-    design = _import("flexctl.design")
-    spec = ctx.spec
-    if spec.reduction.method != "modal":
-        raise Missing(f"reduction.method = {spec.reduction.method!r} needs flexctl.reduction")
-    from ..plant import full_plant
-
-    def compute() -> Any:
-        modes = tuple(range(spec.reduction.modes))
-        return FallbackTruncation(full_plant(design.modal_for(spec.arm), design.design_outputs(spec),
-                                             modes=modes), modes)
-    return ctx.cached("reduction-fallback", (spec.arm, spec.reduction.modes, design.design_outputs(spec)),
-                      compute, (full_plant, design.modal_for))
-
-
-def _import_optional(module: str, attr: str | None = None) -> Any:
-    try:
-        return _import(module, attr)
-    except Missing:
-        return None
-
-
 def _synthesis(ctx: Context) -> tuple[Any, list[Section]]:
+    from ..verification.robustness import compare_robustness
     from .sections.synthesis import section_controller
 
-    design = _import("flexctl.design")
     spec = ctx.spec
     red = ctx.design_model()
-    ctrl = ctx.cached("synthesis", ctx.spec_key(), lambda: design.synthesize(spec, red), design.synthesize)
+    ctrl = ctx.cached("synthesis", ctx.spec_key(), lambda: synthesize(spec, red, ctx.models), synthesize)
     robustness, note = None, ""
     if ctrl.lti is None and getattr(ctrl.factory, "linear_equivalent", None) is None:
         note = "not available: the controller has no LTI form"
     else:
-        from ..verification.robustness import compare_robustness
-
         try:        # margins on the reduced model and the full plant (+ H-infinity norms); cached
             robustness = ctx.cached("robustness", ctx.spec_key(),
-                                    lambda: compare_robustness(spec, ctrl, red, design.modal_for(spec.arm)),
-                                    (compare_robustness, design.synthesize))
+                                    lambda: compare_robustness(spec, ctrl, red, ctx.models.modal(spec.arm)),
+                                    (compare_robustness, synthesize))
         except Exception as exc:        # margins are an extra; their failure is shown, not fatal
             note = f"could not be computed: {type(exc).__name__}: {exc}"
     return ctrl, [section_controller(ctrl, spec, note, robustness)]
@@ -217,7 +152,7 @@ def _synthesis(ctx: Context) -> tuple[Any, list[Section]]:
 def _verification(ctx: Context) -> tuple[Any, list[Section]]:
     from .sections.verification import run_verification
 
-    return run_verification(ctx, _import, Missing)
+    return run_verification(ctx)
 
 
 def _scenarios(ctx: Context) -> tuple[Any, list[Section]]:
@@ -226,15 +161,20 @@ def _scenarios(ctx: Context) -> tuple[Any, list[Section]]:
     return run_scenarios(ctx)
 
 
+def _export(ctx: Context) -> tuple[Any, list[Section]]:
+    from .sections.export import run_export
+
+    return run_export(ctx)
+
+
 STAGES: tuple[Stage, ...] = (
     Stage("plant", "Plant and validation", _plant),
     Stage("convergence", "Mesh convergence", _convergence),
     Stage("reduction", "Reduction", _reduction, (), True),
-    Stage("synthesis", "Controller", _synthesis, (), True),
+    Stage("synthesis", "Controller", _synthesis, ("reduction",), True),
     Stage("verification", "Verification", _verification, (), True, steps=3),
     Stage("scenarios", "Robustness: uncertainty scenarios", _scenarios, ("synthesis",), True),
-    Stage("export", "Export bundle", lambda ctx: _import("flexctl.report.sections.export", "run_export")(ctx),
-          ("synthesis",), True),
+    Stage("export", "Export bundle", _export, ("synthesis",), True),
 )
 
 
@@ -252,7 +192,7 @@ def _module_settings(fn: Callable) -> dict[str, Any]:
 
 
 def _complete(value: tuple[Any, list[Section]]) -> bool:
-    """A stage output worth keeping: no section failed or is missing, every figure held in memory."""
+    """A stage output worth keeping: no section failed or was skipped, every figure held in memory."""
     return all(s.status not in ("error", "missing", "skipped") and
                all(not isinstance(f.png, Path) for f in getattr(s, "figures", ())) for s in value[1])
 
@@ -263,10 +203,10 @@ def run_stage(ctx: Context, st: Stage) -> tuple[Any, list[Section]]:
     The key holds the design's inputs (the whole spec, the arm, and the file names the page
     shows), the stage module's settings and the source of the stage's code with every flexctl
     module it can load; the results the stage computes are cached on their own, narrower keys
-    too, so a change of the page code only redraws the page.  An output with a failed or
-    missing section is not kept.
+    too, so a change of the page code only redraws the page.  An output with a failed, skipped
+    or unverified section is not kept.
     """
-    inputs = (str(ctx.inp.path), ctx.inp.name, ctx.inp.arm, ctx.inp.arm.source, ctx.inp.unavailable,
+    inputs = (str(ctx.inp.path), ctx.inp.name, ctx.inp.arm, ctx.inp.arm.source,
               ctx.spec_key() if ctx.spec is not None else None, getattr(ctx.spec, "file", None),
               _module_settings(st.run))
     value, hit = ctx.cache.get_or_compute(f"stage-{st.key}", inputs, lambda: st.run(ctx), st.run, keep=_complete)

@@ -19,7 +19,7 @@ __all__ = ["SweepContext", "MultiDesignContext", "apply_to_spec", "build_context
 
 
 def apply_to_spec(spec: Any, values: Mapping[str, Any]) -> Any:
-    """The nominal :class:`~flexctl.design.DesignSpec` with a sample's values applied.
+    """The nominal :class:`~flexctl.spec.DesignSpec` with a sample's values applied.
 
     Arm parameters change ``spec.arm`` (:func:`~flexctl.sweep.parameters.apply_to_arm`);
     ``noise_seed`` the measurement seed; ``maneuver_amplitude_pct`` scales every joint
@@ -69,7 +69,8 @@ class SweepContext:
 
 def build_context(design_file: str | Path, plants: tuple[str, ...], feedforward: str = "nominal") -> SweepContext:
     """Load the nominal design, reduce it and synthesize its controller (once)."""
-    from ..design import load_design, reduce_for, synthesize
+    from ..design import load_design
+    from ..pipeline import reduce_for, synthesize
 
     spec = load_design(design_file)
     reduced = reduce_for(spec)
@@ -200,7 +201,7 @@ def evaluate_verification(sample: SweepSample, context: "SweepContext | MultiDes
         if failures:
             out["failure"] = "; ".join(failures)
         return out
-    from ..design import modal_for
+    from ..pipeline import modal_for
     from ..plant.modal import full_plant
     from ..verification import build_reference, closed_loop_modes, verify
 
@@ -209,10 +210,12 @@ def evaluate_verification(sample: SweepSample, context: "SweepContext | MultiDes
     ref = build_reference(ref_spec)
     K = context.controller
     base = verify(spec, K, "reduced", reduced=context.reduced, reference=ref)
-    modes = None
-    if K.lti is not None and any(p != "reduced" for p in context.plants):
-        modes = closed_loop_modes(K, full_plant(modal_for(spec.arm), K.measurements))
-    results = {p: base if p == "reduced" else verify(spec, K, p, reduced=context.reduced, baseline=base,
-                                                      modes=modes, reference=ref)
+    modes = modal = None
+    if any(p != "reduced" for p in context.plants):
+        modal = modal_for(spec.arm)
+        if K.lti is not None:
+            modes = closed_loop_modes(K, full_plant(modal, K.measurements))
+    results = {p: base if p == "reduced" else verify(spec, K, p, reduced=context.reduced, modal=modal,
+                                                      baseline=base, modes=modes, reference=ref)
                for p in context.plants}
     return flatten_results(results)

@@ -30,7 +30,7 @@ class ModesContext:
 
 
 def _frequencies(arm: ArmParams) -> np.ndarray:
-    from ..design import modal_for
+    from ..pipeline import modal_for
 
     modal = modal_for(arm)
     return modal.frequencies_hz[modal.n_rigid:modal.n_rigid + N_MODES]

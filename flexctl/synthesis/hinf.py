@@ -527,37 +527,37 @@ def robust_stability_index(hd: HinfDesign, Ks: control.StateSpace, *, modal: Any
     return out
 
 
-def synthesize(spec: Any, reduced: Any) -> Controller:
-    """H-infinity controller for ``spec`` (a :class:`~flexctl.design.DesignSpec`) on ``reduced``.
+def synthesize(spec: "DesignSpec", reduced: "ReductionResult", modal: "ModalModel") -> Controller:
+    """H-infinity controller for ``spec`` on ``reduced`` (:func:`flexctl.pipeline.synthesize` calls it).
 
     Parameters
     ----------
     spec : DesignSpec
         Uses ``spec.controller_settings`` (validated by :data:`SCHEMA`),
-        ``spec.measurements.outputs``, ``spec.sample_time`` (s) and ``spec.arm``
-        (the full modal model, for the measured W3).
-    reduced : ReductionResult or control.StateSpace
-        The design model (``.system``).
+        ``spec.measurements.outputs`` and ``spec.sample_time`` (s).
+    reduced : ReductionResult
+        The design model (``reduced.system``; ``kept_modes`` of a modal truncation).
+    modal : ModalModel
+        The arm's complete modal model (the measured W3, the static correction).
 
     Returns
     -------
     Controller
         As :func:`hinf_design_controller`.
     """
-    from ..design import modal_for
     from ..settings import HinfSettings
 
     s = HinfSettings.from_mapping(spec.controller_settings, file=spec.file)
-    kept = getattr(reduced, "kept_modes", None)
-    if kept is None and s["static_correction"] and getattr(reduced, "method", "modal") != "modal":
+    kept = reduced.kept_modes
+    if kept is None and s["static_correction"] and reduced.method != "modal":
         raise DesignError(spec.file, "hinf.static_correction", True,
                           "false for a balanced design model (the residual is defined for modal truncation)")
-    if s["static_correction"] and getattr(reduced, "static_correction", None) is not None:
+    if s["static_correction"] and reduced.static_correction is not None:
         raise DesignError(spec.file, "hinf.static_correction", True,
                           "false when [reduction] static_correction = true (the design model already "
                           "carries the truncated modes' static compliance)")
-    return hinf_design_controller(getattr(reduced, "system", reduced), spec.measurements.outputs, s,
-                                  float(spec.sample_time), modal_for(spec.arm), kept_modes=kept, file=spec.file)
+    return hinf_design_controller(reduced.system, spec.measurements.outputs, s,
+                                  float(spec.sample_time), modal, kept_modes=kept, file=spec.file)
 
 
 def hinf_design_controller(design: control.StateSpace, measurements: Sequence[str], settings: Mapping[str, Any],

@@ -339,17 +339,20 @@ def filter_noise_std(settings: Mapping[str, Any], noise_std: Sequence[float], p:
     return np.maximum(per_channel(std, p, file, f"{table}.measurement_noise"), settings["noise_floor"])
 
 
-def synthesize(spec: Any, reduced: Any) -> Controller:
-    """LQG controller for ``spec`` (a :class:`~flexctl.design.DesignSpec`) on ``reduced``.
+def synthesize(spec: "DesignSpec", reduced: "ReductionResult", modal: "ModalModel") -> Controller:
+    """LQG controller for ``spec`` on ``reduced`` (:func:`flexctl.pipeline.synthesize` calls it).
 
     Parameters
     ----------
     spec : DesignSpec
         Uses ``spec.controller_settings`` (validated by :data:`SCHEMA`),
         ``spec.measurements``, ``spec.sample_time`` (s).
-    reduced : ReductionResult or control.StateSpace
-        The design model (``.system``), inputs tau1, tau2 (N m); outputs must
+    reduced : ReductionResult
+        The design model (``reduced.system``), inputs tau1, tau2 (N m); outputs must
         include the measurements and theta1, theta2 or alpha, tip_deflection.
+    modal : ModalModel
+        The arm's complete modal model (the synthesis registry's common signature; the LQG
+        design reads only the design model).
 
     Returns
     -------
@@ -359,7 +362,7 @@ def synthesize(spec: Any, reduced: Any) -> Controller:
     from ..settings import LQGSettings
 
     settings = LQGSettings.from_mapping(spec.controller_settings, file=spec.file)
-    return lqg_controller(getattr(reduced, "system", reduced), spec.measurements.outputs, settings,
+    return lqg_controller(reduced.system, spec.measurements.outputs, settings,
                           float(spec.sample_time), spec.measurements.noise_std, file=spec.file)
 
 

@@ -420,12 +420,13 @@ def _closed_loop(Ap: np.ndarray, Bp: np.ndarray, Cp: np.ndarray, K: control.Stat
                      [Ux, Uk, Uw]])
 
 
-def synthesize(spec: Any, reduced: Any) -> Controller:
-    """MPC for ``spec`` (a :class:`~flexctl.design.DesignSpec`) on ``reduced``.
+def synthesize(spec: "DesignSpec", reduced: "ReductionResult", modal: "ModalModel") -> Controller:
+    """MPC for ``spec`` on ``reduced`` (:func:`flexctl.pipeline.synthesize` calls it).
 
     Uses ``spec.controller_settings`` (:data:`SCHEMA`), ``spec.measurements``,
-    ``spec.sample_time`` (s) and ``spec.torque_limit`` (N m); ``reduced`` is a
-    ``ReductionResult`` (``.system``) or a ``StateSpace``.
+    ``spec.sample_time`` (s) and ``spec.torque_limit`` (N m); ``reduced`` is the design
+    model (``reduced.system``, ``kept_modes``, ``n_rigid``), ``modal`` the arm's complete
+    modal model (the static correction of the modes ``reduced`` discards).
 
     Returns
     -------
@@ -435,16 +436,13 @@ def synthesize(spec: Any, reduced: Any) -> Controller:
     from ..settings import MPCSettings
 
     settings = MPCSettings.from_mapping(spec.controller_settings, file=spec.file)
-    design = getattr(reduced, "system", reduced)
-    kept = getattr(reduced, "kept_modes", None)
+    design = reduced.system
+    kept = reduced.kept_modes
     if settings["static_correction"] and not np.any(np.asarray(design.D)) and kept is not None:
-        from ..design import modal_for
-
-        design = with_static_correction(design, modal_for(spec.arm), kept)
-    nr = getattr(reduced, "n_rigid", None)
+        design = with_static_correction(design, modal, kept)
     return mpc_controller(design, spec.measurements.outputs, settings, float(spec.sample_time),
                           spec.torque_limit, spec.measurements.noise_std, file=spec.file,
-                          n_rigid_states=None if nr is None else 2 * int(nr))
+                          n_rigid_states=2 * int(reduced.n_rigid))
 
 
 def with_static_correction(design: control.StateSpace, modal: Any, kept_modes: Sequence[int]) -> control.StateSpace:

@@ -42,6 +42,8 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
+from ..pipeline import ModelCache, reduce_for, synthesize
+
 __all__ = ["TuneProblem", "Evaluation", "build_problem", "candidate_spec", "evaluate_candidate",
            "confirm_scenario", "map_scenario", "normalized_value", "RATIO_CAP", "UNSTABLE", "FAILED"]
 
@@ -91,11 +93,10 @@ def build_problem(spec: Any) -> TuneProblem:
 def candidate_spec(spec: Any, settings: Mapping[str, Any]) -> Any:
     """``spec`` with some controller settings replaced, validated by the controller's schema."""
     from .._validate import read_table
-    from ..design import synthesis_module
+    from ..settings import SETTINGS
 
     merged = {k: list(v) if isinstance(v, tuple) else v for k, v in {**spec.controller_settings, **settings}.items()}
-    module = synthesis_module(spec.controller, spec.file)
-    return replace(spec, controller_settings=read_table(merged, module.SCHEMA, file=spec.file,
+    return replace(spec, controller_settings=read_table(merged, SETTINGS[spec.controller].schema(), file=spec.file,
                                                         prefix=spec.controller))
 
 
@@ -149,26 +150,24 @@ class Evaluation:
 
 
 _CACHE: dict[str, Any] = {}
+#: the modal models of the scenario arms, computed once per worker process for every candidate
+_MODELS = ModelCache()
 
 
 def _reduced(problem: TuneProblem) -> Any:
     """The nominal design model, once per worker process (the tuned keys never change it)."""
-    from ..design import reduce_for
-
     red = _CACHE.get(problem.token)
     if red is None:
         _CACHE.clear()
-        red = _CACHE[problem.token] = reduce_for(problem.spec)
+        red = _CACHE[problem.token] = reduce_for(problem.spec, _MODELS)
     return red
 
 
 def _controller(problem: TuneProblem, values: Mapping[str, float]) -> tuple[Any, Any]:
-    from ..design import synthesize
-
     tune = problem.tune
     settings = {p.name: p.setting(values[p.name]) for p in tune.parameters}
     spec = candidate_spec(problem.spec, settings)
-    return spec, synthesize(spec, _reduced(problem))
+    return spec, synthesize(spec, _reduced(problem), _MODELS)
 
 
 def evaluate_candidate(problem: TuneProblem, u: Sequence[float]) -> Evaluation:
@@ -190,7 +189,8 @@ def evaluate_candidate(problem: TuneProblem, u: Sequence[float]) -> Evaluation:
         per = []
         unstable = False
         for sc in problem.scenarios:
-            run = verify_scenario(spec, ctrl, sc, ("linear",), reduced=_reduced(problem), keep_series=False)
+            run = verify_scenario(spec, ctrl, sc, ("linear",), reduced=_reduced(problem), keep_series=False,
+                                  modal_of=_MODELS.modal)
             rho = run.spectral_radius
             rho_max = max(rho_max, rho if rho is not None else 0.0)
             s_worst, s_bind = -math.inf, None
@@ -242,6 +242,7 @@ def _confirm(problem: TuneProblem, values: Mapping[str, float], sc: Any, plants:
 
     with single_threaded_blas():
         spec, ctrl = _controller(problem, values)
-        run = verify_scenario(spec, ctrl, sc, tuple(plants), reduced=_reduced(problem), keep_series=False)
+        run = verify_scenario(spec, ctrl, sc, tuple(plants), reduced=_reduced(problem), keep_series=False,
+                              modal_of=_MODELS.modal)
     return {"scenario": sc.index, "values": dict(sc.values), "label": sc.label() or "nominal arm", "kind": sc.kind, "records": run.records,
             "spectral_radius": run.spectral_radius}

@@ -22,9 +22,10 @@ from typing import Any
 import numpy as np
 
 from .._blas import single_threaded_blas
-from ..design import DESIGN_OUTPUTS, DesignSpec, Requirements, VerificationSettings, modal_for, reduce_for
 from ..params import ArmParams
-from ..plant.modal import full_plant
+from ..plant import build_fe_model, modal_analysis
+from ..plant.modal import ModalModel, full_plant
+from ..spec import DESIGN_OUTPUTS, DesignSpec, Requirements, VerificationSettings
 from ..synthesis.controller import Controller
 from .linear import LinearPlant
 from .loop import LoopRecord, measurement_noise, run_loop
@@ -200,14 +201,13 @@ class _NonlinearRunner:
                                "substeps": s.substeps}}
 
 
-def _linear_system(spec: DesignSpec, plant: str, reduced: Any, outputs: tuple[str, ...]):
-    if plant == "reduced":
-        return (reduced if reduced is not None else reduce_for(spec)).system
-    return full_plant(modal_for(spec.arm), outputs)
+def _modal(spec: DesignSpec, modal: ModalModel | None) -> ModalModel:
+    """``modal``, or the complete modal model of ``spec.arm`` when none is given."""
+    return modal_analysis(build_fe_model(spec.arm)) if modal is None else modal
 
 
-def verify(spec: DesignSpec, controller: Controller, plant: str = "linear", *, reduced: Any = None,
-           baseline: "VerificationResult | None" = None, modes: ClosedLoopModes | None = None,
+def verify(spec: DesignSpec, controller: Controller, plant: str = "linear", *, reduced: Any,
+           modal: ModalModel | None = None, baseline: "VerificationResult | None" = None, modes: ClosedLoopModes | None = None,
            reference: Reference | None = None, model: "control.StateSpace | LinearPlant | None" = None
            ) -> VerificationResult:
     """Verify ``controller`` in closed loop with feed-forward on one plant.
@@ -217,8 +217,11 @@ def verify(spec: DesignSpec, controller: Controller, plant: str = "linear", *, r
     spec : DesignSpec
     controller : Controller
     plant : {'reduced', 'linear', 'nonlinear'}
-    reduced : ReductionResult, optional
-        The design model (default :func:`flexctl.design.reduce_for`).
+    reduced : ReductionResult
+        The design model (:func:`flexctl.pipeline.reduce_for`).
+    modal : ModalModel, optional
+        The complete modal model of ``spec.arm``, whose full plant is the ``linear`` plant
+        and the loop of the eigen-analysis (computed when needed and not given).
     baseline : VerificationResult, optional
         The reduced-plant result for the discrepancy metric; computed when omitted
         (and ``plant`` is not ``reduced``).
@@ -228,7 +231,7 @@ def verify(spec: DesignSpec, controller: Controller, plant: str = "linear", *, r
     reference : Reference, optional
         Precomputed :func:`build_reference` of ``spec``.
     model : control.StateSpace or LinearPlant, optional
-        The linear ``plant`` already built (``linear``: ``full_plant(modal_for(spec.arm),
+        The linear ``plant`` already built (``linear``: ``full_plant(modal,
         verified_outputs(controller))``, or that plant's :class:`LinearPlant` at the sample time),
         run as :func:`run_verification` runs it; built from ``spec`` when omitted.
 
@@ -239,22 +242,26 @@ def verify(spec: DesignSpec, controller: Controller, plant: str = "linear", *, r
     if plant not in PLANTS:
         raise ValueError(f"plant={plant!r}: must be one of {PLANTS}")
     ref = build_reference(spec) if reference is None else reference
-    if reduced is None and plant != "nonlinear" or baseline is None and plant != "reduced":
-        reduced = reduce_for(spec) if reduced is None else reduced
     if len(controller.measurements) != len(spec.measurements.noise_std):
         raise ValueError("controller measurements differ from the design's measurements")
     outputs = verified_outputs(controller)
     if model is None:
-        model = spec.arm if plant == "nonlinear" else _linear_system(spec, plant, reduced, outputs)
+        if plant == "nonlinear":
+            model = spec.arm
+        elif plant == "reduced":
+            model = reduced.system
+        else:
+            modal = _modal(spec, modal)
+            model = full_plant(modal, outputs)
     elif plant == "nonlinear":
         raise ValueError("model: the nonlinear plant is built from spec.arm")
     linear = linear_form(controller)
     if modes is None and linear is not None:
         if plant == "reduced":
-            red = reduced if reduced is not None else reduce_for(spec)
-            modes = closed_loop_modes(linear, red.system, getattr(red, "kept_modes", None))
+            modes = closed_loop_modes(linear, reduced.system, reduced.kept_modes)
         else:
-            modes = closed_loop_modes(linear, full_plant(modal_for(spec.arm), controller.measurements))
+            modal = _modal(spec, modal)
+            modes = closed_loop_modes(linear, full_plant(modal, controller.measurements))
     base_def = None
     if plant != "reduced":
         if baseline is None:
@@ -267,7 +274,7 @@ def verify(spec: DesignSpec, controller: Controller, plant: str = "linear", *, r
 
 
 def verified_outputs(controller: Controller) -> tuple[str, ...]:
-    """Outputs a verified plant carries: :data:`~flexctl.design.DESIGN_OUTPUTS`, then the
+    """Outputs a verified plant carries: :data:`~flexctl.spec.DESIGN_OUTPUTS`, then the
     controller's other measurements."""
     return tuple(dict.fromkeys(DESIGN_OUTPUTS + tuple(controller.measurements)))
 
@@ -389,20 +396,21 @@ def _result(plant: str, rec: LoopRecord, ref: Reference, modes, base_def, statef
 
 
 def verify_all(spec: DesignSpec, controller: Controller, plants: tuple[str, ...] = PLANTS, *,
-               reduced: Any = None) -> dict[str, VerificationResult]:
-    """Verify on several plants sharing the reference, the reduced baseline and the eigen-analysis."""
+               reduced: Any, modal: ModalModel | None = None) -> dict[str, VerificationResult]:
+    """Verify on several plants sharing the reference, the reduced baseline and the eigen-analysis
+    (``reduced`` and ``modal`` as for :func:`verify`)."""
     bad = [p for p in plants if p not in PLANTS]
     if bad:
         raise ValueError(f"plant={bad[0]!r}: must be one of {PLANTS}")
     ref = build_reference(spec)
-    reduced = reduce_for(spec) if reduced is None else reduced
     base = verify(spec, controller, "reduced", reduced=reduced, reference=ref)
     full_modes = None
     linear = linear_form(controller)
     if linear is not None and any(p != "reduced" for p in plants):
-        full_modes = closed_loop_modes(linear, full_plant(modal_for(spec.arm), controller.measurements))
+        modal = _modal(spec, modal)
+        full_modes = closed_loop_modes(linear, full_plant(modal, controller.measurements))
     out: dict[str, VerificationResult] = {}
     for p in plants:
-        out[p] = base if p == "reduced" else verify(spec, controller, p, reduced=reduced, baseline=base,
-                                                     modes=full_modes, reference=ref)
+        out[p] = base if p == "reduced" else verify(spec, controller, p, reduced=reduced, modal=modal,
+                                                     baseline=base, modes=full_modes, reference=ref)
     return out

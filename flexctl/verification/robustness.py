@@ -542,7 +542,7 @@ def hinf_generalized_plants(spec: Any, controller: Any, reduced: Any, modal: Any
             "K_scaled": Ks, "design_model": Gm, "design": hd, "mismatch": mismatch}
 
 
-def compare_robustness(spec: Any, controller: Any, reduced: Any, modal: Any = None) -> RobustnessComparison:
+def compare_robustness(spec: Any, controller: Any, reduced: Any, modal: Any) -> RobustnessComparison:
     """Margins on the reduced design model and on the full linear plant; for H-infinity designs
     also ``||T_zw||`` of the weighted loop with each.
 
@@ -553,17 +553,15 @@ def compare_robustness(spec: Any, controller: Any, reduced: Any, modal: Any = No
         LTI, or with a ``factory.linear_equivalent`` (H-infinity with prefilter, MPC).
     reduced : ReductionResult or control.StateSpace
         The design model (``.system``).
-    modal : ModalModel, optional
-        The full modal model (default :func:`flexctl.design.modal_for` of ``spec.arm``).
+    modal : ModalModel
+        The complete modal model of ``spec.arm`` (:func:`flexctl.pipeline.modal_for`).
 
     Returns
     -------
     RobustnessComparison
     """
-    from ..design import modal_for
     from ..plant import full_plant
 
-    modal = modal_for(spec.arm) if modal is None else modal
     K = feedback_controller(controller)
     meas = tuple(controller.measurements)
     dt = float(controller.dt)

@@ -110,8 +110,8 @@ def _scenario_spec(spec: Any, scenario: Scenario) -> tuple[Any, Any]:
 
 
 def verify_scenario(spec: Any, controller: Any, scenario: Scenario, plants: Sequence[str] = ("linear",), *,
-                    reduced: Any = None, keep_series: bool = True, modes: Any = None,
-                    reduced_modes: Any = None) -> ScenarioRun:
+                    reduced: Any, keep_series: bool = True, modes: Any = None,
+                    reduced_modes: Any = None, modal_of: Callable[[Any], Any] | None = None) -> ScenarioRun:
     """Verify the nominal ``controller`` of ``spec`` on one scenario (module docstring).
 
     Parameters
@@ -127,15 +127,17 @@ def verify_scenario(spec: Any, controller: Any, scenario: Scenario, plants: Sequ
         The loop's eigen-analysis with the scenario's full plant, when already computed.
     reduced_modes : ClosedLoopModes, optional
         The loop's eigen-analysis with the design model (the same in every scenario).
+    modal_of : callable, optional
+        ``modal_of(arm)``: the complete modal model of an arm (a cache's, e.g.
+        :meth:`flexctl.pipeline.ModelCache.modal`); computed from the arm when omitted.
     """
-    from ..design import modal_for, reduce_for
+    from ..plant import build_fe_model, modal_analysis
     from ..plant.modal import full_plant
     from .harness import linear_form, verified_outputs, verify
     from .linear import LinearPlant
     from .modes import closed_loop_modes
     from .reference import build_reference
 
-    reduced = reduce_for(spec) if reduced is None else reduced
     sspec, ffspec = _scenario_spec(spec, scenario)
     ref = build_reference(ffspec)
     base = verify(spec, controller, "reduced", reduced=reduced, reference=ref, modes=reduced_modes)
@@ -145,7 +147,8 @@ def verify_scenario(spec: Any, controller: Any, scenario: Scenario, plants: Sequ
     if find_modes or "linear" in plants:
         # the scenario's full plant, built and discretized once: the loop runs it, the eigen-analysis reads it
         outputs = verified_outputs(controller)
-        G = full_plant(modal_for(sspec.arm), outputs)
+        modal = modal_analysis(build_fe_model(sspec.arm)) if modal_of is None else modal_of(sspec.arm)
+        G = full_plant(modal, outputs)
         plant = LinearPlant(G, ref.dt, outputs)
         if find_modes:
             modes = closed_loop_modes(lin, G, method="structured", zoh=plant.model if ref.dt == lin.dt else None)
@@ -358,7 +361,7 @@ class _ScenarioPool:
         self.close(stop=exc_type is not None)
 
 
-def verify_scenarios(spec: Any, controller: Any, *, reduced: Any = None,
+def verify_scenarios(spec: Any, controller: Any, *, reduced: Any,
                      progress: Callable[[str], None] | None = None, workers: int | None = None) -> ScenarioStudy:
     """Verify ``controller`` on every scenario of ``spec.uncertainty`` (module docstring).
 
@@ -366,7 +369,6 @@ def verify_scenarios(spec: Any, controller: Any, *, reduced: Any = None,
     the other in this process).  ``progress(message)`` is called in this process as each
     scenario finishes.
     """
-    from ..design import reduce_for
     from .harness import linear_form
     from .modes import closed_loop_modes
 
@@ -378,7 +380,6 @@ def verify_scenarios(spec: Any, controller: Any, *, reduced: Any = None,
         raise ValueError(f"workers={workers!r}: must be a whole number >= 1")
     if multiprocessing.current_process().daemon:
         workers = 1                             # a daemonic process may not start processes
-    reduced = reduce_for(spec) if reduced is None else reduced
     note = progress or (lambda _msg: None)
     scen = scenario_set(unc)
     payloads, pct, grid = map_scenarios(unc, spec.arm)

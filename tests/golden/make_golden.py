@@ -48,7 +48,8 @@ def summaries(path: Path, plants: tuple[str, ...] = PLANTS) -> dict:
     """JSON-ready :meth:`VerificationResult.summary` per plant of the design file ``path``,
     through the project's route: load, reduce, synthesize, :func:`flexctl.verification.verify_all`."""
     from flexctl._json import to_jsonable
-    from flexctl.design import load_design, reduce_for, synthesize
+    from flexctl.design import load_design
+    from flexctl.pipeline import reduce_for, synthesize
     from flexctl.verification import verify_all
 
     spec = load_design(path)

@@ -84,7 +84,7 @@ def section_requirements(requirements: Any, checks: Sequence[RequirementCheck] |
 
     Parameters
     ----------
-    requirements : flexctl.design.Requirements
+    requirements : flexctl.spec.Requirements
     checks : sequence of RequirementCheck or None
         ``None`` when the design could not be verified (``reason`` says why); the table then
         lists each requirement with no measured value and no verdict.

@@ -6,12 +6,12 @@ call per plant so the progress bar moves); :func:`section_verification` and
 """
 from __future__ import annotations
 
-from typing import Any, Callable, Mapping
+from typing import Any, Mapping
 
 import numpy as np
 
 from .._mpl import figure, legend_outside, to_png
-from .._section import Cell, Figure, Heading, Paragraph, Section, Table, missing_section, skipped_section
+from .._section import Cell, Figure, Heading, Paragraph, Section, Table, skipped_section
 from ..figures import PLANT_LABEL, PLANT_STYLE as _STYLE, plot_key_response
 from .requirements import PLANTS, RequirementCheck, section_requirements
 
@@ -34,47 +34,41 @@ CHECK_TEXT = {
 
 
 # ----------------------------------------------------------------------------- adapter
-def run_verification(ctx: Any, importer: Callable[..., Any], missing: type[Exception]) -> tuple[Any, list]:
+def run_verification(ctx: Any) -> tuple[Any, list]:
     """Run the harness on every plant and build the verification and requirements sections.
 
-    Without a controller (synthesis missing or failed) or without the harness, the
-    requirements table lists each requirement as not verified.
+    Without a controller (synthesis failed or skipped) the requirements table lists each
+    requirement as not verified.
     """
+    from ... import verification
+    from ...plant import full_plant
+    from ...verification.harness import linear_form
+
     spec = ctx.spec
     ctrl = ctx.results.get("synthesis")
     if ctrl is None:
         sec = skipped_section("verification", "Verification", ["synthesis"])
         return None, [sec, section_requirements(spec.requirements, None, "no controller was synthesized.")]
-    try:
-        verification = importer("flexctl.verification")
-        importer("flexctl.verification", "verify")
-    except missing as exc:
-        sec = missing_section("verification", "Verification", str(exc))
-        return None, [sec, section_requirements(spec.requirements, None, f"{exc}.")]
     reduced = ctx.design_model()
     bar = ctx.bar
     errors: dict[str, str] = {}
 
     # the eigen-analysis needs an LTI form: the controller's, or a stateful MPC's documented
     # linear equivalent (what it is while no bound is active; docs/CONTRACTS.md)
-    from ...verification.harness import linear_form
-
     lti_ctrl = linear_form(ctrl)
 
     def compute() -> dict[str, Any]:
         ref = verification.build_reference(spec)
+        modal = ctx.models.modal(spec.arm)
         out: dict[str, Any] = {}
         modes = None
         for plant in PLANTS:
             try:
                 if plant != "reduced" and modes is None and lti_ctrl is not None:
                     # shared by the linear and nonlinear runs, as verify_all does
-                    from ...design import modal_for
-                    from ...plant import full_plant
-
-                    modes = verification.closed_loop_modes(lti_ctrl, full_plant(modal_for(spec.arm),
-                                                                                lti_ctrl.measurements))
-                out[plant] = verification.verify(spec, ctrl, plant, reduced=reduced, baseline=out.get("reduced"),
+                    modes = verification.closed_loop_modes(lti_ctrl, full_plant(modal, lti_ctrl.measurements))
+                out[plant] = verification.verify(spec, ctrl, plant, reduced=reduced, modal=modal,
+                                                 baseline=out.get("reduced"),
                                                  modes=None if plant == "reduced" else modes, reference=ref)
             except KeyboardInterrupt:
                 raise

@@ -1,0 +1,148 @@
+"""The pipeline of one controller design: plant -> reduction -> synthesis -> verification.
+
+A loaded design (:class:`~flexctl.spec.DesignSpec`, from :func:`flexctl.design.load_design`)
+goes through these functions, the one route from a design to its results that the command
+line, the report, sweeps, tuning and export all take:
+
+* :func:`modal_for` -- the complete modal model of an arm (the plant);
+* :func:`reduce_for` -- the design model the design's ``[reduction]`` table asks for;
+* :func:`synthesize` -- the design's controller on that model;
+* :func:`verify_design` -- the controller verified on the reduced, full linear and full
+  nonlinear plants.
+
+Data flows one way: the numerical packages (:mod:`flexctl.plant`, :mod:`flexctl.reduction`,
+:mod:`flexctl.synthesis`, :mod:`flexctl.verification`) take models as arguments and never
+import this module or the loader; this module hands each step the output of the one before.
+
+The models a run reuses live in a :class:`ModelCache`, an object the caller owns (the report
+keeps one per run, each command one per invocation); the functions use the process's
+:data:`MODELS` when none is given.
+"""
+from __future__ import annotations
+
+from collections import OrderedDict
+from typing import TYPE_CHECKING, Callable, Sequence
+
+from .spec import DesignSpec, design_outputs
+
+if TYPE_CHECKING:
+    from .params import ArmParams
+    from .plant.modal import ModalModel
+    from .reduction import ReductionResult
+    from .synthesis.controller import Controller
+    from .verification.harness import VerificationResult
+
+__all__ = ["ModelCache", "MODELS", "modal_for", "reduce_for", "synthesize", "synthesizer", "verify_design"]
+
+
+class ModelCache:
+    """The complete modal model of each arm a run meets, computed once.
+
+    The modal model (an eigen-solve of the 202-coordinate FE model for the seed arm) is what
+    the reduction, the H-infinity weight, the static correction, the full linear plant and the
+    margins of one design all read; a scenario set has one arm per scenario.
+
+    Parameters
+    ----------
+    maxsize : int
+        Arms kept; the least recently used is dropped beyond it.
+
+    Examples
+    --------
+    >>> from flexctl import load_arm
+    >>> from flexctl.pipeline import ModelCache
+    >>> cache = ModelCache()
+    >>> arm = load_arm("designs/seed_arm.toml")
+    >>> cache.modal(arm) is cache.modal(arm), len(cache)
+    (True, 1)
+    """
+
+    def __init__(self, maxsize: int = 64):
+        if maxsize < 1:
+            raise ValueError(f"maxsize={maxsize!r}: must be at least 1")
+        self.maxsize = int(maxsize)
+        self._modal: OrderedDict[ArmParams, ModalModel] = OrderedDict()
+
+    def modal(self, arm: "ArmParams") -> "ModalModel":
+        """The complete modal model of ``arm`` (every mode of its FE model)."""
+        found = self._modal.get(arm)
+        if found is not None:
+            self._modal.move_to_end(arm)
+            return found
+        from .plant import build_fe_model, modal_analysis
+
+        modal = modal_analysis(build_fe_model(arm))
+        self._modal[arm] = modal
+        if len(self._modal) > self.maxsize:
+            self._modal.popitem(last=False)
+        return modal
+
+    def clear(self) -> None:
+        """Forget every model."""
+        self._modal.clear()
+
+    def __len__(self) -> int:
+        return len(self._modal)
+
+
+#: the cache of the functions below when none is given (one per process; a forked worker
+#: starts with a copy of its parent's)
+MODELS = ModelCache()
+
+
+def modal_for(arm: "ArmParams", cache: ModelCache | None = None) -> "ModalModel":
+    """The complete modal model of ``arm``, through ``cache`` (default :data:`MODELS`)."""
+    return (MODELS if cache is None else cache).modal(arm)
+
+
+def reduce_for(spec: DesignSpec, cache: ModelCache | None = None) -> "ReductionResult":
+    """The design model of ``spec``: its ``[reduction]`` applied to the arm's modal model.
+
+    The outputs are :func:`~flexctl.spec.design_outputs`; the certified error norms are not
+    measured (they belong to the reduction report, not to synthesis).
+    """
+    from .reduction import reduce_model
+
+    r = spec.reduction
+    kwargs: dict = {"outputs": design_outputs(spec), "measure": False, "static_correction": r.static_correction}
+    if r.method == "modal":
+        kwargs.update(n_modes=r.modes, ranking=r.ranking, band_hz=r.band_hz)
+    else:
+        kwargs.update(order=r.order, band_hz=r.band_hz)
+    return reduce_model(modal_for(spec.arm, cache), method=r.method, **kwargs)
+
+
+def synthesizer(kind: str) -> Callable[[DesignSpec, "ReductionResult", "ModalModel"], "Controller"]:
+    """``synthesize(spec, reduced, modal)`` of controller ``kind`` (``lqg``, ``hinf``, ``mpc``)."""
+    if kind == "lqg":
+        from .synthesis.lqg import synthesize as run
+    elif kind == "hinf":
+        from .synthesis.hinf import synthesize as run
+    elif kind == "mpc":
+        from .synthesis.mpc import synthesize as run
+    else:
+        raise ValueError(f"controller {kind!r}: must be one of 'lqg', 'hinf', 'mpc'")
+    return run
+
+
+def synthesize(spec: DesignSpec, reduced: "ReductionResult | None" = None,
+               cache: ModelCache | None = None) -> "Controller":
+    """The controller of ``spec`` designed on ``reduced`` (default :func:`reduce_for`)."""
+    if reduced is None:
+        reduced = reduce_for(spec, cache)
+    return synthesizer(spec.controller)(spec, reduced, modal_for(spec.arm, cache))
+
+
+def verify_design(spec: DesignSpec, controller: "Controller", plants: Sequence[str] | None = None, *,
+                  reduced: "ReductionResult | None" = None,
+                  cache: ModelCache | None = None) -> "dict[str, VerificationResult]":
+    """``controller`` verified on ``plants`` (default all three) with the design's maneuver,
+    noise, limits and requirements: :func:`flexctl.verification.verify_all` given the design
+    model (default :func:`reduce_for`) and the arm's modal model."""
+    from .verification import PLANTS
+    from .verification.harness import verify_all
+
+    plants = PLANTS if plants is None else tuple(plants)
+    reduced = reduce_for(spec, cache) if reduced is None else reduced
+    modal = modal_for(spec.arm, cache) if any(p != "reduced" for p in plants) else None
+    return verify_all(spec, controller, plants, reduced=reduced, modal=modal)

@@ -1,0 +1,244 @@
+"""What a controller design is, in SI units: the records the design-file loader
+(:func:`flexctl.design.load_design`) produces and the pipeline (:mod:`flexctl.pipeline`),
+synthesis and verification read.
+
+Plain frozen dataclasses with no behaviour of their own, so a design can also be built in
+Python without a file.  Angles are radians, times seconds, lengths metres (the requirement
+keys say ``_mm`` where the limit is in millimetres).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Mapping
+
+from .params import ArmParams
+
+__all__ = ["DesignSpec", "ReductionSpec", "MeasurementSpec", "ManeuverSpec", "Requirements",
+           "VerificationSettings", "MEASURABLE", "DESIGN_OUTPUTS", "design_outputs"]
+
+#: outputs a design may measure: joint angles, tip, root strains
+MEASURABLE = ("theta1", "theta2", "alpha", "tip", "tip_deflection", "strain1", "strain2")
+
+
+@dataclass(frozen=True)
+class ReductionSpec:
+    """``[reduction]``: how the design model is obtained from the full plant.
+
+    Attributes
+    ----------
+    method : str
+        ``modal``, ``balanced`` or ``balanced-band``.
+    modes : int
+        Modal truncation: modes kept including the 2 rigid ones (6 -> 12 states).
+    order : int
+        Balanced methods: number of states (12 by default).
+    ranking : str
+        Modal ranking of the vibration modes: ``band`` (lowest in the band) or ``hinf``.
+    band_hz : tuple of float
+        Frequency band (Hz) of the ranking / frequency-weighted balancing.
+    static_correction : bool
+        Add the truncated part's exact static compliance as a feedthrough ``D``
+        (:func:`flexctl.reduction.reduce_model`): the design model, and the plant the
+        harness verifies as ``reduced``, is then the corrected one.
+    """
+
+    method: str = "modal"
+    modes: int = 6
+    order: int = 12
+    ranking: str = "band"
+    band_hz: tuple[float, float] = (0.0, 50.0)
+    static_correction: bool = False
+
+
+@dataclass(frozen=True)
+class MeasurementSpec:
+    """``[measurements]``: measured outputs and their white noise.
+
+    ``outputs`` names from :data:`MEASURABLE`; ``noise_std`` one standard deviation
+    per output in the output's unit (rad, m, strain), 0 for noiseless; ``seed`` of
+    the noise generator.
+    """
+
+    outputs: tuple[str, ...]
+    noise_std: tuple[float, ...]
+    seed: int = 1
+
+
+@dataclass(frozen=True)
+class ManeuverSpec:
+    """``[maneuver]``: the reference motion, in SI (radians).
+
+    Attributes
+    ----------
+    kind : str
+        ``quintic``, ``minimum_jerk`` or ``waypoints``.
+    theta1 : tuple of float
+        Joint-1 angles (rad): start and end, or one per waypoint.
+    alpha : tuple of float
+        Relative joint-2 angles (rad), same length.
+    times : tuple of float
+        Waypoint times (s) from 0 to ``duration`` (``(0, duration)`` otherwise).
+    duration : float
+        Time of motion (s).
+    hold : float
+        Time simulated after the motion (s).
+
+    Examples
+    --------
+    >>> import math
+    >>> from flexctl import ManeuverSpec
+    >>> ManeuverSpec(kind="quintic", theta1=(0.0, math.pi / 2), alpha=(0.0, 0.0), times=(0.0, 1.0),
+    ...              duration=1.0, hold=1.0).t_final
+    2.0
+    """
+
+    kind: str
+    theta1: tuple[float, ...]
+    alpha: tuple[float, ...]
+    times: tuple[float, ...]
+    duration: float
+    hold: float
+
+    @property
+    def t_final(self) -> float:
+        """Simulated time (s): motion plus hold."""
+        return self.duration + self.hold
+
+
+@dataclass(frozen=True)
+class Requirements:
+    """``[requirements]``: each ``None`` when absent (not checked).
+
+    Attributes
+    ----------
+    residual_vibration_mm : float or None
+        Peak ``|tip deflection|`` (mm) in ``residual_window``.
+    residual_window : (float, float)
+        Window (s after the end of the motion) of the residual vibration.
+    settling_time : float or None
+        Time (s) from the start of the motion until the tip stays within
+        ``settling_band_mm`` of its final target (within 2 % of the tip travel when no band
+        is given).
+    settling_band_mm : float or None
+        Absolute settling band (mm).
+    min_damping : float or None
+        Least closed-loop damping ratio (1) on the full linear plant.
+    max_torque_fraction : float or None
+        Peak commanded ``|tau_j| / limit_j`` (1).
+    max_tip_error_mm : float or None
+        Peak tip tracking error (mm) over the whole run.
+    final_tip_error_mm : float or None
+        Largest distance (mm) of the tip to its target over the last 0.1 s of the run.
+    overshoot_mm : float or None
+        Tip travel (mm) past the target along the path.
+    robust_pass_fraction : float or None
+        Least fraction (1) of the ``[uncertainty]`` scenarios meeting every requirement,
+        over the plants they are run on.
+    robust_stable : bool or None
+        Every scenario's full linear loop stable.
+
+    Examples
+    --------
+    >>> from flexctl import Requirements
+    >>> Requirements(residual_vibration_mm=0.5, settling_time=1.5, settling_band_mm=2.0).min_damping is None
+    True
+    """
+
+    residual_vibration_mm: float | None = None
+    residual_window: tuple[float, float] = (0.5, 1.0)
+    settling_time: float | None = None
+    settling_band_mm: float | None = None
+    min_damping: float | None = None
+    max_torque_fraction: float | None = None
+    max_tip_error_mm: float | None = None
+    final_tip_error_mm: float | None = None
+    overshoot_mm: float | None = None
+    robust_pass_fraction: float | None = None
+    robust_stable: bool | None = None
+
+
+@dataclass(frozen=True)
+class VerificationSettings:
+    """``[verification]``: numerical settings of the harness (all optional).
+
+    Attributes
+    ----------
+    substeps : int
+        Nonlinear-plant integrator steps per controller sample.
+    rho_inf : float
+        Spectral radius at infinity of the generalized-alpha integrator.
+    divergence_tip : float
+        ``|tip deflection|`` (m) beyond which a run is declared diverged.
+    divergence_joint : float
+        Joint tracking error (rad) beyond which a run is declared diverged.
+
+    Examples
+    --------
+    >>> from flexctl import VerificationSettings
+    >>> VerificationSettings(substeps=4).rho_inf
+    0.9
+    """
+
+    substeps: int = 2
+    rho_inf: float = 0.9
+    divergence_tip: float = 0.2
+    divergence_joint: float = 1.0
+
+
+@dataclass(frozen=True)
+class DesignSpec:
+    """A validated controller design file (SI units).
+
+    Attributes
+    ----------
+    file : str
+        The design file (for error messages).
+    name : str
+        Report folder name.
+    plant_file : str
+        The arm file (resolved path).
+    arm : ArmParams
+    controller : str
+        ``lqg``, ``hinf`` or ``mpc``.
+    sample_time : float
+        Controller sample time (s).
+    reduction, measurements, maneuver, requirements, verification
+        The tables above.
+    torque_limit : tuple of float
+        |tau_j| limits (N m) on the total torque.
+    controller_settings : LQGSettings, HinfSettings or MPCSettings
+        The controller's own table (:mod:`flexctl.settings`), validated by its module's ``SCHEMA``.
+    expected : str
+        ``pass``, or ``fail`` for a design kept as a deliberate failure (``expected_reason`` says why).
+    uncertainty : UncertaintySpec or None
+        The ``[uncertainty]`` table (:mod:`flexctl.uncertainty`): the scenarios the report verifies.
+    tune : TuneSpec or None
+        The ``[tune]`` table (:mod:`flexctl.tune.spec`): the controller keys ``flexctl tune`` may change.
+    """
+
+    file: str
+    name: str
+    plant_file: str
+    arm: ArmParams
+    controller: str
+    sample_time: float
+    reduction: ReductionSpec
+    measurements: MeasurementSpec
+    maneuver: ManeuverSpec
+    torque_limit: tuple[float, float]
+    requirements: Requirements
+    verification: VerificationSettings = field(default_factory=VerificationSettings)
+    controller_settings: Mapping[str, Any] = field(default_factory=dict)
+    expected: str = "pass"
+    expected_reason: str = ""
+    uncertainty: Any = None
+    tune: Any = None
+
+
+#: outputs every design model carries (the harness reads them), before any others measured
+DESIGN_OUTPUTS = ("theta1", "theta2", "alpha", "tip", "tip_deflection")
+
+
+def design_outputs(spec: DesignSpec) -> tuple[str, ...]:
+    """Outputs of the design model: :data:`DESIGN_OUTPUTS` then any other measurements."""
+    return DESIGN_OUTPUTS + tuple(o for o in spec.measurements.outputs if o not in DESIGN_OUTPUTS)
