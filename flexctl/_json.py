@@ -9,7 +9,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-__all__ = ["to_jsonable", "json_default"]
+__all__ = ["to_jsonable", "json_default", "dump_json"]
 
 
 def to_jsonable(obj: Any) -> Any:
@@ -61,3 +61,10 @@ def json_default(obj: Any) -> Any:
     if isinstance(obj, complex) or hasattr(obj, "imag") and hasattr(obj, "real"):
         return [float(obj.real), float(obj.imag)]
     return str(obj)
+
+
+def dump_json(obj: Any) -> str:
+    """Indented JSON text of :func:`to_jsonable` of ``obj`` (what the commands print and write)."""
+    import json
+
+    return json.dumps(to_jsonable(obj), indent=2, sort_keys=False)

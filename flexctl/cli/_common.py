@@ -2,10 +2,8 @@
 from __future__ import annotations
 
 import argparse
-import json
-from typing import Any
 
-from .._json import to_jsonable
+from .._json import dump_json  # noqa: F401  (the commands' JSON output)
 from ..exceptions import DesignError
 
 DEFAULT_ARM = "designs/seed_arm.toml"
@@ -57,6 +55,3 @@ def int_list(text: str) -> list[int]:
         raise argparse.ArgumentTypeError(f"{text!r}: must be a comma-separated list of whole numbers >= 1")
     return vals
 
-
-def dump_json(obj: Any) -> str:
-    return json.dumps(to_jsonable(obj), indent=2, sort_keys=False)

@@ -11,6 +11,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
+from ..verification.metrics import LOWER_BOUND_CHECKS, NO_MARGIN_CHECKS, check_margin  # noqa: F401
 from .parameters import apply_to_arm
 from .samples import SweepSample
 
@@ -115,29 +116,7 @@ def _prefixed(label: str, metrics: Mapping[str, Any]) -> dict[str, Any]:
     return out
 
 
-#: requirement checks whose value must stay above the limit (the others: below)
-LOWER_BOUND_CHECKS = frozenset({"min_damping"})
-#: checks without a meaningful margin
-NO_MARGIN_CHECKS = frozenset({"no_divergence"})
 _CLOSED_LOOP = ("spectral_radius", "min_damping", "max_real_s")
-
-
-def check_margin(name: str, value: float | None, limit: float) -> float | None:
-    """Normalized margin of a requirement check: >= 0 passes, < 0 fails.
-
-    ``1 - value/limit`` for an upper bound, ``value/limit - 1`` for a lower bound
-    (``value`` itself when the lower bound is 0); ``None`` when the value was not measured.
-
-    Examples
-    --------
-    >>> check_margin("residual_vibration", 0.25, 0.5), check_margin("min_damping", 0.003, 0.001)
-    (0.5, 2.0)
-    """
-    if value is None or name in NO_MARGIN_CHECKS:
-        return None
-    if name in LOWER_BOUND_CHECKS:
-        return value / limit - 1.0 if limit > 0 else value
-    return 1.0 - value / limit if limit > 0 else -value
 
 
 def _is_num(v: Any) -> bool:

@@ -81,7 +81,7 @@ def _map_study(res: Any, records: list[dict]) -> Any:
 
 def write_tune_report(res: Any, folder: str | Path, executor: Any, *, out_file: str | Path) -> dict:
     """Write ``index.html`` and ``tune.json`` into ``folder``; returns the summary."""
-    from ..cli._common import dump_json
+    from .._json import dump_json
     from ..report._section import Figure, Paragraph, Section, Table
     from ..report.atomic import atomic_write_text
     from ..report.html import render_page

@@ -34,7 +34,8 @@ import numpy as np
 
 from .modes import ClosedLoopModes
 
-__all__ = ["run_metrics", "requirement_checks", "settling_time", "FINAL_WINDOW_S"]
+__all__ = ["run_metrics", "requirement_checks", "settling_time", "check_margin", "FINAL_WINDOW_S",
+           "LOWER_BOUND_CHECKS", "NO_MARGIN_CHECKS"]
 
 #: length (s) of the end of the run over which the final tip position error is taken
 FINAL_WINDOW_S = 0.1
@@ -170,3 +171,28 @@ def requirement_checks(req, metrics: dict, *, diverged: bool, reason: str, modes
         v = 1e3 * metrics["tip_error_max_m"]
         add("max_tip_error", v, req.max_tip_error_mm, "mm", v <= req.max_tip_error_mm)
     return checks
+
+
+#: requirement checks whose value must stay above the limit (the others: below)
+LOWER_BOUND_CHECKS = frozenset({"min_damping"})
+#: checks without a meaningful margin
+NO_MARGIN_CHECKS = frozenset({"no_divergence"})
+
+
+def check_margin(name: str, value: float | None, limit: float) -> float | None:
+    """Normalized margin of a requirement check: >= 0 passes, < 0 fails.
+
+    ``1 - value/limit`` for an upper bound, ``value/limit - 1`` for a lower bound
+    (``value`` itself when the lower bound is 0); ``None`` when the value was not measured.
+
+    Examples
+    --------
+    >>> from flexctl.verification.metrics import check_margin
+    >>> check_margin("residual_vibration", 0.25, 0.5), check_margin("min_damping", 0.003, 0.001)
+    (0.5, 2.0)
+    """
+    if value is None or name in NO_MARGIN_CHECKS:
+        return None
+    if name in LOWER_BOUND_CHECKS:
+        return value / limit - 1.0 if limit > 0 else value
+    return 1.0 - value / limit if limit > 0 else -value

@@ -48,9 +48,9 @@ ROBUST_CHECKS = ("robust_pass_fraction", "robust_stable")
 
 
 def check_margin(name: str, value: float | None, limit: float, passed: bool) -> float:
-    """Normalized margin of one check (>= 0 passes): :func:`flexctl.sweep.evaluate.check_margin`,
+    """Normalized margin of one check (>= 0 passes): :func:`flexctl.verification.metrics.check_margin`,
     with ``-inf`` for a value that was not measured and for a failed check without a margin."""
-    from ..sweep.evaluate import check_margin as margin
+    from .metrics import check_margin as margin
 
     m = margin(name, value, limit)
     if m is None:
