@@ -64,7 +64,18 @@ class ModelCache:
         self._modal: OrderedDict[ArmParams, ModalModel] = OrderedDict()
 
     def modal(self, arm: "ArmParams") -> "ModalModel":
-        """The complete modal model of ``arm`` (every mode of its FE model)."""
+        """The complete modal model of ``arm``: every mode of its FE model.
+
+        Parameters
+        ----------
+        arm : ArmParams
+            The arm (frozen, compared by value: two equal arms share one model).
+
+        Returns
+        -------
+        ModalModel
+            ``modal_analysis(build_fe_model(arm))``, computed on the first call.
+        """
         found = self._modal.get(arm)
         if found is not None:
             self._modal.move_to_end(arm)
@@ -91,15 +102,52 @@ MODELS = ModelCache()
 
 
 def modal_for(arm: "ArmParams", cache: ModelCache | None = None) -> "ModalModel":
-    """The complete modal model of ``arm``, through ``cache`` (default :data:`MODELS`)."""
+    """The complete modal model of ``arm``.
+
+    Parameters
+    ----------
+    arm : ArmParams
+        The arm.
+    cache : ModelCache, optional
+        Where the model is kept (default :data:`MODELS`).
+
+    Returns
+    -------
+    ModalModel
+        Every mode of the arm's FE model (202 for the seed arm).
+
+    Examples
+    --------
+    >>> from flexctl import load_arm
+    >>> from flexctl.pipeline import modal_for
+    >>> len(modal_for(load_arm("designs/seed_arm.toml")).frequencies_hz)
+    202
+    """
     return (MODELS if cache is None else cache).modal(arm)
 
 
 def reduce_for(spec: DesignSpec, cache: ModelCache | None = None) -> "ReductionResult":
     """The design model of ``spec``: its ``[reduction]`` applied to the arm's modal model.
 
-    The outputs are :func:`~flexctl.spec.design_outputs`; the certified error norms are not
-    measured (they belong to the reduction report, not to synthesis).
+    Parameters
+    ----------
+    spec : DesignSpec
+        The design (its ``arm``, ``reduction`` and measured outputs are read).
+    cache : ModelCache, optional
+        Where the arm's modal model is kept (default :data:`MODELS`).
+
+    Returns
+    -------
+    ReductionResult
+        Outputs :func:`~flexctl.spec.design_outputs`; the certified error norms are not
+        measured (they belong to the reduction report, not to synthesis).
+
+    Examples
+    --------
+    >>> from flexctl import load_design
+    >>> from flexctl.pipeline import reduce_for
+    >>> reduce_for(load_design("designs/lqg.toml")).system.nstates
+    12
     """
     from .reduction import reduce_model
 
@@ -113,7 +161,24 @@ def reduce_for(spec: DesignSpec, cache: ModelCache | None = None) -> "ReductionR
 
 
 def synthesizer(kind: str) -> Callable[[DesignSpec, "ReductionResult", "ModalModel"], "Controller"]:
-    """``synthesize(spec, reduced, modal)`` of controller ``kind`` (``lqg``, ``hinf``, ``mpc``)."""
+    """The synthesis function of controller ``kind``.
+
+    Parameters
+    ----------
+    kind : {'lqg', 'hinf', 'mpc'}
+        ``DesignSpec.controller``.
+
+    Returns
+    -------
+    callable
+        ``synthesize(spec, reduced, modal) -> Controller`` of :mod:`flexctl.synthesis.lqg`,
+        :mod:`~flexctl.synthesis.hinf` or :mod:`~flexctl.synthesis.mpc` (imported on first use).
+
+    Raises
+    ------
+    ValueError
+        For another ``kind`` (a loaded design has one of the three).
+    """
     if kind == "lqg":
         from .synthesis.lqg import synthesize as run
     elif kind == "hinf":
@@ -127,7 +192,36 @@ def synthesizer(kind: str) -> Callable[[DesignSpec, "ReductionResult", "ModalMod
 
 def synthesize(spec: DesignSpec, reduced: "ReductionResult | None" = None,
                cache: ModelCache | None = None) -> "Controller":
-    """The controller of ``spec`` designed on ``reduced`` (default :func:`reduce_for`)."""
+    """The controller of ``spec``, designed on its design model.
+
+    Parameters
+    ----------
+    spec : DesignSpec
+        The design (controller kind and settings, measurements, sample time, limits).
+    reduced : ReductionResult, optional
+        The design model (default :func:`reduce_for` of ``spec``).
+    cache : ModelCache, optional
+        Where the arm's modal model is kept (default :data:`MODELS`).
+
+    Returns
+    -------
+    Controller
+        ``spec.controller``'s synthesis on ``reduced``.
+
+    Raises
+    ------
+    SynthesisError
+        When the synthesis finds no stabilizing controller.
+    DesignError
+        For settings inconsistent with the design model.
+
+    Examples
+    --------
+    >>> from flexctl import load_design
+    >>> from flexctl.pipeline import synthesize
+    >>> synthesize(load_design("designs/lqg.toml")).kind
+    'lqg'
+    """
     if reduced is None:
         reduced = reduce_for(spec, cache)
     return synthesizer(spec.controller)(spec, reduced, modal_for(spec.arm, cache))
@@ -136,9 +230,41 @@ def synthesize(spec: DesignSpec, reduced: "ReductionResult | None" = None,
 def verify_design(spec: DesignSpec, controller: "Controller", plants: Sequence[str] | None = None, *,
                   reduced: "ReductionResult | None" = None,
                   cache: ModelCache | None = None) -> "dict[str, VerificationResult]":
-    """``controller`` verified on ``plants`` (default all three) with the design's maneuver,
-    noise, limits and requirements: :func:`flexctl.verification.verify_all` given the design
-    model (default :func:`reduce_for`) and the arm's modal model."""
+    """``controller`` verified with the design's maneuver, noise, limits and requirements.
+
+    Parameters
+    ----------
+    spec : DesignSpec
+        The design.
+    controller : Controller
+        Usually :func:`synthesize` of ``spec``.
+    plants : sequence of {'reduced', 'linear', 'nonlinear'}, optional
+        Default all three.
+    reduced : ReductionResult, optional
+        The design model (default :func:`reduce_for` of ``spec``).
+    cache : ModelCache, optional
+        Where the arm's modal model is kept (default :data:`MODELS`).
+
+    Returns
+    -------
+    dict of str to VerificationResult
+        One result per plant, sharing the reference, the reduced baseline and the
+        closed-loop eigen-analysis (:func:`flexctl.verification.harness.verify_all`).
+
+    Raises
+    ------
+    ValueError
+        For an unknown plant name.
+
+    Examples
+    --------
+    >>> from flexctl import load_design
+    >>> from flexctl.pipeline import synthesize, verify_design
+    >>> spec = load_design("designs/lqg.toml")
+    >>> results = verify_design(spec, synthesize(spec), ("reduced", "linear"))
+    >>> sorted(results), results["linear"].plant
+    (['linear', 'reduced'], 'linear')
+    """
     from .verification import PLANTS
     from .verification.harness import verify_all
 

@@ -384,7 +384,7 @@ def verify_scenarios(spec: Any, controller: Any, *, reduced: Any,
     scen = scenario_set(unc)
     payloads, pct, grid = map_scenarios(unc, spec.arm)
     lin = linear_form(controller)
-    red_modes = None if lin is None else closed_loop_modes(lin, reduced.system, getattr(reduced, "kept_modes", None))
+    red_modes = None if lin is None else closed_loop_modes(lin, reduced.system, reduced.kept_modes)
 
     n_tasks = len(scen) + len(grid)
     with _ScenarioPool((spec, controller, reduced, red_modes), min(workers, max(n_tasks, 1))) as pool:
