@@ -170,7 +170,7 @@ def radau(arm, fn, ours, window: float, budget_s: float) -> dict:
 def closed_loop() -> dict:
     import flexctl.verification.harness as harness
     from flexctl.design import load_design
-    from flexctl.pipeline import reduce_for, synthesize
+    from flexctl.pipeline import modal_for, reduce_for, synthesize
     from flexctl.verification import verify
 
     spec = load_design(ROOT / "designs" / "lqg.toml")
@@ -183,7 +183,7 @@ def closed_loop() -> dict:
         for model in ("corotational", "floating-frame-chord"):
             harness.NONLINEAR_MODEL = model
             t0 = time.perf_counter()
-            r = verify(spec, ctrl, "nonlinear", reduced=red, baseline=base)
+            r = verify(spec, ctrl, "nonlinear", reduced=red, modal=modal_for(spec.arm), baseline=base)
             out[model] = {"wall_s": time.perf_counter() - t0, "passed": r.passed, "diverged": r.diverged,
                           "checks": {c["name"]: c["value"] for c in r.checks}}
             series[model] = r.tip_deflection

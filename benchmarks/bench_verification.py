@@ -45,12 +45,11 @@ COLD = """
 import time, sys
 t0 = time.perf_counter()
 from flexctl.design import load_design
-from flexctl.pipeline import reduce_for, synthesize
-from flexctl.verification import verify_all
+from flexctl.pipeline import reduce_for, synthesize, verify_design
 spec = load_design(sys.argv[1])
 red = reduce_for(spec)
 ctl = synthesize(spec, red)
-res = verify_all(spec, ctl, tuple(sys.argv[2].split(',')), reduced=red)
+res = verify_design(spec, ctl, tuple(sys.argv[2].split(',')), reduced=red)
 print(time.perf_counter() - t0, int(all(r.passed for r in res.values())))
 """
 
@@ -126,7 +125,8 @@ def main(argv=None) -> int:
     ours, loops, steps = [], [], []
     for _ in range(reps):
         t0 = time.perf_counter()
-        res = verify(spec, ctl, "linear", reduced=red, baseline=None, modes=None, reference=ref)
+        res = verify(spec, ctl, "linear", reduced=red, modal=modal_for(spec.arm), baseline=None, modes=None,
+                     reference=ref)
         ours.append(time.perf_counter() - t0)
         # the part the python-control route does: 404-state ZOH + the sampled closed loop
         t0 = time.perf_counter()

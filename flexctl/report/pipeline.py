@@ -9,8 +9,9 @@ report in ``<out>``.
 
 A stage that raises is shown as *error* with its message; the stages that need
 its result are *skipped*.  Nothing is faked: a design passes only when every
-requirement was measured and met.  The design's models are computed once per run,
-in one :class:`~flexctl.pipeline.ModelCache` shared by its designs.
+requirement was measured and met.  The designs' models are computed once, in the
+process's :data:`~flexctl.pipeline.MODELS` (or the :class:`~flexctl.pipeline.ModelCache`
+given to :func:`build_report`), which the export bundle's plant records read too.
 """
 from __future__ import annotations
 
@@ -25,7 +26,7 @@ from typing import Any, Callable, Sequence
 from .._interrupt import check as check_interrupt
 from .._json import json_default, to_jsonable
 from .._progress import Progress
-from ..pipeline import ModelCache
+from ..pipeline import MODELS, ModelCache
 from ._section import Section, error_section, skipped_section
 from .atomic import atomic_directory, folder_lock, remove_stale
 from .cache import DEFAULT_CACHE_DIR, Cache, source_fingerprint
@@ -133,8 +134,8 @@ def _warning_counts(caught: list) -> list[tuple[str, int]]:
 def build_report(inp: ReportInput, cache: Cache, progress: Progress,
                  models: ModelCache | None = None) -> DesignReport:
     """Run the stages of one design and collect its sections (nothing written); ``models``
-    holds the modal models the run has computed (a new cache when not given)."""
-    ctx = Context(inp, cache, ModelCache() if models is None else models)
+    holds the modal models (default :data:`~flexctl.pipeline.MODELS`)."""
+    ctx = Context(inp, cache, MODELS if models is None else models)
     sections: list[Section] = []
     timings: list[tuple[str, str, float, bool]] = []
     stage_warnings: list[tuple[str, str, int]] = []
@@ -288,14 +289,13 @@ def run_report(design_paths: Sequence[str | Path] | None = None, out_dir: str | 
         _check_writable(Path(cache_dir), "--cache-dir")
     remove_stale(out)                   # what a killed run left behind
     store = Cache(cache_dir, enabled=cache)
-    models = ModelCache()               # the designs of one arm share its modal model
     prog = progress if progress is not None else Progress(quiet=quiet)
     statuses = []
     from .._blas import single_threaded_blas
 
     for inp in inputs:
         with single_threaded_blas():    # dense eigenproblems and SDPs: on shared cores threads only contend
-            rep = build_report(inp, store, prog, models)
+            rep = build_report(inp, store, prog)
         path = write_design_report(rep, out)
         statuses.append(rep.metrics["as_expected"])
         if on_done is not None:

@@ -4,7 +4,7 @@ returns its result and its sections.
 A stage is ``Stage(key, title, run)`` with ``run(ctx) -> (result, [Section, ...])``.
 Anything a stage raises is shown as *error* by the driver (:mod:`flexctl.report.pipeline`)
 and the stages that need its result are *skipped*.  The design's models come from
-:mod:`flexctl.pipeline` through the run's :class:`~flexctl.pipeline.ModelCache`; results go
+:mod:`flexctl.pipeline` through a :class:`~flexctl.pipeline.ModelCache`; results go
 through the on-disk cache (:class:`~flexctl.report.cache.Cache`), keyed by their exact inputs.
 """
 from __future__ import annotations
@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable
 
-from ..pipeline import ModelCache, reduce_for, synthesize
+from ..pipeline import MODELS, ModelCache, reduce_for, synthesize
 from ..spec import design_outputs
 from ._section import Figure, Section
 from .cache import Cache
@@ -25,12 +25,12 @@ __all__ = ["Context", "Stage", "STAGES", "CONVERGENCE_ELEMENTS", "CONVERGENCE_PU
 
 @dataclass
 class Context:
-    """What the stages of one design share: its input, the on-disk cache, the run's models,
-    the results so far."""
+    """What the stages of one design share: its input, the on-disk cache, the cache of its
+    models (the process's :data:`~flexctl.pipeline.MODELS` unless given), the results so far."""
 
     inp: ReportInput
     cache: Cache
-    models: ModelCache = field(default_factory=ModelCache)
+    models: ModelCache = MODELS
     results: dict[str, Any] = field(default_factory=dict)
     bar: Any = None
 
