@@ -14,9 +14,9 @@ Data flows one way: the numerical packages (:mod:`flexctl.plant`, :mod:`flexctl.
 :mod:`flexctl.synthesis`, :mod:`flexctl.verification`) take models as arguments and never
 import this module or the loader; this module hands each step the output of the one before.
 
-The models a run reuses live in a :class:`ModelCache`, an object the caller owns (the report
-keeps one per run, each command one per invocation); the functions use the process's
-:data:`MODELS` when none is given.
+The models a run reuses live in a :class:`ModelCache`, an object passed to each function: the
+process's :data:`MODELS` when none is given (the report and its export bundle share it),
+a cache of its own where a caller wants one (``flexctl verify``, each tuning worker).
 """
 from __future__ import annotations
 

@@ -143,7 +143,7 @@ def test_default_design_on_every_plant(default_design, plant):
     from flexctl.verification import verify
 
     spec, red, ctrl = default_design
-    res = verify(spec, ctrl, plant, reduced=red)
+    res = verify(spec, ctrl, plant, reduced=red, modal=modal_for(spec.arm))
     if spec.name == "hinf" and plant == "nonlinear":
         assert [c["name"] for c in res.checks if not c["passed"]] == ["residual_vibration"]
         assert 0.5e-3 < res.metrics["residual_vibration_m"] < 0.52e-3
@@ -166,7 +166,7 @@ def test_default_design_without_the_prefilter_fights_the_feedforward(default_des
     plain = hinf_controller(ctrl.factory.linear_equivalent, spec, ctrl.design_model,
                             {**ctrl.settings, "feedforward_prefilter": "none"}, ctrl.info, modal_for(spec.arm))
     assert plain.lti is not None
-    res = verify(spec, plain, "linear", reduced=red)
+    res = verify(spec, plain, "linear", reduced=red, modal=modal_for(spec.arm))
     assert res.metrics["residual_vibration_m"] > 5e-3
 
 

@@ -58,7 +58,7 @@ def test_default_mpc_is_stable_on_the_full_linear_plant_and_holds_the_limits():
     lin = dataclasses.replace(ctrl, lti=ctrl.factory.linear_equivalent, factory=None)
     modes = closed_loop_modes(lin, full_plant(modal_for(spec.arm), ctrl.measurements))
     assert modes.stable and modes.min_damping >= spec.requirements.min_damping    # 404-state plant
-    res = verify(spec, wrapped, "linear", reduced=red, reference=ref)
+    res = verify(spec, wrapped, "linear", reduced=red, modal=modal_for(spec.arm), reference=ref)
     assert not res.diverged, res.reason
     cmd = np.abs(res.tau_ff + res.tau_fb)
     assert np.all(cmd <= np.asarray(spec.torque_limit) + 1e-12)                    # never saturated
@@ -69,12 +69,13 @@ def test_default_mpc_is_stable_on_the_full_linear_plant_and_holds_the_limits():
 
 @pytest.mark.slow
 def test_aggressive_maneuver_mpc_holds_the_limits_its_linear_equivalent_saturates():
+    from flexctl.pipeline import modal_for
     from flexctl.verification.harness import verify
 
     spec, red, ctrl, ref, wrapped, runtimes = _setup("mpc_aggressive.toml")
     lim = np.asarray(spec.torque_limit)
     assert np.max(np.abs(ref.tau_ff) / lim) > 0.9                   # the feed-forward nearly uses the limits
-    res = verify(spec, wrapped, "linear", reduced=red, reference=ref)
+    res = verify(spec, wrapped, "linear", reduced=red, modal=modal_for(spec.arm), reference=ref)
     assert not res.diverged, res.reason
     assert np.all(np.abs(res.tau_ff + res.tau_fb) <= lim + 1e-12)
     # the default LQG design (designs/lqg.toml) on the same maneuver and limits commands more than
@@ -82,13 +83,13 @@ def test_aggressive_maneuver_mpc_holds_the_limits_its_linear_equivalent_saturate
     import tomllib
 
     from flexctl.design import design_from_mapping
-    from flexctl.pipeline import synthesize
+    from flexctl.pipeline import reduce_for, synthesize
 
     lqg = tomllib.loads((ROOT / "designs" / "lqg.toml").read_text())
     agg = tomllib.loads((ROOT / "designs" / "mpc_aggressive.toml").read_text())
     lqg["maneuver"], lqg["limits"] = agg["maneuver"], agg["limits"]
     lspec = design_from_mapping(lqg, file="lqg_aggressive", base=ROOT / "designs")
-    res_lqg = verify(lspec, synthesize(lspec), "reduced")
+    res_lqg = verify(lspec, synthesize(lspec), "reduced", reduced=reduce_for(lspec))
     assert np.max(np.abs(res_lqg.tau_ff + res_lqg.tau_fb) / lim) > 1.0
 
 

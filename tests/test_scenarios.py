@@ -64,7 +64,7 @@ def _assert_same(a, b, path="", eig=False):
 
 def test_the_nominal_scenario_reproduces_the_nominal_verification(lqg):
     spec, red, K = lqg
-    nominal = verify_all(spec, K, ("reduced", "linear"), reduced=red)
+    nominal = verify_all(spec, K, ("reduced", "linear"), reduced=red, modal=modal_for(spec.arm))
     values = {"payload_mass": spec.arm.payload_mass, "link1_E_pct": 0.0, "link2_E_pct": 0.0, "zeta": spec.arm.zeta}
     run = verify_scenario(spec, K, Scenario(0, "given", values), ("reduced", "linear"), reduced=red)
     for plant in ("reduced", "linear"):
@@ -79,7 +79,7 @@ def test_the_nominal_scenario_reproduces_the_nominal_verification(lqg):
 @pytest.mark.slow
 def test_the_nominal_scenario_reproduces_the_nominal_nonlinear_run(lqg):
     spec, red, K = lqg
-    nominal = verify_all(spec, K, ("nonlinear",), reduced=red)["nonlinear"]
+    nominal = verify_all(spec, K, ("nonlinear",), reduced=red, modal=modal_for(spec.arm))["nonlinear"]
     run = verify_scenario(spec, K, Scenario(0, "given", {"payload_mass": 0.0}), ("nonlinear",), reduced=red)
     _assert_same(nominal.summary(), run.records["nonlinear"])
 
@@ -334,7 +334,7 @@ def test_a_prebuilt_plant_gives_the_verification_that_builds_its_own(lqg):
     spec, red, K = lqg
     outputs = verified_outputs(K)
     G = full_plant(modal_for(spec.arm), outputs)
-    own = verify(spec, K, "linear", reduced=red).summary()
+    own = verify(spec, K, "linear", reduced=red, modal=modal_for(spec.arm)).summary()
     for model in (G, LinearPlant(G, spec.sample_time, outputs)):
         _identical(own, verify(spec, K, "linear", reduced=red, model=model).summary())
     a = closed_loop_modes(K, G, method="structured")

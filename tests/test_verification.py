@@ -183,7 +183,7 @@ def test_default_design_on_reduced_and_full_linear(spec, reduced, controller):
     """The default LQG design is stable and meets the vibration, damping and torque requirements on
     both plants, but not the positioning ones: its tip stays about 1 mm (design model) and 2.3 mm
     (full linear plant) from the target at the end of the run, so it fails as the report says."""
-    res = verify_all(spec, controller, ("reduced", "linear"), reduced=reduced)
+    res = verify_all(spec, controller, ("reduced", "linear"), reduced=reduced, modal=modal_for(spec.arm))
     for plant, r in res.items():
         assert not r.diverged and r.t[-1] == pytest.approx(spec.maneuver.t_final)
         checks = {c["name"]: c for c in r.checks}

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from flexctl.design import load_design
-from flexctl.pipeline import reduce_for, synthesize
+from flexctl.pipeline import modal_for, reduce_for, synthesize
 from flexctl.verification import verify
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -18,7 +18,7 @@ ROOT = Path(__file__).resolve().parents[1]
 def test_spillover_design_diverges_on_nonlinear_plant_and_stops_cleanly():
     spec = load_design(ROOT / "designs" / "_lqg_spillover.toml")
     red = reduce_for(spec)
-    r = verify(spec, synthesize(spec, red), "nonlinear", reduced=red)
+    r = verify(spec, synthesize(spec, red), "nonlinear", reduced=red, modal=modal_for(spec.arm))
     assert r.diverged and not r.passed
     assert r.t[-1] < 0.5                                   # stopped early, not after 2 s of garbage
     for a in (r.tip_deflection, r.tip_error, r.theta, r.tau, r.tip_xy):
@@ -37,7 +37,7 @@ def test_default_design_on_nonlinear_plant():
     filter's slow rigid-mode estimate hardly answers it (docs/theory/corotational.md)."""
     spec = load_design(ROOT / "designs" / "lqg.toml")
     red = reduce_for(spec)
-    r = verify(spec, synthesize(spec, red), "nonlinear", reduced=red)
+    r = verify(spec, synthesize(spec, red), "nonlinear", reduced=red, modal=modal_for(spec.arm))
     assert not r.diverged and r.t[-1] == pytest.approx(spec.maneuver.t_final)
     checks = {c["name"]: c for c in r.checks}
     assert checks["max_torque_fraction"]["passed"], checks

@@ -6,8 +6,7 @@ import numpy as np
 import pytest
 
 from flexctl.design import load_design
-from flexctl.pipeline import reduce_for, synthesize
-from flexctl.verification import verify_all
+from flexctl.pipeline import reduce_for, synthesize, verify_design
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -16,7 +15,7 @@ ROOT = Path(__file__).resolve().parents[1]
 def results():
     spec = load_design(ROOT / "designs" / "_lqg_spillover.toml")
     red = reduce_for(spec)
-    return spec, verify_all(spec, synthesize(spec, red), ("reduced", "linear"), reduced=red)
+    return spec, verify_design(spec, synthesize(spec, red), ("reduced", "linear"), reduced=red)
 
 
 def test_spillover_is_stable_and_damped_on_reduced(results):

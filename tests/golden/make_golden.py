@@ -49,13 +49,12 @@ def summaries(path: Path, plants: tuple[str, ...] = PLANTS) -> dict:
     through the project's route: load, reduce, synthesize, :func:`flexctl.verification.verify_all`."""
     from flexctl._json import to_jsonable
     from flexctl.design import load_design
-    from flexctl.pipeline import reduce_for, synthesize
-    from flexctl.verification import verify_all
+    from flexctl.pipeline import reduce_for, synthesize, verify_design
 
     spec = load_design(path)
     reduced = reduce_for(spec)
     controller = synthesize(spec, reduced)
-    results = verify_all(spec, controller, plants, reduced=reduced)
+    results = verify_design(spec, controller, plants, reduced=reduced)
     # through JSON text, as metrics.json is written: numpy to plain types, non-finite to null
     return json.loads(json.dumps(to_jsonable({p: r.summary() for p, r in results.items()}), default=str))
 
