@@ -152,6 +152,39 @@ def test_same_seed_same_result(small, tuned):
     assert [e.objective for e in again.history] == [e.objective for e in tuned.history]
 
 
+
+def _worker_state(problem, _item):
+    """(process id, the problem's token, Ctrl-C handler) in the process that runs a task."""
+    import os
+    import signal
+
+    return os.getpid(), problem.token, signal.getsignal(signal.SIGINT)
+
+
+def test_two_workers_give_the_serial_search(small, tuned):
+    """--workers 2 evaluates on the scenario stage's pool: two forked processes that hold the problem
+    (inherited, only the point is sent), ignore Ctrl-C, and return in order: the same seeded search,
+    evaluation for evaluation, as one process."""
+    import os
+    import signal
+
+    from flexctl.tune.run import Executor, run_tune
+    from flexctl.verification.scenarios import _ScenarioPool
+
+    _, problem = small
+    with Executor(problem, workers=2) as ex:
+        assert isinstance(ex._pool, _ScenarioPool)
+        par = run_tune(problem, executor=ex, confirm_candidates=False)
+        states = ex.map(_worker_state, range(4))
+    assert {pid for pid, _, _ in states} - {os.getpid()} == {pid for pid, _, _ in states}
+    assert {tok for _, tok, _ in states} == {problem.token}
+    assert {h for _, _, h in states} == {signal.SIG_IGN}
+    assert par.workers == 2 and len(par.history) == len(tuned.history) == 16
+    assert [e.u for e in par.history] == [e.u for e in tuned.history]
+    assert [e.objective for e in par.history] == [e.objective for e in tuned.history]
+    assert [e.per_scenario for e in par.history] == [e.per_scenario for e in tuned.history]
+    assert par.best.values == tuned.best.values
+
 def test_tuned_file_round_trips(small, tuned):
     """Loading the tuned file and verifying it gives the metrics the tuner measured."""
     from flexctl.cli import main

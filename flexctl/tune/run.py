@@ -3,8 +3,8 @@
 The optimizer is :func:`scipy.optimize.differential_evolution` on the unit box of the tuned
 keys, seeded (``[tune] seed``), with the start design as a member of the first population,
 no gradient polish, and ``updating="deferred"``: each generation is one batch of candidates
-evaluated in parallel by :class:`Executor` (worker processes, or the workers of a Dask
-scheduler as ``flexctl sweep`` uses them), returned in order, so the result does not depend
+evaluated in parallel by :class:`Executor` (the scenario stage's worker processes, or the workers
+of a Dask scheduler as ``flexctl sweep`` uses them), returned in order, so the result does not depend
 on how many workers ran it.  The run stops at ``[tune] budget`` evaluations.
 
 The best candidate (least objective, :mod:`flexctl.tune.problem`) that meets every
@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import math
 import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from typing import Any, Callable, Sequence
 
@@ -31,12 +30,23 @@ __all__ = ["Executor", "TuneResult", "Confirmation", "run_tune", "confirm", "map
 CONFIRM_ATTEMPTS = 2
 
 
+def _tune_task(problem: TuneProblem, task: tuple) -> Any:
+    """``fn(problem, item)`` for ``task = (fn, item)``: one task of :class:`Executor`'s pool."""
+    fn, item = task
+    return fn(problem, item)
+
+
 class Executor:
-    """Ordered parallel map of ``fn(problem, item)``: in this process (``workers == 1``), on a
-    pool of worker processes, or on a Dask client (``client`` or ``scheduler``, as
-    :func:`flexctl.sweep.runner.make_client` makes it)."""
+    """Ordered map of ``fn(problem, item)`` (``fn`` a module-level function): on the scenario
+    stage's worker pool (:class:`flexctl.verification.scenarios._ScenarioPool`: in this process for
+    ``workers == 1``, otherwise worker processes started once with the problem, which is inherited
+    and not sent with each task, and which leave Ctrl-C to this process), or on a Dask client
+    (``client`` or ``scheduler``, as :func:`flexctl.sweep.runner.make_client` makes it; the problem
+    is scattered to its workers once)."""
 
     def __init__(self, problem: TuneProblem, workers: int = 2, scheduler: str | None = None, client: Any = None):
+        from ..verification.scenarios import _ScenarioPool
+
         self.problem = problem
         self.workers = workers
         self._pool = None
@@ -51,8 +61,8 @@ class Executor:
         if self._client is not None:
             self._ctx = self._client.scatter(problem, broadcast=True)
             self.workers = max(len(self._client.scheduler_info().get("workers", {})), 1)
-        elif workers > 1:
-            self._pool = ProcessPoolExecutor(max_workers=workers)
+        else:
+            self._pool = _ScenarioPool(problem, workers, run=_tune_task)
 
     def map(self, fn: Callable, items: Sequence[Any], done: Callable[[Any], None] | None = None) -> list:
         """``[fn(problem, item) for item in items]``; ``done(result)`` as each finishes."""
@@ -68,24 +78,12 @@ class Executor:
                 if done:
                     done(out[index[f.key]])
             return out
-        if self._pool is None:
-            out = []
-            for it in items:
-                out.append(fn(self.problem, it))
-                if done:
-                    done(out[-1])
-            return out
-        futs = {self._pool.submit(fn, self.problem, it): i for i, it in enumerate(items)}
-        out = [None] * len(items)
-        for f in as_completed(futs):
-            out[futs[f]] = f.result()
-            if done:
-                done(out[futs[f]])
-        return out
+        return self._pool.map([(fn, it) for it in items], lambda _i, r: done(r) if done else None)
 
-    def close(self) -> None:
+    def close(self, stop: bool = False) -> None:
+        """Release the workers; ``stop``: at once, running tasks abandoned (an interruption)."""
         if self._pool is not None:
-            self._pool.shutdown(cancel_futures=True)
+            self._pool.close(stop=stop)
             self._pool = None
         if self._own_client and self._client is not None:
             self._client.close()
@@ -94,8 +92,8 @@ class Executor:
     def __enter__(self) -> "Executor":
         return self
 
-    def __exit__(self, *exc: Any) -> None:
-        self.close()
+    def __exit__(self, exc_type: Any, *exc: Any) -> None:
+        self.close(stop=exc_type is not None)
 
 
 @dataclass(frozen=True)

@@ -282,13 +282,13 @@ def default_workers() -> int:
         return max(os.cpu_count() or 1, 1)
 
 
-#: (spec, controller, design model, its loop modes) in a worker process of :class:`_ScenarioPool`
+#: (task function, its context) in a worker process of :class:`_ScenarioPool`
 _CONTEXT: tuple | None = None
 
 
-def _start_worker(context: tuple) -> None:
+def _start_worker(run: Callable[[Any, Any], Any], context: Any) -> None:
     global _CONTEXT
-    _CONTEXT = context
+    _CONTEXT = (run, context)
     # Ctrl-C reaches the whole process group; it is the parent's to handle (it stops the workers)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
@@ -306,38 +306,42 @@ def _run_task(context: tuple, task: tuple) -> ScenarioRun:
     return run if keep_modes else replace(run, modes=None)
 
 
-def _worker_task(task: tuple) -> ScenarioRun:
-    return _run_task(_CONTEXT, task)
+def _worker_task(task: Any) -> Any:
+    run, context = _CONTEXT
+    return run(context, task)
 
 
 class _ScenarioPool:
-    """Ordered map of :func:`_run_task` over tasks: in this process (``workers == 1``) or on
-    ``workers`` processes started once for the study (forked on Linux: ``context`` is inherited,
-    not sent)."""
+    """Ordered map of ``run(context, task)`` over tasks (default :func:`_run_task`, a scenario of a
+    study): in this process (``workers == 1``) or on ``workers`` processes started once (forked on
+    Linux: ``context`` is inherited, not sent; each task and its result are), which ignore Ctrl-C
+    (the parent stops them).  ``run`` is a module-level function (sent by name elsewhere)."""
 
-    def __init__(self, context: tuple, workers: int):
+    def __init__(self, context: Any, workers: int, run: Callable[[Any, Any], Any] = _run_task):
         self.context = context
         self.workers = workers
+        self.run = run
         self._pool: ProcessPoolExecutor | None = None
         if workers > 1:
             fork = sys.platform.startswith("linux") and "fork" in multiprocessing.get_all_start_methods()
-            self._pool = ProcessPoolExecutor(max_workers=workers, initializer=_start_worker, initargs=(context,),
+            self._pool = ProcessPoolExecutor(max_workers=workers, initializer=_start_worker,
+                                             initargs=(run, context),
                                              mp_context=multiprocessing.get_context("fork" if fork else None))
 
-    def map(self, tasks: Sequence[tuple], done: Callable[[int], None]) -> list[ScenarioRun]:
-        """``[_run_task(context, t) for t in tasks]``; ``done(i)`` in this process as task ``i`` finishes."""
+    def map(self, tasks: Sequence[Any], done: Callable[[int, Any], None]) -> list:
+        """``[run(context, t) for t in tasks]``; ``done(i, result)`` in this process as task ``i`` finishes."""
         if self._pool is None:
             out = []
             for i, t in enumerate(tasks):
-                out.append(_run_task(self.context, t))
-                done(i)
+                out.append(self.run(self.context, t))
+                done(i, out[-1])
             return out
         futures = {self._pool.submit(_worker_task, t): i for i, t in enumerate(tasks)}
         res: list = [None] * len(tasks)
         for f in as_completed(futures):
             i = futures[f]
             res[i] = f.result()
-            done(i)
+            done(i, res[i])
         return res
 
     def close(self, stop: bool = False) -> None:
@@ -390,13 +394,13 @@ def verify_scenarios(spec: Any, controller: Any, *, reduced: Any = None,
         # every scenario on the linear plant, then the heat-map grid (its runs queued after them)
         notes = [f"scenario {sc.index} linear" for sc in scen] + ["heat map"] * len(grid)
         out = pool.map([(sc, ("linear",), True, None, True) for sc in scen]
-                       + [(sc, ("linear",), False, None, False) for sc in grid], lambda i: note(notes[i]))
+                       + [(sc, ("linear",), False, None, False) for sc in grid], lambda i, _run: note(notes[i]))
         runs, map_runs = out[:len(scen)], out[len(scen):]
         interior = sorted((r.margin("linear"), i) for i, r in enumerate(runs) if r.scenario.kind != "vertex")
         nonlinear = [i for i, r in enumerate(runs) if r.scenario.kind == "vertex"]
         nonlinear = sorted(nonlinear + [i for _, i in interior[:unc.nonlinear_worst]])
         nl_runs = pool.map([(runs[i].scenario, ("nonlinear",), True, runs[i].modes, True) for i in nonlinear],
-                           lambda k: note(f"scenario {runs[nonlinear[k]].scenario.index} nonlinear"))
+                           lambda k, _run: note(f"scenario {runs[nonlinear[k]].scenario.index} nonlinear"))
     for i, nl in zip(nonlinear, nl_runs):
         runs[i] = replace(runs[i], records={**runs[i].records, **nl.records},
                           series={**runs[i].series, **nl.series})
