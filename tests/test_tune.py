@@ -289,6 +289,24 @@ def test_log_scale_mapping_and_rounding():
     assert lst.setting(10.0) == (10.0, 10.0)
 
 
+
+def test_the_binding_check_is_the_worst_and_a_stopped_run_before_a_capped_value():
+    from flexctl.tune.problem import RATIO_CAP, worst_check
+
+    def check(name, value, limit, passed):
+        return {"name": name, "value": value, "limit": limit, "unit": "", "passed": passed}
+
+    resid = check("residual_vibration", 6.0, 0.5, False)         # 12 x the limit: capped at 10
+    damp = check("min_damping", 0.0009, 0.001, False)             # 2 - 0.9 = 1.1
+    settle = check("settling_time", None, 1.5, False)             # never settled: 10
+    stop = check("no_divergence", 1.0, 0.0, False)                # the run stopped: 10
+    stable = check("closed_loop_stable", 0.9999, 1.0, True)       # the hard constraint: not ranked
+    assert worst_check([damp, stable]) == ((pytest.approx(1.1, abs=1e-12), False), damp)
+    assert worst_check([damp, resid]) == ((RATIO_CAP, False), resid)
+    assert worst_check([resid, settle, damp]) == ((RATIO_CAP, True), settle)
+    assert worst_check([stop, settle])[1] is stop                 # the first of equal rank
+    assert worst_check([stable]) == ((-math.inf, False), None)
+
 def test_output_sets_keys_in_their_table_only():
     from flexctl.tune.output import _set_keys
 

@@ -60,7 +60,8 @@ def binding_line(res) -> str:
     rho = f"; spectral radius {res.best.rho_max:.6f}" if res.best.status == "unstable" else ""
     if b is None:
         return f"{what}{rho}"
-    return f"{what} {_fmt_value(b)} on {_where(b['scenario'], b['label'])}{rho}"
+    note = f" ({b['note']})" if b.get("note") and (b.get("value") is None or b["check"] == "no_divergence") else ""
+    return f"{what} {_fmt_value(b)} on {_where(b['scenario'], b['label'])}{note}{rho}"
 
 
 def _where(index: int, label: str) -> str:

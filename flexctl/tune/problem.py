@@ -16,7 +16,9 @@ could not be measured (a run that never settles, a diverged run) counts as :data
 ``no_divergence`` counts 0 when the run completed, :data:`RATIO_CAP` otherwise; the
 closed-loop stability check is the hard constraint below, not a normalized value.  The worst
 normalized value ``w`` is the largest ``r`` over requirements x scenarios, the binding
-requirement and scenario are where it occurs.
+requirement and scenario are where it occurs (the first, in scenario order, where it occurs;
+among checks at the same ``r``, typically :data:`RATIO_CAP`, one that could not be measured or a
+stopped run before a measured value).
 
 * a loop unstable on some scenario (spectral radius of controller + full linear plant
   >= 1; a hard constraint): ``UNSTABLE + (rho_max - 1) * UNSTABLE``, rho_max over the
@@ -43,7 +45,7 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 __all__ = ["TuneProblem", "Evaluation", "build_problem", "candidate_spec", "evaluate_candidate",
-           "confirm_scenario", "map_scenario", "normalized_value", "RATIO_CAP", "UNSTABLE", "FAILED"]
+           "confirm_scenario", "map_scenario", "normalized_value", "worst_check", "RATIO_CAP", "UNSTABLE", "FAILED"]
 
 #: normalized value of a check whose value could not be measured
 RATIO_CAP = 10.0
@@ -171,6 +173,23 @@ def _controller(problem: TuneProblem, values: Mapping[str, float]) -> tuple[Any,
     return spec, synthesize(spec, _reduced(problem))
 
 
+def _unmeasured(check: Mapping[str, Any]) -> bool:
+    """A failed check without a value, or a stopped run: at the cap it binds before a measured value."""
+    return not check["passed"] and (check["value"] is None or check["name"] == "no_divergence")
+
+
+def worst_check(checks: Sequence[Mapping[str, Any]]) -> tuple[tuple[float, bool], Mapping[str, Any] | None]:
+    """``((r, unmeasured), check)`` of the binding check of one run: the largest normalized value,
+    the first such check, one that was not measured (or the stopped run) before a measured one at
+    the same value; ``((-inf, False), None)`` without a normalized check."""
+    rank, bind = (-math.inf, False), None
+    for c in checks:
+        r = normalized_value(c)
+        if r is not None and (r, _unmeasured(c)) > rank:
+            rank, bind = (r, _unmeasured(c)), c
+    return rank, bind
+
+
 def evaluate_candidate(problem: TuneProblem, u: Sequence[float]) -> Evaluation:
     """Evaluate the candidate ``u`` on every scenario's full linear plant (module docstring)."""
     from ..dynamics._blas import single_threaded_blas
@@ -187,24 +206,22 @@ def evaluate_candidate(problem: TuneProblem, u: Sequence[float]) -> Evaluation:
             return Evaluation(u, values, FAILED, "failed", math.inf, None, None, None, (),
                               time.perf_counter() - t0, f"{type(exc).__name__}: {exc}")
         worst, binding, rho_max = -math.inf, None, 0.0
+        rank = (-math.inf, False)
         per = []
         unstable = False
         for sc in problem.scenarios:
             run = verify_scenario(spec, ctrl, sc, ("linear",), reduced=_reduced(problem), keep_series=False)
             rho = run.spectral_radius
             rho_max = max(rho_max, rho if rho is not None else 0.0)
-            s_worst, s_bind = -math.inf, None
-            for c in run.checks("linear"):
-                r = normalized_value(c)
-                if r is not None and r > s_worst:
-                    s_worst, s_bind = r, c
+            s_rank, s_bind = worst_check(run.checks("linear"))
+            s_worst = s_rank[0]
             per.append((sc.index, s_worst, rho))
-            if s_worst > worst:
-                worst = s_worst
+            if s_rank > rank:
+                rank, worst = s_rank, s_worst
                 binding = None if s_bind is None else {
                     "check": s_bind["name"], "scenario": sc.index, "value": s_bind["value"],
                     "limit": s_bind["limit"], "unit": s_bind.get("unit", ""),
-                    "label": sc.label() or "nominal arm", "plant": "linear"}
+                    "label": sc.label() or "nominal arm", "plant": "linear", "note": s_bind.get("note", "")}
             if rho is not None and rho >= 1.0:
                 unstable = True
                 break
