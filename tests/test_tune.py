@@ -152,6 +152,39 @@ def test_same_seed_same_result(small, tuned):
     assert [e.objective for e in again.history] == [e.objective for e in tuned.history]
 
 
+
+def _worker_state(problem, _item):
+    """(process id, the problem's token, Ctrl-C handler) in the process that runs a task."""
+    import os
+    import signal
+
+    return os.getpid(), problem.token, signal.getsignal(signal.SIGINT)
+
+
+def test_two_workers_give_the_serial_search(small, tuned):
+    """--workers 2 evaluates on the scenario stage's pool: two forked processes that hold the problem
+    (inherited, only the point is sent), ignore Ctrl-C, and return in order: the same seeded search,
+    evaluation for evaluation, as one process."""
+    import os
+    import signal
+
+    from flexctl.tune.run import Executor, run_tune
+    from flexctl.verification.scenarios import _ScenarioPool
+
+    _, problem = small
+    with Executor(problem, workers=2) as ex:
+        assert isinstance(ex._pool, _ScenarioPool)
+        par = run_tune(problem, executor=ex, confirm_candidates=False)
+        states = ex.map(_worker_state, range(4))
+    assert {pid for pid, _, _ in states} - {os.getpid()} == {pid for pid, _, _ in states}
+    assert {tok for _, tok, _ in states} == {problem.token}
+    assert {h for _, _, h in states} == {signal.SIG_IGN}
+    assert par.workers == 2 and len(par.history) == len(tuned.history) == 16
+    assert [e.u for e in par.history] == [e.u for e in tuned.history]
+    assert [e.objective for e in par.history] == [e.objective for e in tuned.history]
+    assert [e.per_scenario for e in par.history] == [e.per_scenario for e in tuned.history]
+    assert par.best.values == tuned.best.values
+
 def test_tuned_file_round_trips(small, tuned):
     """Loading the tuned file and verifying it gives the metrics the tuner measured."""
     from flexctl.cli import main
@@ -255,6 +288,24 @@ def test_log_scale_mapping_and_rounding():
     lst = TuneParameter("r", 1.0, 100.0, "log", "list[float]", 2)
     assert lst.setting(10.0) == (10.0, 10.0)
 
+
+
+def test_the_binding_check_is_the_worst_and_a_stopped_run_before_a_capped_value():
+    from flexctl.tune.problem import RATIO_CAP, worst_check
+
+    def check(name, value, limit, passed):
+        return {"name": name, "value": value, "limit": limit, "unit": "", "passed": passed}
+
+    resid = check("residual_vibration", 6.0, 0.5, False)         # 12 x the limit: capped at 10
+    damp = check("min_damping", 0.0009, 0.001, False)             # 2 - 0.9 = 1.1
+    settle = check("settling_time", None, 1.5, False)             # never settled: 10
+    stop = check("no_divergence", 1.0, 0.0, False)                # the run stopped: 10
+    stable = check("closed_loop_stable", 0.9999, 1.0, True)       # the hard constraint: not ranked
+    assert worst_check([damp, stable]) == ((pytest.approx(1.1, abs=1e-12), False), damp)
+    assert worst_check([damp, resid]) == ((RATIO_CAP, False), resid)
+    assert worst_check([resid, settle, damp]) == ((RATIO_CAP, True), settle)
+    assert worst_check([stop, settle])[1] is stop                 # the first of equal rank
+    assert worst_check([stable]) == ((-math.inf, False), None)
 
 def test_output_sets_keys_in_their_table_only():
     from flexctl.tune.output import _set_keys
