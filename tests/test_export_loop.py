@@ -19,20 +19,20 @@ def _design(name):
     return spec, red, synthesize(spec, red)
 
 
-def _compiled(spec, ctrl, red, tmp_path):
+def _compiled(spec, ctrl, red, tmp_path, flags=()):
     from flexctl.export import c_prefix, export_design
     from flexctl.export.cbuild import CController, compile_shared, module_sources
 
     files = export_design(spec, "c", tmp_path, ctrl, red, replay_check=False)
-    lib = compile_shared(module_sources(files), tmp_path / "controller.so")
+    lib = compile_shared(module_sources(files), tmp_path / "controller.so", flags)
     rows = ctrl.factory.problem.N if ctrl.kind == "mpc" else 1
     return CController(lib, c_prefix(spec), len(ctrl.measurements), rows)
 
 
-def _both_loops(spec, ctrl, python_ctrl, red, tmp_path):
+def _both_loops(spec, ctrl, python_ctrl, red, tmp_path, flags=()):
     from flexctl.export.inloop import c_loop, loop_setup, python_loop
 
-    cc = _compiled(spec, ctrl, red, tmp_path)
+    cc = _compiled(spec, ctrl, red, tmp_path, flags)
     setup = loop_setup(spec, ctrl)
     rec = python_loop(setup, python_ctrl)
     out = c_loop(setup, cc)
@@ -91,14 +91,22 @@ def mpc():
     return _design("mpc.toml")
 
 
-def test_mpc_c_matches_python_with_the_same_qp_solver_to_1e7_every_sample(mpc, tmp_path):
+def _mpc_flags():
+    from flexctl.export.cbuild import MPC_FAST_FLAGS
+
+    return {"strict": (), "fast": MPC_FAST_FLAGS}
+
+
+@pytest.mark.parametrize("build", ["strict", "fast"])
+def test_mpc_c_matches_python_with_the_same_qp_solver_to_1e7_every_sample(mpc, tmp_path, build):
+    # strict: CFLAGS (IEEE order); fast: the deployment build with reassociated sums (MPC_FAST_FLAGS)
     from flexctl.export import CODEGEN_SOLVER
     from flexctl.export._systems import codegen_controller
 
     spec, red, ctrl = mpc
     ref_ctrl = codegen_controller(ctrl)
     assert ref_ctrl.factory.solver == CODEGEN_SOLVER and ctrl.factory.solver == "daqp"
-    rec, out = _both_loops(spec, ctrl, ref_ctrl, red, tmp_path)
+    rec, out = _both_loops(spec, ctrl, ref_ctrl, red, tmp_path, _mpc_flags()[build])
     stats = rec.controller_stats
     assert stats["solver"] == CODEGEN_SOLVER and stats["failures"] == 0
     assert np.max(np.abs(out["tau"] - rec.tau)) <= 1e-7
@@ -107,7 +115,8 @@ def test_mpc_c_matches_python_with_the_same_qp_solver_to_1e7_every_sample(mpc, t
 
 
 @pytest.mark.slow
-def test_mpc_c_with_active_torque_bounds_matches_python_to_1e7(mpc, tmp_path):
+@pytest.mark.parametrize("build", ["strict", "fast"])
+def test_mpc_c_with_active_torque_bounds_matches_python_to_1e7(mpc, tmp_path, build):
     # limits below the feed-forward's peaks (0.225, 0.070 N m): the QP's bounds are active over parts
     # of the horizon (tighter ones, 0.14 / 0.05 N m, lose the arm)
     from flexctl.export._systems import codegen_controller
@@ -116,7 +125,7 @@ def test_mpc_c_with_active_torque_bounds_matches_python_to_1e7(mpc, tmp_path):
     spec, red, _ = mpc
     tight = dataclasses.replace(spec, torque_limit=(0.2, 0.06))
     ctrl = mpc_mod.synthesize(tight, red)
-    rec, out = _both_loops(tight, ctrl, codegen_controller(ctrl), red, tmp_path)
+    rec, out = _both_loops(tight, ctrl, codegen_controller(ctrl), red, tmp_path, _mpc_flags()[build])
     assert rec.controller_stats["bound_active_steps"] > 50
     assert np.max(np.abs(out["tau"] - rec.tau)) <= 1e-7
 

@@ -5,7 +5,9 @@ CasADi (``casadi.Function.generate``) with :data:`~flexctl.export.formats.CODEGE
 :class:`~flexctl.synthesis.mpc_qp.ParametricQP` data, in the same order: Kalman measurement update,
 bounds ``-limit - tau_ff + d <= v <= limit - tau_ff + d`` over the horizon, the feed-forward
 excitation ``w_k = Bf tau_ff,k`` of the prediction, the QP's gradient and constraint bounds
-``g = g0 + Gz theta``, ``lba/uba = lba0/uba0 - Az_lb theta`` (``theta = [x; u_prev + d; w]``),
+``g = g0 + Gz theta``, ``lba/uba = lba0/uba0 - Az_lb theta`` (``theta = [x; u_prev + d; w]``; the
+``w`` columns of ``Gz`` and ``Az_lb`` are multiplied out with ``I_N kron Bf`` here, so the step reads
+``tau_ff`` directly: ``2 N`` columns instead of ``N nx``, the same products up to rounding),
 the warm start from the shifted previous solution, the solve, the check of a successful answer
 against :attr:`~flexctl.synthesis.mpc_qp.QPData.check_tolerances` (outside them: solved again from
 the cold start, then a failure), the fallbacks (shifted plan, then the LQR gain), the clip to the
@@ -78,10 +80,14 @@ def mpc_sources(spec: Any, controller: Controller, provenance: dict) -> dict[str
     ne = nx + nd
     ny = rt.Ce.shape[0]
     nv, nc = qp.n_var, qp.n_con
-    ntheta = qd.Gz.shape[1]
+    nz = nx + nu
     meas = list(controller.measurements)
     qp_files, sz = _generated_qp(qd, f"{p}_qp")
     Bf = np.zeros((nx, nu)) if rt.Bf is None else rt.Bf
+    # theta = [theta_z; w], w = (I_N kron Bf) tau_ff (tau_ff row-major): the w columns multiplied out
+    ffmap = np.kron(np.eye(N), Bf) if rt.Bf is not None else np.zeros((N * nx, 0))
+    Gz_z, Gz_f = qd.Gz[:, :nz], qd.Gz[:, nz:] @ ffmap
+    Az_z, Az_f = qd.Az_lb[:, :nz], qd.Az_lb[:, nz:] @ ffmap
     iz0 = np.zeros(0, int) if qd.iz0 is None else np.asarray(qd.iz0, int)
     H, A = np.asarray(qd.H.full(), float), np.asarray(qd.A.full(), float).reshape(nc, nv)
     what = (f"MPC of design '{spec.name}': horizon {N}, {ne} estimator states, QP {nv} variables / {nc} "
@@ -143,8 +149,10 @@ typedef struct {{
         ("UBX0", qd.ubx0, f"variable upper bounds ({nv})"),
     ]
     sparse = [
-        ("GZ", qd.Gz, f"gradient in theta ({nv} x {ntheta})"),
-        ("AZ", qd.Az_lb, f"constraint bound shift in theta ({nc} x {ntheta})"),
+        ("GZ", Gz_z, f"gradient in theta_z = [x; u_prev + d] ({nv} x {nz})"),
+        ("GZF", Gz_f, f"gradient in tau_ff, Gz_w (I_N kron Bf) ({nv} x {Gz_f.shape[1]})"),
+        ("AZ", Az_z, f"constraint bound shift in theta_z ({nc} x {nz})"),
+        ("AZF", Az_f, f"constraint bound shift in tau_ff, Az_w (I_N kron Bf) ({nc} x {Az_f.shape[1]})"),
         ("CH", H, f"answer check: QP Hessian ({nv} x {nv})"),
         ("CA", A, f"answer check: QP constraint matrix ({nc} x {nv})"),
         ("CAT", A.T, f"answer check: its transpose ({nv} x {nc})"),
@@ -169,7 +177,7 @@ typedef struct {{
 #define NV {P}_NV
 #define NC {P}_NC
 #define ND {nd}
-#define NTH {ntheta}
+#define NTZ {nz}
 #define NZ0 {iz0.size}
 #define WARM_START {1 if rt.warm_start else 0}
 #define HAS_BF {0 if rt.Bf is None else 1}
@@ -228,7 +236,7 @@ static int within_check(const double *x, const double *lam_x, const double *lam_
 }}
 
 int {p}_step({p}_state *s, const double y[], const double r[], const double tau_ff[], double tau[]) {{
-  double xe[NE], dev[NY], d[NU], lb[NH * NU], ub[NH * NU], theta[NTH];
+  double xe[NE], dev[NY], d[NU], lb[NH * NU], ub[NH * NU], theta[NTZ];
   double g[NV], lbx[NV], ubx[NV], x0[NV], lam_x0[NV], xs[NV], lam_x[NV], cost;
   double lba[NC > 0 ? NC : 1], uba[NC > 0 ? NC : 1], lam_a0[NC > 0 ? NC : 1], lam_a[NC > 0 ? NC : 1];
   double tmp[NV > NC ? NV : NC], v[NU], u[NU], g_retry[NV];
@@ -251,7 +259,8 @@ int {p}_step({p}_state *s, const double y[], const double r[], const double tau_
   }}
   for (j = 0; j < NU; ++j) d[j] = ND ? xe[NX + j] : 0.0;
 
-  /* 2. bounds on v = u + d over the horizon; theta = [x; u_prev + d; w_0..w_N-1] */
+  /* 2. bounds on v = u + d over the horizon; theta_z = [x; u_prev + d]; the feed-forward excitation
+        w_k = Bf tau_ff,k of the prediction enters through GZF, AZF */
   for (k = 0; k < NH; ++k)
     for (j = 0; j < NU; ++j) {{
       lb[k * NU + j] = (-{p}_torque_limit[j] - tau_ff[k * NU + j]) + d[j];
@@ -259,20 +268,24 @@ int {p}_step({p}_state *s, const double y[], const double r[], const double tau_
     }}
   for (i = 0; i < NX; ++i) theta[i] = xe[i];
   for (j = 0; j < NU; ++j) theta[NX + j] = s->u_prev[j] + d[j];
-  for (k = 0; k < NH; ++k)
-    for (i = 0; i < NX; ++i) {{
-      double w = 0.0;
-      if (HAS_BF)
-        for (j = 0; j < NU; ++j) w += tau_ff[k * NU + j] * BF[i * NU + j];
-      theta[NX + NU + k * NX + i] = w;
-    }}
   csr_mv(GZ_ROW, GZ_COL, GZ_VAL, NV, theta, tmp);
   for (i = 0; i < NV; ++i) g[i] = G0[i] + tmp[i];
+  if (HAS_BF) {{
+    csr_mv(GZF_ROW, GZF_COL, GZF_VAL, NV, tau_ff, tmp);
+    for (i = 0; i < NV; ++i) g[i] += tmp[i];
+  }}
   if (NC > 0) {{
     csr_mv(AZ_ROW, AZ_COL, AZ_VAL, NC, theta, tmp);
     for (i = 0; i < NC; ++i) {{
       lba[i] = LBA0[i] - tmp[i];
       uba[i] = UBA0[i] - tmp[i];
+    }}
+    if (HAS_BF) {{
+      csr_mv(AZF_ROW, AZF_COL, AZF_VAL, NC, tau_ff, tmp);
+      for (i = 0; i < NC; ++i) {{
+        lba[i] -= tmp[i];
+        uba[i] -= tmp[i];
+      }}
     }}
   }}
   for (i = 0; i < NV; ++i) {{

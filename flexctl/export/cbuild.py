@@ -14,10 +14,21 @@ from typing import Sequence
 
 import numpy as np
 
-__all__ = ["c_compiler", "compile_shared", "module_sources", "CController", "CFLAGS"]
+__all__ = ["c_compiler", "compile_shared", "module_sources", "CController", "CFLAGS", "MPC_FAST_FLAGS"]
 
 #: flags of the shared library: strict C99, optimized, no fast-math (IEEE arithmetic as numpy's)
 CFLAGS = ("-std=c99", "-O2", "-fPIC", "-Wall", "-Wextra", "-pedantic")
+
+#: GCC flags added to :data:`CFLAGS` for an MPC's deployment build.  Nearly all of the MPC step is the
+#: generated QP solve's sparse QR, whose inner loops are dot products through the sparsity pattern:
+#: in IEEE order each is one chain of dependent additions, as slow as the adder's latency.
+#: Reassociation (``-fassociative-math``, which needs ``-fno-signed-zeros -fno-trapping-math``) with
+#: unrolling into several partial sums (``-funroll-loops -fvariable-expansion-in-unroller``) keeps the
+#: adder busy.  Only the rounding of those sums changes; infinities and NaNs keep their IEEE meaning
+#: (no ``-ffinite-math-only``), and the answers are held to the same tolerance as the strict build
+#: (tests/test_export_loop.py)
+MPC_FAST_FLAGS = ("-funroll-loops", "-fvariable-expansion-in-unroller", "-fassociative-math",
+                  "-fno-signed-zeros", "-fno-trapping-math")
 
 
 def c_compiler() -> str | None:
