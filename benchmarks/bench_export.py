@@ -14,13 +14,17 @@ and feed-forward rows of every sample are recorded, then replayed
 * MPC: through the same C built without the QP's warm start (one pass): its step time, and the
   largest difference of its torques to the warm-started ones (the strictly convex QP's optimum does
   not depend on the start); with the QP iterations per step of the recorded run and the number of
-  steps where a torque bound was active; and through the same C compiled with ``-O3`` instead of
-  the default ``-O2`` (same passes): its step time and the ratio to the ``-O2`` one.
+  steps where a torque bound was active; and through the same C built for deployment, ``CFLAGS``
+  plus ``MPC_FAST_FLAGS`` (:mod:`flexctl.export.cbuild`: GCC reassociation with several partial
+  sums; same passes): its step time, the ratio to the strict build's and its torques' largest
+  difference to the Python ones.
 
 The C applied torques of the replay are checked against the recorded Python ones.  Targets
-(``meets_target``, on wall time): an LTI step under 2 us (p99); the MPC's p99 under 20 % of its
-5 ms sample time (its worst step is reported against the sample time too; ``meets_target_cpu_time``
-judges its CPU time, the figure a loaded machine does not inflate).
+(``meets_target``, on wall time): an LTI step under 2 us (p99, strict ``CFLAGS``); the MPC's p99
+under 20 % of its 5 ms sample time, judged on its deployment build (``target_build_flags``; the
+strict build's verdict is ``meets_target_strict_build``); its worst step is reported against the
+sample time too, and ``meets_target_cpu_time`` judges the CPU time, which a loaded machine inflates
+less.
 
 Prints ONE JSON object.  Usage: python benchmarks/bench_export.py [--quick]
 """
@@ -141,6 +145,7 @@ def _c_times(spec, ctrl, red, y, r, ff, reps, tmp: Path, extra_flags=()):
 def bench_one(key, file, reps_c, reps_py, tmp):
     from flexctl.design import load_design, reduce_for, synthesize
     from flexctl.export._systems import codegen_controller
+    from flexctl.export.cbuild import CFLAGS, MPC_FAST_FLAGS
 
     spec = load_design(ROOT / "designs" / file)
     red = reduce_for(spec)
@@ -167,22 +172,27 @@ def bench_one(key, file, reps_c, reps_py, tmp):
                    qp_bound_active_steps=st["bound_active_steps"],
                    c_cold_start={"c": _stats(cold_ns), "c_thread_cpu_time": _stats(cold_cpu_ns), "c_passes": 1},
                    replay_max_abs_torque_diff_warm_vs_cold_start=float(np.max(np.abs(tau_c - tau_cold))))
-        # the same C at -O3 (portable: no -march), same recorded inputs and passes
-        d = tmp / "o3"
+        # the deployment build (CFLAGS + MPC_FAST_FLAGS), same recorded inputs and passes
+        d = tmp / "fast"
         d.mkdir()
-        o3_ns, o3_cpu_ns, tau_o3 = _c_times(spec, ctrl, red, y, r, ff, reps_c, d, ("-O3",))
-        o3_cpu = _stats(o3_cpu_ns)
-        out.update(c_O3={"c": _stats(o3_ns), "c_thread_cpu_time": o3_cpu, "c_passes": reps_c,
-                         "cpu_median_ratio_O3_over_O2": o3_cpu["median_ns"] / c_cpu["median_ns"],
-                         "cpu_p99_ratio_O3_over_O2": o3_cpu["p99_ns"] / c_cpu["p99_ns"],
-                         "replay_max_abs_torque_diff_O3_vs_python": float(np.max(np.abs(tau_o3 - rec.tau)))})
+        fast_ns, fast_cpu_ns, tau_fast = _c_times(spec, ctrl, red, y, r, ff, reps_c, d, MPC_FAST_FLAGS)
+        fast, fast_cpu = _stats(fast_ns), _stats(fast_cpu_ns)
+        out.update(c_fast={"flags": list(MPC_FAST_FLAGS), "c": fast, "c_thread_cpu_time": fast_cpu,
+                           "c_passes": reps_c,
+                           "cpu_median_ratio_fast_over_strict": fast_cpu["median_ns"] / c_cpu["median_ns"],
+                           "cpu_p99_ratio_fast_over_strict": fast_cpu["p99_ns"] / c_cpu["p99_ns"],
+                           "replay_max_abs_torque_diff_fast_vs_python":
+                               float(np.max(np.abs(tau_fast - rec.tau)))})
         out.update(horizon=ctrl.factory.problem.N, qp_solver=py_ctrl.factory.solver,
-                   design_qp_solver=ctrl.factory.solver, c_p99_fraction_of_sample_time=c["p99_ns"] / dt_ns,
-                   c_max_fraction_of_sample_time=c["max_ns"] / dt_ns,
-                   c_cpu_p99_fraction_of_sample_time=c_cpu["p99_ns"] / dt_ns,
-                   c_cpu_max_fraction_of_sample_time=c_cpu["max_ns"] / dt_ns, target_p99_fraction=0.2,
-                   meets_target=bool(c["p99_ns"] / dt_ns < 0.2),
-                   meets_target_cpu_time=bool(c_cpu["p99_ns"] / dt_ns < 0.2))
+                   design_qp_solver=ctrl.factory.solver, target_build_flags=[*CFLAGS, *MPC_FAST_FLAGS],
+                   c_p99_fraction_of_sample_time=fast["p99_ns"] / dt_ns,
+                   c_max_fraction_of_sample_time=fast["max_ns"] / dt_ns,
+                   c_cpu_p99_fraction_of_sample_time=fast_cpu["p99_ns"] / dt_ns,
+                   c_cpu_max_fraction_of_sample_time=fast_cpu["max_ns"] / dt_ns,
+                   c_strict_build_p99_fraction_of_sample_time=c["p99_ns"] / dt_ns, target_p99_fraction=0.2,
+                   meets_target=bool(fast["p99_ns"] / dt_ns < 0.2),
+                   meets_target_cpu_time=bool(fast_cpu["p99_ns"] / dt_ns < 0.2),
+                   meets_target_strict_build=bool(c["p99_ns"] / dt_ns < 0.2))
     else:
         # the CPU-time clock call itself costs about a microsecond here: no LTI verdict on it
         out.update(target_p99_ns=2000.0, meets_target=bool(c["p99_ns"] < 2000.0))

@@ -26,7 +26,13 @@ def test_export_benchmark_quick_prints_one_json_object():
     assert res["lqg"]["replay_max_abs_torque_diff_c_vs_python"] <= 1e-12
     assert res["mpc"]["replay_max_abs_torque_diff_c_vs_python"] <= 1e-7
     assert res["mpc"]["horizon"] == 40 and res["mpc"]["qp_solver"] == "qrqp"
-    assert res["mpc"]["c_p99_fraction_of_sample_time"] == pytest.approx(res["mpc"]["c"]["p99_ns"] / 5e6)
+    # the MPC's verdict is on its deployment build (strict CFLAGS plus MPC_FAST_FLAGS)
+    fast = res["mpc"]["c_fast"]
+    assert res["mpc"]["c_p99_fraction_of_sample_time"] == pytest.approx(fast["c"]["p99_ns"] / 5e6)
+    assert res["mpc"]["meets_target"] == (fast["c"]["p99_ns"] < 1e6)
+    assert res["mpc"]["meets_target_strict_build"] == (res["mpc"]["c"]["p99_ns"] < 1e6)
+    assert res["mpc"]["target_build_flags"][-len(fast["flags"]):] == fast["flags"]
+    assert fast["replay_max_abs_torque_diff_fast_vs_python"] <= 1e-7
     # the shipped design's bounds are never active: warm and cold starts reach the same unconstrained
     # optimum, one qrqp iteration per step
     mpc = res["mpc"]
@@ -35,5 +41,6 @@ def test_export_benchmark_quick_prints_one_json_object():
     assert mpc["replay_max_abs_torque_diff_warm_vs_cold_start"] <= 1e-9
     cold = mpc["c_cold_start"]["c_thread_cpu_time"]
     assert 0 < cold["median_ns"] <= cold["p99_ns"] <= cold["max_ns"]
-    o3 = mpc["c_O3"]
-    assert o3["replay_max_abs_torque_diff_O3_vs_python"] <= 1e-7 and o3["cpu_median_ratio_O3_over_O2"] > 0
+    assert fast["cpu_median_ratio_fast_over_strict"] > 0
+    cpu = fast["c_thread_cpu_time"]
+    assert 0 < cpu["median_ns"] <= cpu["p99_ns"] <= cpu["max_ns"]
