@@ -29,7 +29,8 @@ WEIGHTS = {"q_joint": (1.478, 1.478), "q_tip": 170.5, "q_tip_deflection": 105.4,
 
 @pytest.fixture(scope="module")
 def scenario0():
-    from flexctl.design import load_design, reduce_for, synthesize
+    from flexctl.design import load_design
+    from flexctl.pipeline import reduce_for, synthesize
     from flexctl.tune.problem import candidate_spec
     from flexctl.uncertainty import scenario_set
     from flexctl.verification.scenarios import verify_scenario
@@ -46,7 +47,7 @@ def scenario0():
 def _python_control_joint_errors(spec, ctl, sc):
     """theta1 and alpha minus their references of the scenario's loop without saturation (peak
     |tau| stays below the limits), by python-control."""
-    from flexctl.design import modal_for
+    from flexctl.pipeline import modal_for
     from flexctl.plant import full_plant
     from flexctl.uncertainty import feedforward_arm, scenario_arm
     from flexctl.verification.harness import verified_outputs
