@@ -8,7 +8,8 @@ import control
 import numpy as np
 import pytest
 
-from flexctl.verification.robustness import (closed_loop_norm, disk_margins, lower_lft, loop_margins)
+from flexctl.lti.loops import closed_loop_norm, disk_margins, lower_lft
+from flexctl.verification.robustness import loop_margins
 
 DT = 1e-3
 
@@ -176,9 +177,13 @@ def test_closed_loop_norm_scalar():
 
 
 # ----------------------------------------------------------------------------- the seed arm (slow)
-def _grid_peak(cl: control.StateSpace) -> tuple[float, float]:
+def _grid_peak(cl: control.StateSpace, n_check: int = 20) -> tuple[float, float]:
     """max sigma_max(T(jw)) on a dense grid: 20000 log points (1e-3 .. 1e7 rad/s) plus 401 points
-    across +-10 |Re p| around every closed-loop pole (independent of hinf_norm)."""
+    across +-10 |Re p| around every closed-loop pole (independent of hinf_norm).  The grid is
+    scanned through the eigendecomposition of A, whose eigenvectors can be ill-conditioned
+    (cond(V) ~ 1e12 for the 422-state seed loop: the scan is then off by ~1e-4 relative); the
+    ``n_check`` largest grid values are evaluated again by a dense solve of (jw I - A) X = B,
+    and the largest of those is returned."""
     A, B, C, D = (np.asarray(M, float) for M in (cl.A, cl.B, cl.C, cl.D))
     lam, V = np.linalg.eig(A)
     Bv, Cv = np.linalg.solve(V, B.astype(complex)), C @ V
@@ -186,12 +191,14 @@ def _grid_peak(cl: control.StateSpace) -> tuple[float, float]:
     w += [a + np.linspace(-10 * b, 10 * b, 401) for a, b in zip(np.abs(lam.imag), np.abs(lam.real)) if a > 0]
     w = np.unique(np.concatenate(w))
     w = w[w > 0]
+    s = np.concatenate([np.linalg.svd(np.einsum("pn,fn,nm->fpm", Cv, 1.0 / (1j * ch[:, None] - lam[None, :]), Bv)
+                                      + D[None], compute_uv=False)[:, 0] for ch in np.array_split(w, 50)])
     best, wbest = 0.0, 0.0
-    for ch in np.array_split(w, 50):
-        H = np.einsum("pn,fn,nm->fpm", Cv, 1.0 / (1j * ch[:, None] - lam[None, :]), Bv) + D[None]
-        s = np.linalg.svd(H, compute_uv=False)[:, 0]
-        if s.max() > best:
-            best, wbest = float(s.max()), float(ch[np.argmax(s)])
+    n = A.shape[0]
+    for x in w[np.argsort(s)[-n_check:]]:
+        v = float(np.linalg.svd(C @ np.linalg.solve(1j * x * np.eye(n) - A, B) + D, compute_uv=False)[0])
+        if v > best:
+            best, wbest = v, float(x)
     return best, wbest
 
 
@@ -227,31 +234,46 @@ def test_full_plant_weighted_norm_matches_dense_grid(seed_hinf):
 
 
 @pytest.mark.slow
-def test_rebuilt_plant_must_match_the_design(seed_hinf, monkeypatch):
-    """The full-plant generalized plant is only built when the same construction reproduces the
-    design's own plant exactly: a drifted rule (here: no rigid performance outputs) is refused."""
+def test_full_generalized_plant_is_the_designs_weights_around_the_full_plant(seed_hinf):
+    """The full-plant generalized plant, from the modal sum of the full plant (independent of its
+    state-space realization) and the weights: e = r - S^-1 G_full u, z2 = W2 u, z1 = W1 (r - y_rigid)
+    for the joint outputs (performance = "rigid": the rigid-mode sum only), at frequencies including
+    the first truncated modes; the disturbance drives only the modes below disturbance_below_hz."""
+    import dataclasses
+
+    from flexctl.plant import frequency_response as modal_response
     from flexctl.synthesis.controller import Controller
-    from flexctl.verification import robustness
+    from flexctl.synthesis.weights import JOINT_OUTPUTS, frequency_response
+    from flexctl.verification.robustness import hinf_generalized_plants
 
     spec, red, modal = seed_hinf
-    K = control.ss([], [], [], np.zeros((2, 3)))
-    ctrl = Controller("hinf", spec.sample_time, tuple(spec.measurements.outputs), red.system, lti=K)
-    assert robustness.hinf_generalized_plants(spec, ctrl, red, modal)["mismatch"] is None
-    import dataclasses                  # the disturbance options are mirrored too
-
-    alt = dataclasses.replace(spec, controller_settings={**spec.controller_settings, "disturbance_below_hz": 30.0,
+    meas = tuple(spec.measurements.outputs)
+    alt = dataclasses.replace(spec, controller_settings={**spec.controller_settings, "performance": "rigid",
+                                                         "disturbance_below_hz": 30.0,
                                                          "disturbance_feedthrough": False})
-    gp = robustness.hinf_generalized_plants(alt, ctrl, red, modal)
-    assert gp["mismatch"] is None
-    Bd = np.asarray(gp["P_full"].B)[:404, 3:5]          # d columns on the full plant's states
+    ctrl = Controller("hinf", spec.sample_time, meas, red.system, lti=control.ss([], [], [], np.zeros((2, 3))))
+    gp = hinf_generalized_plants(alt, ctrl, red, modal)
+    P, ws, sc = gp["P_full"], gp["design"].weights, gp["design"].output_scale
+    p, m = len(meas), 2
+    md = ws.Wd.shape[1]
+    fhz = np.array([0.3, 4.0, modal.frequencies_hz[7] * 1.001, 150.0])
+    Pw = np.moveaxis(frequency_response(P, 2 * np.pi * fhz), -1, 0)        # (nf, outputs, inputs)
+    Gf = np.moveaxis(modal_response(modal, fhz, meas), -1, 0) / sc[None, :, None]
+    Gr = np.moveaxis(modal_response(modal, fhz, meas, modes=range(modal.n_rigid)), -1, 0) / sc[None, :, None]
+    W1 = np.moveaxis(frequency_response(ws.W1, 2 * np.pi * fhz), -1, 0)
+    W2 = np.moveaxis(frequency_response(ws.W2, 2 * np.pi * fhz), -1, 0)
+    rows_e, cols_u, cols_r = slice(P.noutputs - p, None), slice(p + md, None), slice(0, p)
+    rel = lambda a, b: np.max(np.abs(a - b)) / np.max(np.abs(b))
+    assert rel(Pw[:, rows_e, cols_u], -Gf) < 1e-9
+    assert np.allclose(Pw[:, rows_e, cols_r], np.eye(p)[None])
+    assert rel(Pw[:, p:p + m, cols_u], W2) < 1e-12
+    joint = [o in JOINT_OUTPUTS for o in meas]
+    assert any(joint) and ws.rigid_rows == tuple(joint)
+    yz = np.where(np.array(joint)[None, :, None], Gr, Gf)
+    assert rel(Pw[:, :p, cols_u], -W1 @ yz) < 1e-9
+    Bd = np.asarray(P.B)[:404, p:p + md]                  # d columns on the full plant's states
     f = np.repeat(modal.frequencies_hz, 2)
     assert np.all(Bd[f >= 30.0] == 0) and np.any(Bd[f < 30.0] != 0)
-    # the drift: the rigid performance rule (which only acts with performance = "rigid") forgotten
-    rigid = dataclasses.replace(spec, controller_settings={**spec.controller_settings, "performance": "rigid"})
-    assert robustness.hinf_generalized_plants(rigid, ctrl, red, modal)["mismatch"] is None
-    monkeypatch.setattr(robustness, "JOINT_OUTPUTS", ())
-    gp = robustness.hinf_generalized_plants(rigid, ctrl, red, modal)
-    assert gp["P_full"] is None and "differs from the design's" in gp["mismatch"]
 
 
 @pytest.mark.slow

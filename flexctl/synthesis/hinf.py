@@ -75,8 +75,9 @@ from ..lti.modal import state_frequencies_hz
 from .controller import Controller, LTIRuntime, discretize_controller
 from .lqg import per_channel
 from .hinf_lmi import METHODS, REBUILDS, SOLVERS, HinfResult, hinfsyn_lmi
-from .weights import (JOINT_OUTPUTS, UncertaintyWeight, additive_error, diag_weight, fit_uncertainty_weight,
-                      frequency_response, makeweight, mixed_sensitivity_plant, multiplicative_error, tf_weight)
+from .weights import (JOINT_OUTPUTS, MixedSensitivityWeights, UncertaintyWeight, additive_error, diag_weight,
+                      fit_uncertainty_weight, frequency_response, generalized_plant, makeweight,
+                      multiplicative_error, tf_weight)
 
 __all__ = ["SCHEMA", "synthesize", "hinf_design_controller", "HinfDesign", "design_generalized_plant", "measured_w3",
            "OUTPUT_SCALE_DEFAULT", "HinfRuntime", "HinfFactory", "quasi_static_compliance"]
@@ -167,20 +168,18 @@ class HinfDesign:
     Attributes
     ----------
     plant : control.StateSpace
-        The generalized plant (scaled units), inputs ``[r; d; u]``, outputs ``[z1; z2; z3; e]``.
+        The generalized plant (scaled units), inputs ``[r; d; u]``, outputs ``[z1; z2; z3; e]``:
+        :func:`~flexctl.synthesis.weights.generalized_plant` of ``weights`` around ``design_model``.
     nmeas, ncon : int
     design_model : control.StateSpace
         ``G`` in scaled units (measured outputs only).
     output_scale : ndarray, shape (p,)
         One unit of each scaled error, in the output's SI unit.
-    W1, W2 : control.StateSpace
-    W3 : control.StateSpace or None
+    weights : MixedSensitivityWeights
+        ``W1, W2, W3``, the disturbance channel and the performance outputs; put around the
+        scaled full plant they give the design's generalized plant with the full plant.
     w3_fit : UncertaintyWeight or None
         The measured error curve and its bound (``w3 = "measured"``).
-    result : HinfResult
-    uncertainty : str
-        ``"output"`` (W3 on ``y``, bounds the output multiplicative error) or
-        ``"additive"`` (W3 on ``u``, bounds ``G_full - G_red``).
     """
 
     plant: control.StateSpace
@@ -188,12 +187,14 @@ class HinfDesign:
     ncon: int
     design_model: control.StateSpace
     output_scale: np.ndarray
-    W1: control.StateSpace
-    W2: control.StateSpace
-    W3: control.StateSpace | None
+    weights: MixedSensitivityWeights
     w3_fit: UncertaintyWeight | None
-    result: HinfResult | None = None
-    uncertainty: str = "output"
+
+    @property
+    def uncertainty(self) -> str:
+        """``"output"`` (W3 on ``y``, bounds the output multiplicative error) or ``"additive"``
+        (W3 on ``u``, bounds ``G_full - G_red``)."""
+        return "additive" if self.weights.w3_input == "u" else "output"
 
 
 def _siso_weight(dc: float, wc_hz: float, hf: float, file: str, key: str) -> control.StateSpace:
@@ -359,29 +360,19 @@ def design_generalized_plant(design: control.StateSpace, measurements: Sequence[
             raise SynthesisError("w3 = 'measured' needs the full modal model")
         W3 = diag_weight([fit.system * s["w3_scale"]] * n3)
     dg = per_channel(s["disturbance_gain"], m, file, "hinf.disturbance_gain")
-    Wd = np.diag(dg) if np.any(dg > 0) else None
-    perf = None
-    if s["performance"] == "rigid":
-        nr = 2 * (modal.n_rigid if modal is not None else 2)   # rigid states come first (modal truncation)
-        Cz, Dz = np.asarray(G.C, float).copy(), np.asarray(G.D, float).copy()
-        for i, o in enumerate(measurements):
-            if o in JOINT_OUTPUTS:
-                Cz[i, nr:] = 0.0
-                Dz[i] = 0.0
-        perf = (Cz, Dz)
-    dmask = None
-    if s["disturbance_below_hz"] > 0:
-        fz = state_frequencies_hz(A)
-        if fz is None:
-            raise DesignError(file, "hinf.disturbance_below_hz", s["disturbance_below_hz"],
-                              "0 for a design model that is not in modal form (balanced reduction)")
-        dmask = fz < s["disturbance_below_hz"]
-    P, nmeas, ncon = mixed_sensitivity_plant(G, W1, W2, W3, Wd, perf,
-                                             disturbance_feedthrough=s["disturbance_feedthrough"],
-                                             disturbance_states=dmask,
-                                             w3_input="y" if s["uncertainty"] == "output" else "u")
-    return HinfDesign(plant=P, nmeas=nmeas, ncon=ncon, design_model=G, output_scale=scale, W1=W1, W2=W2,
-                      W3=W3, w3_fit=fit, uncertainty=s["uncertainty"])
+    if s["disturbance_below_hz"] > 0 and state_frequencies_hz(A) is None:
+        raise DesignError(file, "hinf.disturbance_below_hz", s["disturbance_below_hz"],
+                          "0 for a design model that is not in modal form (balanced reduction)")
+    weights = MixedSensitivityWeights(
+        W1=W1, W2=W2, W3=W3, Wd=np.diag(dg) if np.any(dg > 0) else None,
+        w3_input="y" if s["uncertainty"] == "output" else "u",
+        disturbance_feedthrough=bool(s["disturbance_feedthrough"]),
+        disturbance_below_hz=float(s["disturbance_below_hz"]),
+        rigid_rows=tuple(o in JOINT_OUTPUTS for o in measurements) if s["performance"] == "rigid" else (),
+        rigid_states=2 * (modal.n_rigid if modal is not None else 2))   # rigid states first (modal truncation)
+    P, nmeas, ncon = generalized_plant(G, weights)
+    return HinfDesign(plant=P, nmeas=nmeas, ncon=ncon, design_model=G, output_scale=scale, weights=weights,
+                      w3_fit=fit)
 
 
 def quasi_static_compliance(modal: Any, outputs: Sequence[str]) -> np.ndarray:

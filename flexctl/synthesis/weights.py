@@ -14,6 +14,11 @@ cancels them instead of damping them.  ``|W3(jw)| >= sigma_max(Delta(jw))``
 with ``G_full = (I + Delta) G_red`` turns ``||T_zw|| < 1`` into robust stability
 against the truncated modes (small-gain theorem, unstructured output
 multiplicative uncertainty).
+
+The weights, the disturbance channel and the choice of performance outputs are one
+:class:`MixedSensitivityWeights`, independent of the plant: :func:`generalized_plant` puts
+them around any plant with the same inputs and outputs, the design model the controller is
+synthesized on and the full plant it is checked on alike.
 """
 from __future__ import annotations
 
@@ -23,8 +28,11 @@ from typing import Sequence
 import control
 import numpy as np
 
+from ..lti.modal import state_frequencies_hz
+
 __all__ = ["makeweight", "tf_weight", "diag_weight", "multiplicative_error", "additive_error", "UncertaintyWeight",
-           "fit_uncertainty_weight", "mixed_sensitivity_plant", "frequency_response", "JOINT_OUTPUTS"]
+           "fit_uncertainty_weight", "mixed_sensitivity_plant", "MixedSensitivityWeights", "generalized_plant",
+           "frequency_response", "JOINT_OUTPUTS"]
 
 #: measured outputs whose rigid-body part alone is the performance variable of a mixed-sensitivity
 #: design with ``performance = "rigid"`` (joint angles, and the tip, a rigid motion plus deflection)
@@ -349,3 +357,98 @@ def mixed_sensitivity_plant(G: control.StateSpace, W1: control.StateSpace, W2: c
     names_out = ([f"z1_{i}" for i in range(p)] + [f"z2_{i}" for i in range(m)]
                  + ([f"z3_{i}" for i in range(n3)] if W3 is not None else []) + [f"e{i}" for i in range(p)])
     return control.ss(A, B, C, D, inputs=names_in, outputs=names_out), p, m
+
+
+@dataclass(frozen=True, eq=False)
+class MixedSensitivityWeights:
+    """What a mixed-sensitivity design puts around its plant (:func:`generalized_plant`).
+
+    Attributes
+    ----------
+    W1 : control.StateSpace
+        ``p x p`` weight on the (performance) error.
+    W2 : control.StateSpace
+        ``m x m`` weight on the controls.
+    W3 : control.StateSpace or None
+        Uncertainty weight on ``y`` (``p x p``) or on ``u`` (``m x m``), see ``w3_input``.
+    Wd : ndarray, shape (m, m), or None
+        Input-disturbance scaling (None: no ``d`` channel).
+    w3_input : {'y', 'u'}
+        ``z3 = W3 y`` (output multiplicative uncertainty) or ``z3 = W3 u`` (additive).
+    disturbance_feedthrough : bool
+        The disturbance also reaches ``y`` through the plant's ``D``
+        (:func:`mixed_sensitivity_plant`).
+    disturbance_below_hz : float
+        ``> 0``: the disturbance drives only the states of the modes below this
+        frequency (Hz); the plant must then be in modal form (2x2 blocks,
+        :func:`flexctl.lti.modal.state_frequencies_hz`).
+    rigid_rows : tuple of bool
+        Per measured output: ``z1`` weighs the rigid-body part of that output (the
+        plant's first ``rigid_states`` states, no feedthrough) instead of the
+        output itself.  Empty: every output as measured.
+    rigid_states : int
+        Number of leading rigid-body states of the plants this is put around.
+    """
+
+    W1: control.StateSpace
+    W2: control.StateSpace
+    W3: control.StateSpace | None
+    Wd: np.ndarray | None
+    w3_input: str = "y"
+    disturbance_feedthrough: bool = True
+    disturbance_below_hz: float = 0.0
+    rigid_rows: tuple[bool, ...] = ()
+    rigid_states: int = 0
+
+
+def generalized_plant(G: control.StateSpace, weights: MixedSensitivityWeights
+                      ) -> tuple[control.StateSpace, int, int]:
+    """The mixed-sensitivity generalized plant of ``weights`` around ``G``.
+
+    Parameters
+    ----------
+    G : control.StateSpace
+        ``m`` inputs (torques), ``p`` outputs (the measured ones, in the units the
+        weights were made for); its first ``weights.rigid_states`` states are the
+        rigid-body ones when ``weights.rigid_rows`` selects any output.
+    weights : MixedSensitivityWeights
+
+    Returns
+    -------
+    P : control.StateSpace
+        As :func:`mixed_sensitivity_plant`: inputs ``[r; d; u]``, outputs ``[z1; z2; z3; e]``.
+    nmeas, ncon : int
+
+    Raises
+    ------
+    ValueError
+        ``disturbance_below_hz > 0`` and ``G`` not in modal form, or a weight of the
+        wrong size.
+
+    Examples
+    --------
+    >>> import control, numpy as np
+    >>> G = control.ss([[0.0, 1.0], [-4.0, -0.4]], [[0.0], [1.0]], [[1.0, 0.0]], [[0.0]])
+    >>> ws = MixedSensitivityWeights(W1=makeweight(100.0, 1.0, 0.5), W2=makeweight(0.1, 20.0, 10.0),
+    ...                              W3=None, Wd=np.eye(1))
+    >>> P, nmeas, ncon = generalized_plant(G, ws)
+    >>> P.nstates, nmeas, ncon
+    (4, 1, 1)
+    """
+    perf = None
+    if any(weights.rigid_rows):
+        Cz, Dz = np.asarray(G.C, float).copy(), np.asarray(G.D, float).copy()
+        for i, rigid in enumerate(weights.rigid_rows):
+            if rigid:
+                Cz[i, weights.rigid_states:] = 0.0
+                Dz[i] = 0.0
+        perf = (Cz, Dz)
+    mask = None
+    if weights.disturbance_below_hz > 0:
+        f = state_frequencies_hz(np.asarray(G.A, float))
+        if f is None:
+            raise ValueError("disturbance_below_hz > 0 needs a plant in modal form (2x2 blocks per mode)")
+        mask = f < weights.disturbance_below_hz
+    return mixed_sensitivity_plant(G, weights.W1, weights.W2, weights.W3, weights.Wd, perf,
+                                   disturbance_feedthrough=weights.disturbance_feedthrough,
+                                   disturbance_states=mask, w3_input=weights.w3_input)
