@@ -27,7 +27,8 @@ import numpy as np
 
 from flexctl.exceptions import SynthesisError
 from flexctl.lti.norms import hinf_norm
-from flexctl.synthesis.hinf_lmi import balanced_system, hinfsyn_lmi
+from flexctl.synthesis.hinf_lmi import hinfsyn_lmi
+from flexctl.synthesis.hinf_scaling import balanced_system
 from flexctl.synthesis.weights import mixed_sensitivity_plant
 
 ROOT = Path(__file__).resolve().parents[1]

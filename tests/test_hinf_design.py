@@ -116,7 +116,7 @@ def test_default_design_gamma_matches_riccati(default_design):
     unchanged; on the raw coordinates its X-Riccati rcond is ~5e-14 and its reported gamma is not
     the norm its controller achieves)."""
     from flexctl.lti.norms import hinf_norm
-    from flexctl.synthesis.hinf_lmi import balanced_system
+    from flexctl.synthesis.hinf_scaling import balanced_system
 
     spec, red, ctrl = default_design
     pytest.importorskip("slycot")

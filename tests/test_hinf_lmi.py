@@ -5,7 +5,9 @@ import pytest
 
 from flexctl.exceptions import SynthesisError
 from flexctl.lti.norms import hinf_norm
-from flexctl.synthesis.hinf_lmi import balance_plant, balanced_system, hinf_state_feedback, hinfsyn_lmi
+from flexctl.synthesis.hinf_lmi import hinf_state_feedback, hinfsyn_lmi
+from flexctl.synthesis import hinf_scaling as S
+from flexctl.synthesis.hinf_scaling import balance_plant, balanced_system
 from flexctl.synthesis.weights import mixed_sensitivity_plant
 
 
@@ -123,36 +125,32 @@ def test_balance_plant_keeps_the_transfer_function():
 
 # ----------------------------------------------------------------------------- numerics of the synthesis
 def _scaled(P, nmeas=1, ncon=1):
-    from flexctl.synthesis import hinf_lmi as H
-
-    return H._scale(H._partition(P, nmeas, ncon))[0]
+    return S.scale_plant(S.partition(P, nmeas, ncon))[0]
 
 
 def test_riccati_coordinates_balance_the_two_h2_solutions():
     import scipy.linalg as la
 
-    from flexctl.synthesis import hinf_lmi as H
-
     g = _scaled(skogestad_plant())
-    T, Ti = H._riccati_coordinates(g)
+    T, Ti = S.riccati_coordinates(g)
     assert np.allclose(T @ Ti, np.eye(4), atol=1e-10)
     A, B1, B2, C1, C2, D12, D21 = (g[k] for k in ("A", "B1", "B2", "C1", "C2", "D12", "D21"))
     X2 = la.solve_continuous_are(A, B2, C1.T @ C1, D12.T @ D12, s=C1.T @ D12)
     Y2 = la.solve_continuous_are(A.T, C2.T, B1 @ B1.T, D21 @ D21.T, s=B1 @ D21.T)
-    e = H._RIC_REG * max(np.linalg.eigvalsh(X2)[-1], np.linalg.eigvalsh(Y2)[-1])
+    e = S.RIC_REG * max(np.linalg.eigvalsh(X2)[-1], np.linalg.eigvalsh(Y2)[-1])
     Sx = T.T @ (X2 + e * np.eye(4)) @ T
     Sy = Ti @ (Y2 + e * np.eye(4)) @ Ti.T
     sig = np.diag(Sx)
     assert np.allclose(Sx, np.diag(sig), atol=1e-9 * sig.max())
     assert np.allclose(Sy, np.diag(sig), atol=1e-9 * sig.max())
     # the transfer function is unchanged
-    gb = H._transform_states(g, T, Ti)
+    gb = S.transform_states(g, T, Ti)
     s = 3.0j
     G0 = C1 @ np.linalg.solve(s * np.eye(4) - A, B1)
     G1 = gb["C1"] @ np.linalg.solve(s * np.eye(4) - gb["A"], gb["B1"])
     assert np.allclose(G0, G1, rtol=1e-9)
     # no measurement: no filter Riccati equation, the caller keeps the diagonal scaling
-    assert H._riccati_coordinates({**g, "C2": np.zeros((0, 4)), "D21": np.zeros((0, 1))}) is None
+    assert S.riccati_coordinates({**g, "C2": np.zeros((0, 4)), "D21": np.zeros((0, 1))}) is None
 
 
 @pytest.mark.parametrize("strictly_proper", [False, True])
@@ -163,7 +161,7 @@ def test_explicit_ahat_satisfies_the_full_change_of_variables_lmi(strictly_prope
     from flexctl.synthesis import hinf_lmi as H
 
     g = _scaled(skogestad_plant())
-    g = H._transform_states(g, *H._riccati_coordinates(g))
+    g = S.transform_states(g, *S.riccati_coordinates(g))
     lmi = H._OutputFeedbackLMI(g, strictly_proper)
     gd = 1.45                                   # above the optimum 1.37: strictly feasible
     sm = cp.Variable()
@@ -236,7 +234,7 @@ def test_backoff_grows_by_four_while_the_reconstruction_is_rejected():
 def test_solution_balanced_fallback_when_the_riccati_coordinates_are_unavailable(monkeypatch):
     from flexctl.synthesis import hinf_lmi as H
 
-    monkeypatch.setattr(H, "_riccati_coordinates", lambda g: None)
+    monkeypatch.setattr(H, "riccati_coordinates", lambda g: None)
     r = hinfsyn_lmi(skogestad_plant(), 1, 1)
     assert r.scaling["coordinates"].startswith("diagonal")
     assert r.gamma_lmi == pytest.approx(1.37, abs=0.006)
