@@ -183,3 +183,35 @@ def test_bad_weights_are_design_errors(lqg_spec, lqg_reduced):
         spec = replace(lqg_spec, measurements=replace(lqg_spec.measurements, outputs=("tip_deflection",),
                                                       noise_std=(1e-5,)))
         lqg.synthesize(_variant(spec, integral=True), lqg_reduced)
+
+
+def test_modal_weight_is_the_energy_of_each_vibration_mode(lqg_spec, lqg_reduced):
+    """q_modal alone (every other weight 0): Q = q_p diag(omega_p^2, 1) on each vibration mode's
+    (z_p, z_p') of the modal design model, 0 on the rigid modes, with omega_p from the arm's modal
+    analysis; one value per vibration mode weighs each mode by its own; a design model in other
+    coordinates (a rotation of the same model) or a wrong count is a DesignError."""
+    from flexctl.design import modal_for
+    from flexctl.exceptions import DesignError
+    from flexctl.synthesis.lqg import lqg_weights
+
+    G = lqg_reduced.system
+    meas = tuple(lqg_spec.measurements.outputs)
+    zero = {k: (0.0,) * len(v) if isinstance(v, tuple) else 0.0 for k, v in lqg_spec.controller_settings.items()
+            if k.startswith("q_")}
+    kept = list(lqg_reduced.kept_modes)
+    om = modal_for(lqg_spec.arm).omega[kept]
+    nflex = int(np.sum(om > 0))
+    q = np.arange(1.0, nflex + 1.0)
+    s = {**lqg_spec.controller_settings, **zero, "q_modal": tuple(q)}
+    Q = lqg_weights(G, meas, s).Q
+    expect = np.zeros(G.nstates)
+    expect[0::2][om > 0] = q * om[om > 0] ** 2
+    expect[1::2][om > 0] = q
+    assert np.allclose(Q, np.diag(expect), rtol=1e-12, atol=0)
+    T = np.linalg.qr(np.random.default_rng(1).standard_normal((G.nstates,) * 2))[0]
+    Gb = control.ss(T @ np.asarray(G.A) @ T.T, T @ np.asarray(G.B), np.asarray(G.C) @ T.T, G.D,
+                    outputs=list(G.output_labels), inputs=list(G.input_labels))
+    with pytest.raises(DesignError, match="lqg.q_modal"):
+        lqg_weights(Gb, meas, s)
+    with pytest.raises(DesignError, match="lqg.q_modal"):
+        lqg_weights(G, meas, {**s, "q_modal": (1.0, 2.0)} if nflex != 2 else {**s, "q_modal": (1.0, 2.0, 3.0)})

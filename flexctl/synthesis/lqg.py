@@ -26,6 +26,7 @@ runs the Tustin discretization at ``dt``.
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass
 from typing import Any, Mapping, Sequence
 
 import control
@@ -34,9 +35,12 @@ import scipy.linalg as la
 
 from .._validate import Field, nonnegative, one_of, positive
 from ..exceptions import DesignError, SynthesisError
+from ..lti.loops import feedback_state_matrix
+from ..lti.modal import modal_coefficients
 from .controller import Controller
 
-__all__ = ["SCHEMA", "synthesize", "lqg_controller", "lqr", "dlqr", "kalman", "dkalman", "lqg_regulator", "flexible_input", "rigid_projector", "rolloff_filter",
+__all__ = ["SCHEMA", "synthesize", "lqg_controller", "lqg_weights", "LQGWeights", "estimator_model",
+           "EstimatorModel", "lqr", "dlqr", "kalman", "dkalman", "lqg_regulator", "flexible_input", "rigid_projector", "rolloff_filter",
            "performance_rows", "care_residual", "dare_residual", "INTEGRAL_OUTPUTS"]
 
 #: joint outputs that integral action may integrate, in this order
@@ -295,28 +299,29 @@ def rolloff_filter(m: int, f_hz: float) -> tuple[np.ndarray, np.ndarray, np.ndar
     return A, B, C
 
 
-def _modal_weight(design: control.StateSpace, weights: Sequence[float], file: str) -> np.ndarray:
-    """``Q_modal``: ``q_p (w_p^2 z_p^2 + z_p'^2)`` per vibration mode of a modal design model."""
-    n = design.nstates
+def _modal_weight(A: np.ndarray, weights: Sequence[float], file: str) -> np.ndarray:
+    """``Q_modal``: ``q_p (w_p^2 z_p^2 + z_p'^2)`` per vibration mode of a design model in modal form.
+
+    Modal form is the structure of ``A`` (:func:`flexctl.lti.modal.modal_coefficients`: one
+    ``[[0, 1], [-w^2, -2 zeta w]]`` block per mode, states ``z_p, z_p'``), as a modal truncation
+    builds it; the vibration modes are the blocks with ``w > 0``.
+    """
+    n = A.shape[0]
     Q = np.zeros((n, n))
     if not any(weights):
         return Q
-    A = np.asarray(design.A, float)
-    names = list(design.state_labels)
-    pairs = [(i, i + 1) for i in range(0, n - 1, 2)
-             if names[i].startswith("z") and names[i + 1].startswith("dz") and A[i, i + 1] == 1.0
-             and np.count_nonzero(A[i]) == 1]
-    if len(pairs) * 2 != n:
+    mc = modal_coefficients(A)
+    if mc is None:
         raise DesignError(file, "lqg.q_modal", list(weights),
                           "nonzero modal weights need a modal design model (reduction.method = 'modal')")
-    flex = [(i, j) for i, j in pairs if -A[j, i] > 0]
+    flex = np.flatnonzero(mc[0] > 0)
     if len(weights) not in (1, len(flex)):
         raise DesignError(file, "lqg.q_modal", list(weights),
                           f"one value, or one per vibration mode of the design model ({len(flex)})")
     w = np.broadcast_to(np.asarray(weights, float), (len(flex),))
-    for q, (i, j) in zip(w, flex):
-        Q[i, i] += q * (-A[j, i])       # omega^2
-        Q[j, j] += q
+    for q, k in zip(w, flex):
+        Q[2 * k, 2 * k] += q * mc[0][k]       # omega^2
+        Q[2 * k + 1, 2 * k + 1] += q
     return Q
 
 
@@ -363,9 +368,211 @@ def synthesize(spec: Any, reduced: Any) -> Controller:
                           float(spec.sample_time), spec.measurements.noise_std, file=spec.file)
 
 
+@dataclass(frozen=True, eq=False)
+class LQGWeights:
+    """The regulator's weights on the design model (:func:`lqg_weights`).
+
+    Attributes
+    ----------
+    Q : ndarray, shape (n, n)
+        State weight on the design model's states (continuous-time units).
+    R : ndarray, shape (m, m)
+        Torque weight (1/(N m)^2).
+    integrators : tuple of str
+        The measured joint errors integrated (integral action), in order.
+    selector : ndarray, shape (ni, p)
+        Picks the integrated errors from the measurement vector.
+    q_integral : ndarray, shape (ni,)
+        Weights on the integrated errors (1/(rad s)^2).
+    """
+
+    Q: np.ndarray
+    R: np.ndarray
+    integrators: tuple[str, ...]
+    selector: np.ndarray
+    q_integral: np.ndarray
+
+
+def lqg_weights(design: control.StateSpace, measurements: Sequence[str], settings: Mapping[str, Any],
+                file: str = "<input>") -> LQGWeights:
+    """``Q``, ``R`` and the integral action of the ``[lqg]`` settings on ``design`` (module notes).
+
+    Parameters
+    ----------
+    design : control.StateSpace
+        The continuous design model; outputs include theta1, theta2 or alpha, tip_deflection, tip.
+    measurements : sequence of str
+        Measured outputs, the order of ``y``.
+    settings : LQGSettings
+    file : str
+        Named in error messages.
+
+    Returns
+    -------
+    LQGWeights
+
+    Raises
+    ------
+    DesignError
+        Per-channel lists of the wrong length, modal weights on a model not in modal form,
+        integral action without a measured joint angle.
+    """
+    s = settings
+    meas = tuple(measurements)
+    p = len(meas)
+    rows = performance_rows(design, rigid_joints=s["joint_weights"] == "rigid")
+    qj = per_channel(s["q_joint"], 2, file, "lqg.q_joint")
+    qjr = per_channel(s["q_joint_rate"], 2, file, "lqg.q_joint_rate")
+    Q = (qj[0] * np.outer(rows["theta1"], rows["theta1"]) + qj[1] * np.outer(rows["alpha"], rows["alpha"])
+         + qjr[0] * np.outer(rows["theta1_rate"], rows["theta1_rate"])
+         + qjr[1] * np.outer(rows["alpha_rate"], rows["alpha_rate"])
+         + s["q_tip_deflection"] * np.outer(rows["tip_deflection"], rows["tip_deflection"])
+         + s["q_tip_rate"] * np.outer(rows["tip_deflection_rate"], rows["tip_deflection_rate"])
+         + s["q_tip"] * np.outer(rows["tip"], rows["tip"])
+         + s["q_tip_error_rate"] * np.outer(rows["tip_rate"], rows["tip_rate"])
+         + _modal_weight(np.asarray(design.A, float), s["q_modal"], file))
+    Q = 0.5 * (Q + Q.T)
+    R = np.diag(per_channel(s["r"], 2, file, "lqg.r"))
+
+    # integral action on the measured joint errors
+    integ = [o for o in INTEGRAL_OUTPUTS if o in meas] if s["integral"] else []
+    if s["integral"] and not integ:
+        raise DesignError(file, "lqg.integral", True,
+                          "integral action needs a measured joint angle (theta1, alpha or theta2)")
+    if s["integral"] and "theta2" in integ and "alpha" in integ:
+        integ.remove("theta2")
+    ni = len(integ)
+    Sel = np.zeros((ni, p))
+    for k, o in enumerate(integ):
+        Sel[k, meas.index(o)] = 1.0
+    qi = per_channel(s["q_integral"], ni, file, "lqg.q_integral") if ni else np.zeros(0)
+    return LQGWeights(Q=Q, R=R, integrators=tuple(integ), selector=Sel, q_integral=qi)
+
+
+@dataclass(frozen=True, eq=False)
+class EstimatorModel:
+    """The model the Kalman filter runs (:func:`estimator_model`), continuous or ZOH at ``dt``.
+
+    States ``[x (n); d (nd); x_f (nf)]``: the design model, the feed-forward disturbance on its
+    flexible part (``nd = m`` when ``feedforward_disturbance > 0``, else 0) and the roll-off
+    filter on the torque command (``nf = 2 m`` when ``rolloff_hz > 0``, else 0).
+
+    Attributes
+    ----------
+    A, B, C : ndarray
+        ``(ne, ne)``, ``(ne, m)``, ``(p, ne)`` with ``ne = n + nd + nf``; ``B`` drives the
+        filter's input (the command) when there is a filter, the plant otherwise.
+    W : ndarray, shape (ne, ne)
+        Process-noise intensity (continuous) or covariance (discrete).
+    n, nd, nf : int
+    filter : (ndarray, ndarray, ndarray)
+        The roll-off filter ``(Af, Bf, Cf)`` (continuous or ZOH, like the model).
+    """
+
+    A: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+    W: np.ndarray
+    n: int
+    nd: int
+    nf: int
+    filter: tuple[np.ndarray, np.ndarray, np.ndarray]
+
+
+def estimator_model(A: np.ndarray, B: np.ndarray, Cm: np.ndarray, settings: Mapping[str, Any], dt: float,
+                    file: str = "<input>") -> EstimatorModel:
+    """The estimator model of the ``[lqg]`` settings around the design model ``(A, B, Cm)``.
+
+    The feed-forward disturbance ``d`` acts on the flexible part, first-order Gauss-Markov:
+    ``x' = A x + B u + B_f d``, ``d' = -w_d d + noise`` (:func:`flexible_input`); the roll-off
+    filter ``F`` (:func:`rolloff_filter`) sits on the torque command, ``tau = F u_c``.  The
+    ``discrete`` variant samples plant and filter with a zero-order hold at ``dt`` and turns the
+    intensities into covariances.
+
+    Parameters
+    ----------
+    A, B, Cm : ndarray
+        The continuous design model and its measured rows.
+    settings : LQGSettings
+    dt : float
+        Sample time (s).
+    file : str
+        Named in error messages.
+
+    Returns
+    -------
+    EstimatorModel
+    """
+    s = settings
+    n, m = B.shape
+    p = Cm.shape[0]
+    Wtau = np.diag(per_channel(s["process_noise"], 2, file, "lqg.process_noise"))
+    qd = s["feedforward_disturbance"]
+    nd = m if qd > 0 else 0
+    Bdist = flexible_input(A, B) if nd else np.zeros((n, 0))
+    wd = 2 * np.pi * s["feedforward_bandwidth_hz"]
+    Ap = np.block([[A, Bdist], [np.zeros((nd, n)), -wd * np.eye(nd)]])
+    Bp = np.vstack([B, np.zeros((nd, m))])
+    Af, Bfl, Cf = rolloff_filter(m, s["rolloff_hz"])
+    nf = Af.shape[0]
+    Wp = la.block_diag(B @ Wtau @ B.T + s["process_noise_states"] * np.eye(n), qd * np.eye(nd))
+    if s["variant"] == "discrete":
+        Pd = control.sample_system(control.ss(Ap, Bp, np.eye(n + nd), 0), dt, method="zoh")
+        Ap, Bp = np.asarray(Pd.A), np.asarray(Pd.B)
+        if nf:
+            Fd = control.sample_system(control.ss(Af, Bfl, Cf, 0), dt, method="zoh")
+            Af, Bfl = np.asarray(Fd.A), np.asarray(Fd.B)
+        Wp = la.block_diag(Bp[:n] @ Wtau @ Bp[:n].T / dt + s["process_noise_states"] * dt * np.eye(n),
+                           qd * dt * np.eye(nd))
+    if nf:       # tau = Cf x_f: the plant is driven through the filter
+        Ae = np.block([[Ap, Bp @ Cf], [np.zeros((nf, n + nd)), Af]])
+        Be = np.vstack([np.zeros((n + nd, m)), Bfl])
+    else:
+        Ae, Be = Ap, Bp
+    Ce = np.hstack([Cm, np.zeros((p, nd + nf))])
+    We = la.block_diag(Wp, np.zeros((nf, nf)))
+    return EstimatorModel(A=Ae, B=Be, C=Ce, W=We, n=n, nd=nd, nf=nf, filter=(Af, Bfl, Cf))
+
+
+def _lqg_gains(em: EstimatorModel, w: LQGWeights, std: np.ndarray, variant: str, dt: float
+               ) -> dict[str, Any]:
+    """Regulator (plant and filter states, integrators) and Kalman filter (the estimator model) gains."""
+    n, nd, nf = em.n, em.nd, em.nf
+    ni = w.selector.shape[0]
+    # regulator model: plant states and filter states (not the disturbance)
+    keep = np.r_[0:n, n + nd:n + nd + nf]
+    Ar, Br, Cr = em.A[np.ix_(keep, keep)], em.B[keep], em.C[:, keep]
+    nr = n + nf
+    Qr = la.block_diag(w.Q, np.zeros((nf, nf)))
+    m = Br.shape[1]
+    if variant == "continuous":
+        Aa = np.block([[Ar, np.zeros((nr, ni))], [-w.selector @ Cr, np.zeros((ni, ni))]])
+        Ba = np.vstack([Br, np.zeros((ni, m))])
+        Qa = la.block_diag(Qr, np.diag(w.q_integral))
+        Ka, P, reg_poles = lqr(Aa, Ba, Qa, w.R)
+        residual = care_residual(Aa, Ba, Qa, w.R, P)
+        V = np.diag(std**2 * dt)
+        L, _, est_poles = kalman(em.A, em.C, em.W + 1e-14 * np.trace(em.W) * np.eye(em.W.shape[0]), V)
+    else:
+        Aa = np.block([[Ar, np.zeros((nr, ni))], [-dt * w.selector @ Cr, np.eye(ni)]])
+        Ba = np.vstack([Br, np.zeros((ni, m))])
+        Qa = la.block_diag(Qr, np.diag(w.q_integral)) * dt
+        Rd = w.R * dt
+        Ka, P, reg_poles = dlqr(Aa, Ba, Qa, Rd)
+        residual = dare_residual(Aa, Ba, Qa, Rd, P)
+        V = np.diag(std**2)
+        L, _, est_poles = dkalman(em.A, em.C, em.W + 1e-14 * np.trace(em.W) * np.eye(em.W.shape[0]), V)
+    return {"Ka": Ka, "L": L, "nr": nr, "regulator_poles": reg_poles, "estimator_poles": est_poles,
+            "riccati_residual": residual}
+
+
 def lqg_controller(design: control.StateSpace, measurements: Sequence[str], settings: Mapping[str, Any],
                    dt: float, noise_std: Sequence[float], *, file: str = "<input>") -> Controller:
     """The LQG controller on the continuous design model ``design``.
+
+    The weights (:func:`lqg_weights`), the estimator model (:func:`estimator_model`), then the
+    regulator and Kalman gains and the controller (:func:`lqg_regulator`, followed by the roll-off
+    filter when there is one), checked on the design model.
 
     Parameters
     ----------
@@ -403,94 +610,21 @@ def lqg_controller(design: control.StateSpace, measurements: Sequence[str], sett
     Cm = np.asarray(design.C, float)[[labels.index(o) for o in meas]]
     n, m = B.shape
     p = len(meas)
-
-    rows = performance_rows(design, rigid_joints=s["joint_weights"] == "rigid")
-    qj = per_channel(s["q_joint"], 2, file, "lqg.q_joint")
-    qjr = per_channel(s["q_joint_rate"], 2, file, "lqg.q_joint_rate")
-    Q = (qj[0] * np.outer(rows["theta1"], rows["theta1"]) + qj[1] * np.outer(rows["alpha"], rows["alpha"])
-         + qjr[0] * np.outer(rows["theta1_rate"], rows["theta1_rate"])
-         + qjr[1] * np.outer(rows["alpha_rate"], rows["alpha_rate"])
-         + s["q_tip_deflection"] * np.outer(rows["tip_deflection"], rows["tip_deflection"])
-         + s["q_tip_rate"] * np.outer(rows["tip_deflection_rate"], rows["tip_deflection_rate"])
-         + s["q_tip"] * np.outer(rows["tip"], rows["tip"])
-         + s["q_tip_error_rate"] * np.outer(rows["tip_rate"], rows["tip_rate"])
-         + _modal_weight(design, s["q_modal"], file))
-    Q = 0.5 * (Q + Q.T)
-    R = np.diag(per_channel(s["r"], 2, file, "lqg.r"))
-
-    # integral action on the measured joint errors
-    integ = [o for o in INTEGRAL_OUTPUTS if o in meas] if s["integral"] else []
-    if s["integral"] and not integ:
-        raise DesignError(file, "lqg.integral", True,
-                          "integral action needs a measured joint angle (theta1, alpha or theta2)")
-    if s["integral"] and "theta2" in integ and "alpha" in integ:
-        integ.remove("theta2")
-    ni = len(integ)
-    Sel = np.zeros((ni, p))
-    for k, o in enumerate(integ):
-        Sel[k, meas.index(o)] = 1.0
-    qi = per_channel(s["q_integral"], ni, file, "lqg.q_integral") if ni else np.zeros(0)
-
-    # noise model
-    std = filter_noise_std(s, noise_std, p, file, "lqg")
-    Wtau = np.diag(per_channel(s["process_noise"], 2, file, "lqg.process_noise"))
-
     variant = s["variant"]
-    # estimator model: the design model, plus (optionally) the feed-forward disturbance d on the
-    # flexible part, first-order Gauss-Markov: x' = A x + B u + B_f d, d' = -w_d d + noise;
-    # plus (optionally) the roll-off filter F on the torque command: tau = F u_c
-    qd = s["feedforward_disturbance"]
-    nd = m if qd > 0 else 0
-    Bdist = flexible_input(A, B) if nd else np.zeros((n, 0))
-    wd = 2 * np.pi * s["feedforward_bandwidth_hz"]
-    Ap = np.block([[A, Bdist], [np.zeros((nd, n)), -wd * np.eye(nd)]])
-    Bp = np.vstack([B, np.zeros((nd, m))])
-    Af, Bfl, Cf = rolloff_filter(m, s["rolloff_hz"])
-    nf = Af.shape[0]
-    Wp = la.block_diag(B @ Wtau @ B.T + s["process_noise_states"] * np.eye(n), qd * np.eye(nd))
-    if variant == "discrete":
-        Pd = control.sample_system(control.ss(Ap, Bp, np.eye(n + nd), 0), dt, method="zoh")
-        Ap, Bp = np.asarray(Pd.A), np.asarray(Pd.B)
-        if nf:
-            Fd = control.sample_system(control.ss(Af, Bfl, Cf, 0), dt, method="zoh")
-            Af, Bfl = np.asarray(Fd.A), np.asarray(Fd.B)
-        Wp = la.block_diag(Bp[:n] @ Wtau @ Bp[:n].T / dt + s["process_noise_states"] * dt * np.eye(n),
-                           qd * dt * np.eye(nd))
-    if nf:       # tau = Cf x_f: the plant is driven through the filter
-        Ae = np.block([[Ap, Bp @ Cf], [np.zeros((nf, n + nd)), Af]])
-        Be = np.vstack([np.zeros((n + nd, m)), Bfl])
-    else:
-        Ae, Be = Ap, Bp
-    Ce = np.hstack([Cm, np.zeros((p, nd + nf))])
-    We = la.block_diag(Wp, np.zeros((nf, nf)))
-    # regulator model: plant states and filter states (not the disturbance)
-    keep = np.r_[0:n, n + nd:n + nd + nf]
-    Ar, Br, Cr = Ae[np.ix_(keep, keep)], Be[keep], Ce[:, keep]
-    nr = n + nf
-    Qr = la.block_diag(Q, np.zeros((nf, nf)))
-    if variant == "continuous":
-        Aa = np.block([[Ar, np.zeros((nr, ni))], [-Sel @ Cr, np.zeros((ni, ni))]])
-        Ba = np.vstack([Br, np.zeros((ni, m))])
-        Qa = la.block_diag(Qr, np.diag(qi))
-        Ka, P, reg_poles = lqr(Aa, Ba, Qa, R)
-        residual = care_residual(Aa, Ba, Qa, R, P)
-        V = np.diag(std**2 * dt)
-        L, Sk, est_poles = kalman(Ae, Ce, We + 1e-14 * np.trace(We) * np.eye(We.shape[0]), V)
-    else:
-        Aa = np.block([[Ar, np.zeros((nr, ni))], [-dt * Sel @ Cr, np.eye(ni)]])
-        Ba = np.vstack([Br, np.zeros((ni, m))])
-        Qa = la.block_diag(Qr, np.diag(qi)) * dt
-        Rd = R * dt
-        Ka, P, reg_poles = dlqr(Aa, Ba, Qa, Rd)
-        residual = dare_residual(Aa, Ba, Qa, Rd, P)
-        V = np.diag(std**2)
-        L, Sk, est_poles = dkalman(Ae, Ce, We + 1e-14 * np.trace(We) * np.eye(We.shape[0]), V)
+
+    w = lqg_weights(design, meas, s, file)
+    std = filter_noise_std(s, noise_std, p, file, "lqg")
+    em = estimator_model(A, B, Cm, s, dt, file)
+    g = _lqg_gains(em, w, std, variant, dt)
+    Ka, L, nr = g["Ka"], g["L"], g["nr"]
+    ni = w.selector.shape[0]
     Kx, Ki = Ka[:, :nr], Ka[:, nr:]
-    Ke = np.hstack([Kx[:, :n], np.zeros((m, nd)), Kx[:, n:]])
-    Kc = lqg_regulator(Ae, Be, Ce, Ke, L, dt=0.0 if variant == "continuous" else dt,
-                       Ki=Ki if ni else None, S=Sel if ni else None,
+    Ke = np.hstack([Kx[:, :n], np.zeros((m, em.nd)), Kx[:, n:]])
+    Kc = lqg_regulator(em.A, em.B, em.C, Ke, L, dt=0.0 if variant == "continuous" else dt,
+                       Ki=Ki if ni else None, S=w.selector if ni else None,
                        predictor=variant == "discrete" and s["estimator"] == "predictor")
-    if nf:       # the controller's output goes through the same filter: tau = F u_c
+    if em.nf:    # the controller's output goes through the same filter: tau = F u_c
+        Af, Bfl, Cf = em.filter
         F = control.ss(Af, Bfl, Cf, np.zeros((m, m)), 0 if variant == "continuous" else dt)
         K = control.series(Kc, F)
     else:
@@ -512,16 +646,16 @@ def lqg_controller(design: control.StateSpace, measurements: Sequence[str], sett
     info = {
         "variant": variant,
         "order": int(K.nstates),
-        "integrators": integ,
+        "integrators": list(w.integrators),
         "K": Ka,
         "L": L,
         "K_norm": float(np.linalg.norm(Ka, 2)),
         "L_norm": float(np.linalg.norm(L, 2)),
-        "regulator_poles": reg_poles,
-        "estimator_poles": est_poles,
+        "regulator_poles": g["regulator_poles"],
+        "estimator_poles": g["estimator_poles"],
         "closed_loop_poles": cl,
         "pole_domain": "s (1/s)" if variant == "continuous" else f"z (dt = {dt} s)",
-        "riccati_residual": residual,
+        "riccati_residual": g["riccati_residual"],
         "measurement_std": std,
         "synthesis_time_s": elapsed,
     }
@@ -530,9 +664,6 @@ def lqg_controller(design: control.StateSpace, measurements: Sequence[str], sett
 
 
 def _closed_loop(Ap: np.ndarray, Bp: np.ndarray, Cp: np.ndarray, K: control.StateSpace) -> np.ndarray:
-    """State matrix of the plant ``(Ap, Bp, Cp)`` (strictly proper) in feedback with ``K`` (``e = -y``).
-
-    Continuous or discrete alike: ``u = Ck xk - Dk Cp xp``, ``xk' = Ak xk - Bk Cp xp``.
-    """
+    """State matrix of the strictly proper plant ``(Ap, Bp, Cp)`` in feedback with ``K`` (``e = -y``)."""
     Ak, Bk, Ck, Dk = (np.asarray(v, float) for v in (K.A, K.B, K.C, K.D))
-    return np.block([[Ap - Bp @ Dk @ Cp, Bp @ Ck], [-Bk @ Cp, Ak]])
+    return feedback_state_matrix(Ap, Bp, Cp, np.zeros((Cp.shape[0], Bp.shape[1])), Ak, Bk, Ck, Dk)
