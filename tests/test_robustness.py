@@ -397,3 +397,13 @@ def test_feedthrough_acts_on_the_held_torque_as_in_the_harness():
     env = lambda k: np.max(np.abs(u[k - 20:k, 0]))           # envelope (the poles are complex)
     growth = (env(n) / env(n - 100)) ** (1 / 100)
     assert growth == pytest.approx(np.sqrt(1.5), rel=1e-2)
+
+
+@pytest.mark.parametrize("module", ["flexctl.lti.loops", "flexctl.synthesis.weights", "flexctl.lti.modal"])
+def test_docstring_examples_run(module):
+    """The Examples blocks of the LTI loop helpers and of the mixed-sensitivity weights are doctests."""
+    import doctest
+    import importlib
+
+    res = doctest.testmod(importlib.import_module(module), optionflags=doctest.ELLIPSIS)
+    assert res.failed == 0 and res.attempted > 0

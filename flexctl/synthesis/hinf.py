@@ -1,64 +1,21 @@
 """H-infinity design of the flexible arm: the ``[hinf]`` design-file table and ``synthesize``.
 
-The design (see :mod:`flexctl.synthesis.weights` for the loop)
---------------------------------------------------------------
-* Design model ``G``: the reduced model's measured outputs, in *scaled* units
-  (``output_scale``: by default errors in mrad and mm, so that one unit of each
-  error is equally important), inputs the two torques (N m).
-* Rigid-body modes: they are double integrators (poles at 0).  They are kept
-  exactly in the design model by default (``rigid_shift = 0``): the generalized
-  plant stays stabilizable and detectable and, thanks to the input-disturbance
-  channel, has no uncontrollable or unobservable mode on the imaginary axis, so
-  the standard assumptions hold.  ``rigid_shift > 0`` (rad/s) moves both rigid
-  poles to ``-rigid_shift`` in the design model only (a common regularization;
-  the verification always uses the true plant).
-* ``W1``: per measured output, ``makeweight(dc, crossover, hf)`` (a near-integrator
-  on the joint errors) or a static gain (``dc == hf``), or a transfer function.
-* ``W2``: on each torque, rising at high frequency (its high-frequency gain makes
-  ``D12`` full rank and forces roll-off beyond the modelled modes).
-* ``W3``: by default **measured**: the output multiplicative error
-  ``sigma_max(Delta(jw))``, ``G_full = (I + Delta) G_red``, between the full
-  404-state plant and the design model is computed on a frequency grid (plus
-  every modal frequency in the band: the truncated modes' peaks are a fraction of
-  a percent wide) and a scalar weight ``w3(s) I`` is fitted so that
-  ``|w3| >= margin * sigma_max(Delta)`` for ``w3_from_hz <= f <= w3_to_hz``
-  (``w3_shape = "plateau"``: the upper corner is fitted too, so ``w3`` levels off
-  above the truncated modes, whose error peaks decay).  ``||W3 T||_inf < 1``
-  certifies robust stability against every perturbation below that bound, the
-  truncated modes included; :func:`robust_stability_index` also checks
-  ``sigma(Delta) sigma(T) < 1`` outside the band, up to the top modal frequency.
-  ``w3 = "none"`` only reports the index.  ``uncertainty = "additive"`` fits the
-  weight to the additive error ``sigma_max(G_full - G_red)`` instead and puts it
-  on the torques (``z3 = W3 u``): the loop ``Delta T = E K S`` is the same, the
-  certificate is ``||w3 K S|| < 1``, and the weight needs one channel per torque
-  (2) instead of per output (3), four fewer generalized-plant states for a
-  4th-order W3.  The default design does so: ``||W3 K S|| = 0.69``.
-* ``static_correction`` (default on): the static compliance of the truncated
-  modes, ``sum Omega_p f_p' / omega_p^2``, is added to the design model as a
-  feedthrough on the measurements (for this very flexible arm it is a quarter of
-  theta1's flexible compliance; with it the measured multiplicative error is
-  below 0.1 up to 20 Hz, without it 0.5-2.3 over 1-10 Hz, too much for a W3 the
-  loop can meet).  ``D22 != 0`` is handled by the LMI module's loop shift.
-* ``performance = "rigid"`` (default): ``W1`` weighs the rigid-body part of the
-  joint angles (the rigid modal states), not the measured angles, which include
-  the elastic root slope; the controller still sees the measured error.
-* The disturbance channel ``d`` (``disturbance_gain``, N m) makes the controller
-  damp the flexible modes instead of cancelling them.  ``disturbance_feedthrough =
-  false`` keeps it off the static correction ``D`` (``W3 D Wd`` would otherwise set
-  gamma); ``disturbance_below_hz`` limits it to the lower modes, so the ones W3
-  forbids the loop to touch are gain-stabilized.
-* Synthesis: :func:`flexctl.synthesis.hinf_lmi.hinfsyn_lmi` (LMIs, cvxpy + Clarabel,
-  gamma minimized directly, 1 % backoff by default).  The controller maps the
-  error ``e = r - y`` (SI units, ordered as ``measurements``) to the torque
-  correction ``u`` (N m); it runs Tustin-discretized at ``design.sample_time``.
-* Feed-forward prefilter (``feedforward_prefilter = "quasi_static"``, default): the
-  controller is returned as a factory (:class:`HinfFactory`, ``linear_equivalent`` =
-  the LTI ``e -> u``) whose runtime feeds back ``r + C_ff tau_ff - y``, with ``C_ff``
-  the quasi-static compliance of every vibration mode (:func:`quasi_static_compliance`):
-  the loop acts on the deviation from the arm's expected shape under the feed-forward
-  instead of fighting the elastic root slope it causes (seed design, full linear
-  plant: residual vibration 7.1 mm without it, 0.39 mm with it).  The prefilter is
-  outside the loop: closed-loop modes and margins are those of ``linear_equivalent``.
+:func:`design_generalized_plant` builds the scaled design model ``G`` (measured outputs,
+optionally with the truncated modes' static compliance as a feedthrough and shifted rigid
+poles), the weights ``W1`` (errors), ``W2`` (torques) and ``W3`` (by default fitted to the
+measured error between the full plant and ``G``, :func:`measured_w3`), the input-disturbance
+channel and the performance outputs, as one
+:class:`~flexctl.synthesis.weights.MixedSensitivityWeights`, and the generalized plant
+:func:`~flexctl.synthesis.weights.generalized_plant` of those weights around ``G``.
+:func:`hinf_design_controller` solves it by LMIs
+(:func:`flexctl.synthesis.hinf_lmi.hinfsyn_lmi`), rescales the controller to SI units
+(``e = r - y -> u``, N m, run Tustin-discretized at the sample time), checks it on the design
+model, computes the robust-stability certificate (:func:`robust_stability_index`) and wraps it
+with the quasi-static feed-forward prefilter (:class:`HinfFactory`) unless
+``feedforward_prefilter = "none"``.
+
+Why each weight and option is there, and what the certificate proves, is in
+``docs/theory/hinf_design.md``; the LMIs in ``docs/theory/hinf_lmi.md``.
 """
 from __future__ import annotations
 
