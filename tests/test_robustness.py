@@ -159,6 +159,8 @@ def test_lower_lft_pointwise_with_D22():
     K = control.rss(3, 2, 2)
     K = control.ss(K.A, K.B, K.C, rng.normal(size=(2, 2)) * 0.3)
     cl = lower_lft(P, K, 2, 2)
+    with pytest.raises(ValueError, match="K must be 2x2"):
+        lower_lft(P, control.rss(2, 1, 2), 2, 2)
     w = np.array([0.1, 1.0, 7.0])
     Pw, Kw, Tw = _response(P, w), _response(K, w), _response(cl, w)
     for k in range(w.size):
@@ -279,7 +281,8 @@ def test_full_generalized_plant_is_the_designs_weights_around_the_full_plant(see
 @pytest.mark.slow
 def test_seed_hinf_design_reduced_norm_reproduces_gamma(seed_hinf):
     """The synthesized seed H-infinity controller: ||T_zw|| with the reduced model reproduces
-    info['gamma'] to 1e-3; with the full plant, a stable loop's norm agrees with a dense grid to
+    info['gamma'] to 1e-9 (the same transfer function by two routes: the LMI module closes the plant
+    with D22 = 0 around K0, this one the plant with its D22 around the loop-shifted K); with the full plant, a stable loop's norm agrees with a dense grid to
     1e-3 and an unstable one is the harness's own verdict (closed_loop_modes spectral radius)."""
     import dataclasses
 
@@ -291,7 +294,7 @@ def test_seed_hinf_design_reduced_norm_reproduces_gamma(seed_hinf):
     spec, red, modal = seed_hinf
     ctrl = synthesize(spec, red)
     rc = compare_robustness(spec, ctrl, red, modal)
-    assert rc.norm_reduced.gamma == pytest.approx(ctrl.info["gamma"], rel=1e-3)
+    assert rc.norm_reduced.gamma == pytest.approx(ctrl.info["gamma"], rel=1e-9)
     assert rc.gamma_design == ctrl.info["gamma"]
     assert rc.reduced.plant_states == 12 and rc.full.plant_states == 404
     lin = dataclasses.replace(ctrl, lti=feedback_controller(ctrl), factory=None)
