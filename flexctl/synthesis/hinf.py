@@ -31,7 +31,7 @@ from ..exceptions import DesignError, SynthesisError
 from ..lti.modal import state_frequencies_hz
 from .controller import Controller, LTIRuntime, discretize_controller
 from .lqg import per_channel
-from .hinf_lmi import METHODS, REBUILDS, HinfResult, hinfsyn_lmi
+from .hinf_lmi import METHODS, REBUILDS, hinfsyn_lmi
 from .sdp import SOLVERS
 from .weights import (JOINT_OUTPUTS, MixedSensitivityWeights, UncertaintyWeight, additive_error, diag_weight,
                       fit_uncertainty_weight, frequency_response, generalized_plant, makeweight,
