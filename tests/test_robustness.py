@@ -8,7 +8,8 @@ import control
 import numpy as np
 import pytest
 
-from flexctl.verification.robustness import (closed_loop_norm, disk_margins, lower_lft, loop_margins)
+from flexctl.lti.loops import closed_loop_norm, disk_margins, lower_lft
+from flexctl.verification.robustness import loop_margins
 
 DT = 1e-3
 
@@ -158,6 +159,8 @@ def test_lower_lft_pointwise_with_D22():
     K = control.rss(3, 2, 2)
     K = control.ss(K.A, K.B, K.C, rng.normal(size=(2, 2)) * 0.3)
     cl = lower_lft(P, K, 2, 2)
+    with pytest.raises(ValueError, match="K must be 2x2"):
+        lower_lft(P, control.rss(2, 1, 2), 2, 2)
     w = np.array([0.1, 1.0, 7.0])
     Pw, Kw, Tw = _response(P, w), _response(K, w), _response(cl, w)
     for k in range(w.size):
@@ -176,9 +179,13 @@ def test_closed_loop_norm_scalar():
 
 
 # ----------------------------------------------------------------------------- the seed arm (slow)
-def _grid_peak(cl: control.StateSpace) -> tuple[float, float]:
+def _grid_peak(cl: control.StateSpace, n_check: int = 20) -> tuple[float, float]:
     """max sigma_max(T(jw)) on a dense grid: 20000 log points (1e-3 .. 1e7 rad/s) plus 401 points
-    across +-10 |Re p| around every closed-loop pole (independent of hinf_norm)."""
+    across +-10 |Re p| around every closed-loop pole (independent of hinf_norm).  The grid is
+    scanned through the eigendecomposition of A, whose eigenvectors can be ill-conditioned
+    (cond(V) ~ 1e12 for the 422-state seed loop: the scan is then off by ~1e-4 relative); the
+    ``n_check`` largest grid values are evaluated again by a dense solve of (jw I - A) X = B,
+    and the largest of those is returned."""
     A, B, C, D = (np.asarray(M, float) for M in (cl.A, cl.B, cl.C, cl.D))
     lam, V = np.linalg.eig(A)
     Bv, Cv = np.linalg.solve(V, B.astype(complex)), C @ V
@@ -186,12 +193,14 @@ def _grid_peak(cl: control.StateSpace) -> tuple[float, float]:
     w += [a + np.linspace(-10 * b, 10 * b, 401) for a, b in zip(np.abs(lam.imag), np.abs(lam.real)) if a > 0]
     w = np.unique(np.concatenate(w))
     w = w[w > 0]
+    s = np.concatenate([np.linalg.svd(np.einsum("pn,fn,nm->fpm", Cv, 1.0 / (1j * ch[:, None] - lam[None, :]), Bv)
+                                      + D[None], compute_uv=False)[:, 0] for ch in np.array_split(w, 50)])
     best, wbest = 0.0, 0.0
-    for ch in np.array_split(w, 50):
-        H = np.einsum("pn,fn,nm->fpm", Cv, 1.0 / (1j * ch[:, None] - lam[None, :]), Bv) + D[None]
-        s = np.linalg.svd(H, compute_uv=False)[:, 0]
-        if s.max() > best:
-            best, wbest = float(s.max()), float(ch[np.argmax(s)])
+    n = A.shape[0]
+    for x in w[np.argsort(s)[-n_check:]]:
+        v = float(np.linalg.svd(C @ np.linalg.solve(1j * x * np.eye(n) - A, B) + D, compute_uv=False)[0])
+        if v > best:
+            best, wbest = v, float(x)
     return best, wbest
 
 
@@ -228,37 +237,53 @@ def test_full_plant_weighted_norm_matches_dense_grid(seed_hinf):
 
 
 @pytest.mark.slow
-def test_rebuilt_plant_must_match_the_design(seed_hinf, monkeypatch):
-    """The full-plant generalized plant is only built when the same construction reproduces the
-    design's own plant exactly: a drifted rule (here: no rigid performance outputs) is refused."""
+def test_full_generalized_plant_is_the_designs_weights_around_the_full_plant(seed_hinf):
+    """The full-plant generalized plant, from the modal sum of the full plant (independent of its
+    state-space realization) and the weights: e = r - S^-1 G_full u, z2 = W2 u, z1 = W1 (r - y_rigid)
+    for the joint outputs (performance = "rigid": the rigid-mode sum only), at frequencies including
+    the first truncated modes; the disturbance drives only the modes below disturbance_below_hz."""
+    import dataclasses
+
+    from flexctl.plant import frequency_response as modal_response
     from flexctl.synthesis.controller import Controller
-    from flexctl.verification import robustness
+    from flexctl.synthesis.weights import JOINT_OUTPUTS, frequency_response
+    from flexctl.verification.robustness import hinf_generalized_plants
 
     spec, red, modal = seed_hinf
-    K = control.ss([], [], [], np.zeros((2, 3)))
-    ctrl = Controller("hinf", spec.sample_time, tuple(spec.measurements.outputs), red.system, lti=K)
-    assert robustness.hinf_generalized_plants(spec, ctrl, red, modal)["mismatch"] is None
-    import dataclasses                  # the disturbance options are mirrored too
-
-    alt = dataclasses.replace(spec, controller_settings={**spec.controller_settings, "disturbance_below_hz": 30.0,
+    meas = tuple(spec.measurements.outputs)
+    alt = dataclasses.replace(spec, controller_settings={**spec.controller_settings, "performance": "rigid",
+                                                         "disturbance_below_hz": 30.0,
                                                          "disturbance_feedthrough": False})
-    gp = robustness.hinf_generalized_plants(alt, ctrl, red, modal)
-    assert gp["mismatch"] is None
-    Bd = np.asarray(gp["P_full"].B)[:404, 3:5]          # d columns on the full plant's states
+    ctrl = Controller("hinf", spec.sample_time, meas, red.system, lti=control.ss([], [], [], np.zeros((2, 3))))
+    gp = hinf_generalized_plants(alt, ctrl, red, modal)
+    P, ws, sc = gp["P_full"], gp["design"].weights, gp["design"].output_scale
+    p, m = len(meas), 2
+    md = ws.Wd.shape[1]
+    fhz = np.array([0.3, 4.0, modal.frequencies_hz[7] * 1.001, 150.0])
+    Pw = np.moveaxis(frequency_response(P, 2 * np.pi * fhz), -1, 0)        # (nf, outputs, inputs)
+    Gf = np.moveaxis(modal_response(modal, fhz, meas), -1, 0) / sc[None, :, None]
+    Gr = np.moveaxis(modal_response(modal, fhz, meas, modes=range(modal.n_rigid)), -1, 0) / sc[None, :, None]
+    W1 = np.moveaxis(frequency_response(ws.W1, 2 * np.pi * fhz), -1, 0)
+    W2 = np.moveaxis(frequency_response(ws.W2, 2 * np.pi * fhz), -1, 0)
+    rows_e, cols_u, cols_r = slice(P.noutputs - p, None), slice(p + md, None), slice(0, p)
+    rel = lambda a, b: np.max(np.abs(a - b)) / np.max(np.abs(b))
+    assert rel(Pw[:, rows_e, cols_u], -Gf) < 1e-9
+    assert np.allclose(Pw[:, rows_e, cols_r], np.eye(p)[None])
+    assert rel(Pw[:, p:p + m, cols_u], W2) < 1e-12
+    joint = [o in JOINT_OUTPUTS for o in meas]
+    assert any(joint) and ws.rigid_rows == tuple(joint)
+    yz = np.where(np.array(joint)[None, :, None], Gr, Gf)
+    assert rel(Pw[:, :p, cols_u], -W1 @ yz) < 1e-9
+    Bd = np.asarray(P.B)[:404, p:p + md]                  # d columns on the full plant's states
     f = np.repeat(modal.frequencies_hz, 2)
     assert np.all(Bd[f >= 30.0] == 0) and np.any(Bd[f < 30.0] != 0)
-    # the drift: the rigid performance rule (which only acts with performance = "rigid") forgotten
-    rigid = dataclasses.replace(spec, controller_settings={**spec.controller_settings, "performance": "rigid"})
-    assert robustness.hinf_generalized_plants(rigid, ctrl, red, modal)["mismatch"] is None
-    monkeypatch.setattr(robustness, "JOINT_OUTPUTS", ())
-    gp = robustness.hinf_generalized_plants(rigid, ctrl, red, modal)
-    assert gp["P_full"] is None and "differs from the design's" in gp["mismatch"]
 
 
 @pytest.mark.slow
 def test_seed_hinf_design_reduced_norm_reproduces_gamma(seed_hinf):
     """The synthesized seed H-infinity controller: ||T_zw|| with the reduced model reproduces
-    info['gamma'] to 1e-3; with the full plant, a stable loop's norm agrees with a dense grid to
+    info['gamma'] to 1e-9 (the same transfer function by two routes: the LMI module closes the plant
+    with D22 = 0 around K0, this one the plant with its D22 around the loop-shifted K); with the full plant, a stable loop's norm agrees with a dense grid to
     1e-3 and an unstable one is the harness's own verdict (closed_loop_modes spectral radius)."""
     import dataclasses
 
@@ -270,7 +295,7 @@ def test_seed_hinf_design_reduced_norm_reproduces_gamma(seed_hinf):
     spec, red, modal = seed_hinf
     ctrl = synthesize(spec, red)
     rc = compare_robustness(spec, ctrl, red, modal)
-    assert rc.norm_reduced.gamma == pytest.approx(ctrl.info["gamma"], rel=1e-3)
+    assert rc.norm_reduced.gamma == pytest.approx(ctrl.info["gamma"], rel=1e-9)
     assert rc.gamma_design == ctrl.info["gamma"]
     assert rc.reduced.plant_states == 12 and rc.full.plant_states == 404
     lin = dataclasses.replace(ctrl, lti=feedback_controller(ctrl), factory=None)
@@ -377,3 +402,13 @@ def test_feedthrough_acts_on_the_held_torque_as_in_the_harness():
     env = lambda k: np.max(np.abs(u[k - 20:k, 0]))           # envelope (the poles are complex)
     growth = (env(n) / env(n - 100)) ** (1 / 100)
     assert growth == pytest.approx(np.sqrt(1.5), rel=1e-2)
+
+
+@pytest.mark.parametrize("module", ["flexctl.lti.loops", "flexctl.synthesis.weights", "flexctl.lti.modal"])
+def test_docstring_examples_run(module):
+    """The Examples blocks of the LTI loop helpers and of the mixed-sensitivity weights are doctests."""
+    import doctest
+    import importlib
+
+    res = doctest.testmod(importlib.import_module(module), optionflags=doctest.ELLIPSIS)
+    assert res.failed == 0 and res.attempted > 0
