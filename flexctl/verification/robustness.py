@@ -250,9 +250,8 @@ def hinf_generalized_plants(spec: Any, controller: Any, reduced: Any, modal: Any
 
     s = spec.controller_settings
     meas = tuple(controller.measurements)
-    design = getattr(reduced, "system", reduced)
-    kept = getattr(reduced, "kept_modes", None)
-    hd = design_generalized_plant(design, meas, s, modal=modal, file=spec.file, kept=kept)
+    design = reduced.system
+    hd = design_generalized_plant(design, meas, s, modal=modal, file=spec.file, kept=reduced.kept_modes)
     sc = np.asarray(hd.output_scale, float)
     K = feedback_controller(controller)
     Ks = control.ss(K.A, np.asarray(K.B) * sc[None, :], K.C, np.asarray(K.D) * sc[None, :])
@@ -275,8 +274,8 @@ def compare_robustness(spec: Any, controller: Any, reduced: Any, modal: Any) -> 
     spec : DesignSpec
     controller : Controller
         LTI, or with a ``factory.linear_equivalent`` (H-infinity with prefilter, MPC).
-    reduced : ReductionResult or control.StateSpace
-        The design model (``.system``).
+    reduced : ReductionResult
+        The reducer's result; its ``.system`` is the design model.
     modal : ModalModel
         The complete modal model of ``spec.arm`` (:func:`flexctl.pipeline.modal_for`).
 
@@ -298,7 +297,7 @@ def compare_robustness(spec: Any, controller: Any, reduced: Any, modal: Any) -> 
     if controller.kind == "hinf":
         gp = hinf_generalized_plants(spec, controller, reduced, modal)
         red_model = gp["design_model"]
-        n = int(getattr(reduced, "system", reduced).nstates)
+        n = int(reduced.system.nstates)
         desc = (f"the {n}-state design model with the static compliance of the truncated modes, as designed"
                 if spec.controller_settings.get("static_correction") else f"the {n}-state design model")
         nr = closed_loop_norm(gp["P_reduced"], gp["K_scaled"], gp["nmeas"], gp["ncon"])
@@ -306,9 +305,9 @@ def compare_robustness(spec: Any, controller: Any, reduced: Any, modal: Any) -> 
         gamma = controller.info.get("gamma")
         gamma = None if gamma is None else float(gamma)
         if spec.controller_settings.get("static_correction"):
-            bare = loop_margins(K, getattr(reduced, "system", reduced), meas, dt, label="reduced (bare)")
+            bare = loop_margins(K, reduced.system, meas, dt, label="reduced (bare)")
     else:
-        red_model = getattr(reduced, "system", reduced)
+        red_model = reduced.system
         desc = f"the {red_model.nstates}-state design model"
     red = loop_margins(K, red_model, meas, dt, label="reduced")
     full = loop_margins(K, full_plant(modal, meas), meas, dt, label="full")
