@@ -45,6 +45,7 @@ import numpy as np
 
 from .._validate import Field, int_at_least, nonnegative, one_of, positive
 from ..exceptions import DesignError, SynthesisError
+from ..lti.modal import modal_coefficients
 from .controller import Controller
 from .lqg import FILTER_FIELDS, dkalman, filter_noise_std, per_channel, performance_rows
 from .mpc_qp import FORMULATIONS, SOLVERS, MPCProblem, ParametricQP, build_qp
@@ -396,12 +397,19 @@ def mpc_controller(design: control.StateSpace, measurements: Sequence[str], sett
 
 
 def _rigid_states(A: np.ndarray) -> int:
-    """Leading rigid-body states of a modal ``A`` (2x2 blocks ``[[0, 1], [-w^2, -2 z w]]`` with w = 0)."""
-    n = A.shape[0]
-    k = 0
-    while k + 1 < n and A[k + 1, k] == 0.0 and A[k + 1, k + 1] == 0.0 and A[k, k + 1] == 1.0:
-        k += 2
-    return k if k else min(4, n)
+    """Number of leading rigid-body states of a modal ``A`` (blocks with ``omega = 0`` and no damping).
+
+    Raises
+    ------
+    SynthesisError
+        ``A`` is not in modal form (:func:`flexctl.lti.modal.modal_coefficients`), so the rigid-body
+        states cannot be read from it: pass ``n_rigid_states``.
+    """
+    mc = modal_coefficients(A)
+    if mc is None:
+        raise SynthesisError("the MPC design model is not in modal form: give n_rigid_states")
+    rigid = (mc[0] == 0.0) & (mc[1] == 0.0)
+    return 2 * int(np.argmin(rigid)) if not rigid.all() else 2 * rigid.size
 
 
 def _closed_loop(Ap: np.ndarray, Bp: np.ndarray, Cp: np.ndarray, K: control.StateSpace,
