@@ -153,7 +153,7 @@ def main(argv=None) -> int:
             fast = closed_loop_modes(ctl, G, method="structured")
             t_struct.append(time.perf_counter() - t1)
             t1 = time.perf_counter()
-            dense = closed_loop_modes(ctl, G)
+            dense = closed_loop_modes(ctl, G, method="dense")
             t_dense.append(time.perf_counter() - t1)
             d = np.abs(dense.z[:, None] - fast.z[None, :]).min(axis=1) / np.abs(dense.z)
             eig_diff.append(float(d.max()))

@@ -24,36 +24,48 @@ def lqg():
     return spec, red, synthesize(spec, red)
 
 
-#: the closed-loop eigenvalues of two eigen-analyses (dense / structured) agree to rounding, |z| to
-#: ~1e-13 relative; ``s = log(z)/dt`` amplifies that near the unit circle (|log|z|| ~ 1e-4 for the
-#: lightly damped modes), so s_real and damping are compared through |z|: |d s_real| <= Z_TOL / dt,
-#: |d damping| <= Z_TOL / (dt |s|) with |s| >= 1 1/s for the modes the summary lists, shares to
-#: 1e-9 (the dense eigen-analysis of a permuted copy of the same matrix moves them as much)
-Z_TOL = 1e-12
-DT = 1e-3
-
-
-def _assert_same(a, b, path="", eig=False):
-    """Every number of two JSON-like trees equal to 1e-12 (relative), every other leaf identical;
-    inside ``closed_loop`` (and the min_damping check) s_real / damping to the eigenvalues' rounding."""
+def _assert_same(a, b, path=""):
+    """Every number of two JSON-like trees equal to 1e-12 (relative), every other leaf identical."""
     if isinstance(a, dict):
         assert set(a) == set(b), path
         for k in a:
-            e = eig or k == "closed_loop" or (a.get("name") == "min_damping" and k == "value")
-            _assert_same(a[k], b[k], f"{path}.{k}", e)
+            _assert_same(a[k], b[k], f"{path}.{k}")
     elif isinstance(a, (list, tuple, np.ndarray)) and not isinstance(a, str):
         a, b = list(np.asarray(a, dtype=object).ravel()) if isinstance(a, np.ndarray) else list(a), \
             list(np.asarray(b, dtype=object).ravel()) if isinstance(b, np.ndarray) else list(b)
         assert len(a) == len(b), path
         for i, (x, y) in enumerate(zip(a, b)):
-            _assert_same(x, y, f"{path}[{i}]", eig)
+            _assert_same(x, y, f"{path}[{i}]")
     elif isinstance(a, (float, np.floating)) and not isinstance(a, bool):
+        assert b == pytest.approx(a, rel=1e-12, abs=1e-300), path
+    else:
+        assert a == b, path
+
+
+#: two eigen-analyses (structured / dense) of one loop agree to rounding in z, |z| to ~1e-13
+#: relative; ``s = log(z)/dt`` amplifies that near the unit circle (|log|z|| ~ 1e-4 for the lightly
+#: damped modes), so s_real and damping are compared through |z|: |d s_real| <= Z_TOL / dt,
+#: |d damping| <= Z_TOL / (dt |s|) with |s| >= 1 1/s for the modes the summary lists; shares to 1e-9
+#: (the dense eigen-analysis of a permuted copy of the same matrix moves them as much)
+Z_TOL = 1e-12
+DT = 1e-3
+
+
+def _assert_same_modes(a, b, path=""):
+    """Two closed-loop summaries of different eigen-analyses: numbers to the eigenvalues' rounding."""
+    if isinstance(a, dict):
+        assert set(a) == set(b), path
+        for k in a:
+            _assert_same_modes(a[k], b[k], f"{path}.{k}")
+    elif isinstance(a, list):
+        assert len(a) == len(b), path
+        for i, (x, y) in enumerate(zip(a, b)):
+            _assert_same_modes(x, y, f"{path}[{i}]")
+    elif isinstance(a, float):
         key = path.rsplit(".", 1)[-1]
-        if eig and key in ("s_real", "max_real_s"):
+        if key in ("s_real", "max_real_s", "damping", "min_damping"):
             assert abs(b - a) <= Z_TOL / DT, path
-        elif eig and key in ("damping", "min_damping", "value"):
-            assert abs(b - a) <= Z_TOL / DT, path
-        elif eig and key == "share":
+        elif key == "share":
             assert b == pytest.approx(a, rel=1e-9), path
         else:
             assert b == pytest.approx(a, rel=1e-12, abs=1e-300), path
@@ -85,8 +97,9 @@ def test_the_nominal_scenario_reproduces_the_nominal_nonlinear_run(lqg):
 
 def test_default_lqg_on_ei_x08_is_unstable_and_the_mode_is_named(lqg):
     """Both links' E at 80 %: the default LQG loop on the full linear plant is unstable; the scenario
-    names the plant mode, the same one closed_loop_modes finds on that plant, a flexible mode whose
-    open-loop frequency is the scenario arm's own."""
+    names the plant mode, the same one closed_loop_modes finds on that plant (its structured
+    eigen-analysis and the dense one), a flexible mode whose open-loop frequency is the scenario arm's
+    own."""
     spec, red, K = lqg
     sc = Scenario(0, "given", {"link1_E_pct": -20.0, "link2_E_pct": -20.0})
     run = verify_scenario(spec, K, sc, ("linear",), reduced=red)
@@ -97,9 +110,10 @@ def test_default_lqg_on_ei_x08_is_unstable_and_the_mode_is_named(lqg):
     arm = replace(spec.arm, link1=replace(spec.arm.link1, youngs_modulus=0.8 * spec.arm.link1.youngs_modulus),
                   link2=replace(spec.arm.link2, youngs_modulus=0.8 * spec.arm.link2.youngs_modulus))
     modal = modal_for(arm)
-    ref = closed_loop_modes(K, full_plant(modal, K.measurements))
-    assert ref.spectral_radius == pytest.approx(run.spectral_radius, rel=1e-12)
-    assert [u["origin"] for u in ref.unstable()] == [u["origin"] for u in run.unstable]
+    for method in ("structured", "dense"):                         # the scenario's own and the cross-check
+        ref = closed_loop_modes(K, full_plant(modal, K.measurements), method=method)
+        assert ref.spectral_radius == pytest.approx(run.spectral_radius, rel=1e-12)
+        assert [u["origin"] for u in ref.unstable()] == [u["origin"] for u in run.unstable]
     mode = run.unstable[0]["plant_mode"]
     assert mode >= 2                                              # a flexible mode, not a rigid one
     assert run.unstable[0]["plant_mode_frequency_hz"] == pytest.approx(modal.frequencies_hz[mode], rel=1e-12)
@@ -240,17 +254,17 @@ def test_structured_eigen_analysis_equals_the_dense_one_on_scenarios(lqg, values
 
     spec, red, K = lqg
     plant = full_plant(modal_for(scenario_arm(spec.arm, Scenario(0, "given", values))), K.measurements)
-    dense = closed_loop_modes(K, plant)
+    dense = closed_loop_modes(K, plant, method="dense")
 
     def no_fallback(*args):
         raise AssertionError("the structured eigen-analysis fell back to the dense one")
 
     monkeypatch.setattr(modes_mod, "_dense_loop_eig", no_fallback)
-    fast = closed_loop_modes(K, plant, method="structured")
+    fast = closed_loop_modes(K, plant)
     assert _matched(dense.z, fast.z) < 1e-13
     assert fast.spectral_radius == pytest.approx(dense.spectral_radius, rel=1e-12)
     assert [u["origin"] for u in fast.unstable()] == [u["origin"] for u in dense.unstable()]
-    _assert_same(dense.summary(), fast.summary(), eig=True)
+    _assert_same_modes(dense.summary(), fast.summary())
     if "zeta" not in values:
         assert not fast.stable and fast.unstable()[0]["plant_mode"] >= 2
 

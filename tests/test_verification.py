@@ -118,19 +118,37 @@ def test_harness_equals_an_independent_interconnection(spec, reduced, controller
     np.testing.assert_allclose(r.tip, y[labels.index("tip")], rtol=1e-9, atol=1e-12)
 
 
-def test_closed_loop_modes_without_feedback_are_the_plant_modes(spec, reduced):
+def test_closed_loop_modes_without_feedback_are_the_plant_modes(spec, reduced, monkeypatch):
     """Zero controller: the closed-loop eigenvalues are the plant's own, each attributed to its
-    mode with its frequency and damping, also above the Nyquist frequency (branch choice)."""
+    mode with its frequency and damping, also above the Nyquist frequency (branch choice); the
+    structured eigen-analysis (no dense fallback) gives each ZOH block's own pair and eigenvectors
+    (share 1, the equal-frequency modes of the two links too), as the dense one does."""
+    import flexctl.verification.modes as modes_mod
+
     modal = modal_for(spec.arm)
-    cl = closed_loop_modes(_zero_controller(spec, reduced), full_plant(modal, spec.measurements.outputs))
+    G = full_plant(modal, spec.measurements.outputs)
+    K0 = _zero_controller(spec, reduced)
+    dense = closed_loop_modes(K0, G, method="dense")
+
+    def no_fallback(*args):
+        raise AssertionError("the structured eigen-analysis fell back to the dense one")
+
+    monkeypatch.setattr(modes_mod, "_dense_loop_eig", no_fallback)
+    cl = closed_loop_modes(K0, G)
     flex = (cl.plant_mode >= modal.n_rigid) & (cl.s.imag > 0)
     f = modal.frequencies_hz[cl.plant_mode[flex]]
     np.testing.assert_allclose(cl.frequency_hz[flex] / np.sqrt(1 - modal.zeta**2), f, rtol=1e-6)
     np.testing.assert_allclose(cl.damping[flex], modal.zeta, rtol=1e-6)
-    assert np.all(cl.share[flex] > 0.999)
     assert sorted(set(cl.plant_mode[flex])) == list(range(modal.n_rigid, modal.n_modes))
     assert f.max() > 10 * 0.5 / spec.sample_time       # far above Nyquist, still exact
-    assert cl.spectral_radius == pytest.approx(1.0, abs=1e-12)   # rigid modes: z = 1
+    assert cl.spectral_radius == 1.0                    # rigid modes: z = 1 exactly
+    np.testing.assert_allclose(cl.share, 1.0, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(dense.share, 1.0, rtol=0, atol=1e-12)
+    blocks = zoh_discretize(G, spec.sample_time).Ad
+    for mode in range(modal.n_modes):
+        own = np.sort_complex(cl.z[cl.plant_mode == mode])
+        np.testing.assert_allclose(own, np.sort_complex(np.linalg.eigvals(blocks[mode])), rtol=1e-15, atol=0)
+    np.testing.assert_allclose(np.sort(cl.damping), np.sort(dense.damping), rtol=1e-9)
 
 
 def test_closed_loop_modes_match_python_control_feedback(spec, reduced, controller):

@@ -13,6 +13,10 @@ Attribution: the eigenvector's plant part is split into the modal energies
 ``omega_p^2 |z_p|^2 + |z_p'|^2`` (``|z_p'|^2`` for rigid modes); the largest share
 names the plant mode.  Eigenvectors whose plant part is negligible against the
 controller part are reported as controller modes.
+
+Eigenpairs: :func:`structured_loop_eig` (the modal plant's 2x2 blocks and the feedback's low
+rank; certified, else one dense :func:`numpy.linalg.eig` of the loop matrix), the one computation
+of the nominal verification and of every scenario; ``method="dense"`` is the cross-check.
 """
 from __future__ import annotations
 
@@ -118,7 +122,7 @@ class ClosedLoopModes:
 
 
 def closed_loop_modes(controller: Controller, plant: control.StateSpace,
-                      mode_index: np.ndarray | None = None, *, method: str = "dense",
+                      mode_index: np.ndarray | None = None, *, method: str = "structured",
                       zoh: ZOHModel | None = None) -> ClosedLoopModes:
     """Eigenvalues and their origin for ``controller`` in the loop with ``plant``.
 
@@ -134,11 +138,12 @@ def closed_loop_modes(controller: Controller, plant: control.StateSpace,
     mode_index : array of int, optional
         Plant-mode number of each 2x2 block (default 0, 1, ...), e.g. the kept modes of
         a modal truncation.
-    method : {'dense', 'structured'}
-        ``dense``: one dense eigen-decomposition of the loop matrix.  ``structured``:
-        :func:`structured_loop_eig` (block-diagonal plant, low-rank feedback), the same
-        eigenvalues and eigenvectors to rounding; ``dense`` is used instead for a plant that is
-        not modal, a plant feedthrough, or when its checks do not certify the whole spectrum.
+    method : {'structured', 'dense'}
+        ``structured`` (every verification and scenario): :func:`structured_loop_eig`
+        (block-diagonal plant, low-rank feedback), the eigenvalues and eigenvectors of the dense
+        one to rounding; the dense one is used instead for a plant that is not modal, a plant
+        feedthrough, or when its checks do not certify every eigenpair.  ``dense``: one dense
+        eigen-decomposition of the loop matrix (:func:`numpy.linalg.eig`), the cross-check.
     zoh : ZOHModel, optional
         ``plant`` discretized at the controller's sample time (:func:`zoh_discretize`), when already
         done (the ``model`` of the :class:`~flexctl.verification.linear.LinearPlant` that runs it).
@@ -242,6 +247,10 @@ _NOISE_TOL = 1e-12
 _CUBIC_TOL = 1e-14
 #: relative tolerance of the eigenvalues' power sums against the traces of A, A^2, A^3
 _TRACE_TOL = 1e-12
+#: coupling (relative to the largest possible) at which the loop counts as not driving or not reading a mode
+_UNCOUPLED = 1e-13
+#: eigenvector residual |A x - z x| / (|A| |x|) accepted
+_RESIDUAL_TOL = 1e-12
 
 
 def structured_loop_eig(Phi: np.ndarray, Bp: np.ndarray, Cp: np.ndarray, Ak: np.ndarray, Bk: np.ndarray,
@@ -252,18 +261,30 @@ def structured_loop_eig(Phi: np.ndarray, Bp: np.ndarray, Cp: np.ndarray, Ak: np.
     ``Phi`` is block diagonal (the modal plant's 2x2 ZOH blocks, shape ``(b, 2, 2)``) and the
     feedback has rank ``r = m + p`` (plant inputs + measurements): ``A = A0 + U V^T`` with ``A0``
     block diagonal, so ``det(zI - A) = det(zI - A0) det(G(z))``, ``G(z) = I + V^T (A0 - zI)^-1 U``
-    (``r x r``), and its logarithmic derivative costs ``O(n)`` per ``z``.  All ``n`` roots are
-    found at once by the Aberth-Ehrlich iteration from the eigenvalues of the loop closed around
-    the plant modes below the Nyquist frequency (the higher modes' static response as a
-    feedthrough) and the higher modes' open-loop poles; each eigenvector is ``(A0 - zI)^-1 U c``
-    with ``c`` the null vector of ``G(z)``.  Controller modes the loop neither drives nor reads
-    (``V^T`` or ``U`` zero on them) are eigenvalues of ``A`` as they are.  Plant states are
-    scaled by each mode's ``omega`` (``omega z, z'``), the controller taken in its eigenbasis.
+    (``r x r``), and its logarithmic derivative costs ``O(n)`` per ``z``.  Plant states are scaled
+    by each mode's ``omega`` (``omega z, z'``), the controller taken in its eigenbasis.
+
+    Fixed modes: a plant block whose rows of ``U V^T`` vanish (the loop does not drive it:
+    ``B_k [-Dk Cp, Ck] = 0``) or whose columns do (the loop does not read it: ``[Bp Dk; Bk] C_k = 0``),
+    and a controller mode the loop neither drives nor reads, keep their eigenvalues; they are
+    taken as they are (a zero controller leaves every plant mode fixed), left out of the search
+    (``A`` is block triangular with them apart), and each one's eigenvector is its own mode plus
+    what it drives in the rest of the loop.  The products are compared, not ``U`` and ``V`` alone:
+    with ``Dk = 0`` and no controller states ``V^T`` reads every mode while ``U V^T = 0``.
+
+    The other roots are found at once by the Aberth-Ehrlich iteration from the eigenvalues of the
+    loop closed around the plant modes below the Nyquist frequency (the higher modes' static
+    response as a feedthrough) and the higher modes' open-loop poles.  Each eigenvector is the
+    null vector of a bordered system that keeps the two plant blocks and the controller mode nearest
+    the root as states and the others through their resolvent (:func:`_bordered_vectors`): exact
+    for any choice, and no division by ``z - pole`` where a root sits on a plant pole (two equal
+    modes of which the loop reads one combination, a mode it hardly moves).
 
     Returns ``(z, V)`` as :func:`numpy.linalg.eig` does (unit columns, original coordinates), or
     None when the result is not certified: a root that did not converge, a spectrum that is not
-    closed under conjugation, or power sums ``sum z^k`` that differ from ``trace(A^k)``
-    (``k = 1, 2, 3``) by more than ``_TRACE_TOL`` (relative): a root found twice and one missed.
+    closed under conjugation, power sums ``sum z^k`` that differ from ``trace(A^k)``
+    (``k = 1, 2, 3``) by more than ``_TRACE_TOL`` (relative: a root found twice and one missed), or
+    an eigenpair whose residual ``|A x - z x|`` exceeds ``_RESIDUAL_TOL |A| |x|``.
     """
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         try:
@@ -288,23 +309,46 @@ def _structured_loop_eig(Phi, Bp, Cp, Ak, Bk, Ck, Dk, omega, dt, max_iter):
     C3[:, :, 0] /= sc[None, :]
     B0, B1 = np.ascontiguousarray(B3[:, 0]), np.ascontiguousarray(B3[:, 1])          # (b, mi)
     C0, C1 = np.ascontiguousarray(C3[:, :, 0]), np.ascontiguousarray(C3[:, :, 1])    # (p, b)
+    Cs = C3.reshape(p, n_p)
     lam, W = np.linalg.eig(Ak)                                  # controller eigenbasis
     if nc and np.linalg.cond(W) > 1e8:
         return None
     Wi = np.linalg.inv(W)
     Bkd, Ckd = Wi @ Bk, Ck @ W
     nb = np.linalg.norm(Bkd, axis=1) * np.linalg.norm(Ckd, axis=0)
-    fixed = nb <= 1e-13 * max(float(np.max(nb, initial=0.0)), 1e-300)
+    fixed = nb <= _UNCOUPLED * max(float(np.max(nb, initial=0.0)), 1e-300)
+    # controller modes the loop drives (row Bkd_j Cs of U V^T): their part of a fixed mode's eigenvector
+    kdrive = np.sqrt(np.einsum("jp,pq,jq->j", Bkd, Cs @ Cs.T, Bkd.conj()).real)
+    kdriven = kdrive > _UNCOUPLED * float(np.max(np.linalg.norm(Bkd, axis=1), initial=0.0)) * np.linalg.norm(Cs)
+    # plant blocks the loop does not drive (rows B_k [-Dk Cs, Ckd] of U V^T zero) or does not read
+    # (columns [B Dk; Bkd] C_k zero): each is an eigenvalue pair of the loop as it is
+    R = np.hstack([-Dk @ Cs, Ckd])                              # input per unit loop state
+    Q = np.vstack([B3.reshape(n_p, mi) @ Dk, Bkd])              # loop state rate per unit measurement
+    drive = np.sqrt(np.maximum(np.einsum("kim,mn,kin->k", B3, (R @ R.conj().T).real, B3), 0.0))
+    read = np.sqrt(np.maximum(np.einsum("pkj,pq,qkj->k", C3, (Q.conj().T @ Q).real, C3), 0.0))
+    undriven = drive <= _UNCOUPLED * float(np.max(np.linalg.norm(B3, axis=(1, 2)))) * np.linalg.norm(R)
+    unread = read <= _UNCOUPLED * np.linalg.norm(Q) * float(np.max(np.linalg.norm(C3, axis=(0, 2))))
+    live = ~(undriven | unread)                                 # the blocks the search sees
+    pf = np.flatnonzero(~live)
+    pd = np.flatnonzero(unread & ~undriven)                     # fixed, driven: in other modes' eigenvectors
+    L00, L01, L10, L11 = P00[live], P01[live], P10[live], P11[live]
+    B0L, B1L, C0L, C1L = B0[live], B1[live], C0[:, live], C1[:, live]
     # C (A0 - z)^-1 B from the four entries of each block's inverse; the controller's part
-    M = [np.einsum("pk,km->kpm", Ci, Bj).reshape(b, p * mi) for Ci in (C0, C1) for Bj in (B0, B1)]
+    M = [np.einsum("pk,km->kpm", Ci, Bj).reshape(-1, p * mi) for Ci in (C0L, C1L) for Bj in (B0L, B1L)]
     MK = (Ckd.T[:, :, None] * Bkd[:, None, :]).reshape(nc, mi * p)
     eye = np.eye(mi + p)
 
     def inverse(s):
-        """Entries of (Phi_k - s)^-1, (q, b) each, and (lam - s)^-1, (q, nc)."""
-        pa, pd = P00 - s[:, None], P11 - s[:, None]
-        r = 1.0 / (pa * pd - P01 * P10)
-        return (pd * r, -P01 * r, -P10 * r, pa * r), 1.0 / (lam - s[:, None])
+        """Entries of (Phi_k - s)^-1 of the live blocks, (q, b_live) each, and (lam - s)^-1, (q, nc)."""
+        pa, pd_ = L00 - s[:, None], L11 - s[:, None]
+        r = 1.0 / (pa * pd_ - L01 * L10)
+        return (pd_ * r, -L01 * r, -L10 * r, pa * r), 1.0 / (lam - s[:, None])
+
+    def block_inverse(s, k):
+        """Entries of (Phi_k - s)^-1 of the blocks ``k``, (q, k.size) each."""
+        pa, pd_ = P00[k] - s[:, None], P11[k] - s[:, None]
+        r = 1.0 / (pa * pd_ - P01[k] * P10[k])
+        return pd_ * r, -P01[k] * r, -P10[k] * r, pa * r
 
     def g_matrix(t, dk):
         q = dk.shape[0]
@@ -316,7 +360,7 @@ def _structured_loop_eig(Phi, Bp, Cp, Ak, Bk, Ck, Dk, omega, dt, max_iter):
         return G
 
     def log_derivative(s):
-        """d/ds log det(s I - A) at the shifts s, the fixed controller modes left out."""
+        """d/ds log det(s I - A) at the shifts s, the fixed plant blocks and controller modes left out."""
         t, dk = inverse(s)
         G = g_matrix(t, dk) + eye
         ia, ib, ic, id_ = t
@@ -325,10 +369,10 @@ def _structured_loop_eig(Phi, Bp, Cp, Ak, Bk, Ck, Dk, omega, dt, max_iter):
         tr = np.trace(np.linalg.solve(G, dG), axis1=1, axis2=2)
         return -(ia + id_).sum(axis=1) - dk[:, ~fixed].sum(axis=1) + tr
 
-    # starting values (a) the loop closed around the plant modes below the Nyquist frequency with
-    # the higher modes' static response C_h (I - Phi_h)^-1 B_h as a feedthrough; (b) the higher poles
+    # starting values (a) the loop closed around the live plant modes below the Nyquist frequency with
+    # the higher ones' static response C_h (I - Phi_h)^-1 B_h as a feedthrough; (b) the higher poles
     low = omega < np.pi / dt
-    kl, hb = np.flatnonzero(low), np.flatnonzero(~low)
+    kl, hb = np.flatnonzero(low & live), np.flatnonzero(~low & live)
     nl = 2 * kl.size
     li = np.arange(nl)
     Pl = np.zeros((nl, nl))
@@ -345,18 +389,18 @@ def _structured_loop_eig(Phi, Bp, Cp, Ak, Bk, Ck, Dk, omega, dt, max_iter):
     E = np.linalg.inv(np.eye(mi) + Dk @ D0)                    # u = E (Ck xc - Dk Cl xl)
     F = np.eye(p) - D0 @ E @ Dk                                # y = F Cl xl + D0 E Ck xc
     Al = np.block([[Pl - Bl @ E @ Dk @ Cl, Bl @ E @ Ck], [-Bk @ F @ Cl, Ak - Bk @ D0 @ E @ Ck]])
-    zl = list(la.eigvals(Al, check_finite=False))
+    zl = list(la.eigvals(Al, check_finite=False)) if Al.size else []
     for lf in lam[fixed]:                                       # known exactly: not searched
         zl.pop(int(np.argmin(np.abs(np.asarray(zl) - lf))))
-    half, disc = 0.5 * (a + d), (0.5 * (a - d)) ** 2 + bb * c
-    root = np.sqrt(disc.astype(complex))
-    z = np.concatenate([np.asarray(zl, complex), half + root, half - root])
+    root = np.sqrt(((0.5 * (a - d)) ** 2 + bb * c).astype(complex))
+    z = np.concatenate([np.asarray(zl, complex), 0.5 * (a + d) + root, 0.5 * (a + d) - root])
     # distinct starting values (equal poles of identical modes would stay equal), off the poles
     z = z * (1.0 + 1e-9 * np.exp(2j * np.pi * 0.6180339887498949 * np.arange(z.size)))
-    m = z.size
-    act = np.arange(m)
-    last = np.full(m, np.inf)
+    act = np.arange(z.size)
+    last = np.full(z.size, np.inf)
     for _ in range(max_iter):
+        if act.size == 0:
+            break
         w = 1.0 / log_derivative(z[act])
         diff = z[act][:, None] - z[None, :]
         diff[np.arange(act.size), act] = np.inf
@@ -370,65 +414,206 @@ def _structured_loop_eig(Phi, Bp, Cp, Ak, Bk, Ck, Dk, omega, dt, max_iter):
         done |= rel <= _CUBIC_TOL * np.minimum(1.0, last[act])    # the step after it is at rounding
         last[act] = rel
         act = act[~done]
-        if act.size == 0:
-            break
     if act.size:
         return None
-    # reals on the axis, the upper half and its conjugates, the fixed controller modes as they are
+    # reals on the axis, the upper half and its conjugates; the fixed modes as they are
     real = np.abs(z.imag) <= 1e-12 * np.abs(z)
     up = ~real & (z.imag > 0)
     if up.sum() != (~real & (z.imag < 0)).sum():
         return None
-    zf = lam[fixed]
     zk = np.concatenate([z[real].real + 0j, z[up]])
+    jf = np.flatnonzero(fixed)
+    hf = 0.5 * (P00[pf] + P11[pf])
+    rf = np.sqrt(((0.5 * (P00[pf] - P11[pf])) ** 2 + P01[pf] * P10[pf]).astype(complex))
+    zp = np.concatenate([hf + rf, hf - rf])                     # each fixed block's pair
+    kp = np.concatenate([pf, pf])
+    zf = np.concatenate([lam[jf], zp])
     zz = np.concatenate([zk, zk[zk.imag != 0].conj(), zf])
     if zz.size != n:
         return None
     # completeness: sum z^k = trace(A^k), A = A0 + U V^T, k = 1, 2, 3
     U = np.zeros((n, mi + p), complex)
     U[:n_p, :mi], U[n_p:, mi:] = B3.reshape(n_p, mi), Bkd
-    Cs = C3.reshape(p, n_p)
     Vt = np.zeros((mi + p, n), complex)
     Vt[:mi, :n_p], Vt[:mi, n_p:], Vt[mi:, :n_p] = -Dk @ Cs, Ckd, -Cs
-    P2 = Ps @ Ps
-    tr0 = [np.trace(Q, axis1=1, axis2=2).sum() + np.sum(lam ** j) for j, Q in ((1, Ps), (2, P2), (3, P2 @ Ps))]
-    AU, A2U = np.zeros_like(U), np.zeros_like(U)
-    AU[:n_p, :mi], A2U[:n_p, :mi] = (Ps @ B3).reshape(n_p, mi), (P2 @ B3).reshape(n_p, mi)
-    AU[n_p:, mi:], A2U[n_p:, mi:] = lam[:, None] * Bkd, lam[:, None] ** 2 * Bkd
-    VU, VAU = Vt @ U, Vt @ AU
-    traces = (tr0[0] + np.trace(VU), tr0[1] + 2 * np.trace(VAU) + np.trace(VU @ VU),
-              tr0[2] + 3 * np.trace(Vt @ A2U) + 3 * np.trace(VAU @ VU) + np.trace(VU @ VU @ VU))
-    for j, t in enumerate(traces, start=1):
-        if abs(np.sum(zz ** j) - t) > _TRACE_TOL * np.sum(np.abs(zz) ** j):
-            return None
-    # eigenvectors: x = (A0 - z)^-1 U c, G(z) c = 0 (scaled plant, controller eigenbasis)
-    t, dk = inverse(zk)
-    G = g_matrix(t, dk) + eye
-    c = np.linalg.svd(G)[2][:, -1, :].conj()                    # right null vector of each G
-    u0, u1 = c[:, :mi] @ B0.T, c[:, :mi] @ B1.T
-    X0, X1, Xc = t[0] * u0 + t[1] * u1, t[2] * u0 + t[3] * u1, dk * (c[:, mi:] @ Bkd.T)
-    # the fixed modes: x = (A_j - z)^-1 applied to the mode's own column, the mode itself set to 1
-    jf = np.flatnonzero(fixed)
-    if jf.size:
-        t, dk = inverse(zf)
-        dk[:, jf] = 0.0
-        G = g_matrix(t, dk) + eye
-        e = np.zeros((jf.size, nc), complex)
-        e[np.arange(jf.size), jf] = 1.0
-        # (A - z) [x; e] = 0 with e the mode: (A' - z) x = -A_col e, A' the loop without the fixed modes
-        y = e @ Ckd.T                                           # controller output of the mode
-        f0, f1, fc = -(y @ B0.T), -(y @ B1.T), np.zeros((jf.size, nc), complex)
-        r0, r1 = t[0] * f0 + t[1] * f1, t[2] * f0 + t[3] * f1
-        cy = r0 @ C0.T + r1 @ C1.T
-        rhs = np.concatenate([-(cy @ Dk.T), -cy], axis=1)
-        cc = np.linalg.solve(G, rhs[..., None])[..., 0]
-        v0, v1 = f0 - cc[:, :mi] @ B0.T, f1 - cc[:, :mi] @ B1.T
-        X0 = np.vstack([X0, t[0] * v0 + t[1] * v1])
-        X1 = np.vstack([X1, t[2] * v0 + t[3] * v1])
-        Xc = np.vstack([Xc, dk * (fc - cc[:, mi:] @ Bkd.T) + e])
+    if not _power_sums_match(zz, _loop_traces(Ps, lam, U, Vt)):
+        return None
+    # eigenvectors (scaled plant, controller eigenbasis), each from the bordered system of the loop with
+    # the live blocks and the controller mode nearest z kept as states (no division by a small z - pole)
+    # and the others through their resolvent: the searched roots its null vector, the fixed modes a solve
+    ctx = (L00, L01, L10, L11, B0L, B1L, C0L, C1L, lam, Bkd, Ckd, Dk, inverse, g_matrix, eye)
+    X0L, X1L, Xc, c = _bordered_vectors(zk, None, ~np.zeros(nc, bool), ctx)
+    X0, X1 = np.zeros((zk.size, b), complex), np.zeros((zk.size, b), complex)
+    X0[:, live], X1[:, live] = X0L, X1L
+    if pd.size:                                                 # fixed, driven: (A_k - z) x_k = -B_k u
+        ta = block_inverse(zk, pd)
+        ua, ub = c[:, :mi] @ B0[pd].T, c[:, :mi] @ B1[pd].T
+        X0[:, pd], X1[:, pd] = -(ta[0] * ua + ta[1] * ub), -(ta[2] * ua + ta[3] * ub)
+    if zf.size:
+        F0, F1, Fc = _fixed_vectors(zf, jf, kp, P00, P01, P10, P11, B0, B1, C0, C1, live, pd, fixed, kdriven,
+                                    block_inverse, ctx)
+        X0, X1, Xc = np.vstack([X0, F0]), np.vstack([X1, F1]), np.vstack([Xc, Fc])
+    # every eigenpair checked: |A x - z x| against |A| |x| (the loop applied through its structure)
+    zc = np.concatenate([zk, zf])
+    y = X0 @ C0.T + X1 @ C1.T
+    u = -y @ Dk.T + Xc @ Ckd.T
+    res = np.sqrt((np.abs(P00 * X0 + P01 * X1 + u @ B0.T - zc[:, None] * X0) ** 2).sum(axis=1)
+                  + (np.abs(P10 * X0 + P11 * X1 + u @ B1.T - zc[:, None] * X1) ** 2).sum(axis=1)
+                  + (np.abs(lam * Xc - y @ Bkd.T - zc[:, None] * Xc) ** 2).sum(axis=1))
+    size = np.sqrt((np.abs(X0) ** 2 + np.abs(X1) ** 2).sum(axis=1) + (np.abs(Xc) ** 2).sum(axis=1))
+    anorm = max(float(np.max(np.linalg.norm(Ps, axis=(1, 2)))), float(np.max(np.abs(lam), initial=0.0))) \
+        + np.linalg.norm(U) * np.linalg.norm(Vt)
+    if not np.all(res <= _RESIDUAL_TOL * anorm * size):
+        return None
     V = np.empty((n, X0.shape[0]), complex)
     V[0:n_p:2], V[1:n_p:2], V[n_p:] = (X0 / sc).T, X1.T, W @ Xc.T
     V /= np.linalg.norm(V, axis=0)[None, :]
     nk = zk.size
     cpx = np.flatnonzero(zk.imag != 0)
     return zz, np.hstack([V[:, :nk], V[:, cpx].conj(), V[:, nk:]])
+
+
+def _loop_traces(Ps: np.ndarray, lam: np.ndarray, U: np.ndarray, Vt: np.ndarray) -> tuple[complex, complex, complex]:
+    """``trace(A^k)``, ``k = 1, 2, 3``, of ``A = A0 + U V^T``, ``A0`` = the 2x2 blocks ``Ps`` then
+    ``diag(lam)``, from the structure: ``O(n r^2)``, ``A`` never formed."""
+    n_p = 2 * Ps.shape[0]
+    P2 = Ps @ Ps
+    tr0 = [np.trace(Q, axis1=1, axis2=2).sum() + np.sum(lam ** j) for j, Q in ((1, Ps), (2, P2), (3, P2 @ Ps))]
+    AU, A2U = np.empty_like(U), np.empty_like(U)
+    U3 = U[:n_p].reshape(Ps.shape[0], 2, -1)
+    AU[:n_p], A2U[:n_p] = (Ps @ U3).reshape(n_p, -1), (P2 @ U3).reshape(n_p, -1)
+    AU[n_p:], A2U[n_p:] = lam[:, None] * U[n_p:], lam[:, None] ** 2 * U[n_p:]
+    VU, VAU = Vt @ U, Vt @ AU
+    return (tr0[0] + np.trace(VU), tr0[1] + 2 * np.trace(VAU) + np.trace(VU @ VU),
+            tr0[2] + 3 * np.trace(Vt @ A2U) + 3 * np.trace(VAU @ VU) + np.trace(VU @ VU @ VU))
+
+
+def _power_sums_match(z: np.ndarray, traces) -> bool:
+    """Whether ``sum z^k`` equals ``traces[k - 1]`` to ``_TRACE_TOL`` (relative to ``sum |z|^k``)."""
+    return all(abs(np.sum(z ** j) - t) <= _TRACE_TOL * np.sum(np.abs(z) ** j) for j, t in enumerate(traces, start=1))
+
+
+def _bordered_vectors(z, rhs_q, ctrl_ok, ctx):
+    """Solutions ``x`` of ``(A' - z) x = -U q`` per ``z`` (``rhs_q`` the ``q``, rows), or with ``rhs_q``
+    None null vectors of ``A' - z``; ``A'`` the loop on the live blocks and the controller modes
+    (those with ``ctrl_ok`` False left out).
+
+    Unknowns: the two live blocks nearest ``z`` (``x_N``), the controller mode nearest ``z`` (``x_j``) and
+    ``c = V^T x``; the others are ``x_F = T_F (f_F - U_F c)``, ``T_F = (A0_F - z)^-1``, ``f = -U q``::
+
+        [ Phi_N - z        0        B_N | 0     ] [x_N]   [ f_N           ]
+        [     0         lam_j - z    0  | Bkd_j ] [x_j] = [ f_j           ]
+        [ -V_N^T       -V_j^T        G_F        ] [ c ]   [ V_F^T T_F f_F ]
+
+    with ``G_F = I + V_F^T T_F U_F``.  Returns ``(X0, X1, Xc, c)``: the live blocks' two states,
+    the controller modes (rows per ``z``) and ``c``.
+    """
+    L00, L01, L10, L11, B0L, B1L, C0L, C1L, lam, Bkd, Ckd, Dk, inverse, g_matrix, eye = ctx
+    q, bl, nc = z.size, L00.size, lam.size
+    mi, r = Dk.shape[0], eye.shape[0]
+    rows = np.arange(q)[:, None]
+    t, dk = inverse(z)
+    dk[:, ~ctrl_ok] = 0.0
+    kn = min(2, bl)
+    kc = min(1, int(ctrl_ok.sum()))
+    # nearest live blocks (by their eigenvalues) and controller mode
+    hl = 0.5 * (L00 + L11)
+    rl = np.sqrt(((0.5 * (L00 - L11)) ** 2 + L01 * L10).astype(complex))
+    dist = np.minimum(np.abs(hl + rl - z[:, None]), np.abs(hl - rl - z[:, None]))
+    Nb = np.argsort(dist, axis=1, kind="stable")[:, :kn]
+    dc = np.where(ctrl_ok, np.abs(lam - z[:, None]), np.inf)
+    Nc = np.argsort(dc, axis=1, kind="stable")[:, :kc]
+    tF = tuple(ti.copy() for ti in t)
+    for ti in tF:
+        ti[rows, Nb] = 0.0
+    dkF = dk.copy()
+    dkF[rows, Nc] = 0.0
+    o = 2 * kn + kc
+    H = np.zeros((q, o + r, o + r), complex)
+    for a in range(kn):
+        k = Nb[:, a]
+        i0, i1 = 2 * a, 2 * a + 1
+        H[:, i0, i0], H[:, i0, i1] = L00[k] - z, L01[k]
+        H[:, i1, i0], H[:, i1, i1] = L10[k], L11[k] - z
+        H[:, i0, o:o + mi], H[:, i1, o:o + mi] = B0L[k], B1L[k]
+        H[:, o:o + mi, i0], H[:, o + mi:, i0] = (Dk @ C0L[:, k]).T, C0L[:, k].T
+        H[:, o:o + mi, i1], H[:, o + mi:, i1] = (Dk @ C1L[:, k]).T, C1L[:, k].T
+    for a in range(kc):
+        j = Nc[:, a]
+        i = 2 * kn + a
+        H[:, i, i] = lam[j] - z
+        H[:, i, o + mi:] = Bkd[j]
+        H[:, o:o + mi, i] = -Ckd[:, j].T
+    H[:, o:, o:] = g_matrix(tF, dkF) + eye
+    if rhs_q is None:
+        f0 = f1 = np.zeros((q, bl), complex)
+        fc = np.zeros((q, nc), complex)
+        s = np.linalg.norm(H, axis=1)                           # column equilibration
+        s = np.where(s > 0, s, 1.0)
+        y = np.linalg.svd(H / s[:, None, :])[2][:, -1, :].conj() / s
+    else:
+        f0, f1 = -(rhs_q[:, :mi] @ B0L.T), -(rhs_q[:, :mi] @ B1L.T)
+        fc = -(rhs_q[:, mi:] @ Bkd.T)
+        fc[:, ~ctrl_ok] = 0.0
+        r0, r1, rc = tF[0] * f0 + tF[1] * f1, tF[2] * f0 + tF[3] * f1, dkF * fc
+        cy = r0 @ C0L.T + r1 @ C1L.T
+        b_ = np.zeros((q, o + r), complex)
+        for a in range(kn):
+            b_[:, 2 * a], b_[:, 2 * a + 1] = f0[rows[:, 0], Nb[:, a]], f1[rows[:, 0], Nb[:, a]]
+        for a in range(kc):
+            b_[:, 2 * kn + a] = fc[rows[:, 0], Nc[:, a]]
+        b_[:, o:o + mi], b_[:, o + mi:] = -(cy @ Dk.T) + rc @ Ckd.T, -cy
+        y = np.linalg.solve(H, b_[..., None])[..., 0]
+    c = y[:, o:]
+    g0, g1 = f0 - c[:, :mi] @ B0L.T, f1 - c[:, :mi] @ B1L.T  # f_F - U_F c
+    X0, X1 = tF[0] * g0 + tF[1] * g1, tF[2] * g0 + tF[3] * g1
+    Xc = dkF * (fc - c[:, mi:] @ Bkd.T)
+    for a in range(kn):
+        X0[rows[:, 0], Nb[:, a]], X1[rows[:, 0], Nb[:, a]] = y[:, 2 * a], y[:, 2 * a + 1]
+    for a in range(kc):
+        Xc[rows[:, 0], Nc[:, a]] = y[:, 2 * kn + a]
+    return X0, X1, Xc, c
+
+
+def _fixed_vectors(zf, jf, kp, P00, P01, P10, P11, B0, B1, C0, C1, live, pd, fixed, kdriven, block_inverse, ctx):
+    """Eigenvectors ``(X0, X1, Xc)`` (one row each) of the fixed eigenvalues ``zf``: the controller modes
+    ``jf`` (``e_j``), then the plant blocks ``kp`` (the block's own null vector ``v``).
+
+    With ``x_o`` that own part and ``q = V^T x_o`` the loop's input and measurement it causes, the rest
+    solves ``(A' - z) x' = -U q`` on the loop ``A'`` without the fixed blocks and modes
+    (:func:`_bordered_vectors`); the fixed blocks and modes the loop drives then follow from the input
+    and measurement ``q + V^T x'`` of the whole vector, the undriven ones are 0.
+    """
+    lam, Bkd, Ckd, Dk = ctx[8:12]
+    mi = Dk.shape[0]
+    nf, b, nc = zf.size, P00.size, lam.size
+    q = np.zeros((nf, ctx[-1].shape[0]), complex)
+    ic = np.arange(jf.size)
+    q[ic, :mi] = Ckd[:, jf].T                                  # a controller mode's own output
+    ip = np.arange(jf.size, nf)
+    z = zf[ip]
+    m00, m01, m10, m11 = P00[kp] - z, P01[kp] + 0j, P10[kp] + 0j, P11[kp] - z
+    # null vector of the block minus z: from the row of the larger norm (a rigid block is defective)
+    first = np.abs(m00) ** 2 + np.abs(m01) ** 2 >= np.abs(m10) ** 2 + np.abs(m11) ** 2
+    v0, v1 = np.where(first, m01, m11), np.where(first, -m00, -m10)
+    v = np.hypot(np.abs(v0), np.abs(v1))
+    v0, v1 = v0 / v, v1 / v
+    yk = C0[:, kp].T * v0[:, None] + C1[:, kp].T * v1[:, None]  # its measurement
+    q[ip, :mi], q[ip, mi:] = -yk @ Dk.T, -yk
+    X0, X1 = np.zeros((nf, b), complex), np.zeros((nf, b), complex)
+    if live.any() or nc > jf.size:
+        X0L, X1L, Xc, c = _bordered_vectors(zf, q, ~fixed, ctx)
+        X0[:, live], X1[:, live] = X0L, X1L
+    else:
+        Xc, c = np.zeros((nf, nc), complex), np.zeros_like(q)
+    qt = q + c                                                  # input and measurement of the whole vector
+    if pd.size:
+        ta = block_inverse(zf, pd)
+        ua, ub = qt[:, :mi] @ B0[pd].T, qt[:, :mi] @ B1[pd].T
+        X0[:, pd], X1[:, pd] = -(ta[0] * ua + ta[1] * ub), -(ta[2] * ua + ta[3] * ub)
+    jd = np.flatnonzero(fixed & kdriven)
+    if jd.size:
+        Xc[:, jd] = -(qt[:, mi:] @ Bkd[jd].T) / (lam[jd][None, :] - zf[:, None])
+    X0[ip, kp], X1[ip, kp] = v0, v1                             # the own parts (overwriting the fills)
+    Xc[ic, jf] = 1.0
+    return X0, X1, Xc

@@ -12,10 +12,7 @@ nominal arm therefore reproduces the nominal verification exactly.
 Stability of each scenario is that of the sampled loop of the controller (its LTI form,
 :func:`~flexctl.verification.harness.linear_form`) with the scenario's full linear plant:
 spectral radius < 1 (:func:`~flexctl.verification.closed_loop_modes`, which also names the
-plant mode of every unstable eigenvalue).  The scenarios take its ``structured`` eigen-analysis
-(:func:`~flexctl.verification.modes.structured_loop_eig`: the modal plant's block structure,
-certified, the dense one where it does not apply); the nominal verification keeps the dense
-one, and the two agree to rounding.
+plant mode of every unstable eigenvalue), the same eigen-analysis as the nominal verification.
 
 :func:`verify_scenarios` runs every scenario on the full linear plant (an LTI controller
 through the lifted loop), then on the nonlinear plant every vertex of the box and the
@@ -148,7 +145,7 @@ def verify_scenario(spec: Any, controller: Any, scenario: Scenario, plants: Sequ
         G = full_plant(modal_for(sspec.arm), outputs)
         plant = LinearPlant(G, ref.dt, outputs)
         if find_modes:
-            modes = closed_loop_modes(lin, G, method="structured", zoh=plant.model if ref.dt == lin.dt else None)
+            modes = closed_loop_modes(lin, G, zoh=plant.model if ref.dt == lin.dt else None)
     results = {p: base if p == "reduced" else verify(sspec, controller, p, reduced=reduced, baseline=base,
                                                       modes=modes, reference=ref,
                                                       model=plant if p == "linear" else None)
