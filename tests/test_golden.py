@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import importlib.util
 import json
-import math
 from pathlib import Path
 
 import pytest
@@ -20,37 +19,11 @@ _spec = importlib.util.spec_from_file_location("make_golden", HERE / "golden" / 
 golden = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(golden)
 
-RTOL = 1e-12
-ATOL = 1e-18        # a quantity that is 0 in one run and rounding noise in the other
+differences = golden.differences
 
 
 def _stored() -> dict:
     return json.loads(golden.GOLDEN.read_text(encoding="utf-8"))
-
-
-def differences(expected, actual, path: str = "") -> list[str]:
-    """Where ``actual`` differs from ``expected`` (a JSON tree), timing keys left out."""
-    if isinstance(expected, dict):
-        if not isinstance(actual, dict):
-            return [f"{path}: {actual!r} is not a mapping"]
-        keys = [k for k in {*expected, *actual} if not golden.is_timing(k)]
-        out = []
-        for k in sorted(keys):
-            if k not in actual or k not in expected:
-                out.append(f"{path}/{k}: only in {'stored' if k in expected else 'computed'}")
-            else:
-                out += differences(expected[k], actual[k], f"{path}/{k}")
-        return out
-    if isinstance(expected, list):
-        if not isinstance(actual, list) or len(actual) != len(expected):
-            return [f"{path}: {actual!r} != {expected!r}"]
-        return [d for i, (e, a) in enumerate(zip(expected, actual)) for d in differences(e, a, f"{path}[{i}]")]
-    if isinstance(expected, float) and isinstance(actual, (int, float)) and not isinstance(actual, bool):
-        ok = math.isclose(actual, expected, rel_tol=RTOL, abs_tol=ATOL)
-        return [] if ok else [f"{path}: {actual!r} != {expected!r}"]
-    if type(actual) is not type(expected) or actual != expected:
-        return [f"{path}: {actual!r} != {expected!r}"]
-    return []
 
 
 def test_golden_file_covers_every_design():
@@ -77,3 +50,35 @@ def test_design_matches_golden(name):
     actual = golden.summaries(golden.ROOT / "designs" / name, tuple(expected))
     diff = differences(expected, actual)
     assert not diff, f"{name}: {len(diff)} values differ from tests/golden/metrics.json:\n" + "\n".join(diff[:30])
+
+
+def test_refresh_eigen_takes_the_eigen_fields_only():
+    """``make_golden.py --eigen``: the closed-loop summary and the eigen checks are taken from the new
+    run when they move by rounding; any other change, a larger move or a changed string is refused."""
+    import copy
+
+    old = {"plant": "linear", "passed": True,
+           "metrics": {"tip_m": 1.0, "closed_loop": {"spectral_radius": 0.9, "least_damped": [{"origin": "mode 3"}]}},
+           "checks": [{"name": "closed_loop_stable", "value": 0.9, "note": ""},
+                      {"name": "residual_vibration", "value": 0.2},
+                      {"name": "min_damping", "value": 0.1, "note": "least damped: mode 3"}]}
+    stored = {"provenance": {}, "designs": {"d.toml": {"linear": old}}}
+
+    def run(change):
+        new = copy.deepcopy(old)
+        change(new)
+        return new, golden.refresh_eigen(stored, {"d.toml": {"linear": new}})
+
+    def rounding(s):
+        s["metrics"]["closed_loop"]["spectral_radius"] *= 1 + 1e-11
+        s["checks"][0]["value"] *= 1 + 1e-11
+        s["checks"][2]["value"] *= 1 + 3e-11
+
+    new, (merged, best, where, bad) = run(rounding)
+    assert bad == [] and merged == {"d.toml": {"linear": new}}
+    assert best == pytest.approx(3e-11, rel=1e-3) and where == "d.toml/linear/checks/min_damping/value"
+    for change in (lambda s: s["metrics"].__setitem__("tip_m", 1.0 + 1e-9),
+                   lambda s: s["checks"][1].__setitem__("value", 0.3),
+                   lambda s: s["checks"][2].__setitem__("value", 0.1 * (1 + 1e-9)),
+                   lambda s: s["metrics"]["closed_loop"]["least_damped"][0].__setitem__("origin", "mode 4")):
+        assert run(change)[1][3]

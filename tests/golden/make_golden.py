@@ -6,9 +6,18 @@ Run from the repository root, with the code whose results are to be kept::
     python3 tests/golden/make_golden.py
 
 ``tests/test_golden.py`` recomputes the same summaries with :func:`summaries` and compares
-them with the stored ones (relative 1e-12, strings and booleans exactly), leaving out the
-keys that time the machine (:func:`is_timing`).  The file records the commit, the date, the
-flexctl version and this command.
+them with the stored ones (:func:`differences`: relative 1e-12, strings and booleans exactly),
+leaving out the keys that time the machine (:func:`is_timing`).  The file records the commit,
+the date, the flexctl version and this command.
+
+``python3 tests/golden/make_golden.py --eigen "reason"`` recomputes only the fields of the
+closed-loop eigen-analysis (:func:`eigen_fields`: ``metrics.closed_loop`` and the
+``closed_loop_stable`` and ``min_damping`` checks of each plant) after a change of that
+computation alone: every other value must still equal the stored one (:func:`differences`), every
+eigen-analysis field must keep its strings, booleans and whole numbers and move its numbers by at
+most ``EIGEN_CHANGE_LIMIT`` (relative), else nothing is written and the command exits 1.  The file
+keeps its provenance and adds, under ``recomputed``, the commit, date, reason, fields and the
+largest change.
 """
 from __future__ import annotations
 
@@ -19,6 +28,7 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import datetime
 import json
+import math
 import subprocess
 import sys
 from pathlib import Path
@@ -32,6 +42,15 @@ PLANTS = ("reduced", "linear", "nonlinear")
 TIMING_KEYS = frozenset({"solve_time", "solve_time_s", "synthesis_time_s", "sdp_solver_time_s",
                          "sdp_compile_time_s", "wall_s", "wall_time_s", "solver_s", "sdp_wall_s",
                          "sdp_solver_s", "sdp_compile_s", "elapsed_s"})
+
+
+#: relative tolerance of :func:`differences`
+RTOL = 1e-12
+ATOL = 1e-18        # a quantity that is 0 in one run and rounding noise in the other
+#: checks whose value and note come from the closed-loop eigen-analysis
+EIGEN_CHECKS = ("closed_loop_stable", "min_damping")
+#: largest relative change of an eigen-analysis number that ``--eigen`` accepts (rounding)
+EIGEN_CHANGE_LIMIT = 1e-10
 
 
 def design_files() -> list[Path]:
@@ -59,21 +78,129 @@ def summaries(path: Path, plants: tuple[str, ...] = PLANTS) -> dict:
     return json.loads(json.dumps(to_jsonable({p: r.summary() for p, r in results.items()}), default=str))
 
 
+def differences(expected, actual, path: str = "") -> list[str]:
+    """Where ``actual`` differs from ``expected`` (a JSON tree), timing keys left out: numbers to
+    ``RTOL`` (relative), whole numbers, strings, booleans and nulls exactly."""
+    if isinstance(expected, dict):
+        if not isinstance(actual, dict):
+            return [f"{path}: {actual!r} is not a mapping"]
+        keys = [k for k in {*expected, *actual} if not is_timing(k)]
+        out = []
+        for k in sorted(keys):
+            if k not in actual or k not in expected:
+                out.append(f"{path}/{k}: only in {'stored' if k in expected else 'computed'}")
+            else:
+                out += differences(expected[k], actual[k], f"{path}/{k}")
+        return out
+    if isinstance(expected, list):
+        if not isinstance(actual, list) or len(actual) != len(expected):
+            return [f"{path}: {actual!r} != {expected!r}"]
+        return [d for i, (e, a) in enumerate(zip(expected, actual)) for d in differences(e, a, f"{path}[{i}]")]
+    if isinstance(expected, float) and isinstance(actual, (int, float)) and not isinstance(actual, bool):
+        ok = math.isclose(actual, expected, rel_tol=RTOL, abs_tol=ATOL)
+        return [] if ok else [f"{path}: {actual!r} != {expected!r}"]
+    if type(actual) is not type(expected) or actual != expected:
+        return [f"{path}: {actual!r} != {expected!r}"]
+    return []
+
+
+def eigen_fields(summary: dict) -> tuple[dict, dict]:
+    """One plant's summary split into (its eigen-analysis fields, the rest): ``metrics.closed_loop``
+    and the :data:`EIGEN_CHECKS` checks (by name) against every other key and check."""
+    metrics = dict(summary["metrics"])
+    eig = {"closed_loop": metrics.pop("closed_loop", None),
+           "checks": {c["name"]: c for c in summary["checks"] if c["name"] in EIGEN_CHECKS}}
+    rest = {**summary, "metrics": metrics, "checks": [c for c in summary["checks"] if c["name"] not in EIGEN_CHECKS]}
+    return eig, rest
+
+
+def _largest_change(expected, actual, path: str = "") -> tuple[float, str, list[str]]:
+    """Largest relative change of the numbers of two JSON trees of the same shape, where, and every
+    place where the shape, a string, a boolean or a whole number differs."""
+    if isinstance(expected, dict) or isinstance(expected, list):
+        same = (isinstance(actual, dict) and set(actual) == set(expected)) if isinstance(expected, dict) \
+            else (isinstance(actual, list) and len(actual) == len(expected))
+        if not same:
+            return 0.0, path, [f"{path}: {actual!r} != {expected!r}"]
+        items = [(k, expected[k], actual[k]) for k in sorted(expected)] if isinstance(expected, dict) \
+            else [(i, e, a) for i, (e, a) in enumerate(zip(expected, actual))]
+        best, where, bad = 0.0, path, []
+        for k, e, a in items:
+            r, w, b = _largest_change(e, a, f"{path}/{k}" if isinstance(expected, dict) else f"{path}[{k}]")
+            bad += b
+            if r > best:
+                best, where = r, w
+        return best, where, bad
+    if isinstance(expected, float) and isinstance(actual, float):
+        scale = max(abs(expected), abs(actual))
+        return (abs(actual - expected) / scale if scale > 0 else 0.0), path, []
+    if type(actual) is not type(expected) or actual != expected:
+        return 0.0, path, [f"{path}: {actual!r} != {expected!r}"]
+    return 0.0, path, []
+
+
+def refresh_eigen(stored: dict, computed: dict) -> tuple[dict, float, str, list[str]]:
+    """``stored["designs"]`` with the eigen-analysis fields of ``computed`` (designs -> plants ->
+    summary), the largest relative change among them and where, and every reason to refuse."""
+    designs, best, where, bad = {}, 0.0, "", []
+    for name, plants in stored["designs"].items():
+        designs[name] = {}
+        for plant, old in plants.items():
+            new = computed[name][plant]
+            (e_old, r_old), (e_new, r_new) = eigen_fields(old), eigen_fields(new)
+            bad += differences(r_old, r_new, f"{name}/{plant}")
+            r, w, b = _largest_change(e_old, e_new, f"{name}/{plant}")
+            bad += b
+            if r > best:
+                best, where = r, w
+            merged = dict(old)
+            merged["metrics"] = {k: (new["metrics"][k] if k == "closed_loop" else v) for k, v in old["metrics"].items()}
+            merged["checks"] = [e_new["checks"].get(c["name"], c) if c["name"] in EIGEN_CHECKS else c
+                                for c in old["checks"]]
+            designs[name][plant] = merged
+    if best > EIGEN_CHANGE_LIMIT:
+        bad.append(f"{where}: relative change {best:.3g} above {EIGEN_CHANGE_LIMIT:g}")
+    return designs, best, where, bad
+
+
 def _git(*args: str) -> str:
     return subprocess.run(["git", *args], cwd=ROOT, capture_output=True, text=True, check=True).stdout.strip()
 
 
-def main() -> int:
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
     sys.path.insert(0, str(ROOT))
     import flexctl
 
+    if argv and (argv[0] != "--eigen" or len(argv) != 2):
+        print('usage: make_golden.py [--eigen "reason"]', file=sys.stderr)
+        return 2
+    stored = json.loads(GOLDEN.read_text(encoding="utf-8")) if argv else None
     designs = {}
     for path in design_files():
         print(f"{path.name} ...", flush=True)
-        designs[path.name] = summaries(path)
+        designs[path.name] = summaries(path, tuple(stored["designs"][path.name]) if stored else PLANTS)
     dirty = bool(_git("status", "--porcelain", "--untracked-files=no", "--", "flexctl"))
+    date = datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")
+    if stored is not None:
+        merged, best, where, bad = refresh_eigen(stored, designs)
+        if dirty:
+            bad.append("flexctl/ has uncommitted changes: commit the code whose results are kept")
+        if bad:
+            print(f"not written: {len(bad)} reasons\n" + "\n".join(bad[:40]), file=sys.stderr)
+            return 1
+        prov = dict(stored["provenance"])
+        prov["recomputed"] = [*prov.get("recomputed", []), {
+            "fields": ["metrics.closed_loop", *(f"checks[{c}]" for c in EIGEN_CHECKS)],
+            "commit": _git("rev-parse", "HEAD"), "date": date, "reason": argv[1],
+            "largest_relative_change": best, "largest_change_at": where,
+            "command": 'python3 tests/golden/make_golden.py --eigen "reason"'}]
+        GOLDEN.write_text(json.dumps({"provenance": prov, "designs": merged}, indent=1, allow_nan=False) + "\n",
+                          encoding="utf-8")
+        print(f"wrote {GOLDEN.relative_to(ROOT)}: eigen-analysis fields, largest change {best:.3g} at {where}")
+        return 0
     doc = {"provenance": {"commit": _git("rev-parse", "HEAD"), "flexctl_modified": dirty,
-                          "date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+                          "date": date,
                           "flexctl_version": flexctl.__version__, "python": sys.version.split()[0],
                           "command": "python3 tests/golden/make_golden.py", "plants": list(PLANTS),
                           "timing_keys_ignored": sorted(TIMING_KEYS)},
