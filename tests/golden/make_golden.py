@@ -108,7 +108,7 @@ def eigen_fields(summary: dict) -> tuple[dict, dict]:
     """One plant's summary split into (its eigen-analysis fields, the rest): ``metrics.closed_loop``
     and the :data:`EIGEN_CHECKS` checks (by name) against every other key and check."""
     metrics = dict(summary["metrics"])
-    eig = {"closed_loop": metrics.pop("closed_loop", None),
+    eig = {"metrics": {"closed_loop": metrics.pop("closed_loop", None)},
            "checks": {c["name"]: c for c in summary["checks"] if c["name"] in EIGEN_CHECKS}}
     rest = {**summary, "metrics": metrics, "checks": [c for c in summary["checks"] if c["name"] not in EIGEN_CHECKS]}
     return eig, rest
