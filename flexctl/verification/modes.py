@@ -416,8 +416,9 @@ def _structured_loop_eig(Phi, Bp, Cp, Ak, Bk, Ck, Dk, omega, dt, max_iter):
         act = act[~done]
     if act.size:
         return None
-    # reals on the axis, the upper half and its conjugates; the fixed modes as they are
-    real = np.abs(z.imag) <= 1e-12 * np.abs(z)
+    # reals on the axis (an imaginary part at rounding of the spectrum's scale: a root near 0 is known
+    # to that absolute precision only), the upper half and its conjugates; the fixed modes as they are
+    real = np.abs(z.imag) <= 1e-12 * np.maximum(np.abs(z), np.max(np.abs(z), initial=0.0))
     up = ~real & (z.imag > 0)
     if up.sum() != (~real & (z.imag < 0)).sum():
         return None
@@ -493,6 +494,12 @@ def _power_sums_match(z: np.ndarray, traces) -> bool:
     return all(abs(np.sum(z ** j) - t) <= _TRACE_TOL * np.sum(np.abs(z) ** j) for j, t in enumerate(traces, start=1))
 
 
+def _start_vector(size: int) -> np.ndarray:
+    """Unit right-hand side of the inverse iteration: spread over every direction, the same each run."""
+    v = np.exp(2j * np.pi * 0.6180339887498949 * np.arange(1, size + 1) ** 2)
+    return v / np.linalg.norm(v)
+
+
 def _bordered_vectors(z, rhs_q, ctrl_ok, ctx):
     """Solutions ``x`` of ``(A' - z) x = -U q`` per ``z`` (``rhs_q`` the ``q``, rows), or with ``rhs_q``
     None null vectors of ``A' - z``; ``A'`` the loop on the live blocks and the controller modes
@@ -512,21 +519,19 @@ def _bordered_vectors(z, rhs_q, ctrl_ok, ctx):
     q, bl, nc = z.size, L00.size, lam.size
     mi, r = Dk.shape[0], eye.shape[0]
     rows = np.arange(q)[:, None]
-    t, dk = inverse(z)
-    dk[:, ~ctrl_ok] = 0.0
+    tF, dkF = inverse(z)
+    dkF[:, ~ctrl_ok] = 0.0
     kn = min(2, bl)
     kc = min(1, int(ctrl_ok.sum()))
     # nearest live blocks (by their eigenvalues) and controller mode
     hl = 0.5 * (L00 + L11)
     rl = np.sqrt(((0.5 * (L00 - L11)) ** 2 + L01 * L10).astype(complex))
     dist = np.minimum(np.abs(hl + rl - z[:, None]), np.abs(hl - rl - z[:, None]))
-    Nb = np.argsort(dist, axis=1, kind="stable")[:, :kn]
-    dc = np.where(ctrl_ok, np.abs(lam - z[:, None]), np.inf)
-    Nc = np.argsort(dc, axis=1, kind="stable")[:, :kc]
-    tF = tuple(ti.copy() for ti in t)
+    Nb = np.argpartition(dist, kn - 1, axis=1)[:, :kn] if bl > kn else np.broadcast_to(np.arange(kn), (q, kn))
+    Nc = (np.argmin(np.where(ctrl_ok, np.abs(lam - z[:, None]), np.inf), axis=1)[:, None] if kc
+          else np.zeros((q, 0), int))
     for ti in tF:
         ti[rows, Nb] = 0.0
-    dkF = dk.copy()
     dkF[rows, Nc] = 0.0
     o = 2 * kn + kc
     H = np.zeros((q, o + r, o + r), complex)
@@ -550,7 +555,15 @@ def _bordered_vectors(z, rhs_q, ctrl_ok, ctx):
         fc = np.zeros((q, nc), complex)
         s = np.linalg.norm(H, axis=1)                           # column equilibration
         s = np.where(s > 0, s, 1.0)
-        y = np.linalg.svd(H / s[:, None, :])[2][:, -1, :].conj() / s
+        Hs = H / s[:, None, :]
+        try:                                                    # inverse iteration: H^-1 b is the null vector
+            y = np.linalg.solve(Hs, np.broadcast_to(_start_vector(o + r), (q, o + r))[..., None].copy())[..., 0]
+            ok = np.all(np.isfinite(y), axis=1)
+        except np.linalg.LinAlgError:                          # an exactly singular H
+            y, ok = np.zeros((q, o + r), complex), np.zeros(q, bool)
+        if not ok.all():
+            y[~ok] = np.linalg.svd(Hs[~ok])[2][:, -1, :].conj()
+        y = y / s
     else:
         f0, f1 = -(rhs_q[:, :mi] @ B0L.T), -(rhs_q[:, :mi] @ B1L.T)
         fc = -(rhs_q[:, mi:] @ Bkd.T)
