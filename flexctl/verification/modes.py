@@ -326,8 +326,8 @@ def _structured_loop_eig(Phi, Bp, Cp, Ak, Bk, Ck, Dk, omega, dt, max_iter):
     Q = np.vstack([B3.reshape(n_p, mi) @ Dk, Bkd])              # loop state rate per unit measurement
     drive = np.sqrt(np.maximum(np.einsum("kim,mn,kin->k", B3, (R @ R.conj().T).real, B3), 0.0))
     read = np.sqrt(np.maximum(np.einsum("pkj,pq,qkj->k", C3, (Q.conj().T @ Q).real, C3), 0.0))
-    undriven = drive <= _UNCOUPLED * float(np.max(np.linalg.norm(B3, axis=(1, 2)))) * np.linalg.norm(R)
-    unread = read <= _UNCOUPLED * np.linalg.norm(Q) * float(np.max(np.linalg.norm(C3, axis=(0, 2))))
+    undriven = drive <= _UNCOUPLED * float(np.max(np.linalg.norm(B3, axis=(1, 2)), initial=0.0)) * np.linalg.norm(R)
+    unread = read <= _UNCOUPLED * np.linalg.norm(Q) * float(np.max(np.linalg.norm(C3, axis=(0, 2)), initial=0.0))
     live = ~(undriven | unread)                                 # the blocks the search sees
     pf = np.flatnonzero(~live)
     pd = np.flatnonzero(unread & ~undriven)                     # fixed, driven: in other modes' eigenvectors
