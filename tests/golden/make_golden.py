@@ -18,6 +18,10 @@ eigen-analysis field must keep its strings, booleans and whole numbers and move 
 most ``EIGEN_CHANGE_LIMIT`` (relative), else nothing is written and the command exits 1.  The file
 keeps its provenance and adds, under ``recomputed``, the commit, date, reason, fields and the
 largest change.
+
+``python3 tests/golden/make_golden.py --design NAME "reason"`` recomputes the whole entry of one
+design whose design file changed (a retuned design): the other designs are not recomputed, and the
+file adds, under ``recomputed``, the design, the SHA-256 of its file, the commit, date and reason.
 """
 from __future__ import annotations
 
@@ -167,15 +171,43 @@ def _git(*args: str) -> str:
     return subprocess.run(["git", *args], cwd=ROOT, capture_output=True, text=True, check=True).stdout.strip()
 
 
+def _refresh_design(stored: dict, name: str, reason: str) -> int:
+    """Recompute the entry of design ``name`` alone (its design file changed); provenance recorded."""
+    import hashlib
+
+    path = ROOT / "designs" / name
+    if name not in stored["designs"] or not path.is_file():
+        print(f"make_golden.py: --design {name!r}: not a shipped design in the golden file", file=sys.stderr)
+        return 2
+    if _git("status", "--porcelain", "--untracked-files=no", "--", "flexctl", str(path)):
+        print("not written: flexctl/ or the design file has uncommitted changes: commit what is kept",
+              file=sys.stderr)
+        return 1
+    print(f"{name} ...", flush=True)
+    stored["designs"][name] = summaries(path, tuple(stored["designs"][name]))
+    prov = dict(stored["provenance"])
+    prov["recomputed"] = [*prov.get("recomputed", []), {
+        "design": name, "design_sha256": hashlib.sha256(path.read_bytes()).hexdigest(),
+        "commit": _git("rev-parse", "HEAD"),
+        "date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+        "reason": reason, "command": 'python3 tests/golden/make_golden.py --design NAME "reason"'}]
+    GOLDEN.write_text(json.dumps({"provenance": prov, "designs": stored["designs"]}, indent=1, allow_nan=False)
+                      + "\n", encoding="utf-8")
+    print(f"wrote {GOLDEN.relative_to(ROOT)}: {name}")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     sys.path.insert(0, str(ROOT))
     import flexctl
 
-    if argv and (argv[0] != "--eigen" or len(argv) != 2):
-        print('usage: make_golden.py [--eigen "reason"]', file=sys.stderr)
+    if argv and not ((argv[0] == "--eigen" and len(argv) == 2) or (argv[0] == "--design" and len(argv) == 3)):
+        print('usage: make_golden.py [--eigen "reason" | --design NAME "reason"]', file=sys.stderr)
         return 2
     stored = json.loads(GOLDEN.read_text(encoding="utf-8")) if argv else None
+    if argv and argv[0] == "--design":
+        return _refresh_design(stored, argv[1], argv[2])
     designs = {}
     for path in design_files():
         print(f"{path.name} ...", flush=True)
