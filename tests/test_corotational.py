@@ -8,7 +8,7 @@ from scipy.special import ellipeinc, ellipkinc
 from flexctl.dynamics import (GeneralizedAlpha, RigidArm, build_nonlinear_arm, feedforward_torque, minimum_jerk,
                               pulse_torque)
 from flexctl.dynamics.corotational import (CorotationalAlpha, CorotationalArm, build_corotational_arm, build_plant,
-                                           cantilever, simulate_exact, straight_configuration)
+                                           cantilever, integrator_for, simulate_exact, straight_configuration)
 from flexctl.plant import build_fe_model, modal_analysis
 from flexctl.plant.fe import element_mass, element_stiffness
 from nonlinear_helpers import rel, NAMES
@@ -408,6 +408,20 @@ def test_work_of_the_motor_torques_is_the_energy_change(seed_arm, mass):
     assert mismatch[0] / mismatch[1] > 3.0
 
 
+@pytest.mark.parametrize("mass", ["lumped", "consistent"])
+def test_integrator_energy_is_the_arms(seed_arm, mass):
+    # the energy the step test compares is T + U of the arm, at a deformed moving state
+    arm = build_corotational_arm(seed_arm, 6, mass=mass)
+    q, v = _spinning_start(arm, (15.0, -40.0))
+    rng = np.random.default_rng(3)
+    q = q + 1e-3 * rng.standard_normal(arm.ndof)
+    integ = integrator_for(arm, 5e-4, 0.9)
+    assert integ.energy(q, v) == pytest.approx(arm.energy(q, v), rel=1e-13)
+    assert arm.strain_energy(q) > 1e-3 * arm.energy(q, v)
+    with pytest.raises(ValueError, match="energy_tol=-1.0"):
+        integrator_for(arm, 5e-4, 0.9, energy_tol=-1.0)
+
+
 # -- linear limit and large motions --------------------------------------------------------------
 
 def test_small_torques_give_the_linear_plant(seed_arm):
@@ -461,18 +475,55 @@ def test_half_second_move_runs_to_the_end_coarse_mesh(seed_arm):
     assert root * seed_arm.link1.length > 0.5                    # curvature x length: large rotations in link 1
 
 
+def _work(arm, r):
+    """Work of the held torques from the start, per step end (J)."""
+    dW = np.einsum("ij,ij->i", r.tau[:-1] @ arm.F.T, np.diff(r.q, axis=0))
+    return np.concatenate([[0.0], np.cumsum(dW)])
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize("rho_inf", [
-    0.5,
-    pytest.param(0.9, marks=pytest.mark.xfail(strict=True, reason=(
-        "with the weak high-frequency dissipation of rho_inf = 0.9 the unresolved end-node rotations "
-        "gain energy after the move (elements bend by 0.25 rad) and Newton fails at 0.59 s even on "
-        "16 sub-steps: generalized-alpha is not energy-stable for this stiff nonlinear system"))),
-])
-def test_half_second_move_runs_to_the_end(seed_arm, rho_inf):
+def test_half_second_move_runs_to_the_end(seed_arm):
+    # the verification's integrator settings (rho_inf = 0.9, dt = 5e-4 s): after the move the
+    # links are curled and whip; the steps that would create energy are reduced
     arm = build_corotational_arm(seed_arm)
-    r = _fast_move(arm, seed_arm, 0.5, 1.0, rho_inf)
-    assert r.completed, r.message
+    r = _fast_move(arm, seed_arm, 0.5, 1.0)
+    assert r.completed and not r.diverged, r.message
+    assert r.halved_steps > 0
+    # a passive arm never holds more energy than its motors did work on it
+    assert np.max(r.energy - _work(arm, r)) <= 1e-9 * r.energy.max()
+    assert r.energy[-1] < 0.5 * r.energy.max()                  # and the damping takes energy out
+    # without the energy test the same run gains energy on steps without torque until Newton fails
+    integ = integrator_for(arm, 5e-4, 0.9, energy_tol=np.inf)
+    integ.reset(arm.configuration(), np.zeros(arm.ndof))
+    k = 0
+    while k < 2000 and integ.step(r.tau[k]):
+        k += 1
+    assert 0.55 < (k + 1) * 5e-4 < 0.65
+    assert integ.energy(integ.q, integ.v) > 2.0 * r.energy.max()
+
+
+@pytest.mark.slow
+def test_half_second_move_converges_with_the_step(seed_arm):
+    # the smooth feed-forward at each step end (so that the input does not change with the
+    # step): the tip deflection over the move at dt = 5e-4 s and three halvings.  After the
+    # move the free motion is chaotic (docs/theory/corotational.md): no step converges there.
+    arm = build_corotational_arm(seed_arm)
+    traj = minimum_jerk([0.0, 0.0], [np.pi / 2, 0.0], 0.5)
+    ff = feedforward_torque(RigidArm.from_params(seed_arm, arm.n_elements), traj)
+    tips = []
+    for j in range(4):
+        dt = 5e-4 / 2 ** j
+        r = simulate_exact(arm, arm.configuration(), np.zeros(arm.ndof), lambda t, q, v, dt=dt: ff(t + dt, q, v),
+                           0.5, dt, rho_inf=0.9)
+        assert r.completed, r.message
+        tips.append(r.tip_deflection[::2 ** j])
+    d = [np.abs(a - b).max() for a, b in zip(tips, tips[1:])]
+    peak = np.abs(tips[-1]).max()
+    assert peak > 0.3                                           # 0.44 m links: the move curls them
+    # second order once the step resolves the modes the move excites: the ratio of successive
+    # differences rises towards 4 (2.75, 3.30 here; 3.92 at the next halving)
+    assert d[0] / d[1] > 2.5 and d[1] / d[2] > 3.0
+    assert d[2] < 0.01 * peak
 
 
 def test_model_choice_and_harness_default(seed_arm):

@@ -46,6 +46,7 @@ the arm, at any angle, is not damped).
 """
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -659,24 +660,39 @@ class CorotationalAlpha:
     factored at the first iterate of every step and again after any slowly contracting
     iteration; the damping force is evaluated exactly, its small tangent ``c_v B' Cd B``
     (dense) is left out of the iteration matrix, which only slows the contraction by a
-    factor of the order of zeta.  A step whose iterations fail is retried
-    with 2, 4, ... ``2**max_halvings`` sub-steps under the same held torque.
+    factor of the order of zeta.
+
+    Step reduction.  A step is retried with 2, 4, ... ``2**max_halvings`` sub-steps under the
+    same held torque when its iterations fail, and also when it creates energy: while the
+    supports are at rest, damping and the scheme's dissipation can only lose energy, so a
+    converged step whose energy ``E = T + U`` rises by more than the work of the held input,
+    ``E_{n+1} - E_n - (F tau)'(q_{n+1} - q_n) > energy_tol max(E_n, E_{n+1})``, is the
+    nonlinear instability of generalized-alpha on the unresolved stiff modes (the tiny
+    rotary inertias of the end nodes), not the motion.  Every sub-step is checked the same
+    way except on the finest level, where a converged sub-step is accepted: only Newton
+    failure on ``2**max_halvings`` sub-steps stops a run.  While a support moves (``fixed``
+    changed since the last step, or ``fixed_rate`` not zero) its work is not known and the
+    energy is not checked; ``energy_tol = inf`` never checks it.
 
     ``fixed`` and ``fixed_rate`` (copies of the system's) hold the support slots' values at the
     end of the next step: set them before :meth:`step` to prescribe a motion.
 
     Attributes (as :class:`~flexctl.dynamics.integrator.GeneralizedAlpha`): ``iterations``,
     ``factorizations``, ``halved_steps``, ``substeps``, ``steps``;
-    ``full_retries`` and ``updates`` stay 0.
+    ``full_retries`` and ``updates`` stay 0.  ``energy_rejections``: steps whose full-size
+    solution converged but created energy.
     """
 
     def __init__(self, arm, dt: float = 5e-4, rho_inf: float = 1.0, *, tol: float = 1e-8, atol: float = 1e-15,
-                 max_iter: int = 25, max_halvings: int = 4):
+                 max_iter: int = 25, max_halvings: int = 4, energy_tol: float = 1e-2):
         dt = float(dt)
         if not np.isfinite(dt) or dt <= 0:
             raise ValueError(f"dt={dt!r}: must be a finite number > 0 (s)")
         if int(max_halvings) < 0:
             raise ValueError(f"max_halvings={max_halvings!r}: must be an integer >= 0")
+        energy_tol = float(energy_tol)
+        if not energy_tol >= 0.0:
+            raise ValueError(f"energy_tol={energy_tol!r}: must be >= 0 (relative energy gain per step; inf: off)")
         self.arm = arm
         self.beams: BeamSystem = arm.beams if isinstance(arm, CorotationalArm) else arm
         self.rho_inf = float(rho_inf)
@@ -685,11 +701,15 @@ class CorotationalAlpha:
         self.tol, self.atol, self.max_iter, self.max_halvings = float(tol), float(atol), int(max_iter), int(max_halvings)
         self.fixed = self.beams.fixed.copy()
         self.fixed_rate = np.zeros_like(self.fixed)
+        self.energy_tol = energy_tol
         self.iterations = self.factorizations = self.halved_steps = self.substeps = 0
-        self.full_retries = self.updates = 0
+        self.full_retries = self.updates = self.energy_rejections = 0
         self.steps = 0
         self._out = np.empty((4, self.beams.ndof))
         self._counts = np.zeros(2, np.int64)
+        self._scratch = np.empty(self.beams.ndof)
+        self._fixed_last = self.fixed.copy()
+        self._E: float | None = None
 
     def reset(self, q0, qd0, t0: float = 0.0, tau0=None) -> None:
         """Start at (q0, qd0) at time ``t0`` with the consistent acceleration under ``tau0``
@@ -719,11 +739,39 @@ class CorotationalAlpha:
             self.qdd = (b.F @ tau - f) / b.mass
         self.a = self.qdd.copy()
         self.steps = 0
+        self._fixed_last = self.fixed.copy()
+        self._E = None
 
     @property
     def state(self):
         """(t, q, qd): time (s), coordinates and rates (copies)."""
         return self.t, self.q.copy(), self.v.copy()
+
+    def energy(self, q, v) -> float:
+        """Mechanical energy ``T + U`` (J) at (q, v) with the supports at ``fixed``."""
+        b = self.beams
+        f = self._scratch
+        U = _k.forces(q, q, b.dofs, self.fixed, self.fixed_rate, b.l0, b.EA, b.EI, _NO_DAMPING, _NO_DAMPING, 1.0,
+                      f, np.zeros((1, 1)), False)
+        T = 0.5 * float(np.dot(b.mass * v, v))
+        if b.consistent:
+            T += _k.kinetics(q, v, b.dofs, self.fixed, self.fixed_rate, b.l0, b.rhoA, GAUSS_POINTS, GAUSS_WEIGHTS)[0]
+        return T + U
+
+    def _advance(self, ftau: np.ndarray, h: float, measure: bool, enforce: bool) -> bool:
+        """One step of ``h``; with ``measure`` the energy at its end is kept, with ``enforce`` a
+        step that creates energy is refused (False; the caller restores the state)."""
+        q0, E0 = self.q, self._E
+        if not self._step(ftau, h):
+            return False
+        if not measure:
+            self._E = None
+            return True
+        E1 = self.energy(self.q, self.v)
+        if enforce and E1 - E0 - float(ftau @ (self.q - q0)) > self.energy_tol * max(E0, E1):
+            return False
+        self._E = E1
+        return True
 
     def _step(self, ftau: np.ndarray, h: float) -> bool:
         b = self.beams
@@ -737,30 +785,53 @@ class CorotationalAlpha:
         return ok
 
     def step(self, tau) -> bool:
-        """Advance one step ``dt`` with ``tau`` held.  True on convergence; on failure the state
-        stays at the last converged step."""
+        """Advance one step ``dt`` with ``tau`` held (reduced as the class describes).  True on
+        convergence; on failure the state stays at the last converged step."""
         ftau = self.beams.F @ np.asarray(tau, float).ravel()
+        check = (self.max_halvings > 0 and math.isfinite(self.energy_tol) and not self.fixed_rate.any()
+                 and np.array_equal(self.fixed, self._fixed_last))
+        if check and self._E is None:
+            self._E = self.energy(self.q, self.v)
+        saved = (self.q, self.v, self.qdd, self.a, self._E)
         ok = self._step(ftau, self.dt)
-        if not ok and self.max_halvings:
-            saved = (self.q, self.v, self.qdd, self.a)
-            for level in range(1, self.max_halvings + 1):
-                m = 2 ** level
-                self.q, self.v, self.qdd, self.a = saved
-                ok = True
-                for _ in range(m):
-                    self.substeps += 1
-                    if not self._step(ftau, self.dt / m):
-                        ok = False
-                        break
-                if ok:
-                    self.halved_steps += 1
-                    break
-            if not ok:
-                self.q, self.v, self.qdd, self.a = saved
+        if ok and check:
+            ok = self._advance_checked(saved, ftau)
+        elif ok:
+            self._E = None
+        elif self.max_halvings:
+            ok = self._reduce(saved, ftau, check)
         if ok:
             self.t += self.dt
             self.steps += 1
+            self._fixed_last[:] = self.fixed
         return ok
+
+    def _advance_checked(self, saved, ftau) -> bool:
+        """Accept the converged full step at ``self.q, self.v`` unless it created energy."""
+        E0 = saved[4]
+        E1 = self.energy(self.q, self.v)
+        if E1 - E0 - float(ftau @ (self.q - saved[0])) <= self.energy_tol * max(E0, E1):
+            self._E = E1
+            return True
+        self.energy_rejections += 1
+        return self._reduce(saved, ftau, True)
+
+    def _reduce(self, saved, ftau, check: bool) -> bool:
+        """The step from ``saved`` on 2, 4, ... ``2**max_halvings`` sub-steps."""
+        for level in range(1, self.max_halvings + 1):
+            m = 2 ** level
+            self.q, self.v, self.qdd, self.a, self._E = saved
+            ok = True
+            for _ in range(m):
+                self.substeps += 1
+                if not self._advance(ftau, self.dt / m, check, check and level < self.max_halvings):
+                    ok = False
+                    break
+            if ok:
+                self.halved_steps += 1
+                return True
+        self.q, self.v, self.qdd, self.a, self._E = saved
+        return False
 
 
 def simulate_exact(arm: CorotationalArm, q0, qd0, torque_fn: Callable, t_final: float, dt: float = 5e-4, *,
