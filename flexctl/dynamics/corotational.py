@@ -666,7 +666,9 @@ class CorotationalAlpha:
     same held torque when its iterations fail, and also when it creates energy: while the
     supports are at rest, damping and the scheme's dissipation can only lose energy, so a
     converged step whose energy ``E = T + U`` rises by more than the work of the held input,
-    ``E_{n+1} - E_n - (F tau)'(q_{n+1} - q_n) > energy_tol max(E_n, E_{n+1})``, is the
+    ``E_{n+1} - E_n - (F tau)'(q_{n+1} - q_n) > energy_tol max(E_n, E_{n+1})`` (plus the
+    energy the positions do not resolve, ``sum(EA/l0) (atol + eps L)^2 / 2`` with ``L`` the
+    elements' total length and ``eps`` the machine epsilon), is the
     nonlinear instability of generalized-alpha on the unresolved stiff modes (the tiny
     rotary inertias of the end nodes), not the motion.  Every sub-step is checked the same
     way except on the finest level, where a converged sub-step is accepted: only Newton
@@ -708,6 +710,10 @@ class CorotationalAlpha:
         self._out = np.empty((4, self.beams.ndof))
         self._counts = np.zeros(2, np.int64)
         self._scratch = np.empty(self.beams.ndof)
+        # energies below what the positions resolve (atol, or round-off over the arm's length) are noise
+        b = self.beams
+        resolution = self.atol + np.finfo(float).eps * float(np.sum(b.l0))
+        self._energy_floor = 0.5 * float(np.sum(b.EA / b.l0)) * resolution ** 2
         self._fixed_last = self.fixed.copy()
         self._E: float | None = None
 
@@ -758,6 +764,9 @@ class CorotationalAlpha:
             T += _k.kinetics(q, v, b.dofs, self.fixed, self.fixed_rate, b.l0, b.rhoA, GAUSS_POINTS, GAUSS_WEIGHTS)[0]
         return T + U
 
+    def _creates_energy(self, E0: float, E1: float, work: float) -> bool:
+        return E1 - E0 - work > self.energy_tol * max(E0, E1) + self._energy_floor
+
     def _advance(self, ftau: np.ndarray, h: float, measure: bool, enforce: bool) -> bool:
         """One step of ``h``; with ``measure`` the energy at its end is kept, with ``enforce`` a
         step that creates energy is refused (False; the caller restores the state)."""
@@ -768,7 +777,7 @@ class CorotationalAlpha:
             self._E = None
             return True
         E1 = self.energy(self.q, self.v)
-        if enforce and E1 - E0 - float(ftau @ (self.q - q0)) > self.energy_tol * max(E0, E1):
+        if enforce and self._creates_energy(E0, E1, float(ftau @ (self.q - q0))):
             return False
         self._E = E1
         return True
@@ -810,7 +819,7 @@ class CorotationalAlpha:
         """Accept the converged full step at ``self.q, self.v`` unless it created energy."""
         E0 = saved[4]
         E1 = self.energy(self.q, self.v)
-        if E1 - E0 - float(ftau @ (self.q - saved[0])) <= self.energy_tol * max(E0, E1):
+        if not self._creates_energy(E0, E1, float(ftau @ (self.q - saved[0]))):
             self._E = E1
             return True
         self.energy_rejections += 1
