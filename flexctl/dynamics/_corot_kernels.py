@@ -24,7 +24,7 @@ import numpy as np
 from numba import njit
 
 __all__ = ["forces", "deformations", "deformation_rates", "add_bt", "ldl_factor", "ldl_solve", "alpha_step", "matvec",
-           "inertia", "kinetics", "all_finite"]
+           "inertia", "kinetics", "all_finite", "supports_at_rest"]
 
 
 @njit(cache=True)
@@ -33,6 +33,17 @@ def all_finite(x):
     for i in range(x.shape[0]):
         if not math.isfinite(x[i]):
             return False
+    return True
+
+
+@njit(cache=True)
+def supports_at_rest(fixed, fixed_last, fixed_rate):
+    """True when the support slots keep their values ``fixed == fixed_last`` and do not move
+    (``fixed_rate == 0``); 2-D arrays of one shape."""
+    for e in range(fixed.shape[0]):
+        for a in range(fixed.shape[1]):
+            if fixed[e, a] != fixed_last[e, a] or fixed_rate[e, a] != 0.0:
+                return False
     return True
 
 
@@ -396,7 +407,7 @@ def ldl_solve(ab, D, x):
 
 @njit(cache=True)
 def alpha_step(q, v, qdd, a, ftau, mass, dofs, fixed, fixed_rate, l0, EA, EI, Cs, Cr, p,
-               h, am, af, gm, bt, tol, atol, max_iter, out, counts, rhoA, xg, wg):
+               h, am, af, gm, bt, tol, atol, max_iter, out, counts, rhoA, xg, wg, energy):
     """One generalized-alpha step of ``M(q) q'' + g(q, q') + f_int(q) + B' Cd B q' = ftau`` by
     Newton's method: ``M = diag(mass)`` plus, for the elements with ``rhoA > 0``, their
     consistent mass with its velocity terms ``g`` (:func:`inertia`; empty ``rhoA``: diagonal
@@ -410,8 +421,10 @@ def alpha_step(q, v, qdd, a, ftau, mass, dofs, fixed, fixed_rate, l0, EA, EI, Cs
     ``tol |q_{n+1} - q_n| + atol``, or when the error left after it, estimated from the
     contraction rate ``theta`` as ``theta / (1 - theta) cq |dx|``, is (Hairer and Wanner's
     test for simplified Newton iterations).  ``out`` (4, n) receives q, v, q'' and the acceleration-like variable a at the
-    step end; ``counts[0] += iterations``, ``counts[1] += factorizations``.  Returns False when
-    the iterations fail (no convergence, zero pivot, non-finite numbers)."""
+    step end, ``energy[0]`` the mechanical energy ``T + U`` there and ``energy[1]`` the work
+    ``ftau' (q_{n+1} - q_n)`` of the held input over the step; ``counts[0] += iterations``,
+    ``counts[1] += factorizations``.  Returns False when the iterations fail (no convergence,
+    zero pivot, non-finite numbers)."""
     n = q.shape[0]
     consistent = rhoA.shape[0] > 0
     r = (1.0 - af) / (1.0 - am)
@@ -479,9 +492,19 @@ def alpha_step(q, v, qdd, a, ftau, mass, dofs, fixed, fixed_rate, l0, EA, EI, Cs
         if dq > 0.1 * step or (k >= 2 and ratio > 0.1):
             refactor = True                         # far from the solution, or slow: exact tangent here
     counts[0] += k
+    T = 0.0
+    W = 0.0
     for i in range(n):
         out[0, i] = qb[i] + cq * x[i]
         out[1, i] = vb[i] + cv * x[i]
         out[2, i] = x[i]
         out[3, i] = abase[i] + r * x[i]
+        T += 0.5 * mass[i] * out[1, i] * out[1, i]
+        W += ftau[i] * (out[0, i] - q[i])
+    energy[1] = W
+    q1 = out[0]
+    v1 = out[1]
+    if consistent:
+        T += kinetics(q1, v1, dofs, fixed, fixed_rate, l0, rhoA, xg, wg)[0]
+    energy[0] = T + forces(q1, q1, dofs, fixed, fixed_rate, l0, EA, EI, Cs[:0, :0], Cr[:0, :0], 1.0, R, ab, False)
     return True

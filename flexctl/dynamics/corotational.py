@@ -710,6 +710,7 @@ class CorotationalAlpha:
         self._out = np.empty((4, self.beams.ndof))
         self._counts = np.zeros(2, np.int64)
         self._scratch = np.empty(self.beams.ndof)
+        self._energy_out = np.zeros(2)              # T + U at the end of the last converged step, input work
         # energies below what the positions resolve (atol, or round-off over the arm's length) are noise
         b = self.beams
         resolution = self.atol + np.finfo(float).eps * float(np.sum(b.l0))
@@ -770,14 +771,14 @@ class CorotationalAlpha:
     def _advance(self, ftau: np.ndarray, h: float, measure: bool, enforce: bool) -> bool:
         """One step of ``h``; with ``measure`` the energy at its end is kept, with ``enforce`` a
         step that creates energy is refused (False; the caller restores the state)."""
-        q0, E0 = self.q, self._E
+        E0 = self._E
         if not self._step(ftau, h):
             return False
         if not measure:
             self._E = None
             return True
-        E1 = self.energy(self.q, self.v)
-        if enforce and self._creates_energy(E0, E1, float(ftau @ (self.q - q0))):
+        E1, work = self._energy_out
+        if enforce and self._creates_energy(E0, E1, work):
             return False
         self._E = E1
         return True
@@ -787,7 +788,7 @@ class CorotationalAlpha:
         ok = _k.alpha_step(self.q, self.v, self.qdd, self.a, ftau, b.mass, b.dofs, self.fixed, self.fixed_rate,
                            b.l0, b.EA, b.EI, *b.damping_blocks, b.bandwidth, h, self.am, self.af, self.gamma, self.beta,
                            self.tol, self.atol, self.max_iter, self._out, self._counts, b.rhoA, GAUSS_POINTS,
-                           GAUSS_WEIGHTS)
+                           GAUSS_WEIGHTS, self._energy_out)
         self.iterations, self.factorizations = int(self._counts[0]), int(self._counts[1])
         if ok:
             self.q, self.v, self.qdd, self.a = (self._out[i].copy() for i in range(4))
@@ -797,8 +798,8 @@ class CorotationalAlpha:
         """Advance one step ``dt`` with ``tau`` held (reduced as the class describes).  True on
         convergence; on failure the state stays at the last converged step."""
         ftau = self.beams.F @ np.asarray(tau, float).ravel()
-        check = (self.max_halvings > 0 and math.isfinite(self.energy_tol) and not self.fixed_rate.any()
-                 and np.array_equal(self.fixed, self._fixed_last))
+        check = (self.max_halvings > 0 and math.isfinite(self.energy_tol)
+                 and _k.supports_at_rest(self.fixed, self._fixed_last, self.fixed_rate))
         if check and self._E is None:
             self._E = self.energy(self.q, self.v)
         saved = (self.q, self.v, self.qdd, self.a, self._E)
@@ -817,9 +818,8 @@ class CorotationalAlpha:
 
     def _advance_checked(self, saved, ftau) -> bool:
         """Accept the converged full step at ``self.q, self.v`` unless it created energy."""
-        E0 = saved[4]
-        E1 = self.energy(self.q, self.v)
-        if not self._creates_energy(E0, E1, float(ftau @ (self.q - saved[0]))):
+        E1, work = self._energy_out
+        if not self._creates_energy(saved[4], E1, work):
             self._E = E1
             return True
         self.energy_rejections += 1
