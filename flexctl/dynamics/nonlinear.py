@@ -72,6 +72,12 @@ rounding (no step-size error), and checked against finite differences in the tes
 
 The model is always lumped-mass (the paper's choice) whatever ``params.mass`` says;
 its linearization at alpha = 0 equals ``build_fe_model(params, mass="lumped")``.
+
+Code layout: :class:`NonlinearArm` holds what both frames share (stiffness, damping, input
+matrix, mass solves, tangents, energies, linearization); what depends on the frame (the
+inertial force, the arrowhead mass, the integrator's iteration matrix, the outputs) is one
+:class:`~flexctl.dynamics.floating_frames.FloatingFrame` of :mod:`.floating_frames`
+(:attr:`NonlinearArm.floating_frame`).
 """
 from __future__ import annotations
 
@@ -86,6 +92,7 @@ from ..params import ArmParams
 from ..plant.fe import FEModel, _link_matrices, build_fe_model
 from ..plant.modal import modal_analysis
 from ._masses import LinkMasses, mass_distribution
+from .floating_frames import FRAME_MODELS, FloatingFrame
 
 __all__ = ["NonlinearArm", "LinearizedArm", "build_nonlinear_arm", "AlphaFrequencies", "linear_frequencies", "NL_OUTPUT_NAMES",
            "FRAMES"]
@@ -193,30 +200,14 @@ class NonlinearArm:
             out += [iw, ip]
         return tuple(out)
 
-    @cached_property
-    def _border(self) -> np.ndarray:
-        """Border rows/columns of the arrowhead mass matrix."""
-        if self.frame == "chord":
-            return np.array([0, 1])
-        return np.array([0, 1, 2 + 2 * (self.n_elements - 1)])
-
     def elastic_parts(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Elastic displacements w (m) and rotations psi (rad) in the link frames, each (..., k)."""
-        q = np.asarray(q)
-        if self.frame == "chord":
-            iw1, ip1, iw2, ip2 = self._cidx
-            return q[..., np.concatenate([iw1, iw2])], q[..., np.concatenate([ip1, ip2])]
-        return q[..., 2::2], q[..., 3::2]
+        return self.floating_frame.elastic_parts(q)
 
     @cached_property
-    def _consts(self):
-        l1, l2 = self.links
-        if self.frame == "chord":
-            return dict(x1=l1.x, m1=l1.m, J1=l1.J, L1=l1.length, x2=l2.x, m2=l2.m, J2=l2.J,
-                        m2t=float(np.sum(l2.m)), L2=l2.length)
-        return dict(x1=l1.x[1:], m1=l1.m[1:], J1=l1.J[1:], J10=l1.J[0], L1=l1.length,
-                    x2=l2.x[1:], m2=l2.m[1:], J2=l2.J[1:], J20=l2.J[0], m2t=float(np.sum(l2.m)),
-                    iwN=2 + 2 * (self.n_elements - 1), iwN2=self.ndof - 2)
+    def floating_frame(self) -> FloatingFrame:
+        """The frame-dependent half of the model (:mod:`.floating_frames`), by ``frame``."""
+        return FRAME_MODELS[self.frame](self)
 
     @cached_property
     def _KC(self) -> np.ndarray:
@@ -242,116 +233,24 @@ class NonlinearArm:
         -------
         ndarray, shape (..., n)
         """
-        if self.frame == "chord":
-            return self._inertial_chord(q, qd, qdd)
-        k = self._consts
-        sw1, sp1, sw2, sp2 = self._slices
-        x1, m1, J1, x2, m2, J2, L1 = k["x1"], k["m1"], k["J1"], k["x2"], k["m2"], k["J2"], k["L1"]
-        w1, wd1, wdd1, pdd1 = q[..., sw1], qd[..., sw1], qdd[..., sw1], qdd[..., sp1]
-        w2, wd2, wdd2, pdd2 = q[..., sw2], qd[..., sw2], qdd[..., sw2], qdd[..., sp2]
-        om1, ep1, om2, ep2 = qd[..., 0:1], qdd[..., 0:1], qd[..., 1:2], qdd[..., 1:2]
-        # link 1 nodes, accelerations in link 1's frame
-        a1x = -ep1 * w1 - om1**2 * x1 - 2.0 * om1 * wd1
-        a1y = ep1 * x1 - om1**2 * w1 + wdd1
-        # joint 2 (= link 1's tip node) in link 2's frame
-        beta = q[..., 1:2] - q[..., 0:1]
-        c, s = np.cos(beta), np.sin(beta)
-        aBx, aBy = a1x[..., -1:], a1y[..., -1:]
-        a2x = c * aBx + s * aBy - ep2 * w2 - om2**2 * x2 - 2.0 * om2 * wd2
-        a2y = -s * aBx + c * aBy + ep2 * x2 - om2**2 * w2 + wdd2
-        Sx, Sy = np.sum(m2 * a2x, axis=-1), np.sum(m2 * a2y, axis=-1)
-        S1x, S1y = c[..., 0] * Sx - s[..., 0] * Sy, s[..., 0] * Sx + c[..., 0] * Sy
-        r1 = J1 * (ep1 + pdd1)
-        r2 = J2 * (ep2 + pdd2)
-        out = np.empty(np.broadcast_shapes(q.shape, qd.shape, qdd.shape), dtype=np.result_type(q, qd, qdd))
-        out[..., 0] = (np.sum(m1 * (x1 * a1y - w1 * a1x), axis=-1) + np.sum(r1, axis=-1) + k["J10"] * ep1[..., 0]
-                       - w1[..., -1] * S1x + L1 * S1y)
-        out[..., 1] = np.sum(m2 * (x2 * a2y - w2 * a2x), axis=-1) + np.sum(r2, axis=-1) + k["J20"] * ep2[..., 0]
-        out[..., sw1] = m1 * a1y
-        out[..., sp1] = r1
-        out[..., sw2] = m2 * a2y
-        out[..., sp2] = r2
-        out[..., k["iwN"]] += S1y
-        return out
+        return self.floating_frame.inertial_force(q, qd, qdd)
 
     def _inertial_1d(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
         """:meth:`inertial_force` for one real configuration (the integrator's hot path)."""
-        if self.frame == "chord":
-            return self._inertial_chord(q, qd, qdd)
-        k = self._consts
-        sw1, sp1, sw2, sp2 = self._slices
-        x1, m1, J1, x2, m2, J2, L1 = k["x1"], k["m1"], k["J1"], k["x2"], k["m2"], k["J2"], k["L1"]
-        w1, wd1 = q[sw1], qd[sw1]
-        w2, wd2 = q[sw2], qd[sw2]
-        om1, ep1, om2, ep2 = float(qd[0]), float(qdd[0]), float(qd[1]), float(qdd[1])
-        a1x = (-ep1) * w1 - (om1 * om1) * x1 - (2.0 * om1) * wd1
-        a1y = ep1 * x1 - (om1 * om1) * w1 + qdd[sw1]
-        beta = float(q[1] - q[0])
-        c, s = np.cos(beta), np.sin(beta)
-        aBx, aBy = float(a1x[-1]), float(a1y[-1])
-        a2x = (c * aBx + s * aBy) - ep2 * w2 - (om2 * om2) * x2 - (2.0 * om2) * wd2
-        a2y = (c * aBy - s * aBx) + ep2 * x2 - (om2 * om2) * w2 + qdd[sw2]
-        m2a2x, m2a2y = m2 * a2x, m2 * a2y
-        Sx, Sy = float(np.sum(m2a2x)), float(np.sum(m2a2y))
-        S1x, S1y = c * Sx - s * Sy, s * Sx + c * Sy
-        r1 = J1 * (ep1 + qdd[sp1])
-        r2 = J2 * (ep2 + qdd[sp2])
-        m1a1y = m1 * a1y
-        out = np.empty(q.shape[0])
-        out[0] = (x1 @ m1a1y - w1 @ (m1 * a1x) + np.sum(r1) + k["J10"] * ep1 - float(w1[-1]) * S1x + L1 * S1y)
-        out[1] = x2 @ m2a2y - w2 @ m2a2x + np.sum(r2) + k["J20"] * ep2
-        out[sw1] = m1a1y
-        out[sp1] = r1
-        out[sw2] = m2a2y
-        out[sp2] = r2
-        out[k["iwN"]] += S1y
-        return out
+        return self.floating_frame.inertial_1d(q, qd, qdd)
 
     def _mass_parts(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """Arrowhead parts of M(q): border indices b (3,), M_bb (3, 3), M_br (3, n), diag d (n,).
+        """Arrowhead parts of M(q): border indices b (k,), M_bb (k, k), M_br (k, n), diag d (n,), with
+        k = 3 in the root frame, 2 in the chord frame.
 
         ``M = M_bb on (b, b) + M_br on (b, :) and its transpose + diag(d)`` where ``M_br`` and
         ``d`` are zero on the border columns."""
-        if self.frame == "chord":
-            return self._mass_parts_chord(q)
-        k = self._consts
-        sw1, sp1, sw2, sp2 = self._slices
-        n, iwN = self.ndof, k["iwN"]
-        x1, m1, J1, x2, m2, J2, L1 = k["x1"], k["m1"], k["J1"], k["x2"], k["m2"], k["J2"], k["L1"]
-        w1, w2 = q[sw1], q[sw2]
-        wN = w1[-1]
-        beta = q[1] - q[0]
-        c, s = np.cos(beta), np.sin(beta)
-        ut = np.array([-c * wN + s * L1, s * wN + c * L1])       # d a_2 / d theta1'' (link-2 frame)
-        uw = np.array([s, c])                                     # d a_2 / d w_N,1''
-        b = np.array([0, 1, iwN])
-        m2t = k["m2t"]
-        Mbb = np.empty((3, 3))
-        Mbb[0, 0] = np.sum(m1 * (x1**2 + w1**2)) + np.sum(J1) + k["J10"] + m2t * (wN**2 + L1**2)
-        Mbb[0, 1] = np.sum(m2 * (-ut[0] * w2 + ut[1] * x2))
-        Mbb[0, 2] = m1[-1] * x1[-1] + m2t * L1
-        Mbb[1, 1] = np.sum(m2 * (x2**2 + w2**2)) + np.sum(J2) + k["J20"]
-        Mbb[1, 2] = np.sum(m2 * (-uw[0] * w2 + uw[1] * x2))
-        Mbb[2, 2] = m1[-1] + m2t
-        Mbb[1, 0], Mbb[2, 0], Mbb[2, 1] = Mbb[0, 1], Mbb[0, 2], Mbb[1, 2]
-        Mbr = np.zeros((3, n))
-        Mbr[0, sw1], Mbr[0, sp1] = m1 * x1, J1
-        Mbr[0, sw2] = m2 * ut[1]
-        Mbr[1, sw2], Mbr[1, sp2] = m2 * x2, J2
-        Mbr[2, sw2] = m2 * uw[1]
-        Mbr[:, b] = 0.0
-        d = np.zeros(n)
-        d[sw1], d[sp1], d[sw2], d[sp2] = m1, J1, m2, J2
-        d[b] = 0.0
-        return b, Mbb, Mbr, d
+        return self.floating_frame.mass_parts(q)
 
     def mass_border_rows(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The only configuration-dependent part of M(q): border indices b (3,) and the rows
-        ``M(q)[b, :]`` (3, n); the rest of M is the constant diagonal of node masses/inertias."""
-        b, Mbb, Mbr, _ = self._mass_parts(np.asarray(q, float))
-        rows = Mbr.copy()
-        rows[:, b] = Mbb
-        return b, rows
+        """The only configuration-dependent part of M(q): border indices b (k,) and the rows
+        ``M(q)[b, :]`` (k, n); the rest of M is the constant diagonal of node masses/inertias."""
+        return self.floating_frame.mass_border_rows(q)
 
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
         """Mass matrix M(q), dense (n, n), symmetric positive definite (kg, kg m, kg m^2)."""
@@ -410,61 +309,21 @@ class NonlinearArm:
         """Structured exact Jacobian of ``R(q* + cq x, v* + cv x, x)`` in x, less ``cq K + cv C``.
 
         ``J = M + cq dQ/dq + cv dQ/dq'`` (Q = M q'' + h) is diagonal except for the border
-        rows and columns b = (theta1, theta2, w_N,1): off the border, dQ/dq is the
-        centrifugal term ``-m omega_j^2`` on each w and dQ/dq' vanishes.
+        rows and columns b = (theta1, theta2, w_N,1) (root frame; (theta1, theta2) in the chord
+        frame): off the border, dQ/dq is the centrifugal term ``-m omega_j^2`` on each w and
+        dQ/dq' vanishes.
 
         Returns
         -------
-        b : ndarray, shape (3,)
-        rows : ndarray, shape (3, n)
+        b : ndarray, shape (k,)
+        rows : ndarray, shape (k, n)
             ``J[b, :]`` (analytic off the border columns).
-        cols : ndarray, shape (n, 3)
-            ``J[:, b]`` with the rows b set to zero (complex-step, 6 directions).
+        cols : ndarray, shape (n, k)
+            ``J[:, b]`` with the rows b set to zero (complex-step, 2 k directions).
         diag : ndarray, shape (n,)
             Diagonal of J off the border (zero on b).
         """
-        if self.frame == "chord":
-            return self._iteration_parts_chord(q, qd, qdd, cq, cv)
-        k = self._consts
-        sw1, sp1, sw2, sp2 = self._slices
-        n, iwN = self.ndof, k["iwN"]
-        b = np.array([0, 1, iwN])
-        x1, m1, J1, x2, m2, J2, L1 = k["x1"], k["m1"], k["J1"], k["x2"], k["m2"], k["J2"], k["L1"]
-        q, qd, qdd = (np.asarray(v, float) for v in (q, qd, qdd))
-        # border columns by complex step (exact): dQ/dq_b, dQ/dv_b
-        hs = 1e-30
-        E = np.zeros((6, n), complex)
-        E[np.arange(3), b] = 1j * hs
-        E[3 + np.arange(3), b] = 1j * hs
-        Qc = self.inertial_force(q + E * np.array([1, 1, 1, 0, 0, 0])[:, None],
-                                 qd + E * np.array([0, 0, 0, 1, 1, 1])[:, None], qdd + 0j).imag / hs
-        _, Mrows = self.mass_border_rows(q)
-        cols = Mrows.T + cq * Qc[:3].T + cv * Qc[3:].T                         # (n, 3)
-        # border rows, analytic off the border columns
-        w1, wd1, w2, wd2 = q[sw1], qd[sw1], q[sw2], qd[sw2]
-        om1, ep1, om2, ep2 = qd[0], qdd[0], qd[1], qdd[1]
-        beta = q[1] - q[0]
-        c, s = np.cos(beta), np.sin(beta)
-        wN = w1[-1]
-        a1x = -ep1 * w1 - om1**2 * x1 - 2.0 * om1 * wd1
-        a1y = ep1 * x1 - om1**2 * w1 + qdd[sw1]
-        aBx, aBy = a1x[-1], a1y[-1]
-        a2x = c * aBx + s * aBy - ep2 * w2 - om2**2 * x2 - 2.0 * om2 * wd2
-        rows = Mrows.copy()
-        dSx, dSy = -m2 * ep2, -m2 * om2**2                                     # d S / d w2_i
-        dS1x, dS1y = c * dSx - s * dSy, s * dSx + c * dSy
-        rows[0, sw1] += cq * m1 * (2.0 * ep1 * w1 + 2.0 * om1 * wd1) + cv * 2.0 * m1 * om1 * w1
-        dSxv = -2.0 * m2 * om2                                                  # d S_x / d w2_i'
-        rows[0, sw2] += cq * (-wN * dS1x + L1 * dS1y) + cv * (-wN * c * dSxv + L1 * s * dSxv)
-        rows[1, sw2] += cq * m2 * (-x2 * om2**2 - a2x + w2 * ep2) + cv * 2.0 * m2 * om2 * w2
-        rows[2, sw2] += cq * dS1y + cv * s * dSxv
-        rows[:, b] = cols[b, :]
-        cols[b, :] = 0.0
-        diag = np.zeros(n)
-        diag[sw1], diag[sp1] = m1 * (1.0 - cq * om1**2), J1
-        diag[sw2], diag[sp2] = m2 * (1.0 - cq * om2**2), J2
-        diag[b] = 0.0
-        return b, rows, cols, diag
+        return self.floating_frame.iteration_parts(q, qd, qdd, cq, cv)
 
     # -- energy, momentum, outputs --------------------------------------------------------
     def kinetic_energy(self, q: np.ndarray, qd: np.ndarray) -> float:
@@ -487,30 +346,11 @@ class NonlinearArm:
 
     def tip_position(self, q: np.ndarray) -> np.ndarray:
         """Cartesian tip position (m), shape (..., 2)."""
-        if self.frame == "chord":
-            return self._tip_position_chord(q)
-        q = np.asarray(q, float)
-        k = self._consts
-        L1, L2 = k["L1"], float(k["x2"][-1])
-        t1, t2 = q[..., 0], q[..., 1]
-        wN1, wN2 = q[..., k["iwN"]], q[..., k["iwN2"]]
-        x = L1 * np.cos(t1) - wN1 * np.sin(t1) + L2 * np.cos(t2) - wN2 * np.sin(t2)
-        y = L1 * np.sin(t1) + wN1 * np.cos(t1) + L2 * np.sin(t2) + wN2 * np.cos(t2)
-        return np.stack([x, y], axis=-1)
+        return self.floating_frame.tip_position(q)
 
     def node_positions(self, q: np.ndarray) -> np.ndarray:
         """Positions of every node (m), shape (2, N, 2): link, node, (x, y)."""
-        if self.frame == "chord":
-            return self._node_positions_chord(q)
-        q = np.asarray(q, float)
-        sw1, _, sw2, _ = self._slices
-        l1, l2 = self.links
-        w1 = np.concatenate([[0.0], q[sw1]])
-        w2 = np.concatenate([[0.0], q[sw2]])
-        R = lambda a: np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])  # noqa: E731
-        p1 = (R(q[0]) @ np.vstack([l1.x, w1])).T
-        p2 = p1[-1] + (R(q[1]) @ np.vstack([l2.x, w2])).T
-        return np.stack([p1, p2])
+        return self.floating_frame.node_positions(q)
 
     def outputs(self, q: np.ndarray, qd: np.ndarray | None = None, *, reference_angle: float = 0.0
                 ) -> dict[str, np.ndarray]:
@@ -518,151 +358,7 @@ class NonlinearArm:
 
         ``q`` of shape (n,) or (K, n); ``qd`` is accepted for interface symmetry (no output
         needs it).  ``reference_angle`` (rad) turns the reference line of ``tip``."""
-        if self.frame == "chord":
-            return self._outputs_chord(q, reference_angle)
-        q = np.asarray(q, float)
-        k = self._consts
-        ip1 = k["iwN"] + 1
-        xy = self.tip_position(q)
-        t1 = q[..., 0]
-        out = {"theta1": t1, "theta2": q[..., 1], "alpha": q[..., 1] - t1 - q[..., ip1],
-               "tip_deflection": q[..., k["iwN2"]]}
-        for j, link in ((1, self.params.link1), (2, self.params.link2)):
-            le = link.length / self.n_elements
-            i0 = 2 + (j - 1) * 2 * self.n_elements
-            out[f"strain{j}"] = link.thickness / 2.0 / le**2 * (6.0 * q[..., i0] - 2.0 * le * q[..., i0 + 1])
-        out["tip"] = -np.sin(reference_angle) * xy[..., 0] + np.cos(reference_angle) * xy[..., 1]
-        out["tip_transverse"] = -np.sin(t1) * xy[..., 0] + np.cos(t1) * xy[..., 1]
-        out["tip_x"], out["tip_y"] = xy[..., 0], xy[..., 1]
-        out["tip_xy"] = xy
-        return out
-
-    # -- chord (pinned-pinned) frame ----------------------------------------------------------
-    def _nodes(self, v: np.ndarray, iw: np.ndarray) -> np.ndarray:
-        """Node vector (..., N) of the transverse w of one link with w_1 = w_N = 0 (chord frame)."""
-        W = np.zeros(v.shape[:-1] + (self.n_nodes,), dtype=v.dtype)
-        W[..., 1:-1] = v[..., iw]
-        return W
-
-    def _inertial_chord(self, q, qd, qdd):
-        q, qd, qdd = np.asarray(q), np.asarray(qd), np.asarray(qdd)
-        k = self._consts
-        iw1, ip1, iw2, ip2 = self._cidx
-        x1, m1, J1, x2, m2, J2, L1 = k["x1"], k["m1"], k["J1"], k["x2"], k["m2"], k["J2"], k["L1"]
-        W1, Wd1, Wdd1 = self._nodes(q, iw1), self._nodes(qd, iw1), self._nodes(qdd, iw1)
-        W2, Wd2, Wdd2 = self._nodes(q, iw2), self._nodes(qd, iw2), self._nodes(qdd, iw2)
-        om1, ep1, om2, ep2 = qd[..., 0:1], qdd[..., 0:1], qd[..., 1:2], qdd[..., 1:2]
-        a1x = -ep1 * W1 - om1**2 * x1 - 2.0 * om1 * Wd1
-        a1y = ep1 * x1 - om1**2 * W1 + Wdd1
-        beta = q[..., 1:2] - q[..., 0:1]
-        c, s = np.cos(beta), np.sin(beta)
-        aBx, aBy = a1x[..., -1:], a1y[..., -1:]               # joint 2 = link 1's chord end
-        a2x = c * aBx + s * aBy - ep2 * W2 - om2**2 * x2 - 2.0 * om2 * Wd2
-        a2y = -s * aBx + c * aBy + ep2 * x2 - om2**2 * W2 + Wdd2
-        Sx, Sy = np.sum(m2 * a2x, axis=-1), np.sum(m2 * a2y, axis=-1)
-        S1y = s[..., 0] * Sx + c[..., 0] * Sy
-        r1 = J1 * (ep1 + qdd[..., ip1])
-        r2 = J2 * (ep2 + qdd[..., ip2])
-        out = np.empty(np.broadcast_shapes(q.shape, qd.shape, qdd.shape), dtype=np.result_type(q, qd, qdd))
-        out[..., 0] = np.sum(m1 * (x1 * a1y - W1 * a1x), axis=-1) + np.sum(r1, axis=-1) + L1 * S1y
-        out[..., 1] = np.sum(m2 * (x2 * a2y - W2 * a2x), axis=-1) + np.sum(r2, axis=-1)
-        out[..., iw1] = (m1 * a1y)[..., 1:-1]
-        out[..., ip1] = r1
-        out[..., iw2] = (m2 * a2y)[..., 1:-1]
-        out[..., ip2] = r2
-        return out
-
-    def _mass_parts_chord(self, q):
-        k = self._consts
-        iw1, ip1, iw2, ip2 = self._cidx
-        x1, m1, J1, x2, m2, J2, L1 = k["x1"], k["m1"], k["J1"], k["x2"], k["m2"], k["J2"], k["L1"]
-        W1, W2 = self._nodes(q, iw1), self._nodes(q, iw2)
-        beta = q[1] - q[0]
-        c, s = np.cos(beta), np.sin(beta)
-        ut = np.array([s * L1, c * L1])                       # d a_2 / d theta1'' (link-2 frame)
-        b = self._border
-        Mbb = np.empty((2, 2))
-        Mbb[0, 0] = np.sum(m1 * (x1**2 + W1**2)) + np.sum(J1) + k["m2t"] * L1**2
-        Mbb[0, 1] = Mbb[1, 0] = np.sum(m2 * (-ut[0] * W2 + ut[1] * x2))
-        Mbb[1, 1] = np.sum(m2 * (x2**2 + W2**2)) + np.sum(J2)
-        Mbr = np.zeros((2, self.ndof))
-        Mbr[0, iw1], Mbr[0, ip1] = (m1 * x1)[1:-1], J1
-        Mbr[0, iw2] = (m2 * ut[1])[1:-1]
-        Mbr[1, iw2], Mbr[1, ip2] = (m2 * x2)[1:-1], J2
-        d = np.zeros(self.ndof)
-        d[iw1], d[ip1], d[iw2], d[ip2] = m1[1:-1], J1, m2[1:-1], J2
-        return b, Mbb, Mbr, d
-
-    def _iteration_parts_chord(self, q, qd, qdd, cq, cv):
-        k = self._consts
-        iw1, ip1, iw2, ip2 = self._cidx
-        n, b = self.ndof, self._border
-        x1, m1, x2, m2 = k["x1"], k["m1"], k["x2"], k["m2"]
-        q, qd, qdd = (np.asarray(v, float) for v in (q, qd, qdd))
-        hs = 1e-30
-        E = np.zeros((4, n), complex)
-        E[np.arange(2), b] = 1j * hs
-        E[2 + np.arange(2), b] = 1j * hs
-        Qc = self._inertial_chord(q + E * np.array([1, 1, 0, 0])[:, None],
-                                  qd + E * np.array([0, 0, 1, 1])[:, None], qdd + 0j).imag / hs
-        _, Mrows = self.mass_border_rows(q)
-        cols = Mrows.T + cq * Qc[:2].T + cv * Qc[2:].T                         # (n, 2)
-        W1, Wd1, W2, Wd2 = (self._nodes(v, i)[1:-1] for v, i in ((q, iw1), (qd, iw1), (q, iw2), (qd, iw2)))
-        om1, ep1, om2, ep2 = qd[0], qdd[0], qd[1], qdd[1]
-        beta = q[1] - q[0]
-        c, s = np.cos(beta), np.sin(beta)
-        L1 = k["L1"]
-        aBx, aBy = -om1**2 * L1, ep1 * L1
-        x2i, m2i, m1i = x2[1:-1], m2[1:-1], m1[1:-1]
-        a2x = c * aBx + s * aBy - ep2 * W2 - om2**2 * x2i - 2.0 * om2 * Wd2
-        rows = Mrows.copy()
-        dSx, dSy = -m2i * ep2, -m2i * om2**2                                   # d S / d w2_i
-        dSxv = -2.0 * m2i * om2                                                 # d S_x / d w2_i'
-        rows[0, iw1] += cq * m1i * (2.0 * ep1 * W1 + 2.0 * om1 * Wd1) + cv * 2.0 * m1i * om1 * W1
-        rows[0, iw2] += cq * L1 * (s * dSx + c * dSy) + cv * L1 * s * dSxv
-        rows[1, iw2] += cq * m2i * (-x2i * om2**2 - a2x + W2 * ep2) + cv * 2.0 * m2i * om2 * W2
-        rows[:, b] = cols[b, :]
-        cols[b, :] = 0.0
-        diag = np.zeros(n)
-        diag[iw1], diag[ip1] = m1i * (1.0 - cq * om1**2), k["J1"]
-        diag[iw2], diag[ip2] = m2i * (1.0 - cq * om2**2), k["J2"]
-        diag[b] = 0.0
-        return b, rows, cols, diag
-
-    def _tip_position_chord(self, q):
-        q = np.asarray(q, float)
-        L1, L2 = self._consts["L1"], self._consts["L2"]
-        t1, t2 = q[..., 0], q[..., 1]
-        return np.stack([L1 * np.cos(t1) + L2 * np.cos(t2), L1 * np.sin(t1) + L2 * np.sin(t2)], axis=-1)
-
-    def _node_positions_chord(self, q):
-        q = np.asarray(q, float)
-        iw1, _, iw2, _ = self._cidx
-        l1, l2 = self.links
-        R = lambda a: np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])  # noqa: E731
-        p1 = (R(q[0]) @ np.vstack([l1.x, self._nodes(q, iw1)])).T
-        p2 = p1[-1] + (R(q[1]) @ np.vstack([l2.x, self._nodes(q, iw2)])).T
-        return np.stack([p1, p2])
-
-    def _outputs_chord(self, q, reference_angle):
-        q = np.asarray(q, float)
-        iw1, ip1, iw2, ip2 = self._cidx
-        xy = self._tip_position_chord(q)
-        t1 = q[..., 0] + q[..., ip1[0]]                      # motor 1: link 1's root tangent
-        t2 = q[..., 1] + q[..., ip2[0]]                      # motor-2 rotor: link 2's root tangent
-        out = {"theta1": t1, "theta2": t2, "alpha": t2 - q[..., 0] - q[..., ip1[-1]],
-               # the tip across link 2's root tangent (the root-clamped frame's w_N)
-               "tip_deflection": -self._consts["L2"] * np.sin(q[..., ip2[0]])}
-        for j, link, iw, ip in ((1, self.params.link1, iw1, ip1), (2, self.params.link2, iw2, ip2)):
-            le = link.length / self.n_elements
-            w2 = q[..., iw[0]] if iw.size else 0.0 * q[..., 0]
-            out[f"strain{j}"] = link.thickness / 2.0 / le**2 * (6.0 * w2 - 4.0 * le * q[..., ip[0]]
-                                                                 - 2.0 * le * q[..., ip[1]])
-        out["tip"] = -np.sin(reference_angle) * xy[..., 0] + np.cos(reference_angle) * xy[..., 1]
-        out["tip_transverse"] = -np.sin(t1) * xy[..., 0] + np.cos(t1) * xy[..., 1]
-        out["tip_x"], out["tip_y"] = xy[..., 0], xy[..., 1]
-        out["tip_xy"] = xy
-        return out
+        return self.floating_frame.outputs(q, reference_angle)
 
     # -- linearization ----------------------------------------------------------------------
     def linearize(self, theta1: float = 0.0, alpha: float = 0.0) -> tuple[np.ndarray, np.ndarray, np.ndarray,
@@ -725,7 +421,7 @@ class LinearizedArm:
         return self.solve_mass(q, self.F @ np.asarray(tau, float) - self.K @ q - self.C @ qd)
 
     def iteration_parts(self, q, qd, qdd, cq, cv):
-        b = self.arm._border
+        b = self.arm.floating_frame.border
         rows = self.M[b, :].copy()
         cols = self.M[:, b].copy()
         cols[b, :] = 0.0
@@ -790,7 +486,7 @@ def _fe_map_chord(links: tuple[LinkMasses, LinkMasses], fe: FEModel, cidx) -> np
     return Tfull[fe.kept, :]
 
 
-FRAMES = ("root", "chord")
+FRAMES = tuple(FRAME_MODELS)
 
 
 def build_nonlinear_arm(params: ArmParams, n_elements: int | None = None, zeta: float | None = None,
