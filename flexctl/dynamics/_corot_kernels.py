@@ -54,6 +54,28 @@ def _nodes(q, dofs, fixed, e, u):
         u[a] = q[d] if d >= 0 else fixed[e, a]
 
 
+@njit(cache=True, inline="always")
+def _rates(r, b2, b3, w):
+    """The element's deformation rates ``B_e w``: (r.w, b2.w, b3.w)."""
+    s0 = 0.0
+    s1 = 0.0
+    s2 = 0.0
+    for a in range(6):
+        s0 += r[a] * w[a]
+        s1 += b2[a] * w[a]
+        s2 += b3[a] * w[a]
+    return s0, s1, s2
+
+
+@njit(cache=True, inline="always")
+def _scatter(f, dofs, e, r, b2, b3, g0, g1, g2):
+    """``f += B_e' (g0, g1, g2)`` on the element's coordinates."""
+    for a in range(6):
+        d = dofs[e, a]
+        if d >= 0:
+            f[d] += g0 * r[a] + g1 * b2[a] + g2 * b3[a]
+
+
 @njit(cache=True)
 def _geometry(u, l0e, r, b2, b3):
     """Chord length and the rows r = d(stretch)/du, b2, b3 = d(theta_bar_1,2)/du; returns
@@ -88,14 +110,7 @@ def _element_kinematics(u, w6, l0e, r, b2, b3, g):
     zl0, zl1 = s / ln, -c / ln                          # d beta / d(x1, y1); minus that for (x2, y2)
     g[0], g[1], g[2], g[3], g[4] = ln, c, s, tb1, tb2
     g[5] = zl0 * (w6[0] - w6[3]) + zl1 * (w6[1] - w6[4])
-    ld = 0.0
-    s2 = 0.0
-    s3 = 0.0
-    for a in range(6):
-        ld += r[a] * w6[a]
-        s2 += b2[a] * w6[a]
-        s3 += b3[a] * w6[a]
-    g[6], g[7], g[8] = ld, s2, s3
+    g[6], g[7], g[8] = _rates(r, b2, b3, w6)
 
 
 @njit(cache=True)
@@ -269,21 +284,12 @@ def forces(q, v, dofs, fixed, fixed_rate, l0, EA, EI, Cs, Cr, cq, f, ab, tangent
         M1 = kb * (4.0 * tb1 + 2.0 * tb2)
         M2 = kb * (2.0 * tb1 + 4.0 * tb2)
         energy += 0.5 * N * ub + 0.5 * (M1 * tb1 + M2 * tb2)
-        for a in range(6):
-            d = dofs[e, a]
-            if d >= 0:
-                f[d] += N * r[a] + M1 * b2[a] + M2 * b3[a]
+        _scatter(f, dofs, e, r, b2, b3, N, M1, M2)
         if damped:
             _nodes(v, dofs, fixed_rate, e, w)
-            s0 = 0.0
-            s1 = 0.0
-            s2 = 0.0
+            es[e], er[2 * e], er[2 * e + 1] = _rates(r, b2, b3, w)
             for a in range(6):
-                s0 += r[a] * w[a]
-                s1 += b2[a] * w[a]
-                s2 += b3[a] * w[a]
                 rows[e, 0, a], rows[e, 1, a], rows[e, 2, a] = r[a], b2[a], b3[a]
-            es[e], er[2 * e], er[2 * e + 1] = s0, s1, s2
         if tangent:
             z[0], z[1], z[2], z[3], z[4], z[5] = s, -c, 0.0, -s, c, 0.0
             gN = N / ln
@@ -306,10 +312,7 @@ def forces(q, v, dofs, fixed, fixed_rate, l0, EA, EI, Cs, Cr, cq, f, ab, tangent
         gs = matvec(Cs, es, np.empty(ne))
         gr = matvec(Cr, er, np.empty(2 * ne))
         for e in range(ne):
-            for a in range(6):
-                d = dofs[e, a]
-                if d >= 0:
-                    f[d] += rows[e, 0, a] * gs[e] + rows[e, 1, a] * gr[2 * e] + rows[e, 2, a] * gr[2 * e + 1]
+            _scatter(f, dofs, e, rows[e, 0], rows[e, 1], rows[e, 2], gs[e], gr[2 * e], gr[2 * e + 1])
     return energy
 
 
@@ -338,14 +341,7 @@ def deformation_rates(q, v, dofs, fixed, fixed_rate, l0, out):
         _nodes(q, dofs, fixed, e, u)
         _nodes(v, dofs, fixed_rate, e, w)
         _geometry(u, l0[e], r, b2, b3)
-        s0 = 0.0
-        s1 = 0.0
-        s2 = 0.0
-        for a in range(6):
-            s0 += r[a] * w[a]
-            s1 += b2[a] * w[a]
-            s2 += b3[a] * w[a]
-        out[3 * e], out[3 * e + 1], out[3 * e + 2] = s0, s1, s2
+        out[3 * e], out[3 * e + 1], out[3 * e + 2] = _rates(r, b2, b3, w)
 
 
 @njit(cache=True)
@@ -358,10 +354,7 @@ def add_bt(q, dofs, fixed, l0, g, f):
     for e in range(dofs.shape[0]):
         _nodes(q, dofs, fixed, e, u)
         _geometry(u, l0[e], r, b2, b3)
-        for a in range(6):
-            d = dofs[e, a]
-            if d >= 0:
-                f[d] += r[a] * g[3 * e] + b2[a] * g[3 * e + 1] + b3[a] * g[3 * e + 2]
+        _scatter(f, dofs, e, r, b2, b3, g[3 * e], g[3 * e + 1], g[3 * e + 2])
 
 
 @njit(cache=True)
