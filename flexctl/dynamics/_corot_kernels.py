@@ -24,7 +24,7 @@ import numpy as np
 from numba import njit
 
 __all__ = ["forces", "deformations", "deformation_rates", "add_bt", "ldl_factor", "ldl_solve", "alpha_step", "matvec",
-           "inertia", "kinetics", "all_finite"]
+           "inertia", "kinetics", "all_finite", "supports_at_rest"]
 
 
 @njit(cache=True)
@@ -37,10 +37,43 @@ def all_finite(x):
 
 
 @njit(cache=True)
+def supports_at_rest(fixed, fixed_last, fixed_rate):
+    """True when the support slots keep their values ``fixed == fixed_last`` and do not move
+    (``fixed_rate == 0``); 2-D arrays of one shape."""
+    for e in range(fixed.shape[0]):
+        for a in range(fixed.shape[1]):
+            if fixed[e, a] != fixed_last[e, a] or fixed_rate[e, a] != 0.0:
+                return False
+    return True
+
+
+@njit(cache=True)
 def _nodes(q, dofs, fixed, e, u):
     for a in range(6):
         d = dofs[e, a]
         u[a] = q[d] if d >= 0 else fixed[e, a]
+
+
+@njit(cache=True, inline="always")
+def _rates(r, b2, b3, w):
+    """The element's deformation rates ``B_e w``: (r.w, b2.w, b3.w)."""
+    s0 = 0.0
+    s1 = 0.0
+    s2 = 0.0
+    for a in range(6):
+        s0 += r[a] * w[a]
+        s1 += b2[a] * w[a]
+        s2 += b3[a] * w[a]
+    return s0, s1, s2
+
+
+@njit(cache=True, inline="always")
+def _scatter(f, dofs, e, r, b2, b3, g0, g1, g2):
+    """``f += B_e' (g0, g1, g2)`` on the element's coordinates."""
+    for a in range(6):
+        d = dofs[e, a]
+        if d >= 0:
+            f[d] += g0 * r[a] + g1 * b2[a] + g2 * b3[a]
 
 
 @njit(cache=True)
@@ -77,14 +110,7 @@ def _element_kinematics(u, w6, l0e, r, b2, b3, g):
     zl0, zl1 = s / ln, -c / ln                          # d beta / d(x1, y1); minus that for (x2, y2)
     g[0], g[1], g[2], g[3], g[4] = ln, c, s, tb1, tb2
     g[5] = zl0 * (w6[0] - w6[3]) + zl1 * (w6[1] - w6[4])
-    ld = 0.0
-    s2 = 0.0
-    s3 = 0.0
-    for a in range(6):
-        ld += r[a] * w6[a]
-        s2 += b2[a] * w6[a]
-        s3 += b3[a] * w6[a]
-    g[6], g[7], g[8] = ld, s2, s3
+    g[6], g[7], g[8] = _rates(r, b2, b3, w6)
 
 
 @njit(cache=True)
@@ -258,21 +284,12 @@ def forces(q, v, dofs, fixed, fixed_rate, l0, EA, EI, Cs, Cr, cq, f, ab, tangent
         M1 = kb * (4.0 * tb1 + 2.0 * tb2)
         M2 = kb * (2.0 * tb1 + 4.0 * tb2)
         energy += 0.5 * N * ub + 0.5 * (M1 * tb1 + M2 * tb2)
-        for a in range(6):
-            d = dofs[e, a]
-            if d >= 0:
-                f[d] += N * r[a] + M1 * b2[a] + M2 * b3[a]
+        _scatter(f, dofs, e, r, b2, b3, N, M1, M2)
         if damped:
             _nodes(v, dofs, fixed_rate, e, w)
-            s0 = 0.0
-            s1 = 0.0
-            s2 = 0.0
+            es[e], er[2 * e], er[2 * e + 1] = _rates(r, b2, b3, w)
             for a in range(6):
-                s0 += r[a] * w[a]
-                s1 += b2[a] * w[a]
-                s2 += b3[a] * w[a]
                 rows[e, 0, a], rows[e, 1, a], rows[e, 2, a] = r[a], b2[a], b3[a]
-            es[e], er[2 * e], er[2 * e + 1] = s0, s1, s2
         if tangent:
             z[0], z[1], z[2], z[3], z[4], z[5] = s, -c, 0.0, -s, c, 0.0
             gN = N / ln
@@ -295,10 +312,7 @@ def forces(q, v, dofs, fixed, fixed_rate, l0, EA, EI, Cs, Cr, cq, f, ab, tangent
         gs = matvec(Cs, es, np.empty(ne))
         gr = matvec(Cr, er, np.empty(2 * ne))
         for e in range(ne):
-            for a in range(6):
-                d = dofs[e, a]
-                if d >= 0:
-                    f[d] += rows[e, 0, a] * gs[e] + rows[e, 1, a] * gr[2 * e] + rows[e, 2, a] * gr[2 * e + 1]
+            _scatter(f, dofs, e, rows[e, 0], rows[e, 1], rows[e, 2], gs[e], gr[2 * e], gr[2 * e + 1])
     return energy
 
 
@@ -327,14 +341,7 @@ def deformation_rates(q, v, dofs, fixed, fixed_rate, l0, out):
         _nodes(q, dofs, fixed, e, u)
         _nodes(v, dofs, fixed_rate, e, w)
         _geometry(u, l0[e], r, b2, b3)
-        s0 = 0.0
-        s1 = 0.0
-        s2 = 0.0
-        for a in range(6):
-            s0 += r[a] * w[a]
-            s1 += b2[a] * w[a]
-            s2 += b3[a] * w[a]
-        out[3 * e], out[3 * e + 1], out[3 * e + 2] = s0, s1, s2
+        out[3 * e], out[3 * e + 1], out[3 * e + 2] = _rates(r, b2, b3, w)
 
 
 @njit(cache=True)
@@ -347,10 +354,7 @@ def add_bt(q, dofs, fixed, l0, g, f):
     for e in range(dofs.shape[0]):
         _nodes(q, dofs, fixed, e, u)
         _geometry(u, l0[e], r, b2, b3)
-        for a in range(6):
-            d = dofs[e, a]
-            if d >= 0:
-                f[d] += r[a] * g[3 * e] + b2[a] * g[3 * e + 1] + b3[a] * g[3 * e + 2]
+        _scatter(f, dofs, e, r, b2, b3, g[3 * e], g[3 * e + 1], g[3 * e + 2])
 
 
 @njit(cache=True)
@@ -396,7 +400,7 @@ def ldl_solve(ab, D, x):
 
 @njit(cache=True)
 def alpha_step(q, v, qdd, a, ftau, mass, dofs, fixed, fixed_rate, l0, EA, EI, Cs, Cr, p,
-               h, am, af, gm, bt, tol, atol, max_iter, out, counts, rhoA, xg, wg):
+               h, am, af, gm, bt, tol, atol, max_iter, out, counts, rhoA, xg, wg, energy):
     """One generalized-alpha step of ``M(q) q'' + g(q, q') + f_int(q) + B' Cd B q' = ftau`` by
     Newton's method: ``M = diag(mass)`` plus, for the elements with ``rhoA > 0``, their
     consistent mass with its velocity terms ``g`` (:func:`inertia`; empty ``rhoA``: diagonal
@@ -410,8 +414,10 @@ def alpha_step(q, v, qdd, a, ftau, mass, dofs, fixed, fixed_rate, l0, EA, EI, Cs
     ``tol |q_{n+1} - q_n| + atol``, or when the error left after it, estimated from the
     contraction rate ``theta`` as ``theta / (1 - theta) cq |dx|``, is (Hairer and Wanner's
     test for simplified Newton iterations).  ``out`` (4, n) receives q, v, q'' and the acceleration-like variable a at the
-    step end; ``counts[0] += iterations``, ``counts[1] += factorizations``.  Returns False when
-    the iterations fail (no convergence, zero pivot, non-finite numbers)."""
+    step end, ``energy[0]`` the mechanical energy ``T + U`` there and ``energy[1]`` the work
+    ``ftau' (q_{n+1} - q_n)`` of the held input over the step; ``counts[0] += iterations``,
+    ``counts[1] += factorizations``.  Returns False when the iterations fail (no convergence,
+    zero pivot, non-finite numbers)."""
     n = q.shape[0]
     consistent = rhoA.shape[0] > 0
     r = (1.0 - af) / (1.0 - am)
@@ -479,9 +485,19 @@ def alpha_step(q, v, qdd, a, ftau, mass, dofs, fixed, fixed_rate, l0, EA, EI, Cs
         if dq > 0.1 * step or (k >= 2 and ratio > 0.1):
             refactor = True                         # far from the solution, or slow: exact tangent here
     counts[0] += k
+    T = 0.0
+    W = 0.0
     for i in range(n):
         out[0, i] = qb[i] + cq * x[i]
         out[1, i] = vb[i] + cv * x[i]
         out[2, i] = x[i]
         out[3, i] = abase[i] + r * x[i]
+        T += 0.5 * mass[i] * out[1, i] * out[1, i]
+        W += ftau[i] * (out[0, i] - q[i])
+    energy[1] = W
+    q1 = out[0]
+    v1 = out[1]
+    if consistent:
+        T += kinetics(q1, v1, dofs, fixed, fixed_rate, l0, rhoA, xg, wg)[0]
+    energy[0] = T + forces(q1, q1, dofs, fixed, fixed_rate, l0, EA, EI, Cs[:0, :0], Cr[:0, :0], 1.0, R, ab, False)
     return True
