@@ -20,7 +20,8 @@ keeps its provenance and adds, under ``recomputed``, the commit, date, reason, f
 largest change.
 
 ``python3 tests/golden/make_golden.py --design NAME "reason"`` recomputes the whole entry of one
-design whose design file changed (a retuned design): the other designs are not recomputed, and the
+design whose results change on purpose (a retuned design file, or a plant that now runs a
+diverging loop further): the other designs are not recomputed, and the
 file adds, under ``recomputed``, the design, the SHA-256 of its file, the commit, date and reason.
 """
 from __future__ import annotations
@@ -172,7 +173,7 @@ def _git(*args: str) -> str:
 
 
 def _refresh_design(stored: dict, name: str, reason: str) -> int:
-    """Recompute the entry of design ``name`` alone (its design file changed); provenance recorded."""
+    """Recompute the entry of design ``name`` alone (its results change on purpose); provenance recorded."""
     import hashlib
 
     path = ROOT / "designs" / name
