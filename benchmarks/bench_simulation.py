@@ -34,7 +34,7 @@ def bench_nonlinear(quick: bool) -> dict:
     from scipy.integrate import solve_ivp
 
     from flexctl.dynamics import build_nonlinear_arm, pulse_torque, simulate_nonlinear
-    from flexctl.dynamics._blas import single_threaded_blas
+    from flexctl._blas import single_threaded_blas
     from flexctl.params import load_arm
 
     params = load_arm(ROOT / "designs" / "seed_arm.toml")

@@ -7,7 +7,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from ._blas import single_threaded_blas
+from .._blas import single_threaded_blas
 from .feedforward import feedforward
 from .integrator import GeneralizedAlpha
 from .nonlinear import NonlinearArm

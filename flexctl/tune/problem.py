@@ -191,7 +191,7 @@ def worst_check(checks: Sequence[Mapping[str, Any]]) -> tuple[tuple[float, bool]
 
 def evaluate_candidate(problem: TuneProblem, u: Sequence[float]) -> Evaluation:
     """Evaluate the candidate ``u`` on every scenario's full linear plant (module docstring)."""
-    from ..dynamics._blas import single_threaded_blas
+    from .._blas import single_threaded_blas
     from ..exceptions import FlexctlError
     from ..verification.scenarios import verify_scenario
 
@@ -254,7 +254,7 @@ def map_scenario(problem: TuneProblem, u: Sequence[float], k: int) -> dict:
 
 
 def _confirm(problem: TuneProblem, values: Mapping[str, float], sc: Any, plants: Sequence[str]) -> dict:
-    from ..dynamics._blas import single_threaded_blas
+    from .._blas import single_threaded_blas
     from ..verification.scenarios import verify_scenario
 
     with single_threaded_blas():
