@@ -3,8 +3,7 @@
 The integrator factors and multiplies 200x200 matrices thousands of times, and the
 reduction's certificates solve a few dense 800x800 eigenvalue problems: on a machine
 whose cores are shared, a multi-threaded BLAS spends far longer synchronizing its
-threads than computing (an 800x800 eigenvalue problem several times slower with two
-threads than with one when another job runs).  :func:`single_threaded_blas` limits the
+threads than computing.  :func:`single_threaded_blas` limits the
 BLAS libraries loaded in the process (numpy's and scipy's OpenBLAS, MKL, BLIS) to one
 thread inside a ``with`` block, through threadpoolctl, and restores them afterwards.
 """

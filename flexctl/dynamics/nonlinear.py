@@ -3,75 +3,14 @@
 The verification default is the geometrically exact co-rotational plant
 (:mod:`flexctl.dynamics.corotational`, ``docs/theory/corotational.md``); this model is the
 cheaper option, exact only while the elastic displacements stay small in the link frame.
+Its coordinates in the two frames (``frame="root"``: clamped at each link's root;
+``frame="chord"``: through both end nodes), the equations of motion
+``M(q) q'' + h(q, q') + K q + C q' = F tau`` (lumped masses, exact kinematics, Hermite
+strain energy in the link frame, the linear model's modal damping, complex-step tangents)
+and the reason for two frames are derived in ``docs/theory/floating_frame.md``.
 
-Coordinates (``frame="root"``)
-------------------------------
-Each link has a floating frame clamped at its root; link j's frame turns with
-``theta_j``, the ABSOLUTE angle of its root tangent (the motor angle; theta2 is the
-motor-2 rotor).  Node i of link j (i = 1..N, abscissa x_i from the root) carries the
-elastic transverse displacement w_i and rotation psi_i in that frame, with
-``w_1 = psi_1 = 0`` (clamped root).  The generalized coordinates are::
-
-    q = [theta1, theta2, w_2, psi_2, ..., w_N, psi_N (link 1), w_2, psi_2, ..., w_N, psi_N (link 2)]
-
-``n = 2 + 4 (N - 1)``: 202 for 50 elements per link.  Joint 2 sits at
-``r_B = R(theta1) [L1, w_N,1]``; node i of link 2 at ``r_B + R(theta2) [x_i, w_i]``.
-The relative joint-2 angle is ``alpha = theta2 - theta1 - psi_N,1``.
-
-Coordinates (``frame="chord"``: pinned-pinned, "tip-attached" frames)
--------------------------------------------------------------------------
-Link j's frame runs through both of its end nodes: ``theta_j`` is the angle of the link's
-CHORD, ``w_1 = w_N = 0`` and ``psi_1 ... psi_N`` are all free::
-
-    q = [theta1, theta2, psi_1, w_2, psi_2, ..., w_{N-1}, psi_{N-1}, psi_N (link 1), (same for link 2)]
-
-(again ``4 N - 2``).  Joint 2 sits at ``r_B = R(theta1) [L1, 0]``; node i of link 2 at
-``r_B + R(theta2) [x_i, w_i]``.  The motor angles are frame angle plus end rotation:
-motor 1 ``theta1 + psi_1,1``, motor-2 rotor (link 2's root tangent) ``theta2 + psi_1,2``, so
-the virtual work is ``tau1 d(theta1 + psi_1,1) + tau2 d(theta2 + psi_1,2 - theta1 - psi_N,1)``
-and ``alpha = theta2 + psi_1,2 - theta1 - psi_N,1``.  The strain energy is that of the
-pinned-pinned link (the free-free beam with w_1, w_N removed).
-
-Every output of :data:`NL_OUTPUT_NAMES` has the same meaning in both frames: ``theta1``,
-``theta2`` are the root tangents (motor angles), ``tip_deflection`` is the tip's transverse
-offset across link 2's root tangent (``-L2 sin psi_1,2`` in the chord frame), ``strain1/2``
-the root curvatures, ``tip``/``tip_xy`` the Cartesian tip.
-
-Why two frames.  Both are exact in their kinematics and identical in their linearization
-(tested to 1e-9); they differ in what the linear-strain assumption (no axial shortening,
-strain linear in w in the link frame) neglects, which grows with the size of w in the
-frame.  Without a hub inertia the seed arm's root tangent leads the link's chord by up to
-0.45 rad in a 90-degree, 1-s move: in the root frame link 1's w_N reaches 0.2 m (L/2) and
-the run is lost (Newton failure in closed loop at 0.67 s, the L/2 guard in open loop at
-0.18 s), whereas in the chord frame the largest w is 0.05 m (11 % of L) and the same runs
-finish with no integrator retry.  The chord frame is therefore the one the harness uses when it is
-asked for this model; ``"root"`` stays the default of :func:`build_nonlinear_arm` (the
-small-motion reference).
-
-Model
------
-Lumped masses and rotary inertias of :func:`flexctl.plant.fe.element_mass` (plus the
-concentrated masses of :class:`~flexctl.params.ArmParams`, see :mod:`._masses`) with
-exact kinematics: ``T = sum 1/2 m_i |r_i'|^2 + sum 1/2 J_i (theta_j' + psi_i')^2``; no
-term is dropped.  ``U`` is the strain energy of the Hermite beam elements
-(:func:`flexctl.plant.fe.element_stiffness`) in each link's frame.  Virtual work of the
-motors: ``tau1 d theta1 + tau2 (d theta2 - d theta1 - d psi_N,1)``.  Damping: the modal
-damping of the linear model, ``C = M0 Phi diag(2 zeta omega) Phi' M0`` with the mass-
-normalized modes ``Phi`` of the linearization at alpha = 0 (rigid modes undamped), so
-small motions of the linear and nonlinear models agree.  The equations of motion are::
-
-    M(q) q'' + h(q, q') + K q + C q' = F tau
-
-``M(q)`` is an arrowhead matrix: diagonal except the rows/columns of
-(theta1, theta2, w_N,1) (root frame) or (theta1, theta2) (chord frame); it is built and
-solved in O(n).  ``M(q) q'' + h(q, q')`` is
-evaluated directly from the node accelerations (Newton-Euler form of Lagrange's
-equations, vectorized over nodes).  The tangent matrices ``d/dq`` and ``d/dq'`` of the
-residual are computed by complex-step differentiation of that same function, exact to
-rounding (no step-size error), and checked against finite differences in the tests.
-
-The model is always lumped-mass (the paper's choice) whatever ``params.mass`` says;
-its linearization at alpha = 0 equals ``build_fe_model(params, mass="lumped")``.
+The model is always lumped-mass whatever ``params.mass`` says; its linearization at
+alpha = 0 equals ``build_fe_model(params, mass="lumped")``.
 
 Code layout: :class:`NonlinearArm` holds what both frames share (stiffness, damping, input
 matrix, mass solves, tangents, energies, linearization); what depends on the frame (the

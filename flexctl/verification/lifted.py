@@ -29,8 +29,9 @@ from .linear import LinearPlant
 
 __all__ = ["LiftedLoop", "lift_loop", "run_lifted", "BLOCK"]
 
-#: default samples per lifted block: the fastest of 16/24/32/48/64 measured on the 404-state plant
-#: (setup grows like N^2, per-block overhead like 1/N); its error is 1e-14 relative on lqg.toml
+#: default samples per lifted block: the set-up grows like N^2 and the per-block overhead like 1/N,
+#: so a short block is cheapest on the 404-state plant (benchmarks/bench_verification.py times it); the
+#: lifted run is exact, equal to the stepwise one to rounding (tested)
 BLOCK = 16
 
 
