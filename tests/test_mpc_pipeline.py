@@ -1,7 +1,8 @@
 """MPC designs through the verification harness (slow: full linear plant, 404 states).
 
-The harness does not call ``set_feedforward`` yet (docs/CONTRACTS.md, MPC section); the
-wrapper below does what the contract asks of it: pass ``ref.tau_ff[k:]`` before each step.
+The harness passes the feed-forward preview itself (``set_feedforward(ref.tau_ff[k:])`` before
+each step, docs/CONTRACTS.md, MPC section); the factory below only records the runtimes it makes,
+so a test can read their solver statistics.
 """
 import dataclasses
 from pathlib import Path
@@ -10,20 +11,6 @@ import numpy as np
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-
-
-class _FeedForwardRuntime:
-    def __init__(self, inner, tau_ff):
-        self.inner, self.tau_ff, self.k = inner, tau_ff, 0
-
-    def reset(self):
-        self.inner.reset()
-        self.k = 0
-
-    def step(self, y, r):
-        self.inner.set_feedforward(self.tau_ff[self.k:])
-        self.k += 1
-        return self.inner.step(y, r)
 
 
 def _setup(name):
@@ -38,7 +25,7 @@ def _setup(name):
     runtimes = []
 
     def factory():
-        rt = _FeedForwardRuntime(ctrl.factory(), ref.tau_ff)
+        rt = ctrl.factory()
         runtimes.append(rt)
         return rt
 
@@ -62,7 +49,7 @@ def test_default_mpc_is_stable_on_the_full_linear_plant_and_holds_the_limits():
     assert not res.diverged, res.reason
     cmd = np.abs(res.tau_ff + res.tau_fb)
     assert np.all(cmd <= np.asarray(spec.torque_limit) + 1e-12)                    # never saturated
-    st = runtimes[0].inner.statistics()              # the linear-plant run (verify then runs the reduced baseline)
+    st = runtimes[0].statistics()              # the linear-plant run (verify then runs the reduced baseline)
     assert st["failures"] == 0 and st["steps"] == ref.n
     assert st["solve_time"]["median_s"] > 0
 
