@@ -2,10 +2,10 @@
 
 In modal coordinates the plant is a set of decoupled 2x2 blocks (one per mode,
 states ``z_p, z_p'``), so the exact ZOH discretization is a closed form per mode and
-a step costs O(m) operations: the 404-state seed plant runs 2 s at 1 kHz in a few
-milliseconds.  A general :class:`control.StateSpace` is accepted too: when it has the
-modal block structure of :func:`flexctl.plant.modal.full_plant` the closed form is
-used, otherwise the ZOH matrices are computed with a matrix exponential.
+a step costs O(m) operations.  The discretization is :func:`flexctl.lti.zoh.block_zoh`
+(a :class:`~flexctl.plant.modal.ModalModel`) or :func:`flexctl.lti.zoh.zoh_discretize`
+(a :class:`control.StateSpace`: block by block when ``A`` is modal, one matrix exponential
+otherwise).
 
 Conventions (those of ``control.forced_response`` on the ZOH-sampled system)::
 
@@ -18,38 +18,12 @@ from typing import Sequence
 
 import control
 import numpy as np
-import scipy.linalg as la
 
-from ..lti.modal import modal_coefficients, mode_zoh
+from ..lti.modal import BlockClasses
+from ..lti.zoh import block_zoh, zoh_discretize
 from ..plant.modal import DEFAULT_OUTPUTS, ModalModel
 
-__all__ = ["LinearModalSimulator", "LinearSimResult", "modal_zoh"]
-
-
-def modal_zoh(omega: np.ndarray, zeta: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
-    """Exact ZOH of ``z'' + 2 zeta omega z' + omega^2 z = v`` per mode (:func:`flexctl.lti.modal.mode_zoh`).
-
-    Parameters
-    ----------
-    omega : ndarray, shape (m,)
-        Natural frequencies (rad/s); 0 for rigid-body modes.
-    zeta : ndarray, shape (m,)
-        Damping ratios in [0, 1).
-    dt : float
-        Sample time (s).
-
-    Returns
-    -------
-    Phi : ndarray, shape (m, 2, 2)
-        Transition matrix of each block (z, z').
-    Gamma : ndarray, shape (m, 2)
-        Response of (z, z') over one step to a unit held modal force v.
-    """
-    w = np.asarray(omega, float)
-    z = np.broadcast_to(np.asarray(zeta, float), w.shape)
-    if np.any((z < 0) | (z >= 1)):
-        raise ValueError("modal damping ratios must lie in [0, 1)")
-    return mode_zoh(w, z * w, float(dt))
+__all__ = ["LinearModalSimulator", "LinearSimResult"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -74,23 +48,6 @@ class LinearSimResult:
     u: np.ndarray
     x_final: np.ndarray
     outputs: tuple[str, ...]
-
-
-def _modal_structure(sys: control.StateSpace) -> tuple[np.ndarray, np.ndarray] | None:
-    """(omega, zeta) if ``sys`` has the (z_p, z_p') block structure with inputs on z_p' only."""
-    A, B = np.asarray(sys.A), np.asarray(sys.B)
-    mc = modal_coefficients(A)
-    i = np.arange(A.shape[0] // 2)
-    if mc is None or np.any(B[2 * i] != 0):
-        return None
-    w2, c = mc
-    if np.any((w2 == 0) & (c != 0)):
-        return None
-    w = np.sqrt(w2)
-    zeta = np.where(w > 0, c / (2 * np.where(w > 0, w, 1.0)), 0.0)
-    if np.any((zeta < 0) | (zeta >= 1)):
-        return None
-    return w, zeta
 
 
 class LinearModalSimulator:
@@ -127,38 +84,41 @@ class LinearModalSimulator:
             f = plant.f[sel]
             Om = plant.Omega(tuple(outputs))[:, sel]
             self.outputs = tuple(outputs)
-            self._set_modal(w, zeta, f, Om, np.zeros((Om.shape[0], f.shape[1])))
+            blocks = np.zeros((w.shape[0], 2, 2))
+            blocks[:, 0, 1] = 1.0
+            blocks[:, 1, 0] = -w**2
+            blocks[:, 1, 1] = -2.0 * zeta * w
+            B_blocks = np.zeros((w.shape[0], 2, f.shape[1]))
+            B_blocks[:, 1, :] = f
+            Phi, Gam, cls = block_zoh(blocks, B_blocks, dt)
+            self._set_modal(Phi, Gam, cls, Om, np.zeros_like(Om), np.zeros((Om.shape[0], f.shape[1])))
         elif isinstance(plant, control.StateSpace):
             if plant.dt not in (0, None):
                 raise ValueError("plant must be a continuous-time StateSpace (dt = 0)")
             self.outputs = tuple(plant.output_labels)
-            ms = _modal_structure(plant)
-            A, B, C, D = (np.asarray(m, float) for m in (plant.A, plant.B, plant.C, plant.D))
-            if ms is not None:
-                i = np.arange(A.shape[0] // 2)
-                if np.any(C[:, 2 * i + 1] != 0):
-                    ms = None
-            if ms is not None:
-                self._set_modal(ms[0], ms[1], B[2 * i + 1], C[:, 2 * i], D)
+            zm = zoh_discretize(plant, dt)
+            if zm.blocks:
+                n, m = zm.Bd.shape
+                self._set_modal(zm.Ad, zm.Bd.reshape(n // 2, 2, m), zm.classes, zm.C[:, 0::2], zm.C[:, 1::2], zm.D)
             else:
-                n, m = B.shape
-                E = la.expm(np.block([[A, B], [np.zeros((m, n + m))]]) * dt)
                 self.modal = False
-                self.Ad, self.Bd, self.C, self.D = E[:n, :n], E[:n, n:], C, D
-                self.n_states = n
+                self.Ad, self.Bd, self.C, self.D = zm.Ad, zm.Bd, zm.C, zm.D
+                self.n_states = zm.Bd.shape[0]
         else:
             raise TypeError("plant must be a ModalModel or a control.StateSpace")
         self.reset()
 
-    def _set_modal(self, w, zeta, f, Om, D) -> None:
+    def _set_modal(self, Phi: np.ndarray, Gam: np.ndarray, classes: BlockClasses, Cz: np.ndarray,
+                   Cdz: np.ndarray, D: np.ndarray) -> None:
+        """Blocks ``Phi`` (k, 2, 2), ``Gam`` (k, 2, m); outputs ``Cz z + Cdz z' + D u``."""
         self.modal = True
-        self.omega, self.zeta = np.asarray(w, float), np.asarray(zeta, float)
-        Phi, Gam = modal_zoh(self.omega, self.zeta, self.dt)
+        self.classes = classes
         self._p00, self._p01, self._p10, self._p11 = Phi[:, 0, 0], Phi[:, 0, 1], Phi[:, 1, 0], Phi[:, 1, 1]
-        self._gz = Gam[:, :1] * f            # (m, 2): z response to a held unit torque
-        self._gd = Gam[:, 1:] * f
-        self._Om, self.D = np.asarray(Om, float), np.asarray(D, float)
-        self.n_states = 2 * self.omega.shape[0]
+        self._gz = np.ascontiguousarray(Gam[:, 0, :])       # (k, m): z response to a held unit input
+        self._gd = np.ascontiguousarray(Gam[:, 1, :])
+        self._Om, self._Omd, self.D = np.asarray(Cz, float), np.asarray(Cdz, float), np.asarray(D, float)
+        self._rates = bool(np.any(self._Omd))               # some output reads a z'
+        self.n_states = 2 * Phi.shape[0]
 
     # -- state ------------------------------------------------------------------------------
     def reset(self, x0: np.ndarray | None = None) -> None:
@@ -179,57 +139,66 @@ class LinearModalSimulator:
             return x
         return self._x.copy()
 
+    def _y(self, z: np.ndarray, zd: np.ndarray) -> np.ndarray:
+        """``Cz z + Cdz z'`` for the modal states."""
+        y = self._Om @ z
+        return y + self._Omd @ zd if self._rates else y
+
     def output(self, u: np.ndarray | None = None) -> np.ndarray:
         """Outputs at the current sample, ``C x + D u`` (``u`` default 0), shape (p,)."""
         du = 0.0 if u is None else self.D @ np.asarray(u, float)
         if self.modal:
-            return self._Om @ self._z + du
+            return self._y(self._z, self._zd) + du
         return self.C @ self._x + du
 
     def step(self, u: np.ndarray) -> np.ndarray:
-        """Advance one sample with ``u`` (2,) held; returns ``C x`` at the new sample."""
+        """Advance one sample with ``u`` (m,) held; returns ``C x`` at the new sample."""
         u = np.asarray(u, float)
         if self.modal:
             z, zd = self._z, self._zd
             self._z = self._p00 * z + self._p01 * zd + self._gz @ u
             self._zd = self._p10 * z + self._p11 * zd + self._gd @ u
-            return self._Om @ self._z
+            return self._y(self._z, self._zd)
         self._x = self.Ad @ self._x + self.Bd @ u
         return self.C @ self._x
 
     _CHUNK = 64
 
     def _flex_setup(self) -> None:
-        """Eigen-decomposition of the flexible 2x2 blocks and the powers lam^i, i < chunk."""
-        f = self.omega > 0
-        w, zt = self.omega[f], self.zeta[f]
-        s_ = -zt * w + 1j * w * np.sqrt(1 - zt**2)          # continuous eigenvalue of each block
+        """Eigen-decomposition of the under-damped 2x2 blocks and the powers lam^i, i < chunk."""
+        f = self.classes.underdamped
+        w, sig = self.classes.omega[f], self.classes.sigma[f]
+        s_ = -sig + 1j * np.sqrt(w**2 - sig**2)              # continuous eigenvalue of each block
         d = np.conj(s_) - s_
         self._fl = dict(mask=f, s=s_, w0=np.conj(s_) / d, w1=-1.0 / d,
                         P=np.exp(np.outer(np.arange(self._CHUNK + 1) * self.dt, s_)))
         w0, w1 = self._fl["w0"], self._fl["w1"]
-        self._fl["g"] = w0[:, None] * self._gz[f] + w1[:, None] * self._gd[f]      # (mf, 2)
-        Om = self._Om[:, f]
+        self._fl["g"] = w0[:, None] * self._gz[f] + w1[:, None] * self._gd[f]      # (mf, m)
+        Om, Omd = self._Om[:, f], self._Omd[:, f]
         P = self._fl["P"]
-        # Markov parameters of the flexible part: y[k] += sum_{j<k} H[k-1-j] u[j], l < chunk
+        # Markov parameters of these modes: y[k] += sum_{j<k} H[k-1-j] u[j], l < chunk
+        # (z = 2 Re xi, z' = 2 Re s xi)
         H = 2.0 * np.einsum("lm,mc,pm->lpc", P[:-1], self._fl["g"], Om).real
-        T = self._CHUNK
-        W = np.zeros((T, Om.shape[0], T, 2))
+        if self._rates:
+            H += 2.0 * np.einsum("lm,mc,pm->lpc", P[:-1] * s_, self._fl["g"], Omd).real
+        T, nu = self._CHUNK, self._gz.shape[1]
+        W = np.zeros((T, Om.shape[0], T, nu))
         for i in range(1, T):
             W[i, :, :i, :] = np.transpose(H[i - 1::-1], (1, 0, 2))
-        self._fl["W"] = W.reshape(T * Om.shape[0], T * 2)
-        self._fl["Om"] = Om
+        self._fl["W"] = W.reshape(T * Om.shape[0], T * nu)
+        self._fl["Om"], self._fl["Omd"] = Om, Omd
 
     def _modal_outputs(self, U: np.ndarray) -> np.ndarray:
         """Outputs C x[k], k = 0..K-1 (shape (K, p)) for held inputs ``U``; updates the state.
 
-        Rigid modes in closed form (cumulative sums).  Flexible modes on the eigenvectors of
+        Rigid modes in closed form (cumulative sums).  Under-damped modes on the eigenvectors of
         each 2x2 block, xi[k+1] = lam xi[k] + g u[k], advanced a chunk of samples at a time:
         free response and state update by matrix products with the precomputed powers
-        lam^i, forced response by the block-Toeplitz matrix of the Markov parameters."""
+        lam^i, forced response by the block-Toeplitz matrix of the Markov parameters.  Any other
+        block (over- or critically damped) by its own recursion ``Phi_k, Gamma_k``."""
         K, h = U.shape[0], self.dt
         Y = np.zeros((K, self._Om.shape[0]))
-        rig = self.omega == 0
+        rig = self.classes.rigid
         if np.any(rig):
             v = U @ self._gd[rig].T / h                         # modal forces of the rigid modes
             z0, zd0 = self._z[rig], self._zd[rig]
@@ -238,21 +207,37 @@ class LinearModalSimulator:
             ccv = np.vstack([np.zeros((1, v.shape[1])), np.cumsum(cv[:-1], axis=0)])
             z = z0 + h * np.arange(K + 1)[:, None] * zd0 + h * h * (ccv + 0.5 * cv)
             Y += z[:-1] @ self._Om[:, rig].T
+            if self._rates:
+                Y += zd[:-1] @ self._Omd[:, rig].T
             self._z[rig], self._zd[rig] = z[-1], zd[-1]
-        if not np.any(~rig):
+        oth = ~self.classes.closed
+        if np.any(oth):
+            p00, p01, p10, p11 = self._p00[oth], self._p01[oth], self._p10[oth], self._p11[oth]
+            gz, gd = self._gz[oth], self._gd[oth]
+            z, zd = self._z[oth], self._zd[oth]
+            Z, Zd = np.empty((K, z.shape[0])), np.empty((K, z.shape[0]))
+            for k in range(K):
+                Z[k], Zd[k] = z, zd
+                z, zd = p00 * z + p01 * zd + gz @ U[k], p10 * z + p11 * zd + gd @ U[k]
+            Y += Z @ self._Om[:, oth].T + Zd @ self._Omd[:, oth].T
+            self._z[oth], self._zd[oth] = z, zd
+        if not np.any(self.classes.underdamped):
             return Y
         if not hasattr(self, "_fl"):
             self._flex_setup()
         fl = self._fl
-        f, P, g, W, Om, T = fl["mask"], fl["P"], fl["g"], fl["W"], fl["Om"], self._CHUNK
-        p = Om.shape[0]
+        f, P, g, W, Om, Omd, T = fl["mask"], fl["P"], fl["g"], fl["W"], fl["Om"], fl["Omd"], self._CHUNK
+        p, nu = Om.shape[0], U.shape[1]
         xi = fl["w0"] * self._z[f] + fl["w1"] * self._zd[f]
         PrT = P[T - 1::-1].T                                  # (mf, T): lam^(T-1-j)
         for k0 in range(0, K, T):
             n = min(T, K - k0)
             Uc = U[k0:k0 + n]
-            Y[k0:k0 + n] += 2.0 * ((P[:n] * xi).real @ Om.T)
-            Up = np.zeros((T, 2))
+            Xi = P[:n] * xi
+            Y[k0:k0 + n] += 2.0 * (Xi.real @ Om.T)
+            if self._rates:
+                Y[k0:k0 + n] += 2.0 * ((Xi * fl["s"]).real @ Omd.T)
+            Up = np.zeros((T, nu))
             Up[:n] = Uc
             Y[k0:k0 + n] += (W @ Up.ravel()).reshape(T, p)[:n]
             Pr = PrT if n == T else P[n - 1::-1].T

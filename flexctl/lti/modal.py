@@ -3,13 +3,18 @@
 A mode in the coordinates of :func:`flexctl.plant.full_plant` (states ``z, z'``) has the block
 ``[[0, 1], [-omega^2, -2 zeta omega]]``; a rigid-body mode has ``omega = 0``.  These functions
 recognise that structure wherever a stage exploits it (closed-form discretization, state
-frequencies) and discretize it mode by mode (:func:`mode_zoh`).
+frequencies, rigid-body blocks): :func:`is_modal` for the block-diagonal pattern,
+:func:`block_coefficients` for the form of each block, :func:`closed_form_blocks` for the blocks
+:func:`mode_zoh` discretizes in closed form.
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
-__all__ = ["is_modal", "diagonal_blocks", "modal_coefficients", "state_frequencies_hz", "mode_zoh"]
+__all__ = ["is_modal", "diagonal_blocks", "block_coefficients", "modal_coefficients", "state_frequencies_hz",
+           "BlockClasses", "closed_form_blocks", "mode_zoh"]
 
 
 def is_modal(A: np.ndarray) -> bool:
@@ -46,6 +51,33 @@ def diagonal_blocks(A: np.ndarray) -> np.ndarray:
     return np.asarray(A).reshape(k, 2, k, 2)[idx, :, idx, :]
 
 
+def block_coefficients(blocks: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(omega^2, c, standard)`` of each 2x2 block ``[[a, b], [-omega^2, -c]]``.
+
+    Parameters
+    ----------
+    blocks : ndarray, shape (k, 2, 2)
+        The blocks (:func:`diagonal_blocks` of a modal ``A``).
+
+    Returns
+    -------
+    omega2, c : ndarray, shape (k,)
+        ``-blocks[:, 1, 0]`` and ``-blocks[:, 1, 1]``.
+    standard : ndarray of bool, shape (k,)
+        Block ``k`` is exactly ``[[0, 1], [-omega^2, -c]]`` with ``omega^2 >= 0``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> w2, c, std = block_coefficients(np.array([[[0.0, 1.0], [-4.0, -0.1]], [[1.0, 0.0], [0.0, 2.0]]]))
+    >>> w2.tolist(), c.tolist(), std.tolist()
+    ([4.0, -0.0], [0.1, -2.0], [True, False])
+    """
+    b = np.asarray(blocks)
+    w2, c = -b[:, 1, 0], -b[:, 1, 1]
+    return w2, c, (b[:, 0, 0] == 0) & (b[:, 0, 1] == 1) & (w2 >= 0)
+
+
 def modal_coefficients(A: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
     """``(omega^2, 2 zeta omega)`` of each block when every block is ``[[0, 1], [-omega^2, -c]]``.
 
@@ -57,7 +89,8 @@ def modal_coefficients(A: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
     -------
     (ndarray, ndarray) or None
         ``omega^2 >= 0`` and ``c`` per block, shape ``(n/2,)`` each; ``None`` when ``A`` is not
-        block diagonal, a block is not of that form or has ``omega^2 < 0``.
+        block diagonal, a block is not of that form or has ``omega^2 < 0``
+        (:func:`block_coefficients`).
 
     Examples
     --------
@@ -67,10 +100,68 @@ def modal_coefficients(A: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
     """
     if not is_modal(A):
         return None
-    i = np.arange(A.shape[0] // 2)
-    if np.any(A[2 * i, 2 * i] != 0) or np.any(A[2 * i, 2 * i + 1] != 1) or np.any(A[2 * i + 1, 2 * i] > 0):
+    w2, c, standard = block_coefficients(diagonal_blocks(A))
+    if not standard.all():
         return None
-    return -A[2 * i + 1, 2 * i], -A[2 * i + 1, 2 * i + 1]
+    return w2, c
+
+
+@dataclass(frozen=True, eq=False)
+class BlockClasses:
+    """Which 2x2 blocks of a modal system :func:`mode_zoh` discretizes in closed form.
+
+    Attributes
+    ----------
+    omega, sigma : ndarray, shape (k,)
+        Natural frequency (rad/s; 0 for blocks not in standard form, :func:`block_coefficients`)
+        and decay rate ``c / 2 = zeta omega`` (1/s) of each block.
+    rigid : ndarray of bool, shape (k,)
+        Standard form with ``omega = sigma = 0`` and the input on ``z'`` only.
+    underdamped : ndarray of bool, shape (k,)
+        Standard form with ``0 <= sigma < omega`` and the input on ``z'`` only.
+    """
+
+    omega: np.ndarray
+    sigma: np.ndarray
+    rigid: np.ndarray
+    underdamped: np.ndarray
+
+    @property
+    def closed(self) -> np.ndarray:
+        """Blocks with a closed-form ZOH (rigid or under-damped)."""
+        return self.rigid | self.underdamped
+
+
+def closed_form_blocks(blocks: np.ndarray, B_blocks: np.ndarray) -> BlockClasses:
+    """Classify the blocks of ``x' = A x + B u`` with ``A`` modal for a closed-form ZOH.
+
+    Parameters
+    ----------
+    blocks : ndarray, shape (k, 2, 2)
+        The diagonal blocks of ``A`` (:func:`diagonal_blocks`).
+    B_blocks : ndarray, shape (k, 2, m)
+        The rows of ``B`` of each block (``B.reshape(k, 2, m)``).
+
+    Returns
+    -------
+    BlockClasses
+        Rigid-body and under-damped blocks; every other block (over- or critically damped, not in
+        standard form, input on ``z``) is in neither.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> A = np.array([[[0.0, 1.0], [0.0, 0.0]], [[0.0, 1.0], [-4.0, -0.4]], [[0.0, 1.0], [-4.0, -8.0]]])
+    >>> bc = closed_form_blocks(A, np.array([[[0.0], [1.0]]] * 3))
+    >>> bc.rigid.tolist(), bc.underdamped.tolist()
+    ([True, False, False], [False, True, False])
+    """
+    w2, c2, std = block_coefficients(blocks)
+    std = std & (np.asarray(B_blocks)[:, 0, :] == 0).all(axis=1)
+    w = np.sqrt(np.where(std, w2, 0.0))
+    sig = 0.5 * c2
+    return BlockClasses(omega=w, sigma=sig, rigid=std & (w2 == 0) & (c2 == 0),
+                        underdamped=std & (w > 0) & (sig < w))
 
 
 def state_frequencies_hz(A: np.ndarray) -> np.ndarray | None:

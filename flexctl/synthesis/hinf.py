@@ -28,7 +28,7 @@ import numpy as np
 
 from .._validate import Field, in_range, int_at_least, nonnegative, one_of, positive
 from ..exceptions import DesignError, SynthesisError
-from ..lti.modal import diagonal_blocks, state_frequencies_hz
+from ..lti.modal import block_coefficients, diagonal_blocks, state_frequencies_hz
 from .controller import Controller, LTIRuntime, discretize_controller
 from .lqg import per_channel
 from .hinf_lmi import METHODS, REBUILDS, hinfsyn_lmi
@@ -392,9 +392,10 @@ class HinfFactory:
 
 
 def _shift_rigid(A: np.ndarray, shift: float) -> np.ndarray:
-    """Move every double-integrator diagonal block (zero stiffness and damping) to ``-shift``."""
+    """Move every double-integrator diagonal block ``[[0, 1], [0, 0]]`` to a double pole at ``-shift``."""
     A = A.copy()
-    rigid = np.flatnonzero(np.all(np.isclose(diagonal_blocks(A), [[0.0, 1.0], [0.0, 0.0]]), axis=(1, 2)))
+    w2, c, standard = block_coefficients(diagonal_blocks(A))
+    rigid = np.flatnonzero(standard & (w2 == 0) & (c == 0))
     A[2 * rigid + 1, 2 * rigid] = -shift**2
     A[2 * rigid + 1, 2 * rigid + 1] = -2.0 * shift
     return A

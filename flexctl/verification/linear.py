@@ -1,93 +1,19 @@
 """Exact zero-order-hold simulation of a linear plant, one controller sample at a time.
 
-A modal plant (``A`` block diagonal with 2x2 blocks, as built by
-:func:`flexctl.plant.full_plant`) is discretized block by block, so that the
-stiff high modes of the 404-state plant cost nothing and stay exact; any other
-``StateSpace`` (a balanced reduction) is discretized with one matrix exponential.
+The plant is discretized by :func:`flexctl.lti.zoh.zoh_discretize`: a modal plant (``A`` block
+diagonal with 2x2 blocks, as built by :func:`flexctl.plant.full_plant`) block by block, so that
+the stiff high modes of the 404-state plant cost nothing and stay exact; any other ``StateSpace``
+(a balanced reduction) with one matrix exponential.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import control
 import numpy as np
-import scipy.linalg as la
 
-from ..lti.modal import diagonal_blocks, is_modal, mode_zoh
+from ..lti.modal import is_modal
+from ..lti.zoh import ZOHModel, zoh_discretize
 
 __all__ = ["ZOHModel", "zoh_discretize", "LinearPlant", "is_modal"]
-
-
-@dataclass(frozen=True, eq=False)
-class ZOHModel:
-    """``x+ = Ad x + Bd u``, ``y = C x + D u``; for modal plants ``Ad`` is kept as blocks.
-
-    Attributes
-    ----------
-    Ad : ndarray, shape (n, n) or (n/2, 2, 2)
-    Bd : ndarray, shape (n, m)
-    C : ndarray, shape (p, n)
-    D : ndarray, shape (p, m)
-    dt : float
-        Sample time (s).
-    blocks : bool
-        True when ``Ad`` holds the 2x2 diagonal blocks.
-    """
-
-    Ad: np.ndarray
-    Bd: np.ndarray
-    C: np.ndarray
-    D: np.ndarray
-    dt: float
-    blocks: bool
-
-    def dense(self) -> np.ndarray:
-        """``Ad`` as a dense (n, n) matrix."""
-        if not self.blocks:
-            return self.Ad
-        k = self.Ad.shape[0]
-        out = np.zeros((k, 2, k, 2))
-        out[np.arange(k), :, np.arange(k), :] = self.Ad
-        return out.reshape(2 * k, 2 * k)
-
-
-def zoh_discretize(sys: control.StateSpace, dt: float) -> ZOHModel:
-    """Exact ZOH discretization of a continuous ``sys`` at ``dt`` (s).
-
-    Block-wise when ``sys.A`` is 2x2 block diagonal: under-damped and rigid modes in closed
-    form (``e^{-sigma h}`` times rotation; ``h^2/2, h``), other blocks by a small exponential;
-    one exponential of the augmented matrix otherwise.
-    """
-    A, B, C, D = (np.asarray(v, float) for v in (sys.A, sys.B, sys.C, sys.D))
-    n, m = B.shape
-    if is_modal(A):
-        k = n // 2
-        Ab = diagonal_blocks(A)
-        Bb = B.reshape(k, 2, m)
-        Phi, Gam = np.empty((k, 2, 2)), np.empty((k, 2, m))
-        w2, c2 = -Ab[:, 1, 0], -Ab[:, 1, 1]          # omega^2, 2 zeta omega
-        std = (Ab[:, 0, 0] == 0) & (Ab[:, 0, 1] == 1) & (Bb[:, 0, :] == 0).all(axis=1) & (w2 >= 0)
-        w = np.sqrt(np.where(std, w2, 0.0))
-        sig = 0.5 * c2
-        under = std & (w > 0) & (sig < w)
-        rigid = std & (w2 == 0) & (c2 == 0)
-        closed = under | rigid                     # closed form (flexctl.lti.modal.mode_zoh)
-        if closed.any():
-            P, g = mode_zoh(w[closed], sig[closed], dt)
-            Phi[closed] = P
-            Gam[closed] = g[:, :, None] * Bb[closed, 1, None, :]
-        rest = ~closed
-        if rest.any():
-            blk = np.zeros((int(rest.sum()), 2 + m, 2 + m))
-            blk[:, 0:2, 0:2] = Ab[rest]
-            blk[:, 0:2, 2:] = Bb[rest]
-            E = la.expm(blk * dt)
-            Phi[rest], Gam[rest] = E[:, 0:2, 0:2], E[:, 0:2, 2:]
-        return ZOHModel(Ad=Phi, Bd=Gam.reshape(n, m), C=C, D=D, dt=dt, blocks=True)
-    aug = np.zeros((n + m, n + m))
-    aug[:n, :n], aug[:n, n:] = A, B
-    E = la.expm(aug * dt)
-    return ZOHModel(Ad=E[:n, :n], Bd=E[:n, n:], C=C, D=D, dt=dt, blocks=False)
 
 
 class LinearPlant:
