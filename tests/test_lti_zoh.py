@@ -134,3 +134,12 @@ def test_shift_rigid_moves_exactly_the_rigid_blocks():
     np.testing.assert_array_equal(S[2:4, 2:4], [[0.0, 1.0], [-0.25, -1.0]])   # double pole at -0.5
     S[2:4, 2:4] = A[2:4, 2:4]
     np.testing.assert_array_equal(S, A)
+
+
+@pytest.mark.parametrize("module", ["flexctl.lti.modal", "flexctl.lti.zoh"])
+def test_docstring_examples_run(module):
+    import doctest
+    import importlib
+
+    res = doctest.testmod(importlib.import_module(module))
+    assert res.failed == 0 and res.attempted > 0
