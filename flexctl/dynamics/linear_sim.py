@@ -69,6 +69,12 @@ class LinearModalSimulator:
     ----------
     x : ndarray, shape (n,)
         Current state, ordered (z_1, z_1', z_2, z_2', ...) in the modal case.
+    modal : bool
+        The plant is stepped as decoupled 2x2 blocks (a ``ModalModel``, or a ``StateSpace`` whose
+        ``A`` is block diagonal); otherwise as one dense ``Ad, Bd``.
+    classes : BlockClasses
+        In the modal case: the rigid and under-damped blocks (closed-form ZOH, and the fast
+        paths of :meth:`simulate`); every other block is stepped by its own ``Phi_k, Gamma_k``.
     """
 
     def __init__(self, plant: ModalModel | control.StateSpace, dt: float, *,
