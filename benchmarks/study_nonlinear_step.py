@@ -15,8 +15,13 @@ the same steps; it prints the largest tip-deflection difference between successi
 quarter second.  A continuous input shows the scheme's second order (ratio 4 between successive
 differences); the held one shows how the torque steps at every sample converge.
 
+``--ramp`` runs the closed loops with another input model of the exact plant (not the
+harness's): each new torque command reached by a linear ramp over its sample from the previous
+one (continuous torque, half a sample of extra lag), to separate the held input's first-order
+error from the scheme's second-order one.
+
 Usage: ``python benchmarks/study_nonlinear_step.py [design.toml ...] [--levels 4]
-[--rho 0.9,0.8,1.0] [--open-loop]``; prints JSON (load average and wall times included).
+[--rho 0.9,0.8,1.0] [--open-loop] [--ramp]``; prints JSON (load average and wall times included).
 """
 from __future__ import annotations
 
@@ -62,6 +67,19 @@ def run(spec, controller, ref, base, substeps, rho_inf):
     return {"substeps": substeps, "h_s": spec.sample_time / substeps, "rho_inf": rho_inf, "wall_s": round(wall, 3),
             "diverged": r.diverged, "halved_steps": integ.get("halved_steps"),
             "checks": {c["name"]: c["passed"] for c in r.checks}, **vals}
+
+
+def ramped_step(self, tau):
+    """``_NonlinearRunner.step`` with the torque ramped linearly over the sample from the last one."""
+    tau = np.asarray(tau, float)
+    prev = tau if self.k == 0 else self._prev_tau
+    for j in range(self.n_sub):
+        f = (j + 1) / self.n_sub
+        if not self.sim.step((1 - f) * prev + f * tau):
+            self.failed = "integrator did not converge"
+            break
+    self._prev_tau = tau.copy()
+    self.k += 1
 
 
 def richardson(vals):
@@ -138,8 +156,13 @@ def main(argv=None):
     ap.add_argument("--levels", type=int, default=4, help="steps h, h/2, ... h/2^(levels-1)")
     ap.add_argument("--rho", default="0.9,0.8,1.0", help="rho_inf values at the finest step")
     ap.add_argument("--open-loop", action="store_true", help="the held / interpolated feed-forward diagnosis")
+    ap.add_argument("--ramp", action="store_true", help="closed loops with the torque ramped over each sample")
     args = ap.parse_args(argv)
-    report = {"load_average_start": os.getloadavg(), "designs": {}}
+    report = {"load_average_start": os.getloadavg(), "designs": {},
+              "torque_input": "ramped over each sample" if args.ramp else "held over each sample (the harness's)"}
+    if args.ramp:
+        from flexctl.verification import harness
+        harness._NonlinearRunner.step = ramped_step
     if args.open_loop:
         report["open_loop"] = {args.designs[0]: open_loop(args.designs[0], args.levels)}
         report["load_average_end"] = os.getloadavg()
