@@ -5,8 +5,9 @@ takes ``verification.substeps`` steps per sample.  Generalized-alpha is second o
 continuous input; at a torque that jumps at fixed instants its acceleration-like variable carries
 the pre-jump acceleration into the step, an O(h) velocity error per jump, and the jumps (one per
 sample) do not become fewer as the step shrinks: the response converges at first order.  A coarse
-mesh (4 elements per link) keeps every mode resolved at the steps compared, so the asymptotic
-ratios show cleanly.
+mesh (4 elements per link) has far fewer and lower modes than the 50-element one, so the
+asymptotic ratios show at the steps compared (on the 50-element mesh the held input's differences
+stall instead: docs/theory/corotational.md, the verification's step).
 """
 from pathlib import Path
 
