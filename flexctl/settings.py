@@ -1,26 +1,58 @@
 """Typed settings of the three syntheses: :class:`LQGSettings`, :class:`HinfSettings`, :class:`MPCSettings`.
 
 Each is a frozen dataclass with one field per key of the design file's controller table
-(``[lqg]``, ``[hinf]``, ``[mpc]``; ``designs/README.md``), with the same defaults and the same
-validation: construction runs the table's schema (the synthesis module's ``SCHEMA``, through
-``flexctl._validate.read_table``), so a bad value raises the same
-:class:`~flexctl.exceptions.DesignError` in Python as in a design file.  The design-file loader
-builds them with ``from_mapping``.
+(``[lqg]``, ``[hinf]``, ``[mpc]``; ``designs/README.md``).  The dataclass is the one statement
+of every key: its name, type, default, the check of its values (``_key``) and its docstring.
+The table's schema, the :class:`~flexctl._validate.Field` mapping the design-file loader and
+the syntheses validate with (:meth:`_Settings.schema`), is derived from it, so construction in
+Python and a design file run the same validation and raise the same
+:class:`~flexctl.exceptions.DesignError`.  The design-file loader builds them with
+``from_mapping``.
 
 Settings are also read-only mappings (``settings["r"]``, ``dict(settings)``), the form the
 synthesis code reads.  Units are SI; per-channel values are tuples (one value for every
 channel, or one per channel).
+
+This module imports nothing of the numerical packages: the choices of the solver and method
+keys are stated here (:data:`SDP_SOLVERS`, :data:`QP_SOLVERS`, ...) and the synthesis modules
+take them from here.
 """
 from __future__ import annotations
 
 import dataclasses
-import importlib
 from collections.abc import Iterator, Mapping
 from typing import Any, ClassVar, TypeVar
 
-__all__ = ["LQGSettings", "HinfSettings", "MPCSettings", "SETTINGS"]
+from ._validate import Check, Field, in_range, int_at_least, nonnegative, one_of, positive, read_table
+
+__all__ = ["LQGSettings", "HinfSettings", "MPCSettings", "SETTINGS", "LQG_SCHEMA", "HINF_SCHEMA", "MPC_SCHEMA",
+           "SDP_SOLVERS", "HINF_METHODS", "HINF_REBUILDS", "W3_SHAPES", "UNCERTAINTIES", "QP_SOLVERS",
+           "MPC_FORMULATIONS"]
 
 S = TypeVar("S", bound="_Settings")
+
+#: SDP solvers of cvxpy the H-infinity synthesis runs (``hinf.solver``)
+SDP_SOLVERS = ("CLARABEL", "SCS")
+#: how gamma is minimized (``hinf.method``)
+HINF_METHODS = ("direct", "bisection")
+#: when the controller is rebuilt from the backed-off SDP (``hinf.rebuild``)
+HINF_REBUILDS = ("if_needed", "always")
+#: shapes of the measured W3 (``hinf.w3_shape``)
+W3_SHAPES = ("rising", "plateau")
+#: what the measured W3 bounds (``hinf.uncertainty``)
+UNCERTAINTIES = ("output", "additive")
+#: QP solvers of ``casadi.conic`` the MPC runs (``mpc.solver``; the tests check each is reachable)
+QP_SOLVERS = ("daqp", "qpoases", "osqp", "hpipm", "proxqp", "qrqp")
+#: MPC problem forms (``mpc.formulation``)
+MPC_FORMULATIONS = ("condensed", "sparse")
+
+#: schema kind of each field annotation (``tuple[float, ...]`` is a TOML list of numbers)
+_KINDS = {"float": "float", "int": "int", "str": "str", "bool": "bool", "tuple[float, ...]": "list[float]"}
+
+
+def _key(default: Any, check: Check | None = None) -> Any:
+    """A settings field: its default and the check of its values (``flexctl._validate``)."""
+    return dataclasses.field(default=default, metadata={"check": check})
 
 
 class _Settings(Mapping):
@@ -28,29 +60,21 @@ class _Settings(Mapping):
 
     #: the design-file table the settings come from (the prefix of error messages)
     TABLE: ClassVar[str] = ""
-    #: the module whose ``SCHEMA`` validates them
-    MODULE: ClassVar[str] = ""
 
     def __post_init__(self) -> None:
-        from ._validate import read_table
-
         values = read_table(_plain(self._values()), self.schema(), file="<settings>", prefix=self.TABLE)
         for name, value in values.items():
             object.__setattr__(self, name, value)
 
     @classmethod
-    def schema(cls) -> Mapping[str, Any]:
-        """The table's schema: key -> ``Field`` (kind, default, check, doc).
+    def schema(cls) -> dict[str, Field]:
+        """The table's schema: key -> ``Field`` (kind, default, check), in field order.
 
         Returns
         -------
-        mapping
-            The synthesis module's ``SCHEMA``.
-
-        Raises
-        ------
-        ImportError
-            When the synthesis module cannot be imported.
+        dict
+            Derived from the dataclass fields, once per class; the validation of the design
+            file's table and of this class.
 
         Examples
         --------
@@ -58,7 +82,12 @@ class _Settings(Mapping):
         >>> LQGSettings.schema()["rolloff_hz"].kind
         'float'
         """
-        return importlib.import_module(cls.MODULE).SCHEMA
+        found = cls.__dict__.get("_schema")
+        if found is None:
+            found = {f.name: Field(_KINDS[f.type], f.default, f.metadata.get("check"))
+                     for f in dataclasses.fields(cls)}
+            cls._schema = found
+        return found
 
     @classmethod
     def from_mapping(cls: type[S], table: Mapping[str, Any], *, file: str = "<input>") -> S:
@@ -87,8 +116,6 @@ class _Settings(Mapping):
         >>> MPCSettings.from_mapping({"horizon": 20}).horizon
         20
         """
-        from ._validate import read_table
-
         return cls(**read_table(_plain(table), cls.schema(), file=file, prefix=cls.TABLE))
 
     def _values(self) -> dict[str, Any]:
@@ -177,63 +204,62 @@ class LQGSettings(_Settings):
     """
 
     TABLE: ClassVar[str] = "lqg"
-    MODULE: ClassVar[str] = "flexctl.synthesis.lqg"
 
-    variant: str = 'discrete'
+    variant: str = _key('discrete', one_of("continuous", "discrete"))
     """``continuous`` (run Tustin-discretized at the sample time) or ``discrete`` (designed on the ZOH model at
     the sample time).
     """
-    q_joint: tuple[float, ...] = (100.0, 100.0)
+    q_joint: tuple[float, ...] = _key((100.0, 100.0), nonnegative)
     """Weights on the joint errors theta1, alpha (1/rad^2)."""
-    joint_weights: str = 'rigid'
+    joint_weights: str = _key('rigid', one_of("rigid", "measured"))
     """``q_joint`` and ``q_joint_rate`` weigh the rigid-body joint angles (default) or the measured motor
     angles (rigid + elastic root slope).
     """
-    q_joint_rate: tuple[float, ...] = (1.0, 1.0)
+    q_joint_rate: tuple[float, ...] = _key((1.0, 1.0), nonnegative)
     """Weights on the joint-rate errors (s^2/rad^2)."""
-    q_tip_deflection: float = 10000.0
+    q_tip_deflection: float = _key(10000.0, nonnegative)
     """Weight on the elastic tip deflection (1/m^2)."""
-    q_tip_rate: float = 0.0
+    q_tip_rate: float = _key(0.0, nonnegative)
     """Weight on the tip-deflection rate (s^2/m^2)."""
-    q_tip: float = 0.0
+    q_tip: float = _key(0.0, nonnegative)
     """Weight on the tip tracking error (the 'tip' output minus its rigid reference, 1/m^2)."""
-    q_tip_error_rate: float = 0.0
+    q_tip_error_rate: float = _key(0.0, nonnegative)
     """Weight on the tip tracking-error rate (s^2/m^2)."""
-    q_modal: tuple[float, ...] = (0.0,)
+    q_modal: tuple[float, ...] = _key((0.0,), nonnegative)
     """Weight on each kept vibration mode's energy w^2 z^2 + z'^2 (one value for all, or one per vibration
     mode); modal reductions only.
     """
-    r: tuple[float, ...] = (1.0, 1.0)
+    r: tuple[float, ...] = _key((1.0, 1.0), positive)
     """Weights on the torques tau1, tau2 (1/(N m)^2)."""
-    integral: bool = False
+    integral: bool = _key(False)
     """Integral action on the measured joint errors (theta1, alpha or theta2)."""
-    q_integral: tuple[float, ...] = (100.0,)
+    q_integral: tuple[float, ...] = _key((100.0,), nonnegative)
     """Weights on the integrated joint errors (1/(rad s)^2), one or one per integrator."""
-    process_noise: tuple[float, ...] = (0.0001, 0.0001)
+    process_noise: tuple[float, ...] = _key((0.0001, 0.0001), positive)
     """Torque-disturbance intensities on tau1, tau2 ((N m)^2 s) of the Kalman filter."""
-    process_noise_states: float = 1e-06
+    process_noise_states: float = _key(1e-06, nonnegative)
     """White-noise intensity added on every design-model state (state^2/s): unmodelled dynamics; keeps the
     filter well posed.
     """
-    estimator: str = 'current'
+    estimator: str = _key('current', one_of("current", "predictor"))
     """Discrete filter: current estimate (u_k uses y_k) or one-step predictor (no feedthrough from y_k)."""
-    feedforward_disturbance: float = 0.0
+    feedforward_disturbance: float = _key(0.0, nonnegative)
     """Noise intensity ((N m)^2 s) driving an estimated torque disturbance on the flexible modes: the feed-
     forward's excitation, unknown to the controller; 0 = off.
     """
-    rolloff_hz: float = 0.0
+    rolloff_hz: float = _key(0.0, nonnegative)
     """Corner (Hz) of a 2nd-order Butterworth roll-off on each torque command, included in the design model; 0
     = none.
     """
-    feedforward_bandwidth_hz: float = 1.0
+    feedforward_bandwidth_hz: float = _key(1.0, positive)
     """Corner frequency (Hz) of the first-order model of the feed-forward disturbance
     (``feedforward_disturbance``).
     """
-    measurement_noise: tuple[float, ...] = (0.0,)
+    measurement_noise: tuple[float, ...] = _key((0.0,), nonnegative)
     """Measurement standard deviations assumed by the filter (output units); 0 uses the measurement noise given
     to the synthesis, floored at ``noise_floor``.
     """
-    noise_floor: float = 1e-06
+    noise_floor: float = _key(1e-06, positive)
     """Smallest measurement standard deviation the filter assumes (output units)."""
 
 
@@ -259,103 +285,102 @@ class HinfSettings(_Settings):
     """
 
     TABLE: ClassVar[str] = "hinf"
-    MODULE: ClassVar[str] = "flexctl.synthesis.hinf"
 
-    output_scale: tuple[float, ...] = (0.0,)
+    output_scale: tuple[float, ...] = _key((0.0,), nonnegative)
     """Size of one unit of each measured error (output units); 0 = default (1e-3 rad, 1e-3 m, 1e-6 strain).
     """
-    w1_dc_gain: tuple[float, ...] = (100.0, 100.0, 10.0)
+    w1_dc_gain: tuple[float, ...] = _key((100.0, 100.0, 10.0), positive)
     """W1 low-frequency gain per measured output (1 per unit scaled error; one value or one per output)."""
-    w1_crossover_hz: tuple[float, ...] = (3.0, 3.0, 1.0)
+    w1_crossover_hz: tuple[float, ...] = _key((3.0, 3.0, 1.0), positive)
     """W1 unity-gain frequency (Hz)."""
-    w1_hf_gain: tuple[float, ...] = (0.5, 0.5, 10.0)
+    w1_hf_gain: tuple[float, ...] = _key((0.5, 0.5, 10.0), positive)
     """W1 high-frequency gain (1); equal to ``w1_dc_gain`` gives a static weight."""
-    w1_gain: float = 1.0
+    w1_gain: float = _key(1.0, positive)
     """Factor on every W1 channel (1)."""
-    w1_num: tuple[float, ...] = (0.0,)
+    w1_num: tuple[float, ...] = _key((0.0,))
     """W1 as a transfer function (every output): numerator."""
-    w1_den: tuple[float, ...] = (0.0,)
+    w1_den: tuple[float, ...] = _key((0.0,))
     """W1 as a transfer function: denominator."""
-    w2_dc_gain: tuple[float, ...] = (0.1,)
+    w2_dc_gain: tuple[float, ...] = _key((0.1,), positive)
     """W2 low-frequency gain on each torque (1 per N m)."""
-    w2_crossover_hz: tuple[float, ...] = (20.0,)
+    w2_crossover_hz: tuple[float, ...] = _key((20.0,), positive)
     """W2 unity-gain frequency (Hz)."""
-    w2_hf_gain: tuple[float, ...] = (10.0,)
+    w2_hf_gain: tuple[float, ...] = _key((10.0,), positive)
     """W2 high-frequency gain (1 per N m; > 0 makes D12 full rank)."""
-    w2_gain: float = 1.0
+    w2_gain: float = _key(1.0, positive)
     """Factor on every W2 channel (torque per unit error)."""
-    w2_num: tuple[float, ...] = (0.0,)
+    w2_num: tuple[float, ...] = _key((0.0,))
     """W2 as a transfer function: numerator."""
-    w2_den: tuple[float, ...] = (0.0,)
+    w2_den: tuple[float, ...] = _key((0.0,))
     """W2 as a transfer function: denominator."""
-    w3: str = 'measured'
+    w3: str = _key('measured', one_of("measured", "none", "tf"))
     """W3: fitted to the measured multiplicative error, none, or w3_num/w3_den."""
-    uncertainty: str = 'output'
+    uncertainty: str = _key('output', one_of(*UNCERTAINTIES))
     """What W3 bounds: the output multiplicative error (z3 = W3 y, certificate ``||W3 T|| < 1``) or the additive
     error G_full - G_red (z3 = W3 u, certificate ``||W3 K S|| < 1``; one W3 channel per torque instead of per
     output).
     """
-    w3_num: tuple[float, ...] = (0.0,)
+    w3_num: tuple[float, ...] = _key((0.0,))
     """W3 transfer function numerator (w3 = 'tf')."""
-    w3_den: tuple[float, ...] = (0.0,)
+    w3_den: tuple[float, ...] = _key((0.0,))
     """W3 transfer function denominator (w3 = 'tf')."""
-    w3_from_hz: float = 45.0
+    w3_from_hz: float = _key(45.0, positive)
     """Lower edge of the band where W3 bounds the error (Hz)."""
-    w3_to_hz: float = 500.0
+    w3_to_hz: float = _key(500.0, positive)
     """Upper edge of the error grid (Hz)."""
-    w3_shape: str = 'rising'
+    w3_shape: str = _key('rising', one_of(*W3_SHAPES))
     """Measured W3: levels off above the truncated modes (plateau, upper corner fitted) or keeps rising up to 2
     w3_to_hz (rising).
     """
-    w3_band_hz: float = 20.0
+    w3_band_hz: float = _key(20.0, positive)
     """Plateau W3: the fit makes ``|W3|`` smallest on average below this frequency (Hz), the band where the loop
     needs ``|T|`` near 1.
     """
-    w3_order: int = 2
+    w3_order: int = _key(2, int_at_least(1))
     """Order of the fitted W3 (integer)."""
-    w3_margin: float = 1.1
+    w3_margin: float = _key(1.1, in_range(1.0, 10.0))
     """W3 over the measured error (factor)."""
-    w3_scale: float = 1.0
+    w3_scale: float = _key(1.0, positive)
     """Factor on W3 in the design (1 = the bound itself)."""
-    disturbance_gain: tuple[float, ...] = (1.0,)
+    disturbance_gain: tuple[float, ...] = _key((1.0,), nonnegative)
     """Input-disturbance weight per torque (N m); 0 removes the channel."""
-    disturbance_feedthrough: bool = True
+    disturbance_feedthrough: bool = _key(True)
     """The disturbance also reaches y through the static correction D (false: it drives the design model's
     states only, so W3 D Wd, which no controller can reduce, does not bound gamma).
     """
-    disturbance_below_hz: float = 0.0
+    disturbance_below_hz: float = _key(0.0, nonnegative)
     """The disturbance channel drives only the modes below this frequency (Hz; 0 = every mode); modes above it
     are left to be gain-stabilized.
     """
-    performance: str = 'rigid'
+    performance: str = _key('rigid', one_of("rigid", "measured"))
     """W1 weighs the rigid-body part of the measured joint angles (rigid) or the measured errors themselves
     (measured).
     """
-    static_correction: bool = True
+    static_correction: bool = _key(True)
     """Add the static compliance of the truncated modes to the design model (a feedthrough D on the
     measurements).
     """
-    static_correction_fraction: float = 1.0
+    static_correction_fraction: float = _key(1.0, in_range(0.0, 1.0))
     """Fraction of the truncated modes' static compliance added: the controller must also hold the bare model
     (fraction 0).
     """
-    rigid_shift: float = 0.0
+    rigid_shift: float = _key(0.0, nonnegative)
     """Rigid poles moved to -rigid_shift (rad/s) in the design model only."""
-    strictly_proper: bool = True
+    strictly_proper: bool = _key(True)
     """Constrain the controller's feedthrough DK = 0 (roll-off)."""
-    backoff: float = 0.01
+    backoff: float = _key(0.01, in_range(0.0, 1.0))
     """Gamma backoff before reconstruction (fraction)."""
-    gamma_tol: float = 0.0001
+    gamma_tol: float = _key(0.0001, in_range(1e-9, 0.1))
     """Relative tolerance on gamma (fraction)."""
-    solver: str = 'CLARABEL'
+    solver: str = _key('CLARABEL', one_of(*SDP_SOLVERS))
     """SDP solver of cvxpy."""
-    method: str = 'direct'
+    method: str = _key('direct', one_of(*HINF_METHODS))
     """Gamma minimized directly (``direct``) or by bisection."""
-    rebuild: str = 'if_needed'
+    rebuild: str = _key('if_needed', one_of(*HINF_REBUILDS))
     """Controller from the minimizing solution when it meets (1 + backoff) gamma (if_needed, one SDP) or always
     from the backed-off margin-maximizing SDP (always).
     """
-    feedforward_prefilter: str = 'quasi_static'
+    feedforward_prefilter: str = _key('quasi_static', one_of("quasi_static", "none"))
     """Add the quasi-static elastic response to the feed-forward torque to the reference (quasi_static) or feed
     back r - y as is (none).
     """
@@ -382,74 +407,78 @@ class MPCSettings(_Settings):
     """
 
     TABLE: ClassVar[str] = "mpc"
-    MODULE: ClassVar[str] = "flexctl.synthesis.mpc"
 
-    horizon: int = 40
+    horizon: int = _key(40, int_at_least(1))
     """Prediction horizon N (samples)."""
-    solver: str = 'daqp'
+    solver: str = _key('daqp', one_of(*QP_SOLVERS))
     """QP solver of ``casadi.conic``."""
-    formulation: str = 'condensed'
+    formulation: str = _key('condensed', one_of(*MPC_FORMULATIONS))
     """Condensed (inputs only) or sparse (states kept; osqp, hpipm)."""
-    warm_start: bool = True
+    warm_start: bool = _key(True)
     """Start each solve from the shifted previous solution."""
-    q_joint: tuple[float, ...] = (1000.0, 1000.0)
+    q_joint: tuple[float, ...] = _key((1000.0, 1000.0), nonnegative)
     """Weights on the joint errors theta1, alpha (1/(rad^2 s))."""
-    q_joint_rate: tuple[float, ...] = (1.0, 1.0)
+    q_joint_rate: tuple[float, ...] = _key((1.0, 1.0), nonnegative)
     """Weights on the joint-rate errors (s/rad^2)."""
-    joint_weights: str = 'measured'
+    joint_weights: str = _key('measured', one_of("rigid", "measured"))
     """``q_joint`` and ``q_joint_rate`` weigh the measured motor angles (rigid + elastic root slope) or only
     their rigid-body part (as lqg.joint_weights).
     """
-    q_tip_deflection: float = 100000.0
+    q_tip_deflection: float = _key(100000.0, nonnegative)
     """Weight on the elastic tip deflection (1/(m^2 s))."""
-    q_tip_rate: float = 0.0
+    q_tip_rate: float = _key(0.0, nonnegative)
     """Weight on the tip-deflection rate (s/m^2)."""
-    q_tip: float = 0.0
+    q_tip: float = _key(0.0, nonnegative)
     """Weight on the tip tracking error (output 'tip' of the design model) (1/(m^2 s))."""
-    r: tuple[float, ...] = (1.0, 1.0)
+    r: tuple[float, ...] = _key((1.0, 1.0), positive)
     """Weights on the torque corrections (1/((N m)^2 s))."""
-    r_rate: tuple[float, ...] = (0.0, 0.0)
+    r_rate: tuple[float, ...] = _key((0.0, 0.0), nonnegative)
     """Weights on the torque rates (s/(N m)^2); cost r_rate * (du/dt)^2 dt."""
-    tip_deflection_limit: float = 0.0
+    tip_deflection_limit: float = _key(0.0, nonnegative)
     """Soft bound on ``|tip deflection|`` over the horizon (m); 0 = none."""
-    soft_penalty: float = 10000.0
+    soft_penalty: float = _key(10000.0, positive)
     """Exact L1 penalty per m of tip-deflection violation and sample (1/m)."""
-    soft_penalty_quadratic: float = 1000000.0
+    soft_penalty_quadratic: float = _key(1000000.0, positive)
     """Quadratic penalty per m^2 of violation and sample (1/m^2)."""
-    feedforward_preview: bool = True
+    feedforward_preview: bool = _key(True)
     """Predict (and estimate) the flexible-mode motion the known feed-forward excites over the horizon; false:
     feed-forward only in the torque bounds.
     """
-    static_correction: bool = True
+    static_correction: bool = _key(True)
     """Give the estimator the static compliance of the modes the reduction discarded (a feedthrough on the held
     torque), unless the model has one.
     """
-    offset_free: bool = True
+    offset_free: bool = _key(True)
     """Estimate constant input-torque disturbances (no steady offset)."""
-    process_noise: tuple[float, ...] = (0.0001, 0.0001)
+    process_noise: tuple[float, ...] = _key((0.0001, 0.0001), positive)
     """Torque white-noise intensities on tau1, tau2 ((N m)^2 s) of the Kalman filter."""
-    disturbance_noise: tuple[float, ...] = (0.0001, 0.0001)
+    disturbance_noise: tuple[float, ...] = _key((0.0001, 0.0001), positive)
     """Random-walk intensities of the torque disturbances ((N m)^2 / s)."""
-    feedforward_disturbance: float = 0.0
+    feedforward_disturbance: float = _key(0.0, nonnegative)
     """Noise intensity ((N m)^2 s) driving estimated torque disturbances on the flexible states (as
     lqg.feedforward_disturbance): the part of the feed-forward's excitation the preview mispredicts; kept in
     the prediction model (decaying at the bandwidth); 0 = off.
     """
-    state_noise: float = 0.0
+    state_noise: float = _key(0.0, nonnegative)
     """White-noise intensity on every design-model state (state units^2 / s) of the Kalman filter; > 0 speeds
     up the estimation of the lightly damped modes.
     """
-    feedforward_bandwidth_hz: float = 1.0
+    feedforward_bandwidth_hz: float = _key(1.0, positive)
     """Corner frequency (Hz) of the first-order model of the feed-forward disturbance
     (``feedforward_disturbance``).
     """
-    measurement_noise: tuple[float, ...] = (0.0,)
+    measurement_noise: tuple[float, ...] = _key((0.0,), nonnegative)
     """Measurement standard deviations assumed by the filter (output units); 0 uses the measurement noise given
     to the synthesis, floored at ``noise_floor``.
     """
-    noise_floor: float = 1e-06
+    noise_floor: float = _key(1e-06, positive)
     """Smallest measurement standard deviation the filter assumes (output units)."""
 
 
 #: controller kind -> its settings class
 SETTINGS: dict[str, type[_Settings]] = {"lqg": LQGSettings, "hinf": HinfSettings, "mpc": MPCSettings}
+
+#: the schema of each controller table (:meth:`_Settings.schema`)
+LQG_SCHEMA = LQGSettings.schema()
+HINF_SCHEMA = HinfSettings.schema()
+MPC_SCHEMA = MPCSettings.schema()

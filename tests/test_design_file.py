@@ -103,3 +103,17 @@ def test_cli_bad_plant_choice_exit_2():
     proc = subprocess.run([sys.executable, "-m", "flexctl", "verify", str(LQG), "--plant", "rigid"],
                           capture_output=True, text=True, timeout=300)
     assert proc.returncode == 2 and "Traceback" not in proc.stderr
+
+
+def test_loading_a_design_imports_no_pipeline_step():
+    """A fresh interpreter loads a design without synthesis, python-control or scipy.signal: the
+    loader and the settings validate the controller table on their own."""
+    code = ("import sys; from flexctl.design import load_design; load_design(sys.argv[1]); "
+            "print(' '.join(sorted(m for m in sys.modules if m.split('.')[0] in ('flexctl', 'control', 'scipy'))))")
+    proc = subprocess.run([sys.executable, "-c", code, str(LQG)], capture_output=True, text=True, timeout=300,
+                          cwd=ROOT)
+    assert proc.returncode == 0, proc.stderr
+    loaded = proc.stdout.split()
+    assert "flexctl.design" in loaded and "flexctl.settings" in loaded        # the probe saw the loader
+    forbidden = [m for m in loaded if m == "control" or m.startswith(("control.", "flexctl.synthesis", "scipy.signal"))]
+    assert forbidden == []

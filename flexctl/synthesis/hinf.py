@@ -26,13 +26,13 @@ from typing import Any, Mapping, Sequence
 import control
 import numpy as np
 
-from .._validate import Field, in_range, int_at_least, nonnegative, one_of, positive
 from ..exceptions import DesignError, SynthesisError
 from ..lti.modal import diagonal_blocks, state_frequencies_hz
+from ..settings import HINF_SCHEMA as SCHEMA
+from ..settings import UNCERTAINTIES, W3_SHAPES, HinfSettings
 from .controller import Controller, LTIRuntime, discretize_controller
 from .lqg import per_channel
-from .hinf_lmi import METHODS, REBUILDS, hinfsyn_lmi
-from .sdp import SOLVERS
+from .hinf_lmi import hinfsyn_lmi
 from .weights import (JOINT_OUTPUTS, MixedSensitivityWeights, UncertaintyWeight, additive_error, diag_weight,
                       fit_uncertainty_weight, frequency_response, generalized_plant, makeweight,
                       multiplicative_error, tf_weight)
@@ -41,82 +41,8 @@ __all__ = ["SCHEMA", "synthesize", "hinf_design_controller", "HinfDesign", "desi
            "OUTPUT_SCALE_DEFAULT", "HinfRuntime", "HinfFactory", "quasi_static_compliance"]
 
 #: default scale of one unit of each measured error (rad -> mrad, m -> mm, strain -> 1e-6)
-#: shapes of the measured W3 (:func:`measured_w3`)
-W3_SHAPES = ("rising", "plateau")
-#: what the measured W3 bounds (:func:`measured_w3`)
-UNCERTAINTIES = ("output", "additive")
-
 OUTPUT_SCALE_DEFAULT = {"theta1": 1e-3, "theta2": 1e-3, "alpha": 1e-3, "tip": 1e-3,
                         "tip_deflection": 1e-3, "strain1": 1e-6, "strain2": 1e-6}
-
-SCHEMA: dict[str, Field] = {
-    "output_scale": Field("list[float]", (0.0,), nonnegative,
-                          doc="size of one unit of each measured error (output units); 0 = default "
-                              "(1e-3 rad, 1e-3 m, 1e-6 strain)"),
-    "w1_dc_gain": Field("list[float]", (100.0, 100.0, 10.0), positive,
-                        doc="W1 low-frequency gain per measured output (one value or one per output)"),
-    "w1_crossover_hz": Field("list[float]", (3.0, 3.0, 1.0), positive, doc="W1 unity-gain frequency (Hz)"),
-    "w1_hf_gain": Field("list[float]", (0.5, 0.5, 10.0), positive,
-                        doc="W1 high-frequency gain; equal to w1_dc_gain gives a static weight"),
-    "w1_gain": Field("float", 1.0, positive, doc="factor on every W1 channel"),
-    "w1_num": Field("list[float]", (0.0,), doc="W1 as a transfer function (every output): numerator"),
-    "w1_den": Field("list[float]", (0.0,), doc="W1 as a transfer function: denominator"),
-    "w2_dc_gain": Field("list[float]", (0.1,), positive, doc="W2 (torques) low-frequency gain"),
-    "w2_crossover_hz": Field("list[float]", (20.0,), positive, doc="W2 unity-gain frequency (Hz)"),
-    "w2_hf_gain": Field("list[float]", (10.0,), positive, doc="W2 high-frequency gain (> 0: D12 full rank)"),
-    "w2_gain": Field("float", 1.0, positive, doc="factor on every W2 channel (torque per unit error)"),
-    "w2_num": Field("list[float]", (0.0,), doc="W2 as a transfer function: numerator"),
-    "w2_den": Field("list[float]", (0.0,), doc="W2 as a transfer function: denominator"),
-    "w3": Field("str", "measured", one_of("measured", "none", "tf"),
-                doc="W3: fitted to the measured multiplicative error, none, or w3_num/w3_den"),
-    "uncertainty": Field("str", "output", one_of(*UNCERTAINTIES),
-                         doc="what W3 bounds: the output multiplicative error (z3 = W3 y, certificate "
-                             "||W3 T|| < 1) or the additive error G_full - G_red (z3 = W3 u, certificate "
-                             "||W3 K S|| < 1; one W3 channel per torque instead of per output)"),
-    "w3_num": Field("list[float]", (0.0,), doc="W3 transfer function numerator (w3 = 'tf')"),
-    "w3_den": Field("list[float]", (0.0,), doc="W3 transfer function denominator (w3 = 'tf')"),
-    "w3_from_hz": Field("float", 45.0, positive, doc="lower edge of the band where W3 bounds the error (Hz)"),
-    "w3_to_hz": Field("float", 500.0, positive, doc="upper edge of the error grid (Hz)"),
-    "w3_shape": Field("str", "rising", one_of(*W3_SHAPES),
-                      doc="measured W3: levels off above the truncated modes (plateau, upper corner fitted) "
-                          "or keeps rising up to 2 w3_to_hz (rising)"),
-    "w3_band_hz": Field("float", 20.0, positive,
-                        doc="plateau W3: the fit makes |W3| smallest on average below this frequency (Hz), the "
-                            "band where the loop needs |T| near 1"),
-    "w3_order": Field("int", 2, int_at_least(1), doc="order of the fitted W3"),
-    "w3_margin": Field("float", 1.1, in_range(1.0, 10.0), doc="W3 over the measured error (factor)"),
-    "w3_scale": Field("float", 1.0, positive, doc="factor on W3 in the design (1 = the bound itself)"),
-    "disturbance_gain": Field("list[float]", (1.0,), nonnegative,
-                              doc="input-disturbance weight per torque (N m); 0 removes the channel"),
-    "disturbance_feedthrough": Field("bool", True,
-                                     doc="the disturbance also reaches y through the static correction D "
-                                         "(false: it drives the design model's states only, so W3 D Wd, "
-                                         "which no controller can reduce, does not bound gamma)"),
-    "disturbance_below_hz": Field("float", 0.0, nonnegative,
-                                  doc="the disturbance channel drives only the modes below this frequency (Hz; "
-                                      "0 = every mode); modes above it are left to be gain-stabilized"),
-    "performance": Field("str", "rigid", one_of("rigid", "measured"),
-                         doc="W1 weighs the rigid-body part of the measured joint angles (rigid) or the "
-                             "measured errors themselves (measured)"),
-    "static_correction": Field("bool", True, doc="add the static compliance of the truncated modes to the "
-                                                  "design model (a feedthrough D on the measurements)"),
-    "static_correction_fraction": Field("float", 1.0, in_range(0.0, 1.0),
-                                        doc="fraction of the truncated modes' static compliance added: the "
-                                            "controller must also hold the bare model (fraction 0)"),
-    "rigid_shift": Field("float", 0.0, nonnegative, doc="rigid poles moved to -rigid_shift (rad/s) in the "
-                                                        "design model only"),
-    "strictly_proper": Field("bool", True, doc="constrain the controller's feedthrough DK = 0 (roll-off)"),
-    "backoff": Field("float", 0.01, in_range(0.0, 1.0), doc="gamma backoff before reconstruction (fraction)"),
-    "gamma_tol": Field("float", 1e-4, in_range(1e-9, 0.1), doc="relative tolerance on gamma"),
-    "solver": Field("str", "CLARABEL", one_of(*SOLVERS), doc="SDP solver"),
-    "method": Field("str", "direct", one_of(*METHODS), doc="gamma minimized directly or by bisection"),
-    "rebuild": Field("str", "if_needed", one_of(*REBUILDS),
-                     doc="controller from the minimizing solution when it meets (1 + backoff) gamma (if_needed, "
-                         "one SDP) or always from the backed-off margin-maximizing SDP (always)"),
-    "feedforward_prefilter": Field("str", "quasi_static", one_of("quasi_static", "none"),
-                                   doc="add the quasi-static elastic response to the feed-forward torque to "
-                                       "the reference (quasi_static) or feed back r - y as is (none)"),
-}
 
 
 @dataclass(frozen=True, eq=False)
@@ -491,8 +417,6 @@ def synthesize(spec: "DesignSpec", reduced: "ReductionResult", modal: "ModalMode
     Controller
         As :func:`hinf_design_controller`.
     """
-    from ..settings import HinfSettings
-
     s = HinfSettings.from_mapping(spec.controller_settings, file=spec.file)
     kept = reduced.kept_modes
     if kept is None and s["static_correction"] and reduced.method != "modal":

@@ -29,14 +29,14 @@ import scipy.linalg as la
 from ..exceptions import SynthesisError
 from ..lti.loops import lower_lft
 from ..lti.norms import hinf_norm
+from ..settings import HINF_METHODS as METHODS
+from ..settings import HINF_REBUILDS as REBUILDS
 from .hinf_scaling import (check_assumptions, lmi_coordinates, partition, riccati_coordinates, scale_plant,
                            transform_states, unstable_uncontrollable_modes)
 from .sdp import FEAS_TOL, OK, SOLVERS, SDPLog, solve_sdp, sym
 
 __all__ = ["HinfResult", "StateFeedbackResult", "hinfsyn_lmi", "hinf_state_feedback", "METHODS", "REBUILDS"]
 
-METHODS = ("direct", "bisection")
-REBUILDS = ("if_needed", "always")
 _MARGIN = 100 * FEAS_TOL   # strict-inequality margin on the scaled LMIs
 _MAX_BACKOFF_STEPS = 4     # backoff, 4x, 16x, 64x before giving up (1 % -> 64 %)
 _BACKOFF_GROWTH = 4.0

@@ -33,10 +33,11 @@ import control
 import numpy as np
 import scipy.linalg as la
 
-from .._validate import Field, nonnegative, one_of, positive
 from ..exceptions import DesignError, SynthesisError
 from ..lti.loops import feedback_state_matrix
 from ..lti.modal import modal_coefficients
+from ..settings import LQG_SCHEMA as SCHEMA
+from ..settings import LQGSettings
 from .controller import Controller
 
 __all__ = ["SCHEMA", "synthesize", "lqg_controller", "lqg_weights", "LQGWeights", "estimator_model",
@@ -46,56 +47,6 @@ __all__ = ["SCHEMA", "synthesize", "lqg_controller", "lqg_weights", "LQGWeights"
 #: joint outputs that integral action may integrate, in this order
 INTEGRAL_OUTPUTS = ("theta1", "alpha", "theta2")
 
-#: Kalman-filter keys shared by the [lqg] and [mpc] tables (same meaning, units and defaults).
-FILTER_FIELDS: dict[str, Field] = {
-    "feedforward_bandwidth_hz": Field("float", 1.0, positive,
-                                      doc="corner frequency (Hz) of that disturbance model (first order)"),
-    "measurement_noise": Field("list[float]", (0.0,), nonnegative,
-                               doc="measurement standard deviations assumed by the filter (output units); "
-                                   "0 = use measurements.noise_std, floored at noise_floor"),
-    "noise_floor": Field("float", 1.0e-6, positive,
-                         doc="smallest measurement standard deviation the filter assumes (output units)"),
-}
-
-SCHEMA: dict[str, Field] = {
-    "variant": Field("str", "discrete", one_of("continuous", "discrete"),
-                     doc="continuous (Tustin at dt) or discrete (ZOH model at dt) design"),
-    "q_joint": Field("list[float]", (1.0e2, 1.0e2), nonnegative,
-                     doc="weights on the joint errors theta1, alpha (1/rad^2)"),
-    "joint_weights": Field("str", "rigid", one_of("rigid", "measured"),
-                           doc="q_joint/q_joint_rate weigh the rigid-body joint angles (default) or the "
-                               "measured motor angles (rigid + elastic root slope)"),
-    "q_joint_rate": Field("list[float]", (1.0, 1.0), nonnegative,
-                          doc="weights on the joint-rate errors (s^2/rad^2)"),
-    "q_tip_deflection": Field("float", 1.0e4, nonnegative, doc="weight on the elastic tip deflection (1/m^2)"),
-    "q_tip_rate": Field("float", 0.0, nonnegative, doc="weight on the tip-deflection rate (s^2/m^2)"),
-    "q_tip": Field("float", 0.0, nonnegative,
-                   doc="weight on the tip tracking error (the 'tip' output minus its rigid reference, 1/m^2)"),
-    "q_tip_error_rate": Field("float", 0.0, nonnegative, doc="weight on the tip tracking-error rate (s^2/m^2)"),
-    "q_modal": Field("list[float]", (0.0,), nonnegative,
-                     doc="weight on each kept vibration mode's energy w^2 z^2 + z'^2 (one value for all, "
-                         "or one per vibration mode); modal reductions only"),
-    "r": Field("list[float]", (1.0, 1.0), positive, doc="weights on the torques tau1, tau2 (1/(N m)^2)"),
-    "integral": Field("bool", False, doc="integral action on the measured joint errors"),
-    "q_integral": Field("list[float]", (1.0e2,), nonnegative,
-                        doc="weights on the integrated joint errors (1/(rad s)^2), one or one per integrator"),
-    "process_noise": Field("list[float]", (1.0e-4, 1.0e-4), positive,
-                           doc="torque-disturbance intensities on tau1, tau2 ((N m)^2 s) of the Kalman filter"),
-    "process_noise_states": Field("float", 1.0e-6, nonnegative,
-                                  doc="white-noise intensity added on every design-model state (state^2/s): "
-                                      "unmodelled dynamics; keeps the filter well posed"),
-    "estimator": Field("str", "current", one_of("current", "predictor"),
-                       doc="discrete filter: current estimate (u_k uses y_k) or one-step predictor (no "
-                           "feedthrough from y_k)"),
-    "feedforward_disturbance": Field("float", 0.0, nonnegative,
-                                     doc="noise intensity ((N m)^2 s) driving an estimated torque disturbance "
-                                         "on the flexible modes: the feed-forward's excitation, unknown to the "
-                                         "controller; 0 = off"),
-    "rolloff_hz": Field("float", 0.0, nonnegative,
-                        doc="corner (Hz) of a 2nd-order Butterworth roll-off on each torque command, "
-                            "included in the design model; 0 = none"),
-    **FILTER_FIELDS,
-}
 
 
 # --------------------------------------------------------------------------- Riccati
@@ -364,8 +315,6 @@ def synthesize(spec: "DesignSpec", reduced: "ReductionResult", modal: "ModalMode
     Controller
         As :func:`lqg_controller`.
     """
-    from ..settings import LQGSettings
-
     settings = LQGSettings.from_mapping(spec.controller_settings, file=spec.file)
     return lqg_controller(reduced.system, spec.measurements.outputs, settings,
                           float(spec.sample_time), spec.measurements.noise_std, file=spec.file)

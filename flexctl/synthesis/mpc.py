@@ -43,12 +43,13 @@ from typing import Any, Mapping, Sequence
 import control
 import numpy as np
 
-from .._validate import Field, int_at_least, nonnegative, one_of, positive
 from ..exceptions import DesignError, SynthesisError
 from ..lti.modal import modal_coefficients
+from ..settings import MPC_SCHEMA as SCHEMA
+from ..settings import MPCSettings
 from .controller import Controller
-from .lqg import FILTER_FIELDS, dkalman, filter_noise_std, per_channel, performance_rows
-from .mpc_qp import FORMULATIONS, SOLVERS, MPCProblem, ParametricQP, build_qp
+from .lqg import dkalman, filter_noise_std, per_channel, performance_rows
+from .mpc_qp import MPCProblem, ParametricQP, build_qp
 
 __all__ = ["SCHEMA", "synthesize", "with_static_correction", "MPCRuntime", "MPCFactory", "mpc_controller", "solve_time_statistics",
            "FALLBACKS"]
@@ -56,53 +57,6 @@ __all__ = ["SCHEMA", "synthesize", "with_static_correction", "MPCRuntime", "MPCF
 #: fallbacks in the order they are tried after a failed solve
 FALLBACKS = ("shifted_plan", "lqr")
 
-SCHEMA: dict[str, Field] = {
-    "horizon": Field("int", 40, int_at_least(1), doc="prediction horizon N (samples)"),
-    "solver": Field("str", "daqp", one_of(*SOLVERS), doc="casadi.conic QP solver"),
-    "formulation": Field("str", "condensed", one_of(*FORMULATIONS),
-                         doc="condensed (inputs only) or sparse (states kept; osqp, hpipm)"),
-    "warm_start": Field("bool", True, doc="start each solve from the shifted previous solution"),
-    "q_joint": Field("list[float]", (1.0e3, 1.0e3), nonnegative,
-                     doc="weights on the joint errors theta1, alpha (1/(rad^2 s))"),
-    "q_joint_rate": Field("list[float]", (1.0, 1.0), nonnegative,
-                          doc="weights on the joint-rate errors (s/rad^2)"),
-    "joint_weights": Field("str", "measured", one_of("rigid", "measured"),
-                           doc="q_joint/q_joint_rate weigh the measured motor angles (rigid + elastic root "
-                               "slope) or only their rigid-body part (as lqg.joint_weights)"),
-    "q_tip_deflection": Field("float", 1.0e5, nonnegative, doc="weight on the elastic tip deflection (1/(m^2 s))"),
-    "q_tip_rate": Field("float", 0.0, nonnegative, doc="weight on the tip-deflection rate (s/m^2)"),
-    "q_tip": Field("float", 0.0, nonnegative,
-                   doc="weight on the tip tracking error (output 'tip' of the design model) (1/(m^2 s))"),
-    "r": Field("list[float]", (1.0, 1.0), positive, doc="weights on the torque corrections (1/((N m)^2 s))"),
-    "r_rate": Field("list[float]", (0.0, 0.0), nonnegative,
-                    doc="weights on the torque rates (s/(N m)^2); cost r_rate * (du/dt)^2 dt"),
-    "tip_deflection_limit": Field("float", 0.0, nonnegative,
-                                  doc="soft bound on |tip deflection| over the horizon (m); 0 = none"),
-    "soft_penalty": Field("float", 1.0e4, positive,
-                          doc="exact L1 penalty per m of tip-deflection violation and sample"),
-    "soft_penalty_quadratic": Field("float", 1.0e6, positive,
-                                    doc="quadratic penalty per m^2 of violation and sample"),
-    "feedforward_preview": Field("bool", True,
-                                 doc="predict (and estimate) the flexible-mode motion the known feed-forward "
-                                     "excites over the horizon; false: feed-forward only in the torque bounds"),
-    "static_correction": Field("bool", True,
-                               doc="give the estimator the static compliance of the modes the reduction "
-                                   "discarded (a feedthrough on the held torque), unless the model has one"),
-    "offset_free": Field("bool", True, doc="estimate constant input-torque disturbances (no steady offset)"),
-    "process_noise": Field("list[float]", (1.0e-4, 1.0e-4), positive,
-                           doc="torque white-noise intensities on tau1, tau2 ((N m)^2 s) of the Kalman filter"),
-    "disturbance_noise": Field("list[float]", (1.0e-4, 1.0e-4), positive,
-                               doc="random-walk intensities of the torque disturbances ((N m)^2 / s)"),
-    "feedforward_disturbance": Field("float", 0.0, nonnegative,
-                                     doc="noise intensity ((N m)^2 s) driving estimated torque disturbances on the "
-                                         "flexible states (as lqg.feedforward_disturbance): the part of the "
-                                         "feed-forward's excitation the preview mispredicts; kept in the "
-                                         "prediction model (decaying at the bandwidth); 0 = off"),
-    "state_noise": Field("float", 0.0, nonnegative,
-                         doc="white-noise intensity on every design-model state (state units^2 / s) of the "
-                             "Kalman filter; > 0 speeds up the estimation of the lightly damped modes"),
-    **FILTER_FIELDS,
-}
 
 
 def solve_time_statistics(times: Sequence[float], dt: float) -> dict[str, Any]:
@@ -441,8 +395,6 @@ def synthesize(spec: "DesignSpec", reduced: "ReductionResult", modal: "ModalMode
     Controller
         ``kind="mpc"``, ``factory`` an :class:`MPCFactory`.
     """
-    from ..settings import MPCSettings
-
     settings = MPCSettings.from_mapping(spec.controller_settings, file=spec.file)
     design = reduced.system
     kept = reduced.kept_modes

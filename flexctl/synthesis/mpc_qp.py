@@ -39,13 +39,12 @@ import numpy as np
 import scipy.linalg as la
 import scipy.sparse as sp
 
+from ..settings import MPC_FORMULATIONS as FORMULATIONS
+from ..settings import QP_SOLVERS as SOLVERS
+
 __all__ = ["MPCProblem", "QPResult", "QPData", "ParametricQP", "build_qp", "lqr_gain", "terminal_cost",
            "augmented_model", "SOLVERS", "FORMULATIONS", "available_solvers", "QRQP_CHECK_FACTOR",
            "RETRY_COST_SCALE"]
-
-#: QP solvers reachable through ``casadi.conic`` in this wheel (checked by the tests)
-SOLVERS = ("daqp", "qpoases", "osqp", "hpipm", "proxqp", "qrqp")
-FORMULATIONS = ("condensed", "sparse")
 
 _INF = np.inf
 

@@ -11,9 +11,10 @@ from typing import Any
 
 import cvxpy as cp
 
+from ..settings import SDP_SOLVERS as SOLVERS
+
 __all__ = ["SOLVERS", "FEAS_TOL", "OK", "solve_sdp", "SDPLog", "sym", "clarabel_kkt_method"]
 
-SOLVERS = ("CLARABEL", "SCS")
 FEAS_TOL = 1e-8            # solver primal/dual feasibility tolerance (Clarabel tol_feas)
 OK = ("optimal",)          # the statuses accepted as solved
 _CLARABEL_THREADS = 1      # single-threaded: bit-reproducible factorizations
