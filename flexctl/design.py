@@ -2,8 +2,10 @@
 
 A pure loader: it parses and validates a design file into the records of
 :mod:`flexctl.spec` (and the controller table into its :mod:`flexctl.settings` dataclass)
-and computes nothing but the size checks of the run.  The pipeline that reduces,
-synthesizes and verifies a loaded design is :mod:`flexctl.pipeline`.
+and computes nothing: its cross-checks are arithmetic on the file's values (sizes and
+resource estimates of the run).  The pipeline that builds the plant, reduces, synthesizes
+and verifies a loaded design, and checks what needs the plant's modes
+(:func:`flexctl.pipeline.check_design`), is :mod:`flexctl.pipeline`.
 
 The schema (every key, unit and default) is documented in ``designs/README.md``
 and mirrored by the ``*_SCHEMA`` tables below; every user error is a
@@ -116,20 +118,11 @@ def _same_length(file: str, key: str, values: tuple, n: int, what: str) -> tuple
     raise DesignError(file, key, list(values), f"one value or {n} values ({what})")
 
 
-def _lowest_frequencies_hz(arm: ArmParams, n: int) -> tuple[float, ...]:
-    """The ``n`` lowest natural frequencies (Hz) of ``arm``, rigid modes included, by a sparse
-    solve on its mesh (at most 100 elements per link: a lumped-mass mesh approaches the
-    frequencies from below, so a coarser mesh never overstates them)."""
-    from .plant import build_fe_model, modal_analysis
-
-    fe = build_fe_model(arm, min(arm.elements_per_link, 100))
-    return tuple(float(f) for f in modal_analysis(fe, n_modes=min(n, fe.dof - 1)).frequencies_hz)
-
-
 def _check_sizes(file: str, arm: ArmParams, reduction: ReductionSpec, maneuver: ManeuverSpec, dt: float,
                  substeps: int, kind: str, settings: Mapping[str, Any]) -> None:
     """Cross-checks of one design: what the keys mean together, and resource estimates of the
-    run against the budgets of :mod:`flexctl._validate` (before anything is computed)."""
+    run against the budgets of :mod:`flexctl._validate` (before anything is computed).  The
+    check that needs the arm's natural frequencies is :func:`flexctl.pipeline.check_design`."""
     n_dof = fe_coordinates(arm.elements_per_link)
     if reduction.method == "modal" and reduction.modes > n_dof:
         raise DesignError(file, "reduction.modes", reduction.modes,
@@ -168,13 +161,6 @@ def _check_sizes(file: str, arm: ArmParams, reduction: ReductionSpec, maneuver: 
         check_budget(file, f"{kind}.horizon", N, f"the prediction matrices of a {N}-step horizon on a "
                      f"{states}-state design model", nbytes=8.0 * (N + 1) * nz * (nz + N * states),
                      allowed="a shorter horizon")
-    if reduction.method == "modal":     # the kept modes include at least the lowest ones
-        f = _lowest_frequencies_hz(arm, reduction.modes)
-        if len(f) == reduction.modes and f[-1] >= nyquist:
-            raise DesignError(file, "design.sample_time", dt,
-                              f"must be below 1 / (2 f) = {0.5 / f[-1]:.3g} s: the Nyquist frequency "
-                              f"{nyquist:g} Hz lies below the highest of the {reduction.modes} kept modes "
-                              f"(at least {f[-1]:.4g} Hz)")
 
 
 def design_from_mapping(data: Mapping[str, Any], *, file: str = "<input>", base: Path | None = None) -> DesignSpec:

@@ -5,6 +5,8 @@ goes through these functions, the one route from a design to its results that th
 line, the report, sweeps, tuning and export all take:
 
 * :func:`modal_for` -- the complete modal model of an arm (the plant);
+* :func:`check_design` -- the checks of a design that need that model (bad input: a
+  :class:`~flexctl.exceptions.DesignError`, as the loader's);
 * :func:`reduce_for` -- the design model the design's ``[reduction]`` table asks for;
 * :func:`synthesize` -- the design's controller on that model;
 * :func:`verify_design` -- the controller verified on the reduced, full linear and full
@@ -23,6 +25,7 @@ from __future__ import annotations
 from collections import OrderedDict
 from typing import TYPE_CHECKING, Callable, Sequence
 
+from .exceptions import DesignError
 from .spec import DesignSpec, design_outputs
 
 if TYPE_CHECKING:
@@ -32,7 +35,7 @@ if TYPE_CHECKING:
     from .synthesis.controller import Controller
     from .verification.harness import VerificationResult
 
-__all__ = ["ModelCache", "MODELS", "modal_for", "reduce_for", "synthesize", "synthesizer", "verify_design"]
+__all__ = ["ModelCache", "MODELS", "modal_for", "check_design", "reduce_for", "synthesize", "synthesizer", "verify_design"]
 
 
 class ModelCache:
@@ -126,6 +129,47 @@ def modal_for(arm: "ArmParams", cache: ModelCache | None = None) -> "ModalModel"
     return (MODELS if cache is None else cache).modal(arm)
 
 
+def check_design(spec: DesignSpec, cache: ModelCache | None = None) -> None:
+    """The checks of ``spec`` that need its arm's natural frequencies.
+
+    A modal reduction keeps at least the ``reduction.modes`` lowest modes; the highest of them
+    must lie below the Nyquist frequency ``1 / (2 sample_time)``.  :func:`reduce_for` runs this
+    check, and so does every command that validates a design without reducing it.
+
+    Parameters
+    ----------
+    spec : DesignSpec
+        The design (its ``arm``, ``reduction`` and ``sample_time`` are read).
+    cache : ModelCache, optional
+        Where the arm's modal model is kept (default :data:`MODELS`).
+
+    Raises
+    ------
+    DesignError
+        Naming ``design.sample_time``, the largest sample time allowed and the mode's frequency.
+
+    Examples
+    --------
+    >>> from flexctl import load_design
+    >>> from flexctl.pipeline import check_design
+    >>> check_design(load_design("designs/lqg.toml")) is None
+    True
+    """
+    if spec.reduction.method == "modal":
+        _check_kept_modes(spec, modal_for(spec.arm, cache).frequencies_hz)
+
+
+def _check_kept_modes(spec: DesignSpec, frequencies_hz: Sequence[float]) -> None:
+    n, dt = spec.reduction.modes, spec.sample_time
+    f = frequencies_hz[:min(n, len(frequencies_hz) - 1)]
+    nyquist = 0.5 / dt
+    if len(f) == n and f[-1] >= nyquist:
+        raise DesignError(spec.file, "design.sample_time", dt,
+                          f"must be below 1 / (2 f) = {0.5 / f[-1]:.3g} s: the Nyquist frequency "
+                          f"{nyquist:g} Hz lies below the highest of the {n} kept modes "
+                          f"(at least {f[-1]:.4g} Hz)")
+
+
 def reduce_for(spec: DesignSpec, cache: ModelCache | None = None) -> "ReductionResult":
     """The design model of ``spec``: its ``[reduction]`` applied to the arm's modal model.
 
@@ -142,6 +186,11 @@ def reduce_for(spec: DesignSpec, cache: ModelCache | None = None) -> "ReductionR
         Outputs :func:`~flexctl.spec.design_outputs`; the certified error norms are not
         measured (they belong to the reduction report, not to synthesis).
 
+    Raises
+    ------
+    DesignError
+        When the sample time is too long for the kept modes (:func:`check_design`).
+
     Examples
     --------
     >>> from flexctl import load_design
@@ -157,7 +206,10 @@ def reduce_for(spec: DesignSpec, cache: ModelCache | None = None) -> "ReductionR
         kwargs.update(n_modes=r.modes, ranking=r.ranking, band_hz=r.band_hz)
     else:
         kwargs.update(order=r.order, band_hz=r.band_hz)
-    return reduce_model(modal_for(spec.arm, cache), method=r.method, **kwargs)
+    modal = modal_for(spec.arm, cache)
+    if r.method == "modal":
+        _check_kept_modes(spec, modal.frequencies_hz)
+    return reduce_model(modal, method=r.method, **kwargs)
 
 
 def synthesizer(kind: str) -> Callable[[DesignSpec, "ReductionResult", "ModalModel"], "Controller"]:

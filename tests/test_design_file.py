@@ -117,3 +117,28 @@ def test_loading_a_design_imports_no_pipeline_step():
     assert "flexctl.design" in loaded and "flexctl.settings" in loaded        # the probe saw the loader
     forbidden = [m for m in loaded if m == "control" or m.startswith(("control.", "flexctl.synthesis", "scipy.signal"))]
     assert forbidden == []
+
+
+def test_a_sample_time_too_long_for_the_kept_modes_is_found_where_the_plant_is_built(tmp_path):
+    """The loader computes no modes; the pipeline's check (run by ``reduce_for`` and by every
+    command that validates a design) names design.sample_time and the 10th mode's frequency."""
+    from flexctl.pipeline import ModelCache, check_design, reduce_for
+    from flexctl.plant import build_fe_model, modal_analysis
+
+    p = _write(tmp_path, BASE + "sample_time = 0.005\n[reduction]\nmodes = 10\n")
+    spec = load_design(p)                                       # loads: a pure loader
+    f10 = float(modal_analysis(build_fe_model(spec.arm)).frequencies_hz[9])
+    assert 0.5 / 0.005 < f10                                   # the 10th mode lies above the 100 Hz Nyquist
+    for check in (lambda: check_design(spec, ModelCache()), lambda: reduce_for(spec, ModelCache())):
+        with pytest.raises(DesignError) as info:
+            check()
+        err = info.value
+        assert (err.file, err.key, err.value) == (str(p), "design.sample_time", 0.005)
+        assert err.allowed == (f"must be below 1 / (2 f) = {0.5 / f10:.3g} s: the Nyquist frequency 100 Hz lies "
+                               f"below the highest of the 10 kept modes (at least {f10:.4g} Hz)")
+    check_design(load_design(LQG), ModelCache())               # the shipped design passes
+    for cmd in (["design", str(p)], ["design", "--check", str(p)], ["reduce", str(p)]):
+        proc = subprocess.run([sys.executable, "-m", "flexctl", *cmd], capture_output=True, text=True, timeout=300)
+        lines = proc.stderr.strip().splitlines()
+        assert proc.returncode == 2 and len(lines) == 1, (cmd, proc.stderr)
+        assert "design.sample_time" in lines[0] and "highest of the 10 kept modes" in lines[0]

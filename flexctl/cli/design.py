@@ -70,7 +70,10 @@ def check_file(path: str) -> str:
 
     kind = file_kind(load_toml(path))
     if kind == "design":
+        from ..pipeline import check_design
+
         spec = load_design(path)
+        check_design(spec)
         text = f"controller {spec.controller!r}, arm file {spec.plant_file}"
     elif kind == "sweep":
         from ..sweep import load_sweep

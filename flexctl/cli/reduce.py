@@ -78,9 +78,11 @@ def _defaults(path: str) -> tuple[Any, dict[str, Any]]:
     if "design" not in load_toml(path):         # one reading path: encoding, empty file, kind
         return load_arm(path), {}
     from ..design import load_design
+    from ..pipeline import check_design
     from ..spec import design_outputs
 
     spec = load_design(path)
+    check_design(spec)
     r = spec.reduction
     return spec.arm, {"method": r.method, "modes": r.modes, "order": r.order, "ranking": r.ranking,
                       "band_hz": tuple(r.band_hz), "outputs": design_outputs(spec)}

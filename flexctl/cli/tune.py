@@ -71,6 +71,7 @@ def _where(index: int, label: str) -> str:
 def run(args: argparse.Namespace) -> int:
     from ..design import load_design
     from ..exceptions import DesignError
+    from ..pipeline import check_design
     from ..tune.output import write_tuned_design
     from ..tune.problem import build_problem
     from ..tune.report import write_tune_report
@@ -78,6 +79,7 @@ def run(args: argparse.Namespace) -> int:
     from ._common import dump_json
 
     spec = load_design(args.design)
+    check_design(spec)
     if spec.tune is None:
         raise DesignError(args.design, "tune", "<missing>",
                           "a [tune] table naming the controller keys to tune (designs/README.md)")

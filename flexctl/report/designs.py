@@ -13,6 +13,7 @@ from typing import Sequence
 
 from .._validate import NAME_MAX_CHARS, load_toml
 from ..design import load_design
+from ..pipeline import check_design
 from ..exceptions import DesignError
 from ..params import ArmParams, load_arm
 from ..spec import DesignSpec
@@ -57,6 +58,7 @@ def _load_one(path: Path) -> ReportInput:
                               f"a file name of at most {NAME_MAX_CHARS} characters (it names the report folder)")
         return ReportInput(path, _slug(path.stem), arm)
     spec = load_design(path)
+    check_design(spec)
     return ReportInput(path, _slug(spec.name), spec.arm, spec)
 
 
