@@ -23,11 +23,12 @@ from ._validate import (SAMPLE_BUDGET, Field, all_of, bounded, check_budget, in_
 from .exceptions import DesignError
 from .params import ArmParams, fe_coordinates, load_arm
 from .settings import SETTINGS
-from .spec import (MEASURABLE, DesignSpec, ManeuverSpec, MeasurementSpec, ReductionSpec, Requirements,
-                   VerificationSettings)
+from .spec import (MEASURABLE, DesignSpec, ManeuverSpec, MeasurementSpec, ReductionSpec, Requirements, TuneParameter,
+                   TuneSpec, VerificationSettings)
 
 __all__ = ["load_design", "design_from_mapping", "DESIGN_SCHEMA", "REDUCTION_SCHEMA", "MEASUREMENTS_SCHEMA",
-           "MANEUVER_SCHEMA", "LIMITS_SCHEMA", "REQUIREMENTS_SCHEMA", "VERIFICATION_SCHEMA", "DesignSpec",
+           "MANEUVER_SCHEMA", "LIMITS_SCHEMA", "REQUIREMENTS_SCHEMA", "VERIFICATION_SCHEMA", "TUNE_SCHEMA",
+           "TUNE_PARAMETER_SCHEMA", "tune_from_mapping", "DesignSpec",
            "ReductionSpec", "MeasurementSpec", "ManeuverSpec", "Requirements", "VerificationSettings"]
 
 #: largest joint angle of a maneuver (deg) and longest motion or hold (s)
@@ -107,6 +108,18 @@ VERIFICATION_SCHEMA = {
                             doc="|tip deflection| (m) declared divergence"),
     "divergence_joint": Field("float", 1.0, all_of(positive, bounded(0.0, 100.0, "rad")),
                               doc="joint tracking error (rad) declared divergence"),
+}
+
+TUNE_SCHEMA = {
+    "budget": Field("int", 120, int_at_least(1), doc="candidate evaluations of the optimizer"),
+    "seed": Field("int", 1, int_at_least(0), doc="seed of the optimizer"),
+    "popsize": Field("int", 5, int_at_least(2), doc="differential-evolution population per tuned key"),
+    "confirm_worst": Field("int", 2, int_at_least(0),
+                           doc="worst interior scenarios of the linear pass confirmed on the nonlinear plant"),
+}
+TUNE_PARAMETER_SCHEMA = {
+    "range": Field("list[float]", doc="[low, high] in the key's unit"),
+    "scale": Field("str", "log", one_of("log", "linear"), doc="search scale"),
 }
 
 
@@ -250,8 +263,6 @@ def design_from_mapping(data: Mapping[str, Any], *, file: str = "<input>", base:
         uncertainty = uncertainty_from_mapping(top["uncertainty"], arm, file=file)
     tune = None
     if top["tune"] is not None:
-        from .tune.spec import tune_from_mapping
-
         tune = tune_from_mapping(top["tune"], kind, SETTINGS[kind].schema(), settings, file=file)
     for key in ("robust_pass_fraction", "robust_stable"):
         if getattr(requirements, key) is not None and uncertainty is None:
@@ -262,6 +273,61 @@ def design_from_mapping(data: Mapping[str, Any], *, file: str = "<input>", base:
                       verification=VerificationSettings(**v), controller_settings=settings,
                       expected=d["expected"], expected_reason=d["reason"].strip(), uncertainty=uncertainty,
                       tune=tune)
+
+
+def tune_from_mapping(table: Any, kind: str, schema: Mapping[str, Field], settings: Mapping[str, Any], *,
+                      file: str, prefix: str = "tune") -> TuneSpec:
+    """Validate a ``[tune]`` table (:class:`~flexctl.spec.TuneSpec`) against the controller's table schema.
+
+    Parameters
+    ----------
+    table : mapping
+        The parsed ``[tune]`` table.
+    kind : str
+        The design's controller (``lqg``, ``hinf``, ``mpc``): its table holds the tuned keys.
+    schema : mapping
+        That table's schema (:meth:`flexctl.settings.LQGSettings.schema` and the others): a tuned key must be a number
+        or a list of numbers there, and both ends of its range must pass the key's own check.
+    settings : mapping
+        The design's validated controller settings (the sizes of list-valued keys).
+
+    Raises
+    ------
+    DesignError
+        Naming the file, the key as written, the value and what is allowed.
+    """
+    if not isinstance(table, Mapping):
+        raise DesignError(file, prefix, table, "must be a table")
+    top = read_table({k: v for k, v in table.items() if not isinstance(v, Mapping)}, TUNE_SCHEMA,
+                     file=file, prefix=prefix)
+    numeric = [k for k, f in schema.items() if f.kind in ("float", "int", "list[float]")]
+    params = []
+    for name, sub in table.items():
+        if not isinstance(sub, Mapping):
+            continue
+        key = f"{prefix}.{name}"
+        if name not in schema or schema[name].kind not in ("float", "int", "list[float]"):
+            raise DesignError(file, key, "<table>", f"a numeric key of the [{kind}] table: " + ", ".join(numeric))
+        t = read_table(sub, TUNE_PARAMETER_SCHEMA, file=file, prefix=key)
+        lo_hi = t["range"]
+        if len(lo_hi) != 2 or not lo_hi[1] > lo_hi[0]:
+            raise DesignError(file, f"{key}.range", list(sub["range"]), "two values [low, high] with high > low")
+        if t["scale"] == "log" and lo_hi[0] <= 0:
+            raise DesignError(file, f"{key}.range", list(sub["range"]), "low > 0 with scale = 'log'")
+        field = schema[name]
+        for v in lo_hi:
+            if field.kind == "int" and v != int(v):
+                raise DesignError(file, f"{key}.range", list(sub["range"]), f"whole numbers ({kind}.{name} is an integer)")
+            msg = None if field.check is None else field.check(int(v) if field.kind == "int" else v)
+            if msg is not None:
+                raise DesignError(file, f"{key}.range", list(sub["range"]), f"{kind}.{name} {msg}")
+        size = len(settings[name]) if field.kind == "list[float]" else 1
+        params.append(TuneParameter(name, float(lo_hi[0]), float(lo_hi[1]), t["scale"], field.kind, size))
+    if not params:
+        raise DesignError(file, prefix, "<no key>", f"name at least one key to tune, e.g. [{prefix}.r]; "
+                          f"numeric keys of [{kind}]: " + ", ".join(numeric))
+    return TuneSpec(parameters=tuple(params), budget=top["budget"], seed=top["seed"], popsize=top["popsize"],
+                    confirm_worst=top["confirm_worst"])
 
 
 def load_design(path: str | Path) -> DesignSpec:

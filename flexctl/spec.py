@@ -2,22 +2,32 @@
 (:func:`flexctl.design.load_design`) produces and the pipeline (:mod:`flexctl.pipeline`),
 synthesis and verification read.
 
-Plain frozen dataclasses with no behaviour of their own, so a design can also be built in
-Python without a file.  Angles are radians, times seconds, lengths metres (the requirement
+Frozen dataclasses that compute nothing of the pipeline (the ``[tune]`` record maps its search
+box to setting values, nothing more), so a design can also be built in Python without a file.
+This module sits at the bottom of the package with the loader: it imports only
+:mod:`flexctl.params`, and the packages that read these records (verification, the pipeline,
+tuning) import it, never the reverse.  Angles are radians, times seconds, lengths metres (the requirement
 keys say ``_mm`` where the limit is in millimetres).
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any, Mapping
+
+import numpy as np
 
 from .params import ArmParams
 
 __all__ = ["DesignSpec", "ReductionSpec", "MeasurementSpec", "ManeuverSpec", "Requirements",
-           "VerificationSettings", "MEASURABLE", "DESIGN_OUTPUTS", "design_outputs"]
+           "VerificationSettings", "TuneParameter", "TuneSpec", "SIGNIFICANT_DIGITS", "MEASURABLE", "DESIGN_OUTPUTS",
+           "design_outputs"]
 
 #: outputs a design may measure: joint angles, tip, root strains
 MEASURABLE = ("theta1", "theta2", "alpha", "tip", "tip_deflection", "strain1", "strain2")
+
+#: significant digits of every tuned value (what the tuned design file holds)
+SIGNIFICANT_DIGITS = 4
 
 
 @dataclass(frozen=True)
@@ -186,6 +196,97 @@ class VerificationSettings:
 
 
 @dataclass(frozen=True)
+class TuneParameter:
+    """One tuned key of the controller's table: ``[low, high]`` searched on ``scale``.
+
+    ``kind`` is the key's schema kind (``float``, ``int`` or ``list[float]``) and ``size``
+    the number of elements a list-valued key has in the design (1 for scalars).
+    """
+
+    name: str
+    low: float
+    high: float
+    scale: str
+    kind: str
+    size: int = 1
+
+    def value(self, u: float) -> float:
+        """The key's value at ``u`` in [0, 1] of the search box, rounded to :data:`SIGNIFICANT_DIGITS`."""
+        u = min(max(float(u), 0.0), 1.0)
+        if self.scale == "log":
+            v = math.exp(math.log(self.low) + u * (math.log(self.high) - math.log(self.low)))
+        else:
+            v = self.low + u * (self.high - self.low)
+        if self.kind == "int":
+            return float(round(v))
+        return float(f"{v:.{SIGNIFICANT_DIGITS}g}")
+
+    def unit(self, value: float) -> float:
+        """Inverse of :meth:`value`: the point in [0, 1] of ``value`` (clipped to the box)."""
+        v = min(max(float(value), self.low), self.high)
+        if self.scale == "log":
+            return (math.log(v) - math.log(self.low)) / (math.log(self.high) - math.log(self.low))
+        return (v - self.low) / (self.high - self.low)
+
+    def setting(self, value: float) -> Any:
+        """The value as the controller's table holds it."""
+        if self.kind == "int":
+            return int(value)
+        if self.kind == "list[float]":
+            return (float(value),) * self.size
+        return float(value)
+
+
+@dataclass(frozen=True)
+class TuneSpec:
+    """``[tune]``: which controller settings ``flexctl tune`` may change, and its search.
+
+    ::
+
+        [tune]
+        budget = 120              # candidate evaluations (each: every scenario on its full linear plant)
+        seed = 1                  # seed of the optimizer (the same file and seed give the same result)
+        popsize = 5               # differential-evolution population per tuned key
+        confirm_worst = 2         # worst interior scenarios confirmed on the nonlinear plant, besides every vertex
+
+        [tune.q_tip]              # a key of the controller's table ([lqg], [hinf] or [mpc])
+        range = [1e3, 1e7]        # in the key's unit
+        scale = "log"             # log | linear
+
+    A list-valued key (``r = [100.0, 100.0]``) is tuned as one number: every element takes the
+    candidate's value.  Integer keys (``horizon``) are rounded to the nearest whole number.
+    Every candidate value is rounded to :data:`SIGNIFICANT_DIGITS` significant digits before it
+    is evaluated, so that the tuned design file holds exactly the settings the tuner measured.
+    """
+
+    parameters: tuple[TuneParameter, ...]
+    budget: int = 120
+    seed: int = 1
+    popsize: int = 5
+    confirm_worst: int = 2
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return tuple(p.name for p in self.parameters)
+
+    def settings(self, u: np.ndarray) -> dict[str, Any]:
+        """Controller-table values of the point ``u`` (one entry per tuned key, in [0, 1])."""
+        return {p.name: p.setting(p.value(x)) for p, x in zip(self.parameters, np.asarray(u, float))}
+
+    def values(self, u: np.ndarray) -> dict[str, float]:
+        """The tuned numbers of the point ``u`` (one per key)."""
+        return {p.name: p.value(x) for p, x in zip(self.parameters, np.asarray(u, float))}
+
+    def start(self, settings: Mapping[str, Any]) -> np.ndarray:
+        """The point of the design's own settings (the first element of a list-valued key)."""
+        out = []
+        for p in self.parameters:
+            v = settings[p.name]
+            out.append(p.unit(v[0] if isinstance(v, (tuple, list)) else v))
+        return np.array(out, float)
+
+
+@dataclass(frozen=True)
 class DesignSpec:
     """A validated controller design file (SI units).
 
@@ -207,13 +308,13 @@ class DesignSpec:
     torque_limit : tuple of float
         |tau_j| limits (N m) on the total torque.
     controller_settings : LQGSettings, HinfSettings or MPCSettings
-        The controller's own table (:mod:`flexctl.settings`), validated by its module's ``SCHEMA``.
+        The controller's own table (:mod:`flexctl.settings`), validated by its schema.
     expected : str
         ``pass``, or ``fail`` for a design kept as a deliberate failure (``expected_reason`` says why).
     uncertainty : UncertaintySpec or None
         The ``[uncertainty]`` table (:mod:`flexctl.uncertainty`): the scenarios the report verifies.
     tune : TuneSpec or None
-        The ``[tune]`` table (:mod:`flexctl.tune.spec`): the controller keys ``flexctl tune`` may change.
+        The ``[tune]`` table (:class:`TuneSpec`): the controller keys ``flexctl tune`` may change.
     """
 
     file: str
@@ -232,7 +333,7 @@ class DesignSpec:
     expected: str = "pass"
     expected_reason: str = ""
     uncertainty: Any = None
-    tune: Any = None
+    tune: TuneSpec | None = None
 
 
 #: outputs every design model carries (the harness reads them), before any others measured

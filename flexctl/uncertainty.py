@@ -1,7 +1,7 @@
 """Uncertainty sets of controller design files: the ``[uncertainty]`` table and its scenarios.
 
 A design states which plant parameters of its arm vary and over what range, with the
-parameters (names, units, how each changes the arm) of :mod:`flexctl.sweep.parameters`, so
+parameters (names, units, how each changes the arm) of :mod:`flexctl.variation`, so
 that a sweep file and a design file describe plant variation the same way::
 
     [uncertainty]
@@ -18,7 +18,7 @@ that a sweep file and a design file describe plant variation the same way::
     range = [-15.0, 15.0]    # % of the nominal Young's modulus
 
 The scenario set is every vertex of the box (in the order of
-:data:`~flexctl.sweep.parameters.PARAMETERS`, the first parameter varying slowest), then
+:data:`~flexctl.variation.PARAMETERS`, the first parameter varying slowest), then
 ``samples`` points drawn uniformly inside it from ``numpy.random.default_rng(seed)``: the
 same file always gives the same scenarios, numbered from 0.
 
@@ -38,7 +38,7 @@ import numpy as np
 
 from ._validate import Field, int_at_least, read_table
 from .exceptions import DesignError
-from .sweep.parameters import PARAMETERS, apply_to_arm, physical_error
+from .variation import PARAMETERS, apply_to_arm, arm_to_mapping, physical_error
 
 __all__ = ["UncertainParameter", "UncertaintySpec", "Scenario", "UNCERTAINTY_SCHEMA", "UNCERTAIN_PARAMETERS",
            "uncertainty_from_mapping", "scenario_set", "map_scenarios", "scenario_arm", "feedforward_arm",
@@ -167,7 +167,6 @@ def _check_arms(unc: UncertaintySpec, arm: Any, file: str, prefix: str) -> None:
     """Every vertex must give an arm the parameter loader accepts (e.g. a payload replacing a
     nominal one, percent changes on a link)."""
     from .params import arm_from_mapping
-    from .sweep.parameters import arm_to_mapping
 
     for p in unc.parameters:
         for v in (p.low, p.high):

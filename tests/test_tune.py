@@ -277,7 +277,7 @@ def test_design_without_tune_table_is_exit_2(tmp_path):
 
 
 def test_log_scale_mapping_and_rounding():
-    from flexctl.tune.spec import TuneParameter
+    from flexctl.spec import TuneParameter
 
     p = TuneParameter("q_tip", 1e3, 1e7, "log", "float")
     assert p.value(0.0) == 1e3 and p.value(1.0) == 1e7 and p.value(0.5) == 1e5

@@ -12,7 +12,7 @@ from pathlib import Path
 from typing import Any, Mapping, Sequence
 
 from ..verification.metrics import LOWER_BOUND_CHECKS, NO_MARGIN_CHECKS, check_margin  # noqa: F401
-from .parameters import apply_to_arm
+from ..variation import apply_to_arm
 from .samples import SweepSample
 
 __all__ = ["SweepContext", "MultiDesignContext", "apply_to_spec", "build_context", "build_contexts",
@@ -22,7 +22,7 @@ __all__ = ["SweepContext", "MultiDesignContext", "apply_to_spec", "build_context
 def apply_to_spec(spec: Any, values: Mapping[str, Any]) -> Any:
     """The nominal :class:`~flexctl.spec.DesignSpec` with a sample's values applied.
 
-    Arm parameters change ``spec.arm`` (:func:`~flexctl.sweep.parameters.apply_to_arm`);
+    Arm parameters change ``spec.arm`` (:func:`~flexctl.variation.apply_to_arm`);
     ``noise_seed`` the measurement seed; ``maneuver_amplitude_pct`` scales every joint
     excursion from its start; ``maneuver_duration`` the time of motion (waypoint times
     scale with it).  The controller settings and requirements are the nominal ones.

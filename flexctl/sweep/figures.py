@@ -14,7 +14,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from .parameters import PARAMETERS  # noqa: E402
+from ..variation import PARAMETERS  # noqa: E402
 from .summary import SweepSummary  # noqa: E402
 
 __all__ = ["histogram_figure", "scatter_figure", "figure_png", "write_figures"]

@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 
 from ..params import ArmParams
-from .parameters import apply_to_arm
+from ..variation import apply_to_arm
 from .samples import SweepSample
 
 __all__ = ["ModesContext", "make_context", "evaluate", "N_MODES"]

@@ -13,7 +13,7 @@ from pathlib import Path
 from typing import Any, Mapping, Sequence
 
 from .figures import figure_png, histogram_figure, scatter_figure
-from .parameters import PARAMETERS
+from ..variation import PARAMETERS
 from .summary import SweepSummary
 
 __all__ = ["render_sweep_report", "write_sweep_report"]

@@ -39,7 +39,7 @@ import numpy as np
 from .._validate import (RUN_BUDGET, Field, all_of, check_budget, int_at_least, int_at_most, load_toml, nonnegative,
                          one_of, positive, read_table)
 from ..exceptions import DesignError
-from .parameters import LOWER_BOUNDS, PARAMETERS, physical_error
+from ..variation import LOWER_BOUNDS, PARAMETERS, physical_error
 
 __all__ = ["Distribution", "SweepSpec", "load_sweep", "sweep_from_mapping", "code_fingerprint", "DISTRIBUTIONS",
            "PLANTS"]
@@ -55,7 +55,7 @@ class Distribution:
     Attributes
     ----------
     parameter : str
-        Parameter name (a key of :data:`~flexctl.sweep.parameters.PARAMETERS`).
+        Parameter name (a key of :data:`~flexctl.variation.PARAMETERS`).
     kind : str
         ``"uniform"``, ``"normal"``, ``"grid"`` or ``"choice"``.
     low, high : float or None

@@ -11,7 +11,7 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-from .parameters import PARAMETERS
+from ..variation import PARAMETERS
 
 __all__ = ["RequirementRate", "Boundary", "SweepSummary", "summarize", "boundary"]
 

@@ -1,7 +1,7 @@
 """One tuning problem: a start design, its ``[tune]`` keys and its scenario set; the objective.
 
 A candidate is a point ``u`` of the unit box, one coordinate per tuned key
-(:class:`~flexctl.tune.spec.TuneSpec`).  Its evaluation synthesizes the controller with the
+(:class:`~flexctl.spec.TuneSpec`).  Its evaluation synthesizes the controller with the
 candidate's settings on the nominal design model and verifies it on every scenario of the
 design's ``[uncertainty]`` set (the nominal arm first, then every vertex, then the interior
 points) on the scenario's full linear plant, with the scenario verification of

@@ -1,7 +1,9 @@
-"""The plant and maneuver parameters a sweep may vary, and how each is applied.
+"""The plant and maneuver parameters that may vary, and how each is applied.
 
-Every parameter has a unit, a kind (``float`` or ``int``) and a way to change the
-nominal arm (:class:`~flexctl.params.ArmParams`, through ``dataclasses.replace``)
+The one table of them, read by a sweep file's ``[parameters]`` (:mod:`flexctl.sweep`) and by a
+design file's ``[uncertainty]`` (:mod:`flexctl.uncertainty`), so that both describe plant
+variation the same way.  Every parameter has a unit, a kind (``float`` or ``int``) and a way
+to change the nominal arm (:class:`~flexctl.params.ArmParams`, through ``dataclasses.replace``)
 or the nominal controller design file (the TOML mapping).  Percent parameters are
 relative changes of the nominal value: ``link1_E_pct = -10`` is ``E1 * 0.9``.
 """
@@ -11,7 +13,7 @@ import copy
 from dataclasses import dataclass, replace
 from typing import Any, Mapping
 
-from ..params import ArmParams
+from .params import ArmParams
 
 __all__ = ["ParameterInfo", "PARAMETERS", "ARM_PARAMETERS", "DESIGN_PARAMETERS", "LOWER_BOUNDS", "apply_to_arm",
            "apply_to_design_mapping", "arm_to_mapping", "physical_error"]
