@@ -137,8 +137,10 @@ def test_a_sample_time_too_long_for_the_kept_modes_is_found_where_the_plant_is_b
         assert err.allowed == (f"must be below 1 / (2 f) = {0.5 / f10:.3g} s: the Nyquist frequency 100 Hz lies "
                                f"below the highest of the 10 kept modes (at least {f10:.4g} Hz)")
     check_design(load_design(LQG), ModelCache())               # the shipped design passes
-    for cmd in (["design", str(p)], ["design", "--check", str(p)], ["reduce", str(p)]):
+    for cmd in (["design", str(p)], ["design", "--check", str(p)], ["reduce", str(p)], ["verify", str(p)],
+                ["tune", str(p)], ["report", str(p), "--out", str(tmp_path / "out")]):
         proc = subprocess.run([sys.executable, "-m", "flexctl", *cmd], capture_output=True, text=True, timeout=300)
         lines = proc.stderr.strip().splitlines()
         assert proc.returncode == 2 and len(lines) == 1, (cmd, proc.stderr)
         assert "design.sample_time" in lines[0] and "highest of the 10 kept modes" in lines[0]
+    assert not (tmp_path / "out").exists()                                 # the report stopped before writing
