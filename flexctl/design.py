@@ -2,8 +2,10 @@
 
 A pure loader: it parses and validates a design file into the records of
 :mod:`flexctl.spec` (and the controller table into its :mod:`flexctl.settings` dataclass)
-and computes nothing but the size checks of the run.  The pipeline that reduces,
-synthesizes and verifies a loaded design is :mod:`flexctl.pipeline`.
+and computes nothing: its cross-checks are arithmetic on the file's values (sizes and
+resource estimates of the run).  The pipeline that builds the plant, reduces, synthesizes
+and verifies a loaded design, and checks what needs the plant's modes
+(:func:`flexctl.pipeline.check_design`), is :mod:`flexctl.pipeline`.
 
 The schema (every key, unit and default) is documented in ``designs/README.md``
 and mirrored by the ``*_SCHEMA`` tables below; every user error is a
@@ -21,11 +23,12 @@ from ._validate import (SAMPLE_BUDGET, Field, all_of, bounded, check_budget, in_
 from .exceptions import DesignError
 from .params import ArmParams, fe_coordinates, load_arm
 from .settings import SETTINGS
-from .spec import (MEASURABLE, DesignSpec, ManeuverSpec, MeasurementSpec, ReductionSpec, Requirements,
-                   VerificationSettings)
+from .spec import (MEASURABLE, DesignSpec, ManeuverSpec, MeasurementSpec, ReductionSpec, Requirements, TuneParameter,
+                   TuneSpec, VerificationSettings)
 
 __all__ = ["load_design", "design_from_mapping", "DESIGN_SCHEMA", "REDUCTION_SCHEMA", "MEASUREMENTS_SCHEMA",
-           "MANEUVER_SCHEMA", "LIMITS_SCHEMA", "REQUIREMENTS_SCHEMA", "VERIFICATION_SCHEMA", "DesignSpec",
+           "MANEUVER_SCHEMA", "LIMITS_SCHEMA", "REQUIREMENTS_SCHEMA", "VERIFICATION_SCHEMA", "TUNE_SCHEMA",
+           "TUNE_PARAMETER_SCHEMA", "tune_from_mapping", "DesignSpec",
            "ReductionSpec", "MeasurementSpec", "ManeuverSpec", "Requirements", "VerificationSettings"]
 
 #: largest joint angle of a maneuver (deg) and longest motion or hold (s)
@@ -107,6 +110,18 @@ VERIFICATION_SCHEMA = {
                               doc="joint tracking error (rad) declared divergence"),
 }
 
+TUNE_SCHEMA = {
+    "budget": Field("int", 120, int_at_least(1), doc="candidate evaluations of the optimizer"),
+    "seed": Field("int", 1, int_at_least(0), doc="seed of the optimizer"),
+    "popsize": Field("int", 5, int_at_least(2), doc="differential-evolution population per tuned key"),
+    "confirm_worst": Field("int", 2, int_at_least(0),
+                           doc="worst interior scenarios of the linear pass confirmed on the nonlinear plant"),
+}
+TUNE_PARAMETER_SCHEMA = {
+    "range": Field("list[float]", doc="[low, high] in the key's unit"),
+    "scale": Field("str", "log", one_of("log", "linear"), doc="search scale"),
+}
+
 
 def _same_length(file: str, key: str, values: tuple, n: int, what: str) -> tuple:
     if len(values) == n:
@@ -116,20 +131,11 @@ def _same_length(file: str, key: str, values: tuple, n: int, what: str) -> tuple
     raise DesignError(file, key, list(values), f"one value or {n} values ({what})")
 
 
-def _lowest_frequencies_hz(arm: ArmParams, n: int) -> tuple[float, ...]:
-    """The ``n`` lowest natural frequencies (Hz) of ``arm``, rigid modes included, by a sparse
-    solve on its mesh (at most 100 elements per link: a lumped-mass mesh approaches the
-    frequencies from below, so a coarser mesh never overstates them)."""
-    from .plant import build_fe_model, modal_analysis
-
-    fe = build_fe_model(arm, min(arm.elements_per_link, 100))
-    return tuple(float(f) for f in modal_analysis(fe, n_modes=min(n, fe.dof - 1)).frequencies_hz)
-
-
 def _check_sizes(file: str, arm: ArmParams, reduction: ReductionSpec, maneuver: ManeuverSpec, dt: float,
                  substeps: int, kind: str, settings: Mapping[str, Any]) -> None:
     """Cross-checks of one design: what the keys mean together, and resource estimates of the
-    run against the budgets of :mod:`flexctl._validate` (before anything is computed)."""
+    run against the budgets of :mod:`flexctl._validate` (before anything is computed).  The
+    check that needs the arm's natural frequencies is :func:`flexctl.pipeline.check_design`."""
     n_dof = fe_coordinates(arm.elements_per_link)
     if reduction.method == "modal" and reduction.modes > n_dof:
         raise DesignError(file, "reduction.modes", reduction.modes,
@@ -168,13 +174,6 @@ def _check_sizes(file: str, arm: ArmParams, reduction: ReductionSpec, maneuver: 
         check_budget(file, f"{kind}.horizon", N, f"the prediction matrices of a {N}-step horizon on a "
                      f"{states}-state design model", nbytes=8.0 * (N + 1) * nz * (nz + N * states),
                      allowed="a shorter horizon")
-    if reduction.method == "modal":     # the kept modes include at least the lowest ones
-        f = _lowest_frequencies_hz(arm, reduction.modes)
-        if len(f) == reduction.modes and f[-1] >= nyquist:
-            raise DesignError(file, "design.sample_time", dt,
-                              f"must be below 1 / (2 f) = {0.5 / f[-1]:.3g} s: the Nyquist frequency "
-                              f"{nyquist:g} Hz lies below the highest of the {reduction.modes} kept modes "
-                              f"(at least {f[-1]:.4g} Hz)")
 
 
 def design_from_mapping(data: Mapping[str, Any], *, file: str = "<input>", base: Path | None = None) -> DesignSpec:
@@ -264,8 +263,6 @@ def design_from_mapping(data: Mapping[str, Any], *, file: str = "<input>", base:
         uncertainty = uncertainty_from_mapping(top["uncertainty"], arm, file=file)
     tune = None
     if top["tune"] is not None:
-        from .tune.spec import tune_from_mapping
-
         tune = tune_from_mapping(top["tune"], kind, SETTINGS[kind].schema(), settings, file=file)
     for key in ("robust_pass_fraction", "robust_stable"):
         if getattr(requirements, key) is not None and uncertainty is None:
@@ -276,6 +273,61 @@ def design_from_mapping(data: Mapping[str, Any], *, file: str = "<input>", base:
                       verification=VerificationSettings(**v), controller_settings=settings,
                       expected=d["expected"], expected_reason=d["reason"].strip(), uncertainty=uncertainty,
                       tune=tune)
+
+
+def tune_from_mapping(table: Any, kind: str, schema: Mapping[str, Field], settings: Mapping[str, Any], *,
+                      file: str, prefix: str = "tune") -> TuneSpec:
+    """Validate a ``[tune]`` table (:class:`~flexctl.spec.TuneSpec`) against the controller's table schema.
+
+    Parameters
+    ----------
+    table : mapping
+        The parsed ``[tune]`` table.
+    kind : str
+        The design's controller (``lqg``, ``hinf``, ``mpc``): its table holds the tuned keys.
+    schema : mapping
+        That table's schema (:meth:`flexctl.settings.LQGSettings.schema` and the others): a tuned key must be a number
+        or a list of numbers there, and both ends of its range must pass the key's own check.
+    settings : mapping
+        The design's validated controller settings (the sizes of list-valued keys).
+
+    Raises
+    ------
+    DesignError
+        Naming the file, the key as written, the value and what is allowed.
+    """
+    if not isinstance(table, Mapping):
+        raise DesignError(file, prefix, table, "must be a table")
+    top = read_table({k: v for k, v in table.items() if not isinstance(v, Mapping)}, TUNE_SCHEMA,
+                     file=file, prefix=prefix)
+    numeric = [k for k, f in schema.items() if f.kind in ("float", "int", "list[float]")]
+    params = []
+    for name, sub in table.items():
+        if not isinstance(sub, Mapping):
+            continue
+        key = f"{prefix}.{name}"
+        if name not in schema or schema[name].kind not in ("float", "int", "list[float]"):
+            raise DesignError(file, key, "<table>", f"a numeric key of the [{kind}] table: " + ", ".join(numeric))
+        t = read_table(sub, TUNE_PARAMETER_SCHEMA, file=file, prefix=key)
+        lo_hi = t["range"]
+        if len(lo_hi) != 2 or not lo_hi[1] > lo_hi[0]:
+            raise DesignError(file, f"{key}.range", list(sub["range"]), "two values [low, high] with high > low")
+        if t["scale"] == "log" and lo_hi[0] <= 0:
+            raise DesignError(file, f"{key}.range", list(sub["range"]), "low > 0 with scale = 'log'")
+        field = schema[name]
+        for v in lo_hi:
+            if field.kind == "int" and v != int(v):
+                raise DesignError(file, f"{key}.range", list(sub["range"]), f"whole numbers ({kind}.{name} is an integer)")
+            msg = None if field.check is None else field.check(int(v) if field.kind == "int" else v)
+            if msg is not None:
+                raise DesignError(file, f"{key}.range", list(sub["range"]), f"{kind}.{name} {msg}")
+        size = len(settings[name]) if field.kind == "list[float]" else 1
+        params.append(TuneParameter(name, float(lo_hi[0]), float(lo_hi[1]), t["scale"], field.kind, size))
+    if not params:
+        raise DesignError(file, prefix, "<no key>", f"name at least one key to tune, e.g. [{prefix}.r]; "
+                          f"numeric keys of [{kind}]: " + ", ".join(numeric))
+    return TuneSpec(parameters=tuple(params), budget=top["budget"], seed=top["seed"], popsize=top["popsize"],
+                    confirm_worst=top["confirm_worst"])
 
 
 def load_design(path: str | Path) -> DesignSpec:
