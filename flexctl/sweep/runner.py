@@ -11,6 +11,7 @@ reason.  ``context`` (the nominal controller and models) is shipped to the worke
 from __future__ import annotations
 
 import asyncio
+import logging
 import math
 import time
 import uuid
@@ -132,9 +133,12 @@ def make_client(scheduler: str | None = None, workers: int = 2) -> Any:
 
     # One task per worker at a time (no queued tasks on a worker): a worker that dies takes
     # only its running sample with it, and samples last seconds, so prefetching gains nothing.
+    # The cluster's own logs are silenced up to CRITICAL: a sample's failure reaches the sweep as
+    # its row's error, a lost worker is restarted by its nanny, and after a Ctrl-C the workers that
+    # are still finishing would otherwise log their lost scheduler heartbeat on the user's terminal.
     with dask.config.set({"distributed.scheduler.worker-saturation": 1.0}):
         cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                               dashboard_address=None, silence_logs=40,
+                               dashboard_address=None, silence_logs=logging.CRITICAL,
                                preload=["flexctl.sweep._worker_signals"])   # Ctrl-C is the client's
     return Client(cluster)
 
