@@ -6,10 +6,14 @@ whose cores are shared, a multi-threaded BLAS spends far longer synchronizing it
 threads than computing (an 800x800 eigenvalue problem several times slower with two
 threads than with one when another job runs).  :func:`single_threaded_blas` limits the
 BLAS libraries loaded in the process (numpy's and scipy's OpenBLAS, MKL, BLIS) to one
-thread inside a ``with`` block, through threadpoolctl, and restores them afterwards.
+thread inside a ``with`` block, through threadpoolctl, and restores them afterwards.  A block
+entered inside another one finds the libraries again only when a module was imported since the
+outer block found them (an import is what loads a library); otherwise they are limited already
+and it costs nothing, so a task may wrap its whole run while the simulations inside wrap theirs.
 """
 from __future__ import annotations
 
+import sys
 from contextlib import contextmanager
 from typing import Any, Iterator
 
@@ -21,18 +25,34 @@ def _loaded() -> None:
     import scipy.linalg  # noqa: F401
 
 
+#: ``len(sys.modules)`` when each open block (outermost first) last found the libraries
+_open: list[int] = []
+
+
 @contextmanager
 def single_threaded_blas() -> Iterator[None]:
     """Context manager: the BLAS libraries loaded in the process use one thread inside the block.
 
     Entering it finds the libraries (threadpoolctl reads the process's memory map), which costs
-    milliseconds: wrap a whole simulation, not each of its steps.
+    milliseconds: wrap a whole simulation, not each of its steps.  Inside another block with no
+    module imported since that one found them, entering is free (module docstring).
     """
     from threadpoolctl import threadpool_limits
 
     _loaded()
+    if _open and _open[-1] == len(sys.modules):
+        _open.append(_open[-1])
+        try:
+            yield
+        finally:
+            _open.pop()
+        return
     with threadpool_limits(limits=1, user_api="blas"):
-        yield
+        _open.append(len(sys.modules))
+        try:
+            yield
+        finally:
+            _open.pop()
 
 
 def blas_info() -> list[dict[str, Any]]:

@@ -334,15 +334,26 @@ def _structured_loop_eig(Phi, Bp, Cp, Ak, Bk, Ck, Dk, omega, dt, max_iter):
     L00, L01, L10, L11 = P00[live], P01[live], P10[live], P11[live]
     B0L, B1L, C0L, C1L = B0[live], B1[live], C0[:, live], C1[:, live]
     # C (A0 - z)^-1 B from the four entries of each block's inverse; the controller's part
-    M = [np.einsum("pk,km->kpm", Ci, Bj).reshape(-1, p * mi) for Ci in (C0L, C1L) for Bj in (B0L, B1L)]
+    M = [np.einsum("pk,km->kpm", Ci, Bj).reshape(-1, p * mi).astype(complex) for Ci in (C0L, C1L) for Bj in (B0L, B1L)]
     MK = (Ckd.T[:, :, None] * Bkd[:, None, :]).reshape(nc, mi * p)
     eye = np.eye(mi + p)
 
-    def inverse(s):
-        """Entries of (Phi_k - s)^-1 of the live blocks, (q, b_live) each, and (lam - s)^-1, (q, nc)."""
-        pa, pd_ = L00 - s[:, None], L11 - s[:, None]
-        r = 1.0 / (pa * pd_ - L01 * L10)
-        return (pd_ * r, -L01 * r, -L10 * r, pa * r), 1.0 / (lam - s[:, None])
+    # the real operands of the complex arithmetic below, in complex form once (numpy casts them on each use)
+    L00c, L11c, L01L10, nL01, nL10 = (v.astype(complex) for v in (L00, L11, L01 * L10, -L01, -L10))
+    lamc = lam.astype(complex)
+
+    def inverse(s, work=None):
+        """Entries of (Phi_k - s)^-1 of the live blocks, (q, b_live) each, and (lam - s)^-1, (q, nc).
+
+        ``work``: five arrays of at least (q, b_live) (stacked) the entries are computed in, and views
+        of; fresh ones when omitted."""
+        q = s.size
+        w = np.empty((5, q, L00.size), complex) if work is None else work[:, :q]
+        pa, pd_ = np.subtract(L00c, s[:, None], out=w[0]), np.subtract(L11c, s[:, None], out=w[1])
+        r = np.multiply(pa, pd_, out=w[2])
+        np.divide(1.0, np.subtract(r, L01L10, out=r), out=r)
+        return ((np.multiply(pd_, r, out=w[1]), np.multiply(nL01, r, out=w[3]), np.multiply(nL10, r, out=w[4]),
+                 np.multiply(pa, r, out=w[0])), 1.0 / (lamc - s[:, None]))
 
     def block_inverse(s, k):
         """Entries of (Phi_k - s)^-1 of the blocks ``k``, (q, k.size) each."""
@@ -359,15 +370,19 @@ def _structured_loop_eig(Phi, Bp, Cp, Ak, Bk, Ck, Dk, omega, dt, max_iter):
         G[:, mi:, :mi] = -CTB
         return G
 
-    def log_derivative(s):
-        """d/ds log det(s I - A) at the shifts s, the fixed plant blocks and controller modes left out."""
-        t, dk = inverse(s)
+    def log_derivative(s, work):
+        """d/ds log det(s I - A) at the shifts s, the fixed plant blocks and controller modes left out;
+        computed in ``work`` (nine stacked arrays of at least (q, b_live))."""
+        t, dk = inverse(s, work[:5])
         G = g_matrix(t, dk) + eye
         ia, ib, ic, id_ = t
-        t2 = (ia * ia + ib * ic, ia * ib + ib * id_, ic * ia + id_ * ic, ic * ib + id_ * id_)
+        w, tmp = work[5:, :s.size], work[2, :s.size]            # (the inverse's denominator is spent)
+        t2 = tuple(np.add(np.multiply(x1, y1, out=o), np.multiply(x2, y2, out=tmp), out=o)
+                   for o, (x1, y1, x2, y2) in zip(w, ((ia, ia, ib, ic), (ia, ib, ib, id_), (ic, ia, id_, ic),
+                                                      (ic, ib, id_, id_))))
         dG = g_matrix(t2, dk * dk)                              # d/ds (A0 - s)^-1 = (A0 - s)^-2
         tr = np.trace(np.linalg.solve(G, dG), axis1=1, axis2=2)
-        return -(ia + id_).sum(axis=1) - dk[:, ~fixed].sum(axis=1) + tr
+        return -np.add(ia, id_, out=tmp).sum(axis=1) - dk[:, ~fixed].sum(axis=1) + tr
 
     # starting values (a) the loop closed around the live plant modes below the Nyquist frequency with
     # the higher ones' static response C_h (I - Phi_h)^-1 B_h as a feedthrough; (b) the higher poles
@@ -398,13 +413,16 @@ def _structured_loop_eig(Phi, Bp, Cp, Ak, Bk, Ck, Dk, omega, dt, max_iter):
     z = z * (1.0 + 1e-9 * np.exp(2j * np.pi * 0.6180339887498949 * np.arange(z.size)))
     act = np.arange(z.size)
     last = np.full(z.size, np.inf)
+    # the iteration's (roots x blocks) and (roots x roots) arrays, reused: fresh ones of that size would be
+    # mapped in page by page on every iteration, which costs more than the arithmetic on them
+    work, dwork = np.empty((9, z.size, L00.size), complex), np.empty((z.size, z.size), complex)
     for _ in range(max_iter):
         if act.size == 0:
             break
-        w = 1.0 / log_derivative(z[act])
-        diff = z[act][:, None] - z[None, :]
+        w = 1.0 / log_derivative(z[act], work)
+        diff = np.subtract(z[act][:, None], z[None, :], out=dwork[:act.size])
         diff[np.arange(act.size), act] = np.inf
-        step = w / (1.0 - w * (1.0 / diff).sum(axis=1))
+        step = w / (1.0 - w * np.divide(1.0, diff, out=diff).sum(axis=1))
         zn = z[act] - step
         if not np.all(np.isfinite(zn)):
             return None
@@ -443,7 +461,7 @@ def _structured_loop_eig(Phi, Bp, Cp, Ak, Bk, Ck, Dk, omega, dt, max_iter):
     # the live blocks and the controller mode nearest z kept as states (no division by a small z - pole)
     # and the others through their resolvent: the searched roots its null vector, the fixed modes a solve
     ctx = (L00, L01, L10, L11, B0L, B1L, C0L, C1L, lam, Bkd, Ckd, Dk, inverse, g_matrix, eye)
-    X0L, X1L, Xc, c = _bordered_vectors(zk, None, ~np.zeros(nc, bool), ctx)
+    X0L, X1L, Xc, c = _bordered_vectors(zk, None, ~np.zeros(nc, bool), ctx, work)
     X0, X1 = np.zeros((zk.size, b), complex), np.zeros((zk.size, b), complex)
     X0[:, live], X1[:, live] = X0L, X1L
     if pd.size:                                                 # fixed, driven: (A_k - z) x_k = -B_k u
@@ -471,7 +489,10 @@ def _structured_loop_eig(Phi, Bp, Cp, Ak, Bk, Ck, Dk, omega, dt, max_iter):
     V /= np.linalg.norm(V, axis=0)[None, :]
     nk = zk.size
     cpx = np.flatnonzero(zk.imag != 0)
-    return zz, np.hstack([V[:, :nk], V[:, cpx].conj(), V[:, nk:]])
+    out = np.empty((n, zz.size), complex)                      # the columns in the order of zz
+    out[:, :nk], out[:, nk + cpx.size:] = V[:, :nk], V[:, nk:]
+    np.conjugate(V[:, cpx], out=out[:, nk:nk + cpx.size])
+    return zz, out
 
 
 def _loop_traces(Ps: np.ndarray, lam: np.ndarray, U: np.ndarray, Vt: np.ndarray) -> tuple[complex, complex, complex]:
@@ -500,7 +521,7 @@ def _start_vector(size: int) -> np.ndarray:
     return v / np.linalg.norm(v)
 
 
-def _bordered_vectors(z, rhs_q, ctrl_ok, ctx):
+def _bordered_vectors(z, rhs_q, ctrl_ok, ctx, work=None):
     """Solutions ``x`` of ``(A' - z) x = -U q`` per ``z`` (``rhs_q`` the ``q``, rows), or with ``rhs_q``
     None null vectors of ``A' - z``; ``A'`` the loop on the live blocks and the controller modes
     (those with ``ctrl_ok`` False left out).
@@ -513,13 +534,14 @@ def _bordered_vectors(z, rhs_q, ctrl_ok, ctx):
         [ -V_N^T       -V_j^T        G_F        ] [ c ]   [ V_F^T T_F f_F ]
 
     with ``G_F = I + V_F^T T_F U_F``.  Returns ``(X0, X1, Xc, c)``: the live blocks' two states,
-    the controller modes (rows per ``z``) and ``c``.
+    the controller modes (rows per ``z``) and ``c``.  ``work``: the arrays the resolvent's entries are
+    computed in (``inverse``'s; fresh ones when omitted).
     """
     L00, L01, L10, L11, B0L, B1L, C0L, C1L, lam, Bkd, Ckd, Dk, inverse, g_matrix, eye = ctx
     q, bl, nc = z.size, L00.size, lam.size
     mi, r = Dk.shape[0], eye.shape[0]
     rows = np.arange(q)[:, None]
-    tF, dkF = inverse(z)
+    tF, dkF = inverse(z, work)
     dkF[:, ~ctrl_ok] = 0.0
     kn = min(2, bl)
     kc = min(1, int(ctrl_ok.sum()))

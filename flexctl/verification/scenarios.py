@@ -286,11 +286,19 @@ def default_workers() -> int:
 _CONTEXT: tuple | None = None
 
 
+#: the worker's single-threaded BLAS block, open for the process's life (each task's own is then free)
+_BLAS_BLOCK: Any = None
+
+
 def _start_worker(run: Callable[[Any, Any], Any], context: Any) -> None:
-    global _CONTEXT
+    global _CONTEXT, _BLAS_BLOCK
+    from .._blas import single_threaded_blas
+
     _CONTEXT = (run, context)
     # Ctrl-C reaches the whole process group; it is the parent's to handle (it stops the workers)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    _BLAS_BLOCK = single_threaded_blas()
+    _BLAS_BLOCK.__enter__()
 
 
 def _run_task(context: tuple, task: tuple) -> ScenarioRun:
