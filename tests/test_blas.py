@@ -1,5 +1,7 @@
 """The single-threaded BLAS block: one thread inside, the previous counts restored after,
 whatever the nesting."""
+import json
+
 import numpy  # noqa: F401  (loads the BLAS libraries)
 import scipy.linalg  # noqa: F401
 from threadpoolctl import threadpool_info, threadpool_limits
@@ -68,3 +70,39 @@ with threadpool_limits(limits=2, user_api="blas"):
     added, n = int(out[0]), int(out[1])
     assert added == 1                                   # slycot's wheel loaded one more BLAS
     assert out[2].strip() == str([1] * n)
+
+
+def test_a_nested_block_is_free_until_a_module_is_imported():
+    """Inside a block, a nested one does not search for the libraries again (they are limited
+    already) unless a module was imported since; one loaded by that import is limited too."""
+    import subprocess
+    import sys
+
+    code = """
+import json
+import numpy, scipy.linalg
+import threadpoolctl
+from threadpoolctl import threadpool_info, threadpool_limits
+from flexctl._blas import single_threaded_blas
+calls = []
+real = threadpoolctl.threadpool_limits
+def counted(*a, **k):
+    calls.append(1)
+    return real(*a, **k)
+threadpoolctl.threadpool_limits = counted
+def blas():
+    return sorted(d["num_threads"] for d in threadpool_info() if d["user_api"] == "blas")
+with real(limits=2, user_api="blas"):
+    with single_threaded_blas():
+        with single_threaded_blas():
+            free = (len(calls), blas())
+        import slycot  # noqa: F401  (brings its own OpenBLAS)
+        with real(limits=2, user_api="blas"):
+            with single_threaded_blas():
+                found = (len(calls), blas())
+print(json.dumps([free, found]))
+"""
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    (n_free, free), (n_found, found) = json.loads(out)
+    assert n_free == 1 and free == [1] * len(free)
+    assert n_found == 2 and found == [1] * len(found) and len(found) == len(free) + 1

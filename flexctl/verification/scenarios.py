@@ -286,19 +286,33 @@ def default_workers() -> int:
 _CONTEXT: tuple | None = None
 
 
-#: the worker's single-threaded BLAS block, open for the process's life (each task's own is then free)
-_BLAS_BLOCK: Any = None
+#: a worker's single-threaded BLAS block, open between its tasks too (each task's own is then free),
+#: and ``len(sys.modules)`` when it found the libraries
+_BLAS_BLOCK: tuple[Any, int] = (None, -1)
+
+
+def _hold_single_threaded_blas() -> None:
+    """In a worker: keep a :func:`~flexctl._blas.single_threaded_blas` block open, opened again when a
+    module was imported since it found the libraries (so that the tasks' blocks stay free)."""
+    global _BLAS_BLOCK
+    from .._blas import single_threaded_blas
+
+    block, modules = _BLAS_BLOCK
+    if modules == len(sys.modules):
+        return
+    if block is not None:
+        block.__exit__(None, None, None)
+    block = single_threaded_blas()
+    block.__enter__()
+    _BLAS_BLOCK = (block, len(sys.modules))
 
 
 def _start_worker(run: Callable[[Any, Any], Any], context: Any) -> None:
-    global _CONTEXT, _BLAS_BLOCK
-    from .._blas import single_threaded_blas
-
+    global _CONTEXT
     _CONTEXT = (run, context)
     # Ctrl-C reaches the whole process group; it is the parent's to handle (it stops the workers)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    _BLAS_BLOCK = single_threaded_blas()
-    _BLAS_BLOCK.__enter__()
+    _hold_single_threaded_blas()
 
 
 def _run_task(context: tuple, task: tuple) -> ScenarioRun:
@@ -316,6 +330,7 @@ def _run_task(context: tuple, task: tuple) -> ScenarioRun:
 
 def _worker_task(task: Any) -> Any:
     run, context = _CONTEXT
+    _hold_single_threaded_blas()
     return run(context, task)
 
 
