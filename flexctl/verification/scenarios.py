@@ -307,11 +307,30 @@ def _hold_single_threaded_blas() -> None:
     _BLAS_BLOCK = (block, len(sys.modules))
 
 
+def _keep_freed_memory() -> None:
+    """In a worker (a process of its own): the C allocator (glibc) keeps the memory numpy frees for
+    the next allocation instead of returning it to the system.  A scenario allocates and frees
+    arrays of a few MB many times over (the plant, the eigen-analysis' iterations, the loop); each
+    one returned to the system is mapped in again page by page at the next.  Elsewhere (no
+    ``mallopt``), nothing changes."""
+    import ctypes
+    import ctypes.util
+
+    try:
+        mallopt = ctypes.CDLL(ctypes.util.find_library("c")).mallopt
+    except (OSError, AttributeError, TypeError):
+        return
+    m_trim_threshold, m_mmap_threshold = -1, -3                 # glibc's malloc.h
+    mallopt(m_mmap_threshold, 64 << 20)                         # arrays below 64 MB from the heap
+    mallopt(m_trim_threshold, 256 << 20)                        # up to 256 MB of it kept when freed
+
+
 def _start_worker(run: Callable[[Any, Any], Any], context: Any) -> None:
     global _CONTEXT
     _CONTEXT = (run, context)
     # Ctrl-C reaches the whole process group; it is the parent's to handle (it stops the workers)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    _keep_freed_memory()
     _hold_single_threaded_blas()
 
 
