@@ -334,11 +334,13 @@ def _structured_loop_eig(Phi, Bp, Cp, Ak, Bk, Ck, Dk, omega, dt, max_iter):
     L00, L01, L10, L11 = P00[live], P01[live], P10[live], P11[live]
     B0L, B1L, C0L, C1L = B0[live], B1[live], C0[:, live], C1[:, live]
     # C (A0 - z)^-1 B from the four entries of each block's inverse; the controller's part
-    M = [np.einsum("pk,km->kpm", Ci, Bj).reshape(-1, p * mi).astype(complex) for Ci in (C0L, C1L) for Bj in (B0L, B1L)]
+    M = [np.einsum("pk,km->kpm", Ci, Bj).reshape(-1, p * mi).astype(complex)
+         for Ci in (C0L, C1L) for Bj in (B0L, B1L)]
     MK = (Ckd.T[:, :, None] * Bkd[:, None, :]).reshape(nc, mi * p)
     eye = np.eye(mi + p)
 
-    # the real operands of the complex arithmetic below, in complex form once (numpy casts them on each use)
+    # the real operands of the complex arithmetic below (and M above) in complex form once: numpy would
+    # cast them on each use
     L00c, L11c, L01L10, nL01, nL10 = (v.astype(complex) for v in (L00, L11, L01 * L10, -L01, -L10))
     lamc = lam.astype(complex)
 
