@@ -286,11 +286,52 @@ def default_workers() -> int:
 _CONTEXT: tuple | None = None
 
 
+#: a worker's single-threaded BLAS block, open between its tasks too (each task's own is then free),
+#: and ``len(sys.modules)`` when it found the libraries
+_BLAS_BLOCK: tuple[Any, int] = (None, -1)
+
+
+def _hold_single_threaded_blas() -> None:
+    """In a worker: keep a :func:`~flexctl._blas.single_threaded_blas` block open, opened again when a
+    module was imported since it found the libraries (so that the tasks' blocks stay free)."""
+    global _BLAS_BLOCK
+    from .._blas import single_threaded_blas
+
+    block, modules = _BLAS_BLOCK
+    if modules == len(sys.modules):
+        return
+    if block is not None:
+        block.__exit__(None, None, None)
+    block = single_threaded_blas()
+    block.__enter__()
+    _BLAS_BLOCK = (block, len(sys.modules))
+
+
+def _keep_freed_memory() -> None:
+    """In a worker (a process of its own): the C allocator (glibc) keeps the memory numpy frees for
+    the next allocation instead of returning it to the system.  A scenario allocates and frees
+    arrays of a few MB many times over (the plant, the eigen-analysis' iterations, the loop); each
+    one returned to the system is mapped in again page by page at the next.  Elsewhere (no
+    ``mallopt``), nothing changes."""
+    import ctypes
+    import ctypes.util
+
+    try:
+        mallopt = ctypes.CDLL(ctypes.util.find_library("c")).mallopt
+    except (OSError, AttributeError, TypeError):
+        return
+    m_trim_threshold, m_mmap_threshold = -1, -3                 # glibc's malloc.h
+    mallopt(m_mmap_threshold, 64 << 20)                         # arrays below 64 MB from the heap
+    mallopt(m_trim_threshold, 256 << 20)                        # up to 256 MB of it kept when freed
+
+
 def _start_worker(run: Callable[[Any, Any], Any], context: Any) -> None:
     global _CONTEXT
     _CONTEXT = (run, context)
     # Ctrl-C reaches the whole process group; it is the parent's to handle (it stops the workers)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    _keep_freed_memory()
+    _hold_single_threaded_blas()
 
 
 def _run_task(context: tuple, task: tuple) -> ScenarioRun:
@@ -308,6 +349,7 @@ def _run_task(context: tuple, task: tuple) -> ScenarioRun:
 
 def _worker_task(task: Any) -> Any:
     run, context = _CONTEXT
+    _hold_single_threaded_blas()
     return run(context, task)
 
 
