@@ -111,7 +111,7 @@ class Progress:
 
     @contextmanager
     def stage(self, label: str, total: int = 1) -> Iterator[StageBar]:
-        """Context of one stage; the bar ends with ``done``, ``cached``, ``missing``, ``skipped``
+        """Context of one stage; the bar ends with ``done``, ``cached``, ``skipped``
         (the bar's last note) or ``failed``."""
         bar = StageBar(self, label, total)
         stop = threading.Event()
@@ -125,7 +125,7 @@ class Progress:
         final = "failed"
         try:
             yield bar
-            final = bar.note if bar.note in ("cached", "missing", "skipped") else "done"
+            final = bar.note if bar.note in ("cached", "skipped") else "done"
         finally:
             stop.set()
             if ticker is not None:

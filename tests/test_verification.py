@@ -12,7 +12,9 @@ from flexctl.pipeline import modal_for, reduce_for, synthesize
 from flexctl.plant import full_plant
 from flexctl.synthesis.controller import Controller
 from flexctl.verification import build_reference, closed_loop_modes, verify, verify_all
-from flexctl.verification.linear import LinearPlant, is_modal, zoh_discretize
+from flexctl.lti.modal import is_modal
+from flexctl.lti.zoh import zoh_discretize
+from flexctl.verification.linear import LinearPlant
 from flexctl.verification.metrics import settling_time
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -106,7 +106,7 @@ def plant_records(spec: Any, controller: Controller) -> dict[str, Any]:
     from ..pipeline import modal_for
     from ..spec import design_outputs
     from ..plant.modal import full_plant
-    from ..verification.linear import zoh_discretize
+    from ..lti.zoh import zoh_discretize
 
     dt = controller.dt
     design = controller.design_model

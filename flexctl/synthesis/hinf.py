@@ -492,7 +492,6 @@ def hinf_design_controller(design: control.StateSpace, measurements: Sequence[st
                             "pole_domain": "s (1/s), continuous controller on the design model"}
     if hd.w3_fit is not None:
         info.update(robust_stability_index(hd_run, Ks, modal=modal, outputs=meas))
-    if hd.w3_fit is not None:
         f = hd.w3_fit
         k = max(1, len(f.w) // 300)
         info["w3_curve"] = {"freq_hz": f.w[::k] / (2 * np.pi), "error": f.error[::k], "bound": f.bound[::k],

@@ -10,10 +10,9 @@ from __future__ import annotations
 import control
 import numpy as np
 
-from ..lti.modal import is_modal
-from ..lti.zoh import ZOHModel, zoh_discretize
+from ..lti.zoh import zoh_discretize
 
-__all__ = ["ZOHModel", "zoh_discretize", "LinearPlant", "is_modal"]
+__all__ = ["LinearPlant"]
 
 
 class LinearPlant:

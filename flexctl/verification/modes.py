@@ -27,7 +27,7 @@ import numpy as np
 import scipy.linalg as la
 
 from ..synthesis.controller import Controller
-from .linear import ZOHModel, zoh_discretize
+from ..lti.zoh import ZOHModel, zoh_discretize
 
 __all__ = ["ClosedLoopModes", "closed_loop_modes", "structured_loop_eig", "EIG_METHODS"]
 

@@ -44,7 +44,7 @@ import numpy as np
 
 from ..lti.loops import (ClosedLoopNorm, DiscreteResponse, LoopMargins, closed_loop_norm, disk_margins,
                          feedback_state_matrix, frequency_grid, loop_at_a_time, refined_minimum, siso_margins)
-from .linear import zoh_discretize
+from ..lti.zoh import zoh_discretize
 
 __all__ = ["MarginReport", "RobustnessComparison", "loop_margins", "feedback_controller",
            "hinf_generalized_plants", "compare_robustness"]
