@@ -406,6 +406,8 @@ def mpc(plant: "control.StateSpace", measurements: Sequence[str], settings: "MPC
     ------
     TypeError
         When ``plant`` is not a ``StateSpace`` or ``settings`` not an ``MPCSettings``.
+    ValueError
+        For a ``torque_limit`` without one value per joint, or ``noise_std`` of the wrong length.
     SynthesisError
         When the unconstrained loop on ``plant`` is not stable.
     DesignError
@@ -532,10 +534,17 @@ def verify(controller: "Controller", plant: "control.StateSpace | ArmParams", re
 
     Examples
     --------
+    An LQG on the design model of a coarse (4 elements per link) seed arm, run on that model:
+
     >>> import flexctl
-    >>> # res = flexctl.verify(K, flexctl.full_plant(modal), ref, (1.0, 0.5),
-    >>> #                      requirements=flexctl.Requirements(residual_vibration_mm=0.5))
-    >>> # res.residual_vibration_mm, res.passed
+    >>> arm = flexctl.load_arm("designs/seed_arm.toml").with_(elements_per_link=4)
+    >>> red = flexctl.reduce_model(flexctl.modal_analysis(flexctl.build_fe_model(arm)), measure=False)
+    >>> K = flexctl.lqg(red.system, ("theta1", "alpha", "tip_deflection"), flexctl.LQGSettings(q_tip=1e5), 1e-3)
+    >>> move = flexctl.ManeuverSpec("quintic", (0.0, 0.5), (0.0, 0.0), (0.0, 0.5), duration=0.5, hold=0.5)
+    >>> res = flexctl.verify(K, red.system, flexctl.reference(arm, move, 1e-3), (1.0, 0.5), name="reduced",
+    ...                      requirements=flexctl.Requirements(max_torque_fraction=1.0))
+    >>> res.plant, res.diverged, [c.name for c in res.checks]
+    ('reduced', False, ['no_divergence', 'closed_loop_stable', 'max_torque_fraction'])
     """
     import control
     import numpy as np
@@ -627,8 +636,14 @@ def run_report(designs: Sequence[str | Path] | None = None, out_dir: str | Path 
 
     Examples
     --------
-    >>> import flexctl
-    >>> # flexctl.run_report(["designs/lqg.toml"], "reports")      # minutes: the full pipeline
+    ``flexctl.run_report(["designs/lqg.toml"], "reports")`` writes ``reports/lqg/index.html``
+    (the full pipeline: minutes).  Bad input stops it before anything is computed or written:
+
+    >>> import flexctl, tempfile
+    >>> flexctl.run_report(["designs/no_such.toml"], tempfile.mkdtemp())
+    Traceback (most recent call last):
+    ...
+    flexctl.exceptions.DesignError: designs/no_such.toml: key '<file>': value 'designs/no_such.toml': file not found
     """
     from .report.pipeline import run_report as _run
 

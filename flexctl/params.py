@@ -121,6 +121,7 @@ class ArmParams:
 
     @property
     def links(self) -> tuple[LinkParams, LinkParams]:
+        """``(link1, link2)``."""
         return (self.link1, self.link2)
 
     @property
@@ -135,6 +136,24 @@ class ArmParams:
         ----------
         **changes
             New values of fields, e.g. ``payload_mass=0.02`` (kg).
+
+        Returns
+        -------
+        ArmParams
+            A new arm; this one is unchanged.
+
+        Raises
+        ------
+        TypeError
+            For a name that is not a field.
+
+        Examples
+        --------
+        >>> import flexctl
+        >>> arm = flexctl.load_arm("designs/seed_arm.toml")
+        >>> heavier = arm.with_(payload_mass=0.02)        # 20 g at the tip
+        >>> heavier.payload_mass, arm.payload_mass, heavier.link1 == arm.link1
+        (0.02, 0.0, True)
         """
         return replace(self, **changes)
 

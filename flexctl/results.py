@@ -93,9 +93,19 @@ class Verification:
 
     Examples
     --------
+    An LQG run on the design model of a coarse (4 elements per link) seed arm:
+
     >>> import flexctl
-    >>> # res = flexctl.verify(controller, plant, ref, (1.0, 0.5))
-    >>> # res.residual_vibration_mm, res.passed, res.to_dict()["checks"][0]["name"]
+    >>> arm = flexctl.load_arm("designs/seed_arm.toml").with_(elements_per_link=4)
+    >>> red = flexctl.reduce_model(flexctl.modal_analysis(flexctl.build_fe_model(arm)), measure=False)
+    >>> K = flexctl.lqg(red.system, ("theta1", "alpha", "tip_deflection"), flexctl.LQGSettings(q_tip=1e5), 1e-3)
+    >>> move = flexctl.ManeuverSpec("quintic", (0.0, 0.5), (0.0, 0.0), (0.0, 0.5), duration=0.5, hold=0.5)
+    >>> res = flexctl.verify(K, red.system, flexctl.reference(arm, move, 1e-3), (1.0, 0.5), name="reduced",
+    ...                      requirements=flexctl.Requirements(max_torque_fraction=1.0))
+    >>> res.plant, res.diverged, res.settling_time is None or res.settling_time > 0
+    ('reduced', False, True)
+    >>> 0 < res.max_torque_fraction < 1, res.check("max_torque_fraction").passed
+    (True, True)
     """
 
     plant: str
@@ -129,8 +139,17 @@ class Verification:
 
         Examples
         --------
+        >>> import flexctl
+        >>> arm = flexctl.load_arm("designs/seed_arm.toml").with_(elements_per_link=4)
+        >>> red = flexctl.reduce_model(flexctl.modal_analysis(flexctl.build_fe_model(arm)), measure=False)
+        >>> K = flexctl.lqg(red.system, ("theta1", "alpha", "tip_deflection"), flexctl.LQGSettings(q_tip=1e5), 1e-3)
+        >>> move = flexctl.ManeuverSpec("quintic", (0.0, 0.5), (0.0, 0.0), (0.0, 0.5), duration=0.5, hold=0.5)
+        >>> res = flexctl.verify(K, red.system, flexctl.reference(arm, move, 1e-3), (1.0, 0.5), name="reduced",
+        ...                      requirements=flexctl.Requirements(max_torque_fraction=1.0))
         >>> from flexctl.results import Verification
-        >>> # Verification.from_result(flexctl.verification.verify(spec, controller, "linear"))
+        >>> again = Verification.from_result(res.series)
+        >>> again.to_dict() == res.to_dict()
+        True
         """
         m = result.metrics
 
@@ -159,6 +178,7 @@ class Verification:
         Returns
         -------
         Check
+            The first check of that name.
 
         Raises
         ------
@@ -167,7 +187,16 @@ class Verification:
 
         Examples
         --------
-        >>> # res.check("residual_vibration").passed
+        >>> import flexctl
+        >>> arm = flexctl.load_arm("designs/seed_arm.toml").with_(elements_per_link=4)
+        >>> red = flexctl.reduce_model(flexctl.modal_analysis(flexctl.build_fe_model(arm)), measure=False)
+        >>> K = flexctl.lqg(red.system, ("theta1", "alpha", "tip_deflection"), flexctl.LQGSettings(q_tip=1e5), 1e-3)
+        >>> move = flexctl.ManeuverSpec("quintic", (0.0, 0.5), (0.0, 0.0), (0.0, 0.5), duration=0.5, hold=0.5)
+        >>> res = flexctl.verify(K, red.system, flexctl.reference(arm, move, 1e-3), (1.0, 0.5), name="reduced",
+        ...                      requirements=flexctl.Requirements(max_torque_fraction=1.0))
+        >>> c = res.check("max_torque_fraction")
+        >>> c.limit, c.unit, c.value == res.max_torque_fraction
+        (1.0, '1', True)
         """
         for c in self.checks:
             if c.name == name:
@@ -184,7 +213,17 @@ class Verification:
 
         Examples
         --------
-        >>> # json.dumps(res.to_dict())
+        >>> import flexctl
+        >>> arm = flexctl.load_arm("designs/seed_arm.toml").with_(elements_per_link=4)
+        >>> red = flexctl.reduce_model(flexctl.modal_analysis(flexctl.build_fe_model(arm)), measure=False)
+        >>> K = flexctl.lqg(red.system, ("theta1", "alpha", "tip_deflection"), flexctl.LQGSettings(q_tip=1e5), 1e-3)
+        >>> move = flexctl.ManeuverSpec("quintic", (0.0, 0.5), (0.0, 0.0), (0.0, 0.5), duration=0.5, hold=0.5)
+        >>> res = flexctl.verify(K, red.system, flexctl.reference(arm, move, 1e-3), (1.0, 0.5), name="reduced",
+        ...                      requirements=flexctl.Requirements(max_torque_fraction=1.0))
+        >>> import json
+        >>> d = json.loads(json.dumps(res.to_dict()))
+        >>> d["plant"], d["checks"][0]["name"], "series" in d
+        ('reduced', 'no_divergence', False)
         """
         out = {k: v for k, v in self.__dict__.items() if k not in ("series", "checks")}
         out["checks"] = [asdict(c) for c in self.checks]

@@ -259,26 +259,92 @@ def test_verify_rejects_what_it_cannot_run(seed):
 # --------------------------------------------------------------------------- numpydoc docstrings
 _SECTION = re.compile(r"^(?P<name>[A-Z][A-Za-z ]+)\n-{3,}$", re.M)
 
-#: sections required of the API's functions, of the methods of its own classes, of its classes
+#: sections required of the API's functions, of the methods of the public classes, of the classes
+#: (besides these, every function or method that returns a value needs Returns, and every one whose
+#: body raises an exception needs Raises naming it)
 FULL = ("Returns", "Raises", "Examples")
-METHOD = ("Returns", "Examples")
+METHOD = ("Examples",)
 CLASS = ("Examples",)
+
+
+def _sections(doc: str) -> tuple[list[re.Match], dict[str, str]]:
+    matches = list(_SECTION.finditer(doc))
+    return matches, {m.group("name"): doc[m.end():nxt.start() if nxt else len(doc)]
+                     for m, nxt in zip(matches, matches[1:] + [None])}
+
+
+def _function_node(func) -> ast.FunctionDef | ast.AsyncFunctionDef:
+    node = ast.parse(textwrap.dedent(inspect.getsource(func))).body[0]
+    assert isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)), func
+    return node
+
+
+def _own_nodes(node: ast.AST):
+    """The nodes of a function's body, not descending into nested functions, lambdas or classes."""
+    for child in ast.iter_child_nodes(node):
+        if not isinstance(child, (ast.FunctionDef, ast.AsyncFunctionDef, ast.Lambda, ast.ClassDef)):
+            yield child
+            yield from _own_nodes(child)
+
+
+def returns_value(func) -> bool:
+    """``func`` returns something: a return annotation other than None, or a ``return <value>``."""
+    ann = inspect.signature(func).return_annotation
+    if ann is not inspect.Signature.empty and ann not in (None, "None"):
+        return True
+    return any(isinstance(n, ast.Return) and n.value is not None
+               and not (isinstance(n.value, ast.Constant) and n.value.value is None)
+               for n in _own_nodes(_function_node(func)))
+
+
+def raised_names(func) -> list[str]:
+    """Names of the exception classes ``func``'s own body raises (``raise X(...)``, ``raise X``)."""
+    out = []
+    for n in _own_nodes(_function_node(func)):
+        if isinstance(n, ast.Raise) and n.exc is not None:
+            exc = n.exc.func if isinstance(n.exc, ast.Call) else n.exc
+            name = exc.attr if isinstance(exc, ast.Attribute) else getattr(exc, "id", None)
+            if name and name not in out:
+                out.append(name)
+    return out
+
+
+def _executable_example(block: str) -> bool:
+    """The Examples section runs something: a ``>>>`` statement that is neither a comment nor an import."""
+    for line in block.splitlines():
+        code = line.strip()[3:].strip() if line.strip().startswith(">>>") else ""
+        if code and not code.startswith("#") and not re.match(r"(import|from)\s", code):
+            return True
+    return False
 
 
 def docstring_problems(obj, need: tuple[str, ...]) -> list[str]:
     """What the numpydoc docstring of ``obj`` lacks: a summary line, the sections ``need``, an
-    entry for every parameter (functions) or field (dataclasses; an attribute docstring counts)."""
+    entry for every parameter (functions) or field (dataclasses; an attribute docstring counts),
+    Returns when a function returns a value, Raises naming every exception its body raises, and
+    in Examples a ``>>>`` statement that runs something (not a comment, not only an import)."""
     doc = inspect.getdoc(obj) or ""
     name = getattr(obj, "__qualname__", repr(obj))
     if not doc.strip():
         return [f"{name}: no docstring"]
-    matches = list(_SECTION.finditer(doc))
-    sections = {m.group("name"): doc[m.end():nxt.start() if nxt else len(doc)]
-                for m, nxt in zip(matches, matches[1:] + [None])}
+    matches, sections = _sections(doc)
     problems = []
     if (matches and matches[0].start() == 0) or not doc.splitlines()[0].strip():
         problems.append(f"{name}: no summary line")
+    need = tuple(need)
+    raised = []
+    if inspect.isfunction(obj):
+        if returns_value(obj) and "Returns" not in need:
+            need += ("Returns",)
+        raised = raised_names(obj)
+        if raised and "Raises" not in need:
+            need += ("Raises",)
     problems += [f"{name}: no {s} section" for s in need if s not in sections]
+    if "Raises" in sections:
+        listed = {line.strip() for line in sections["Raises"].splitlines() if line.strip() and not line[0].isspace()}
+        unlisted = [r for r in raised if r not in listed]
+        if unlisted:
+            problems.append(f"{name}: Raises does not name {', '.join(unlisted)}")
     documented = set()
     for sec in ("Parameters", "Attributes"):
         for line in sections.get(sec, "").splitlines():
@@ -293,27 +359,39 @@ def docstring_problems(obj, need: tuple[str, ...]) -> list[str]:
     missing = [p for p in params if p not in documented and not attr_docs.get(p, "").strip()]
     if missing:
         problems.append(f"{name}: undocumented {', '.join(missing)}")
-    if "Examples" in sections and ">>>" not in sections["Examples"]:
-        problems.append(f"{name}: Examples without a '>>>' line")
+    if "Examples" in sections and not _executable_example(sections["Examples"]):
+        problems.append(f"{name}: Examples without an executable '>>>' statement")
     return problems
 
 
+def property_problems(prop: property, name: str) -> list[str]:
+    """A property needs a docstring whose first line says what it is (and its unit)."""
+    doc = inspect.getdoc(prop) or ""
+    return [] if doc.strip() and doc.splitlines()[0].strip() else [f"{name}: no docstring"]
+
+
 def _public_api():
-    """``(name, object, required sections)`` of every public name of ``flexctl`` and its methods."""
-    own = ("flexctl.api", "flexctl.settings", "flexctl.results")
+    """``(name, object, required sections)`` of every public name of ``flexctl``, the public methods
+    of its classes (those defined in flexctl) and their properties (required sections None)."""
     for name in flexctl.__all__:
         obj = getattr(flexctl, name)
         if inspect.isfunction(obj):
             yield name, obj, FULL
         elif inspect.isclass(obj) and not issubclass(obj, Exception):
             yield name, obj, CLASS
+            seen = set()
             for klass in obj.__mro__:
                 if not klass.__module__.startswith("flexctl"):
                     continue
                 for mname, m in vars(klass).items():
+                    if mname.startswith("_") or mname in seen:
+                        continue
+                    seen.add(mname)
                     m = m.__func__ if isinstance(m, (classmethod, staticmethod)) else m
-                    if inspect.isfunction(m) and not mname.startswith("_"):
-                        yield f"{name}.{mname}", m, METHOD if klass.__module__ in own else ()
+                    if isinstance(m, property):
+                        yield f"{name}.{mname}", m, None
+                    elif inspect.isfunction(m):
+                        yield f"{name}.{mname}", m, METHOD
 
 
 _API = list(_public_api())
@@ -321,11 +399,23 @@ _API = list(_public_api())
 
 @pytest.mark.parametrize("name,obj,need", _API, ids=[n for n, _, _ in _API])
 def test_public_docstrings_are_numpydoc(name, obj, need):
-    assert docstring_problems(obj, need) == []
+    if need is None:
+        assert property_problems(obj, name) == []
+    else:
+        assert docstring_problems(obj, need) == []
+
+
+def test_the_public_api_is_walked():
+    """The walk reaches the methods and properties of the classes defined outside the API modules."""
+    names = {n for n, _, _ in _API}
+    assert {"lqg", "verify", "Controller", "Controller.discrete", "Controller.runtime", "Controller.order",
+            "ArmParams.with_", "Reference.outputs", "Reference.n", "Verification.check",
+            "Verification.from_result", "LQGSettings.replace", "ManeuverSpec.t_final"} <= names
 
 
 def test_docstring_check_finds_what_is_missing():
-    """The checker reports a function without sections, an undocumented parameter and a bare class."""
+    """The checker reports a function without sections, an undocumented parameter, a bare class, an
+    Examples block of comments only, a value returned without Returns, an exception raised without Raises."""
     def bare(x, y):
         """Do something."""
 
@@ -350,6 +440,55 @@ def test_docstring_check_finds_what_is_missing():
         >>> partial(1, 2)
         """
 
+    def commented(x):
+        """Do something.
+
+        Parameters
+        ----------
+        x : int
+            The x.
+
+        Examples
+        --------
+        >>> import math  # commented(1)
+        >>> # commented(1)
+        >>>
+        """
+        if x < 0:
+            raise ValueError(x)
+        return x
+
+    def listed(x) -> int:
+        """Do something.
+
+        Parameters
+        ----------
+        x : int
+            The x.
+
+        Returns
+        -------
+        int
+            ``x``.
+
+        Raises
+        ------
+        ValueError
+            For a negative ``x``.
+
+        Examples
+        --------
+        >>> listed(1)  # the same
+        1
+        """
+        def inner():
+            raise KeyError(x)          # a nested function's raise is not this function's
+        if x < 0:
+            raise ValueError(x)
+        if x > 10:
+            raise TypeError(x)
+        return x
+
     @dataclasses.dataclass
     class Bare:  # noqa: D401
         """A thing."""
@@ -360,7 +499,15 @@ def test_docstring_check_finds_what_is_missing():
     assert [p.split(": ")[1] for p in probs] == ["no Returns section", "no Raises section", "no Examples section",
                                                  "undocumented x, y"]
     assert [p.split(": ")[1] for p in docstring_problems(partial, FULL)] == ["undocumented y"]
+    assert [p.split(": ")[1] for p in docstring_problems(commented, METHOD)] == [
+        "no Returns section", "no Raises section", "Examples without an executable '>>>' statement"]
+    assert [p.split(": ")[1] for p in docstring_problems(listed, METHOD)] == ["Raises does not name TypeError"]
     assert [p.split(": ")[1] for p in docstring_problems(Bare, CLASS)] == ["no Examples section", "undocumented a"]
+    def quiet():
+        """Do nothing."""
+
+    assert docstring_problems(quiet, ()) == []                             # returns nothing, raises nothing
+    assert property_problems(property(lambda self: 0), "p") == ["p: no docstring"]
     assert docstring_problems(flexctl.lqg, FULL) == []
 
 
@@ -373,7 +520,8 @@ def _run_doctests(module, skip=()) -> doctest.TestResults:
 
 
 @pytest.mark.parametrize("module", ["flexctl.settings", "flexctl.results", "flexctl.spec", "flexctl.params",
-                                    "flexctl.pipeline"])
+                                    "flexctl.pipeline", "flexctl.synthesis.controller",
+                                    "flexctl.verification.reference"])
 def test_docstring_examples_run(module, monkeypatch):
     """The Examples blocks are doctests (run from the repository root, where they read designs/)."""
     monkeypatch.chdir(ROOT)

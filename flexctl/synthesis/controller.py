@@ -16,7 +16,7 @@ harness always runs controllers sampled-data at ``Controller.dt`` through
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, Mapping, Protocol, runtime_checkable
+from typing import Any, Callable, Mapping, Protocol, runtime_checkable
 
 import control
 import numpy as np
@@ -85,10 +85,22 @@ class Controller:
         JSON-ready summary (gains norms, gamma, closed-loop poles on the design
         model, synthesis time in s, solver data...).
 
+    Raises
+    ------
+    ValueError
+        Unless exactly one of ``lti`` and ``factory`` is given, or for ``dt <= 0``.
+
     Examples
     --------
-    >>> # K = flexctl.lqg(red.system, ("theta1", "alpha", "tip_deflection"), flexctl.LQGSettings(), 1e-3)
-    >>> # rt = K.runtime(); u = rt.step(y, r)          # one sample: torque correction (N m)
+    :func:`flexctl.lqg`, :func:`flexctl.hinf` and :func:`flexctl.mpc` build controllers; one can
+    also be built by hand, here a static gain ``u = diag(2, 1) e`` on the two joint angles:
+
+    >>> import control, numpy as np
+    >>> from flexctl import Controller
+    >>> gain = control.ss(np.zeros((0, 0)), np.zeros((0, 2)), np.zeros((2, 0)), np.diag([2.0, 1.0]))
+    >>> K = Controller(kind="lqg", dt=1e-3, measurements=("theta1", "alpha"), design_model=gain, lti=gain)
+    >>> K.order, K.runtime().step(y=np.zeros(2), r=np.array([0.1, 0.1]))     # one sample: u in N m
+    (0, array([0.2, 0.1]))
     """
 
     kind: str
@@ -96,7 +108,7 @@ class Controller:
     measurements: tuple[str, ...]
     design_model: control.StateSpace
     lti: control.StateSpace | None = None
-    factory: Any = None
+    factory: Callable[[], ControllerRuntime] | None = None
     settings: Mapping[str, Any] = field(default_factory=dict)
     info: Mapping[str, Any] = field(default_factory=dict)
 
@@ -114,13 +126,51 @@ class Controller:
         return int(self.info.get("order", 0))
 
     def discrete(self) -> control.StateSpace:
-        """The LTI controller discretized at ``dt`` (Tustin unless already discrete)."""
+        """The LTI controller discretized at ``dt`` (Tustin unless already discrete).
+
+        Returns
+        -------
+        control.StateSpace
+            Discrete ``e -> u`` at sample time ``dt``.
+
+        Raises
+        ------
+        TypeError
+            For a stateful controller (``factory``, MPC), which has no LTI form.
+
+        Examples
+        --------
+        A continuous first-order lag ``u = 10 / (s + 10) e`` on one measurement:
+
+        >>> import control
+        >>> from flexctl import Controller
+        >>> lag = control.ss(-10.0, 1.0, 10.0, 0.0)
+        >>> Kd = Controller(kind="lqg", dt=1e-2, measurements=("theta1",), design_model=lag, lti=lag).discrete()
+        >>> Kd.dt, round(float(Kd.A[0, 0]), 6)                    # Tustin pole (1 - 0.05) / (1 + 0.05)
+        (0.01, 0.904762)
+        """
         if self.lti is None:
             raise TypeError(f"{self.kind} controller is stateful; it has no LTI form")
         return discretize_controller(self.lti, self.dt)
 
     def runtime(self) -> ControllerRuntime:
-        """A fresh runtime, reset."""
+        """A fresh runtime, reset: what the loop calls once per sample.
+
+        Returns
+        -------
+        ControllerRuntime
+            ``step(y, r) -> u`` (N m), from :meth:`discrete` for an LTI controller, from
+            ``factory()`` for a stateful one.
+
+        Examples
+        --------
+        >>> import control, numpy as np
+        >>> from flexctl import Controller
+        >>> gain = control.ss(np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((2, 0)), [[3.0], [0.0]])
+        >>> rt = Controller(kind="lqg", dt=1e-3, measurements=("tip",), design_model=gain, lti=gain).runtime()
+        >>> rt.step(y=np.array([0.01]), r=np.array([0.0]))        # e = r - y = -0.01 m
+        array([-0.03,  0.  ])
+        """
         rt = LTIRuntime(self.discrete()) if self.lti is not None else self.factory()
         rt.reset()
         return rt

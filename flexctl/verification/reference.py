@@ -83,8 +83,12 @@ class Reference:
 
     Examples
     --------
-    >>> # ref = flexctl.reference(arm, maneuver, 1e-3)
-    >>> # ref.outputs(("theta1", "tip"), "linear")     # reference outputs, shape (n, 2)
+    >>> import flexctl
+    >>> arm = flexctl.load_arm("designs/seed_arm.toml")
+    >>> move = flexctl.ManeuverSpec("quintic", (0.0, 0.5), (0.0, 0.0), (0.0, 0.5), duration=0.5, hold=0.5)
+    >>> ref = flexctl.reference(arm, move, 1e-3)
+    >>> ref.n, ref.t_final, ref.q[-1].round(12).tolist()     # samples, s, rad
+    (1001, 1.0, [0.5, 0.0])
     """
 
     t: np.ndarray
@@ -104,6 +108,7 @@ class Reference:
 
     @property
     def n(self) -> int:
+        """Number of samples."""
         return self.t.shape[0]
 
     def outputs(self, names: tuple[str, ...], coordinates: str) -> np.ndarray:
@@ -115,6 +120,28 @@ class Reference:
             Output names (theta1, theta2, alpha, tip, tip_deflection, strain1, strain2).
         coordinates : {'linear', 'nonlinear'}
             The plant's coordinates (module docstring).
+
+        Returns
+        -------
+        ndarray, shape (n, len(names))
+            One column per name, in its unit (rad, m, strain).
+
+        Raises
+        ------
+        ValueError
+            For unknown ``coordinates`` or an unknown output name.
+
+        Examples
+        --------
+        On the linear plants the rigid tip of a joint-1 move is ``(L1 + L2) theta1``:
+
+        >>> import flexctl
+        >>> arm = flexctl.load_arm("designs/seed_arm.toml")
+        >>> move = flexctl.ManeuverSpec("quintic", (0.0, 0.5), (0.0, 0.0), (0.0, 0.5), duration=0.5, hold=0.5)
+        >>> ref = flexctl.reference(arm, move, 1e-3)
+        >>> theta1, tip = ref.outputs(("theta1", "tip"), "linear")[-1]
+        >>> bool(abs(tip - sum(ref.lengths) * theta1) < 1e-15), round(float(theta1), 12)
+        (True, 0.5)
         """
         if coordinates not in ("linear", "nonlinear"):
             raise ValueError(f"coordinates={coordinates!r}: must be one of ('linear', 'nonlinear')")
