@@ -5,19 +5,24 @@ synthesis and verification read.
 Frozen dataclasses that compute nothing of the pipeline (the ``[tune]`` record maps its search
 box to setting values, nothing more), so a design can also be built in Python without a file.
 This module sits at the bottom of the package with the loader: it imports only
-:mod:`flexctl.params`, and the packages that read these records (verification, the pipeline,
-tuning) import it, never the reverse.  Angles are radians, times seconds, lengths metres (the requirement
-keys say ``_mm`` where the limit is in millimetres).
+:mod:`flexctl.params` (and, for annotations only, the settings and uncertainty records), and the
+packages that read these records (verification, the pipeline, tuning) import it, never the reverse.
+Angles are radians, times seconds, lengths metres (the requirement keys say ``_mm`` where the
+limit is in millimetres).
 """
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any, Mapping
+from typing import TYPE_CHECKING, Any, Mapping
 
 import numpy as np
 
 from .params import ArmParams
+
+if TYPE_CHECKING:
+    from .settings import HinfSettings, LQGSettings, MPCSettings
+    from .uncertainty import UncertaintySpec
 
 __all__ = ["DesignSpec", "ReductionSpec", "MeasurementSpec", "ManeuverSpec", "Requirements",
            "VerificationSettings", "TuneParameter", "TuneSpec", "SIGNIFICANT_DIGITS", "MEASURABLE", "DESIGN_OUTPUTS",
@@ -228,8 +233,8 @@ class TuneParameter:
             return (math.log(v) - math.log(self.low)) / (math.log(self.high) - math.log(self.low))
         return (v - self.low) / (self.high - self.low)
 
-    def setting(self, value: float) -> Any:
-        """The value as the controller's table holds it."""
+    def setting(self, value: float) -> int | float | tuple[float, ...]:
+        """The value as the controller's table holds it: an int, a float, or ``size`` floats."""
         if self.kind == "int":
             return int(value)
         if self.kind == "list[float]":
@@ -308,7 +313,8 @@ class DesignSpec:
     torque_limit : tuple of float
         |tau_j| limits (N m) on the total torque.
     controller_settings : LQGSettings, HinfSettings or MPCSettings
-        The controller's own table (:mod:`flexctl.settings`), validated by its schema.
+        The controller's own table (:mod:`flexctl.settings`), validated by its schema (a keyword
+        argument).
     expected : str
         ``pass``, or ``fail`` for a design kept as a deliberate failure (``expected_reason`` says why).
     uncertainty : UncertaintySpec or None
@@ -329,10 +335,10 @@ class DesignSpec:
     torque_limit: tuple[float, float]
     requirements: Requirements
     verification: VerificationSettings = field(default_factory=VerificationSettings)
-    controller_settings: Mapping[str, Any] = field(default_factory=dict)
+    controller_settings: LQGSettings | HinfSettings | MPCSettings = field(kw_only=True)
     expected: str = "pass"
     expected_reason: str = ""
-    uncertainty: Any = None
+    uncertainty: UncertaintySpec | None = None
     tune: TuneSpec | None = None
 
 

@@ -32,13 +32,16 @@ from __future__ import annotations
 
 import itertools
 from dataclasses import dataclass
-from typing import Any, Mapping
+from typing import TYPE_CHECKING, Any, Mapping
 
 import numpy as np
 
 from ._validate import Field, int_at_least, read_table
 from .exceptions import DesignError
 from .variation import PARAMETERS, apply_to_arm, arm_to_mapping, physical_error
+
+if TYPE_CHECKING:
+    from .params import ArmParams
 
 __all__ = ["UncertainParameter", "UncertaintySpec", "Scenario", "UNCERTAINTY_SCHEMA", "UNCERTAIN_PARAMETERS",
            "uncertainty_from_mapping", "scenario_set", "map_scenarios", "scenario_arm", "feedforward_arm",
@@ -119,7 +122,8 @@ def format_value(name: str, v: float) -> str:
     return f"{v:+.4g} %" if unit == "%" else f"{v:.4g}" + ("" if unit == "-" else f" {unit}")
 
 
-def uncertainty_from_mapping(table: Any, arm: Any, *, file: str, prefix: str = "uncertainty") -> UncertaintySpec:
+def uncertainty_from_mapping(table: object, arm: ArmParams, *, file: str,
+                             prefix: str = "uncertainty") -> UncertaintySpec:
     """Validate an ``[uncertainty]`` table (module docstring) for the nominal ``arm``.
 
     Raises :class:`DesignError` naming the file, key, value and what is allowed: an unknown
@@ -163,7 +167,7 @@ def uncertainty_from_mapping(table: Any, arm: Any, *, file: str, prefix: str = "
     return unc
 
 
-def _check_arms(unc: UncertaintySpec, arm: Any, file: str, prefix: str) -> None:
+def _check_arms(unc: UncertaintySpec, arm: ArmParams, file: str, prefix: str) -> None:
     """Every vertex must give an arm the parameter loader accepts (e.g. a payload replacing a
     nominal one, percent changes on a link)."""
     from .params import arm_from_mapping
@@ -190,7 +194,7 @@ def scenario_set(unc: UncertaintySpec) -> tuple[Scenario, ...]:
     return tuple(out)
 
 
-def map_scenarios(unc: UncertaintySpec, arm: Any) -> tuple[tuple[float, ...], tuple[float, ...], tuple[Scenario, ...]]:
+def map_scenarios(unc: UncertaintySpec, arm: ArmParams) -> tuple[tuple[float, ...], tuple[float, ...], tuple[Scenario, ...]]:
     """The payload x stiffness grid of the heat maps: ``(payloads, stiffness_pct, scenarios)``.
 
     Payload over its range (the nominal payload when it is not varied), both links' E changed
@@ -224,12 +228,12 @@ def map_scenarios(unc: UncertaintySpec, arm: Any) -> tuple[tuple[float, ...], tu
     return payloads, pct, tuple(out)
 
 
-def scenario_arm(arm: Any, scenario: Scenario) -> Any:
+def scenario_arm(arm: ArmParams, scenario: Scenario) -> ArmParams:
     """The nominal ``arm`` with the scenario's values applied (the plant of the scenario)."""
     return apply_to_arm(arm, scenario.values)
 
 
-def feedforward_arm(arm: Any, unc: UncertaintySpec | None, scenario: Scenario) -> Any:
+def feedforward_arm(arm: ArmParams, unc: UncertaintySpec | None, scenario: Scenario) -> ArmParams:
     """The arm the rigid feed-forward is computed on: the nominal ``arm`` with the scenario's
     values of the parameters declared ``known``."""
     known = {k: v for k, v in scenario.values.items()

@@ -40,11 +40,14 @@ import math
 import time
 import uuid
 from dataclasses import dataclass, field, replace
-from typing import Any, Mapping, Sequence
+from typing import TYPE_CHECKING, Any, Mapping, Sequence
 
 import numpy as np
 
 from ..pipeline import ModelCache, reduce_for, synthesize
+
+if TYPE_CHECKING:
+    from ..spec import DesignSpec, TuneSpec
 
 __all__ = ["TuneProblem", "Evaluation", "build_problem", "candidate_spec", "evaluate_candidate",
            "confirm_scenario", "map_scenario", "normalized_value", "worst_check", "RATIO_CAP", "UNSTABLE", "FAILED"]
@@ -72,16 +75,16 @@ class TuneProblem:
     ``token`` identifies the problem in a worker's cache of the nominal design model.
     """
 
-    spec: Any
+    spec: DesignSpec
     scenarios: tuple
     token: str = field(default_factory=lambda: uuid.uuid4().hex)
 
     @property
-    def tune(self) -> Any:
+    def tune(self) -> TuneSpec:
         return self.spec.tune
 
 
-def build_problem(spec: Any) -> TuneProblem:
+def build_problem(spec: DesignSpec) -> TuneProblem:
     """The problem of a design with ``[tune]`` and ``[uncertainty]`` tables."""
     from ..uncertainty import scenario_set
 
@@ -92,14 +95,12 @@ def build_problem(spec: Any) -> TuneProblem:
     return TuneProblem(spec=spec, scenarios=(_nominal_scenario(),) + tuple(scenario_set(spec.uncertainty)))
 
 
-def candidate_spec(spec: Any, settings: Mapping[str, Any]) -> Any:
+def candidate_spec(spec: DesignSpec, settings: Mapping[str, Any]) -> DesignSpec:
     """``spec`` with some controller settings replaced, validated by the controller's schema."""
-    from .._validate import read_table
     from ..settings import SETTINGS
 
-    merged = {k: list(v) if isinstance(v, tuple) else v for k, v in {**spec.controller_settings, **settings}.items()}
-    return replace(spec, controller_settings=read_table(merged, SETTINGS[spec.controller].schema(), file=spec.file,
-                                                        prefix=spec.controller))
+    merged = {**spec.controller_settings, **settings}
+    return replace(spec, controller_settings=SETTINGS[spec.controller].from_mapping(merged, file=spec.file))
 
 
 def normalized_value(check: Mapping[str, Any]) -> float | None:
