@@ -1,8 +1,8 @@
 """The public API is typed: every parameter and return of every public name resolves to a real type.
 
 The names walked are ``flexctl.__all__`` and the public functions and classes of
-:mod:`flexctl.api`, :mod:`flexctl.results`, :mod:`flexctl.spec` and :mod:`flexctl.settings`, with
-the fields, public methods and properties of each class.  Annotations are resolved with
+:mod:`flexctl.api`, :mod:`flexctl.results`, :mod:`flexctl.spec`, :mod:`flexctl.settings` and the
+orchestrator :mod:`flexctl.pipeline`, with the fields, public methods and properties of each class.  Annotations are resolved with
 ``typing.get_type_hints`` in the namespace of the module that defines them plus the names that
 module imports under ``if TYPE_CHECKING:`` (which keep ``import flexctl`` light), so a string
 annotation naming a type that does not exist fails here.  ``Any`` is refused, at the top of an
@@ -23,7 +23,7 @@ import pytest
 
 import flexctl
 
-MODULES = ("flexctl.api", "flexctl.results", "flexctl.spec", "flexctl.settings")
+MODULES = ("flexctl.api", "flexctl.results", "flexctl.spec", "flexctl.settings", "flexctl.pipeline")
 
 #: ``qualified name: annotated name -> why Any is the type`` (``return`` for the return value)
 ARBITRARY = {

@@ -21,7 +21,7 @@ import time
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable, Sequence
+from typing import TYPE_CHECKING, Any, Callable, Sequence
 
 from .._interrupt import check as check_interrupt
 from .._json import json_default, to_jsonable
@@ -36,6 +36,9 @@ from .sections import section_inputs, section_run, section_versions
 from .stages import STAGES, Context, Stage, run_stage  # noqa: F401  (Stage re-exported)
 from .summary import write_summary
 from .versions import git_commit, versions
+
+if TYPE_CHECKING:
+    from ..spec import DesignSpec
 
 __all__ = ["run_report", "build_report", "DesignReport", "Stage", "STAGES", "EXIT_PASS", "EXIT_FAIL",
            "EXIT_BAD_INPUT"]
@@ -83,7 +86,7 @@ def _verdict(inp: ReportInput, sections: Sequence[Section]) -> tuple[str, str]:
     return "pass", "Every requirement is met on every plant."
 
 
-def expected_outcome(spec: Any, status: str, verdict: str) -> tuple[bool, str, str]:
+def expected_outcome(spec: DesignSpec, status: str, verdict: str) -> tuple[bool, str, str]:
     """``(as expected, outcome, verdict)`` of a design whose report has ``status``.
 
     A design passes as expected when its status is ``pass``; one that declares

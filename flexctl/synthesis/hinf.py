@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, replace
-from typing import Any, Mapping, Sequence
+from typing import TYPE_CHECKING, Any, Mapping, Sequence
 
 import control
 import numpy as np
@@ -36,6 +36,11 @@ from .hinf_lmi import hinfsyn_lmi
 from .weights import (JOINT_OUTPUTS, MixedSensitivityWeights, UncertaintyWeight, additive_error, diag_weight,
                       fit_uncertainty_weight, frequency_response, generalized_plant, makeweight,
                       multiplicative_error, tf_weight)
+
+if TYPE_CHECKING:
+    from ..plant.modal import ModalModel
+    from ..reduction import ReductionResult
+    from ..spec import DesignSpec
 
 __all__ = ["SCHEMA", "synthesize", "hinf_design_controller", "HinfDesign", "design_generalized_plant", "measured_w3",
            "OUTPUT_SCALE_DEFAULT", "HinfRuntime", "HinfFactory", "quasi_static_compliance"]
@@ -114,7 +119,7 @@ def _gain_weight(s: Mapping[str, Any], name: str, n: int, file: str) -> control.
     return W * s[f"{name}_gain"]
 
 
-def measured_w3(modal: Any, design: control.StateSpace, outputs: Sequence[str], scale: np.ndarray, *,
+def measured_w3(modal: ModalModel, design: control.StateSpace, outputs: Sequence[str], scale: np.ndarray, *,
                 from_hz: float, to_hz: float, order: int = 2, margin: float = 1.1, n_freq: int = 3000,
                 shape: str = "rising", band_hz: float | None = None, kind: str = "output") -> UncertaintyWeight:
     """Fit ``w3`` to the output multiplicative (or additive) error between the full plant and ``design``.
@@ -168,7 +173,7 @@ def measured_w3(modal: Any, design: control.StateSpace, outputs: Sequence[str], 
     return fit_uncertainty_weight(2 * np.pi * fhz, err, order=order, margin=margin, wp=2 * np.pi * to_hz * 2)
 
 
-def static_residual(modal: Any, outputs: Sequence[str], kept: Sequence[int]) -> np.ndarray:
+def static_residual(modal: ModalModel, outputs: Sequence[str], kept: Sequence[int]) -> np.ndarray:
     """Static compliance of the vibration modes not in ``kept``: ``sum_p Omega_p f_p' / omega_p^2``.
 
     Returns
@@ -183,7 +188,7 @@ def static_residual(modal: Any, outputs: Sequence[str], kept: Sequence[int]) -> 
 
 
 def design_generalized_plant(design: control.StateSpace, measurements: Sequence[str], settings: Mapping[str, Any],
-                             *, modal: Any = None, file: str = "<input>",
+                             *, modal: ModalModel | None = None, file: str = "<input>",
                              kept: Sequence[int] | None = None) -> HinfDesign:
     """Build the scaled design model, the weights and the generalized plant from ``[hinf]`` settings.
 
@@ -259,7 +264,7 @@ def design_generalized_plant(design: control.StateSpace, measurements: Sequence[
                       w3_fit=fit)
 
 
-def quasi_static_compliance(modal: Any, outputs: Sequence[str]) -> np.ndarray:
+def quasi_static_compliance(modal: ModalModel, outputs: Sequence[str]) -> np.ndarray:
     """Quasi-static elastic response of ``outputs`` to the torques: ``sum_p Omega_p f_p' / omega_p^2``
     over every vibration mode (the mode-acceleration method's static term).
 
@@ -334,7 +339,7 @@ def _loop_summary(G: control.StateSpace, K: control.StateSpace) -> dict[str, Any
     return {"max_real_part": float(np.max(ev.real)), "min_damping": float(np.min(zeta)), "poles": ev}
 
 
-def robust_stability_index(hd: HinfDesign, Ks: control.StateSpace, *, modal: Any = None,
+def robust_stability_index(hd: HinfDesign, Ks: control.StateSpace, *, modal: ModalModel | None = None,
                            outputs: Sequence[str] | None = None, n_freq: int = 400) -> dict[str, Any]:
     """``||w3 T||_inf`` (or ``||w3 K S||_inf``) with the *measured* bound ``w3`` (whatever W3 the design used).
 
@@ -432,7 +437,7 @@ def synthesize(spec: "DesignSpec", reduced: "ReductionResult", modal: "ModalMode
 
 
 def hinf_design_controller(design: control.StateSpace, measurements: Sequence[str], settings: Mapping[str, Any],
-                           dt: float, modal: Any, *, kept_modes: Sequence[int] | None = None,
+                           dt: float, modal: ModalModel, *, kept_modes: Sequence[int] | None = None,
                            file: str = "<input>") -> Controller:
     """The H-infinity controller on the continuous design model ``design``.
 
@@ -500,14 +505,14 @@ def hinf_design_controller(design: control.StateSpace, measurements: Sequence[st
     return lti_controller(K, meas, dt, design, s, info, modal)
 
 
-def hinf_controller(K: control.StateSpace, spec: Any, design: control.StateSpace, settings: Mapping[str, Any],
-                    info: Mapping[str, Any], modal: Any) -> Controller:
+def hinf_controller(K: control.StateSpace, spec: DesignSpec, design: control.StateSpace,
+                    settings: Mapping[str, Any], info: Mapping[str, Any], modal: ModalModel) -> Controller:
     """:func:`lti_controller` with the measurements and sample time of ``spec`` (a ``DesignSpec``)."""
     return lti_controller(K, spec.measurements.outputs, spec.sample_time, design, settings, info, modal)
 
 
 def lti_controller(K: control.StateSpace, measurements: Sequence[str], dt: float, design: control.StateSpace,
-                   settings: Mapping[str, Any], info: Mapping[str, Any], modal: Any) -> Controller:
+                   settings: Mapping[str, Any], info: Mapping[str, Any], modal: ModalModel) -> Controller:
     """Wrap ``K`` (``e -> u``, continuous) as the design's :class:`Controller`: with the quasi-static
     feed-forward prefilter (:class:`HinfFactory`) unless ``feedforward_prefilter = "none"`` (plain LTI)."""
     meas = tuple(measurements)

@@ -38,7 +38,7 @@ deflection and its rate, torques and torque rates.
 from __future__ import annotations
 
 import time
-from typing import Any, Mapping, Sequence
+from typing import TYPE_CHECKING, Any, Mapping, Sequence
 
 import control
 import numpy as np
@@ -50,6 +50,11 @@ from ..settings import MPCSettings
 from .controller import Controller
 from .lqg import dkalman, filter_noise_std, per_channel, performance_rows
 from .mpc_qp import MPCProblem, ParametricQP, build_qp
+
+if TYPE_CHECKING:
+    from ..plant.modal import ModalModel
+    from ..reduction import ReductionResult
+    from ..spec import DesignSpec
 
 __all__ = ["SCHEMA", "synthesize", "with_static_correction", "MPCRuntime", "MPCFactory", "mpc_controller", "solve_time_statistics",
            "FALLBACKS"]
@@ -405,7 +410,8 @@ def synthesize(spec: "DesignSpec", reduced: "ReductionResult", modal: "ModalMode
                           n_rigid_states=2 * int(reduced.n_rigid))
 
 
-def with_static_correction(design: control.StateSpace, modal: Any, kept_modes: Sequence[int]) -> control.StateSpace:
+def with_static_correction(design: control.StateSpace, modal: ModalModel,
+                           kept_modes: Sequence[int]) -> control.StateSpace:
     """``design`` with ``D = sum Omega_p f_p' / w_p^2`` over the vibration modes of ``modal`` (all
     computed modes of the arm) that the modal truncation ``design`` (modes ``kept_modes``) discarded."""
     from .hinf import static_residual

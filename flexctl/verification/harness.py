@@ -17,7 +17,7 @@ controller sees the deviation from the rigid motion on every plant.
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -33,6 +33,11 @@ from .metrics import requirement_checks, run_metrics
 from . import PLANTS
 from .modes import ClosedLoopModes, closed_loop_modes
 from .reference import Reference, build_reference
+
+if TYPE_CHECKING:
+    import control
+
+    from ..reduction import ReductionResult
 
 __all__ = ["VerificationResult", "verify", "verify_all", "run_verification", "linear_form", "PLANTS"]
 
@@ -206,7 +211,7 @@ def _modal(spec: DesignSpec, modal: ModalModel | None) -> ModalModel:
     return modal_analysis(build_fe_model(spec.arm)) if modal is None else modal
 
 
-def verify(spec: DesignSpec, controller: Controller, plant: str = "linear", *, reduced: Any,
+def verify(spec: DesignSpec, controller: Controller, plant: str = "linear", *, reduced: ReductionResult,
            modal: ModalModel | None = None, baseline: "VerificationResult | None" = None, modes: ClosedLoopModes | None = None,
            reference: Reference | None = None, model: "control.StateSpace | LinearPlant | None" = None
            ) -> VerificationResult:
@@ -396,7 +401,7 @@ def _result(plant: str, rec: LoopRecord, ref: Reference, modes, base_def, statef
 
 
 def verify_all(spec: DesignSpec, controller: Controller, plants: tuple[str, ...] = PLANTS, *,
-               reduced: Any, modal: ModalModel | None = None) -> dict[str, VerificationResult]:
+               reduced: ReductionResult, modal: ModalModel | None = None) -> dict[str, VerificationResult]:
     """Verify on several plants sharing the reference, the reduced baseline and the eigen-analysis
     (``reduced`` and ``modal`` as for :func:`verify`)."""
     bad = [p for p in plants if p not in PLANTS]

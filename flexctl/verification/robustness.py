@@ -37,7 +37,7 @@ with it.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, Sequence
+from typing import TYPE_CHECKING, Any, Sequence
 
 import control
 import numpy as np
@@ -45,6 +45,12 @@ import numpy as np
 from ..lti.loops import (ClosedLoopNorm, DiscreteResponse, LoopMargins, closed_loop_norm, disk_margins,
                          feedback_state_matrix, frequency_grid, loop_at_a_time, refined_minimum, siso_margins)
 from ..lti.zoh import zoh_discretize
+
+if TYPE_CHECKING:
+    from ..plant.modal import ModalModel
+    from ..reduction import ReductionResult
+    from ..spec import DesignSpec
+    from ..synthesis.controller import Controller
 
 __all__ = ["MarginReport", "RobustnessComparison", "loop_margins", "feedback_controller",
            "hinf_generalized_plants", "compare_robustness"]
@@ -215,7 +221,7 @@ def loop_margins(K: control.StateSpace, plant: control.StateSpace, measurements:
                         frequency_hz=w / (2 * np.pi), sigma_min=sv)
 
 
-def feedback_controller(controller: Any) -> control.StateSpace:
+def feedback_controller(controller: Controller) -> control.StateSpace:
     """The LTI feedback part ``e -> u`` of a controller: ``lti``, or ``factory.linear_equivalent``
     (H-infinity with the feed-forward prefilter: exact, the prefilter is outside the loop; MPC: the
     unconstrained equivalent)."""
@@ -227,7 +233,8 @@ def feedback_controller(controller: Any) -> control.StateSpace:
     return lin
 
 
-def hinf_generalized_plants(spec: Any, controller: Any, reduced: Any, modal: Any) -> dict[str, Any]:
+def hinf_generalized_plants(spec: DesignSpec, controller: Controller, reduced: ReductionResult,
+                            modal: ModalModel) -> dict[str, Any]:
     """The H-infinity design's generalized plant around the reduced model and around the full plant.
 
     :func:`flexctl.synthesis.hinf.design_generalized_plant` builds the design's scaled model,
@@ -265,7 +272,8 @@ def hinf_generalized_plants(spec: Any, controller: Any, reduced: Any, modal: Any
             "K_scaled": Ks, "design_model": Gm, "design": hd}
 
 
-def compare_robustness(spec: Any, controller: Any, reduced: Any, modal: Any) -> RobustnessComparison:
+def compare_robustness(spec: DesignSpec, controller: Controller, reduced: ReductionResult,
+                       modal: ModalModel) -> RobustnessComparison:
     """Margins on the reduced design model and on the full linear plant; for H-infinity designs
     also ``||T_zw||`` of the weighted loop with each.
 

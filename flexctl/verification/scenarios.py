@@ -31,11 +31,19 @@ import signal
 import sys
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field, replace
-from typing import Any, Callable, Mapping, Sequence
+from typing import TYPE_CHECKING, Any, Callable, Mapping, Sequence
 
 import numpy as np
 
 from ..uncertainty import Scenario, UncertaintySpec, feedforward_arm, map_scenarios, scenario_arm, scenario_set
+
+if TYPE_CHECKING:
+    from ..params import ArmParams
+    from ..plant.modal import ModalModel
+    from ..reduction import ReductionResult
+    from ..spec import DesignSpec, Requirements
+    from ..synthesis.controller import Controller
+    from .modes import ClosedLoopModes
 
 __all__ = ["ScenarioRun", "ScenarioStudy", "verify_scenario", "verify_scenarios", "check_margin",
            "rerun_command", "default_workers", "ROBUST_CHECKS"]
@@ -79,7 +87,7 @@ class ScenarioRun:
     spectral_radius: float | None
     unstable: list
     series: dict = field(default_factory=dict)
-    modes: Any = None
+    modes: ClosedLoopModes | None = None
 
     @property
     def stable(self) -> bool | None:
@@ -100,15 +108,16 @@ class ScenarioRun:
                    default=math.inf)
 
 
-def _scenario_spec(spec: Any, scenario: Scenario) -> tuple[Any, Any]:
+def _scenario_spec(spec: DesignSpec, scenario: Scenario) -> tuple[DesignSpec, DesignSpec]:
     """(the scenario's design spec, the spec whose arm the feed-forward is computed on)."""
     sspec = replace(spec, arm=scenario_arm(spec.arm, scenario))
     return sspec, replace(spec, arm=feedforward_arm(spec.arm, spec.uncertainty, scenario))
 
 
-def verify_scenario(spec: Any, controller: Any, scenario: Scenario, plants: Sequence[str] = ("linear",), *,
-                    reduced: Any, keep_series: bool = True, modes: Any = None,
-                    reduced_modes: Any = None, modal_of: Callable[[Any], Any] | None = None) -> ScenarioRun:
+def verify_scenario(spec: DesignSpec, controller: Controller, scenario: Scenario,
+                    plants: Sequence[str] = ("linear",), *, reduced: ReductionResult, keep_series: bool = True,
+                    modes: ClosedLoopModes | None = None, reduced_modes: ClosedLoopModes | None = None,
+                    modal_of: Callable[[ArmParams], ModalModel] | None = None) -> ScenarioRun:
     """Verify the nominal ``controller`` of ``spec`` on one scenario (module docstring).
 
     Parameters
@@ -159,7 +168,7 @@ def verify_scenario(spec: Any, controller: Any, scenario: Scenario, plants: Sequ
                        series=dict(results) if keep_series else {}, modes=modes)
 
 
-def rerun_command(spec: Any, scenario: Scenario) -> str:
+def rerun_command(spec: DesignSpec, scenario: Scenario) -> str:
     """The command that re-runs one scenario of ``spec`` alone."""
     return f"flexctl verify {spec.file} --scenario {scenario.index}"
 
@@ -237,7 +246,7 @@ class ScenarioStudy:
         cand = [(r.margin(plant), i) for i, r in enumerate(self.runs) if plant in r.records]
         return min(cand)[1] if cand else None
 
-    def robust_checks(self, requirements: Any) -> list[dict]:
+    def robust_checks(self, requirements: Requirements) -> list[dict]:
         """The ``robust_*`` requirements the design lists, judged on this study."""
         out = []
         if requirements.robust_pass_fraction is not None:
@@ -404,7 +413,7 @@ class _ScenarioPool:
         self.close(stop=exc_type is not None)
 
 
-def verify_scenarios(spec: Any, controller: Any, *, reduced: Any,
+def verify_scenarios(spec: DesignSpec, controller: Controller, *, reduced: ReductionResult,
                      progress: Callable[[str], None] | None = None, workers: int | None = None) -> ScenarioStudy:
     """Verify ``controller`` on every scenario of ``spec.uncertainty`` (module docstring).
 
