@@ -8,7 +8,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Mapping
 
-from ._validate import (Field, all_of, bounded, check_budget, in_range, int_at_least, int_at_most, load_toml,
+from ._validate import (Check, Field, all_of, bounded, check_budget, in_range, int_at_least, int_at_most, load_toml,
                         name_check, one_of, positive, read_table)
 from .exceptions import DesignError
 
@@ -158,12 +158,12 @@ class ArmParams:
         return replace(self, **changes)
 
 
-def _physical(lo: float, hi: float, unit: str, what: str) -> Any:
+def _physical(lo: float, hi: float, unit: str, what: str) -> Check:
     """> 0 first (the sign is the common typo), then the physical range of ``what``."""
     return all_of(positive, bounded(lo, hi, unit, lo_open=False, why=what))
 
 
-def _mass_range(hi: float, unit: str) -> Any:
+def _mass_range(hi: float, unit: str) -> Check:
     return bounded(0.0, hi, unit, lo_open=False, why="a motor or payload of a table-top arm")
 
 

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import hashlib
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import control
 import numpy as np
@@ -22,6 +22,9 @@ import numpy as np
 from ..plant.fe import OUTPUT_NAMES
 from ..synthesis.controller import Controller, discretize_controller
 from .formats import CODEGEN_SOLVER
+
+if TYPE_CHECKING:
+    from ..spec import DesignSpec
 
 __all__ = ["system_record", "controller_records", "plant_records", "maneuver_record", "provenance",
            "unit_of", "controller_form", "codegen_controller"]
@@ -63,7 +66,7 @@ def controller_form(controller: Controller) -> tuple[control.StateSpace, str, np
     return discretize_controller(lin, controller.dt), form, None if C_ff is None else np.asarray(C_ff, float)
 
 
-def controller_records(spec: Any, controller: Controller) -> dict[str, Any]:
+def controller_records(spec: DesignSpec, controller: Controller) -> dict[str, Any]:
     """``controller`` (the discrete system), and ``prefilter`` / ``mpc`` data when the controller has them."""
     Kd, form, C_ff = controller_form(controller)
     meas = list(controller.measurements)
@@ -100,7 +103,7 @@ def _dense(M) -> np.ndarray:
     return np.asarray(M.full() if hasattr(M, "full") else M, float)
 
 
-def plant_records(spec: Any, controller: Controller) -> dict[str, Any]:
+def plant_records(spec: DesignSpec, controller: Controller) -> dict[str, Any]:
     """The controller's design model (the reduced model it was synthesized on) and the full linear
     plant, continuous and ZOH-discrete at ``dt``."""
     from ..pipeline import modal_for
@@ -122,7 +125,7 @@ def plant_records(spec: Any, controller: Controller) -> dict[str, Any]:
     return out
 
 
-def maneuver_record(spec: Any, controller: Controller) -> dict[str, Any]:
+def maneuver_record(spec: DesignSpec, controller: Controller) -> dict[str, Any]:
     """The design's maneuver at the controller rate: time, rigid reference, feed-forward torque, and
     the reference of the measured outputs in the linear plant's coordinates."""
     from ..verification.reference import build_reference
@@ -139,7 +142,7 @@ def _sha256(path: str | Path) -> str:
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
-def provenance(spec: Any) -> dict[str, Any]:
+def provenance(spec: DesignSpec) -> dict[str, Any]:
     """Design and arm file (path, SHA-256) and the versions of flexctl and its numerical dependencies."""
     from ..report.versions import versions
 

@@ -19,13 +19,16 @@ from __future__ import annotations
 import io
 import json
 from pathlib import Path
-from typing import Any, Mapping
+from typing import TYPE_CHECKING, Any, Mapping
 
 import control
 import numpy as np
 
 from ..synthesis.controller import Controller
 from ._systems import controller_records, maneuver_record, plant_records, provenance
+
+if TYPE_CHECKING:
+    from ..spec import DesignSpec
 
 __all__ = ["build_bundle", "bundle_json", "bundle_mat", "systems_from_json", "systems_from_mat", "SYSTEMS",
            "FORMAT_VERSION"]
@@ -37,7 +40,7 @@ SYSTEMS = ("controller", "design_model_c", "design_model_d", "plant_c", "plant_d
 FORMAT_VERSION = 1
 
 
-def build_bundle(spec: Any, controller: Controller) -> dict[str, Any]:
+def build_bundle(spec: DesignSpec, controller: Controller) -> dict[str, Any]:
     """Every entry of the bundle (module docstring) as arrays, strings and numbers."""
     out = {**controller_records(spec, controller), **plant_records(spec, controller),
            "maneuver": maneuver_record(spec, controller)}

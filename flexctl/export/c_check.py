@@ -10,10 +10,13 @@ otherwise: the check an embedded engineer runs after porting the module to a new
 """
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from ..synthesis.controller import Controller
 from ._ctext import banner, c_array, c_number
+
+if TYPE_CHECKING:
+    from ..spec import DesignSpec
 
 __all__ = ["check_source", "TOLERANCE"]
 
@@ -21,7 +24,7 @@ __all__ = ["check_source", "TOLERANCE"]
 TOLERANCE = {"lti": 1e-12, "mpc": 1e-7}
 
 
-def check_source(spec: Any, controller: Controller, prefix: str, provenance: dict) -> str:
+def check_source(spec: DesignSpec, controller: Controller, prefix: str, provenance: dict) -> str:
     """The text of ``<prefix>_controller_check.c`` (``controller``: the one the C was generated from)."""
     from .inloop import loop_setup, python_loop
 

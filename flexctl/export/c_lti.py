@@ -12,13 +12,16 @@ and returns a bit mask of the saturated joints (bit j: joint j + 1).
 """
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from ..synthesis.controller import Controller
 from ._ctext import SATURATE, api_declarations, banner, c_array, c_identifier, c_number, common_definitions
 from ._systems import controller_form, unit_of
+
+if TYPE_CHECKING:
+    from ..spec import DesignSpec
 
 __all__ = ["lti_sources"]
 
@@ -33,7 +36,7 @@ def _signals(meas) -> str:
     return ", ".join(f"{m} [{unit_of(m)}]" for m in meas)
 
 
-def lti_sources(spec: Any, controller: Controller, provenance: dict) -> dict[str, str]:
+def lti_sources(spec: DesignSpec, controller: Controller, provenance: dict) -> dict[str, str]:
     """``{file name: text}`` of ``<p>_controller.h`` and ``<p>_controller.c`` (``p`` the design name
     as a C identifier)."""
     Kd, form, C_ff = controller_form(controller)

@@ -19,7 +19,7 @@ from __future__ import annotations
 import os
 import tempfile
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import casadi as ca
 import numpy as np
@@ -30,6 +30,9 @@ from ._ctext import SATURATE, api_declarations, banner, c_array, c_identifier, c
     common_definitions
 from ._systems import unit_of
 from .formats import CODEGEN_SOLVER
+
+if TYPE_CHECKING:
+    from ..spec import DesignSpec
 
 __all__ = ["mpc_sources"]
 
@@ -63,7 +66,7 @@ def _generated_qp(d: Any, name: str) -> tuple[dict[str, bytes], dict[str, int]]:
     return files, sizes
 
 
-def mpc_sources(spec: Any, controller: Controller, provenance: dict) -> dict[str, bytes]:
+def mpc_sources(spec: DesignSpec, controller: Controller, provenance: dict) -> dict[str, bytes]:
     """``{file name: bytes}``: ``<p>_controller.h/.c`` and the generated ``<p>_qp.h/.c``; ``controller``
     must use :data:`CODEGEN_SOLVER` (:func:`flexctl.export._systems.codegen_controller`)."""
     f = controller.factory

@@ -4,11 +4,14 @@ feed-forward, seeded noise and saturation as :func:`flexctl.verification.verify`
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from ..synthesis.controller import Controller
+
+if TYPE_CHECKING:
+    from ..spec import DesignSpec
 
 __all__ = ["LoopSetup", "loop_setup", "python_loop", "c_loop", "feedforward_rows"]
 
@@ -26,7 +29,7 @@ class LoopSetup:
     divergence: tuple[float, float]
 
 
-def loop_setup(spec: Any, controller: Controller) -> LoopSetup:
+def loop_setup(spec: DesignSpec, controller: Controller) -> LoopSetup:
     """The full linear plant and the maneuver of ``spec``, as the verification harness builds them."""
     from ..pipeline import modal_for
     from ..spec import design_outputs

@@ -13,11 +13,15 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from ._mpl import STYLE, figure, plt, to_png
+
+if TYPE_CHECKING:
+    from ..spec import DesignSpec
+    from ..verification.harness import VerificationResult
 
 __all__ = ["ArmMotion", "arm_motion", "plot_filmstrip", "animate_motion", "scale_text", "FILMSTRIP_FRAMES",
            "ANIMATION_FRAMES"]
@@ -92,7 +96,7 @@ def _chord_split(nodes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return on, nodes - on
 
 
-def arm_motion(spec: Any, result: Any, n_frames: int = ANIMATION_FRAMES) -> ArmMotion:
+def arm_motion(spec: DesignSpec, result: VerificationResult, n_frames: int = ANIMATION_FRAMES) -> ArmMotion:
     """The pictures' frames of the nonlinear run ``result`` (a VerificationResult on ``nonlinear``
     with its node snapshots)."""
     if result.nodes is None or len(result.node_sample) < 2:

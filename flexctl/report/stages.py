@@ -12,13 +12,17 @@ from __future__ import annotations
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable
+from typing import TYPE_CHECKING, Any, Callable
 
 from ..pipeline import MODELS, ModelCache, reduce_for, synthesize
 from ..spec import design_outputs
 from ._section import Figure, Section
 from .cache import Cache
 from .designs import ReportInput
+
+if TYPE_CHECKING:
+    from ..reduction import ReductionResult
+    from ..spec import DesignSpec
 
 __all__ = ["Context", "Stage", "STAGES", "CONVERGENCE_ELEMENTS", "CONVERGENCE_PULSE_ELEMENTS", "run_stage"]
 
@@ -35,16 +39,16 @@ class Context:
     bar: Any = None
 
     @property
-    def spec(self) -> Any:
+    def spec(self) -> DesignSpec:
         return self.inp.spec
 
-    def spec_key(self) -> Any:
+    def spec_key(self) -> dict[str, Any]:
         """Every field of the design spec that can change a result (the file name is only a label)."""
         from dataclasses import fields
 
         return {f.name: getattr(self.spec, f.name) for f in fields(self.spec) if f.name != "file"}
 
-    def design_model(self) -> Any:
+    def design_model(self) -> ReductionResult:
         """The reduction result the controller is designed on (the reduction stage's result)."""
         return self.results["reduction"]
 

@@ -9,17 +9,22 @@ from __future__ import annotations
 
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import TYPE_CHECKING, Any, Mapping, Sequence
 
 from ..verification.metrics import LOWER_BOUND_CHECKS, NO_MARGIN_CHECKS, check_margin  # noqa: F401
 from ..variation import apply_to_arm
 from .samples import SweepSample
 
+if TYPE_CHECKING:
+    from ..reduction import ReductionResult
+    from ..spec import DesignSpec
+    from ..synthesis.controller import Controller
+
 __all__ = ["SweepContext", "MultiDesignContext", "apply_to_spec", "build_context", "build_contexts",
            "design_labels", "evaluate_verification", "flatten_results", "check_margin", "LOWER_BOUND_CHECKS"]
 
 
-def apply_to_spec(spec: Any, values: Mapping[str, Any]) -> Any:
+def apply_to_spec(spec: DesignSpec, values: Mapping[str, Any]) -> DesignSpec:
     """The nominal :class:`~flexctl.spec.DesignSpec` with a sample's values applied.
 
     Arm parameters change ``spec.arm`` (:func:`~flexctl.variation.apply_to_arm`);
@@ -61,9 +66,9 @@ class SweepContext:
         from each sample's arm (a payload known to the feed-forward).
     """
 
-    spec: Any
-    reduced: Any
-    controller: Any
+    spec: DesignSpec
+    reduced: ReductionResult
+    controller: Controller
     plants: tuple[str, ...]
     feedforward: str = "nominal"
 

@@ -11,7 +11,10 @@ from __future__ import annotations
 import os
 import re
 from pathlib import Path
-from typing import Any, Mapping
+from typing import TYPE_CHECKING, Any, Mapping
+
+if TYPE_CHECKING:
+    from ..spec import DesignSpec
 
 __all__ = ["tuned_design_text", "write_tuned_design"]
 
@@ -67,7 +70,7 @@ def _set_keys(lines: list[str], table: str, values: Mapping[str, Any]) -> list[s
     return out
 
 
-def tuned_design_text(spec: Any, settings: Mapping[str, Any], out: str | Path, *, command: str,
+def tuned_design_text(spec: DesignSpec, settings: Mapping[str, Any], out: str | Path, *, command: str,
                       failure: str | None = None) -> str:
     """The tuned design file's text (module docstring)."""
     text = Path(spec.file).read_text(encoding="utf-8")
@@ -101,7 +104,7 @@ def _strip_expected(lines: list[str]) -> list[str]:
     return out
 
 
-def write_tuned_design(spec: Any, settings: Mapping[str, Any], out: str | Path, *, command: str,
+def write_tuned_design(spec: DesignSpec, settings: Mapping[str, Any], out: str | Path, *, command: str,
                        failure: str | None = None) -> Path:
     """Write :func:`tuned_design_text` to ``out`` (atomically)."""
     from ..report.atomic import atomic_write_text

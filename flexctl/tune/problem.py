@@ -48,6 +48,8 @@ from ..pipeline import ModelCache, reduce_for, synthesize
 
 if TYPE_CHECKING:
     from ..spec import DesignSpec, TuneSpec
+    from ..reduction import ReductionResult
+    from ..synthesis.controller import Controller
 
 __all__ = ["TuneProblem", "Evaluation", "build_problem", "candidate_spec", "evaluate_candidate",
            "confirm_scenario", "map_scenario", "normalized_value", "worst_check", "RATIO_CAP", "UNSTABLE", "FAILED"]
@@ -157,7 +159,7 @@ _CACHE: dict[str, Any] = {}
 _MODELS = ModelCache()
 
 
-def _reduced(problem: TuneProblem) -> Any:
+def _reduced(problem: TuneProblem) -> ReductionResult:
     """The nominal design model, once per worker process (the tuned keys never change it)."""
     red = _CACHE.get(problem.token)
     if red is None:
@@ -166,7 +168,7 @@ def _reduced(problem: TuneProblem) -> Any:
     return red
 
 
-def _controller(problem: TuneProblem, values: Mapping[str, float]) -> tuple[Any, Any]:
+def _controller(problem: TuneProblem, values: Mapping[str, float]) -> tuple[DesignSpec, Controller]:
     tune = problem.tune
     settings = {p.name: p.setting(values[p.name]) for p in tune.parameters}
     spec = candidate_spec(problem.spec, settings)

@@ -8,9 +8,13 @@ from __future__ import annotations
 
 import hashlib
 from dataclasses import dataclass, field
-from typing import Any, Mapping
+from typing import TYPE_CHECKING, Any, Mapping
 
 from .._section import Cell, Paragraph, Section, Table
+
+if TYPE_CHECKING:
+    from ...spec import DesignSpec
+    from ...synthesis.controller import Controller
 
 __all__ = ["ExportSection", "run_export", "section_export", "FOLDER"]
 
@@ -30,7 +34,7 @@ class ExportSection(Section):
     files: Mapping[str, bytes] = field(default_factory=dict)
 
 
-def _bundle(spec: Any, controller: Any) -> tuple[dict[str, bytes], dict[str, str]]:
+def _bundle(spec: DesignSpec, controller: Controller) -> tuple[dict[str, bytes], dict[str, str]]:
     from ...exceptions import DesignError
     from ...export import FORMATS, check_exportable, export_files
 
@@ -46,7 +50,8 @@ def _bundle(spec: Any, controller: Any) -> tuple[dict[str, bytes], dict[str, str
     return files, refused
 
 
-def section_export(files: Mapping[str, bytes], refused: Mapping[str, str], spec: Any, controller: Any) -> ExportSection:
+def section_export(files: Mapping[str, bytes], refused: Mapping[str, str], spec: DesignSpec,
+                   controller: Controller) -> ExportSection:
     """The file table of the bundle (paths relative to the report page) and the files themselves."""
     from ...export import CODEGEN_SOLVER
 

@@ -1,12 +1,16 @@
 """Reduction section: the reduced model, kept modes or Hankel singular values, error norms."""
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from .._mpl import figure, legend_outside, to_png
 from .._section import Figure, Paragraph, Section, Table
+
+if TYPE_CHECKING:
+    from ...reduction import ReductionResult
+    from ...spec import DesignSpec
 
 __all__ = ["section_reduction", "plot_hsv"]
 
@@ -43,7 +47,7 @@ def _error_rows(e: Any, label: str) -> list[tuple]:
     return [(f"{label}: {text}", float(getattr(e, key)), unit) for key, text, unit in _ERRORS]
 
 
-def section_reduction(red: Any, spec: Any, figures: list | tuple = ()) -> Section:
+def section_reduction(red: ReductionResult, spec: DesignSpec, figures: list | tuple = ()) -> Section:
     """The :class:`flexctl.reduction.ReductionResult` of a design.
 
     ``figures`` are extra :class:`Figure` objects the reduction stage drew.

@@ -9,12 +9,16 @@ vibration and of the closed-loop spectral radius, and the nominal vs worst-case 
 """
 from __future__ import annotations
 
-from typing import Any, Mapping
+from typing import TYPE_CHECKING, Any, Mapping
 
 import numpy as np
 
 from .._mpl import figure, to_png
 from .._section import Figure, Paragraph, Section, Table
+
+if TYPE_CHECKING:
+    from ...spec import DesignSpec
+    from ...verification.scenarios import ScenarioStudy
 
 __all__ = ["run_scenarios", "section_scenarios", "robust_summary", "plot_heat_map", "plot_worst_response",
            "TITLE"]
@@ -51,7 +55,7 @@ def run_scenarios(ctx: Any) -> tuple[Any, list[Section]]:
     return study, [section_scenarios(study, spec, nominal)]
 
 
-def robust_summary(study: Any) -> dict:
+def robust_summary(study: ScenarioStudy) -> dict:
     """The ``robust`` block of metrics.json and summary.json: pass fraction, stable fraction, worst per
     requirement."""
     s = study.summary()
@@ -59,7 +63,7 @@ def robust_summary(study: Any) -> dict:
             "pass_fraction_by_plant": s["pass_fraction_by_plant"], "scenarios": s["scenarios"]}
 
 
-def _map_grid(study: Any, key: str) -> np.ndarray:
+def _map_grid(study: ScenarioStudy, key: str) -> np.ndarray:
     """(n_stiffness, n_payload) array of ``key`` over the heat-map runs (nan where not measured)."""
     n_p, n_e = len(study.map_payloads), len(study.map_stiffness_pct)
     out = np.full((n_e, n_p), np.nan)
@@ -75,7 +79,7 @@ def _map_grid(study: Any, key: str) -> np.ndarray:
     return out
 
 
-def plot_heat_map(study: Any, what: str, limit: float | None = None) -> bytes:
+def plot_heat_map(study: ScenarioStudy, what: str, limit: float | None = None) -> bytes:
     """Payload x stiffness heat map of ``what`` (``residual_vibration`` in mm, ``spectral_radius``) on
     the full linear plant; cells whose loop is unstable are marked."""
     key = "residual_vibration_m" if what == "residual_vibration" else "spectral_radius"
@@ -119,7 +123,7 @@ def plot_heat_map(study: Any, what: str, limit: float | None = None) -> bytes:
         return to_png(fig)
 
 
-def plot_worst_response(study: Any, nominal: Mapping[str, Any] | None) -> bytes | None:
+def plot_worst_response(study: ScenarioStudy, nominal: Mapping[str, Any] | None) -> bytes | None:
     """Tip tracking error and tip deflection: the nominal arm and the worst scenario on each plant."""
     worst = {p: study.worst_overall(p) for p in study.plants()}
     series = {p: study.runs[i].series.get(p) for p, i in worst.items() if i is not None}
@@ -151,7 +155,7 @@ def _frac(v: float | None) -> float | None:
     return None if v is None else float(v)
 
 
-def section_scenarios(study: Any, spec: Any, nominal: Mapping[str, Any] | None = None) -> Section:
+def section_scenarios(study: ScenarioStudy, spec: DesignSpec, nominal: Mapping[str, Any] | None = None) -> Section:
     """The robustness section of one design (module docstring)."""
     unc = study.uncertainty
     s = study.summary()

@@ -1,12 +1,17 @@
 """Controller section: type, order, sample time, settings, gains or gamma, poles."""
 from __future__ import annotations
 
-from typing import Any, Mapping
+from typing import TYPE_CHECKING, Any, Mapping
 
 import numpy as np
 
 from .._section import Cell, Figure, Heading, Paragraph, Section, Table
 from ._generic import result_rows
+
+if TYPE_CHECKING:
+    from ...spec import DesignSpec
+    from ...synthesis.controller import Controller
+    from ...verification.robustness import RobustnessComparison
 
 __all__ = ["section_controller", "plot_poles"]
 
@@ -128,7 +133,8 @@ def _certificate_blocks(info: Mapping[str, Any]) -> list[Any]:
     return blocks
 
 
-def section_controller(ctrl: Any, spec: Any, margins_note: str = "", robustness: Any = None) -> Section:
+def section_controller(ctrl: Controller, spec: DesignSpec, margins_note: str = "",
+                       robustness: RobustnessComparison | None = None) -> Section:
     """The synthesized :class:`~flexctl.synthesis.controller.Controller`.
 
     ``margins_note``: why the margins are missing ('' when shown).

@@ -6,7 +6,7 @@ call per plant so the progress bar moves); :func:`section_verification` and
 """
 from __future__ import annotations
 
-from typing import Any, Mapping
+from typing import TYPE_CHECKING, Any, Mapping
 
 import numpy as np
 
@@ -14,6 +14,10 @@ from .._mpl import figure, legend_outside, to_png
 from .._section import Cell, Figure, Heading, Paragraph, Section, Table, skipped_section
 from ..figures import PLANT_LABEL, PLANT_STYLE as _STYLE, plot_key_response
 from .requirements import PLANTS, RequirementCheck, section_requirements
+
+if TYPE_CHECKING:
+    from ...spec import DesignSpec
+    from ...synthesis.controller import Controller
 
 __all__ = ["run_verification", "section_verification", "section_requirements_from", "design_summary", "solve_times",
            "plot_time_responses"]
@@ -107,7 +111,7 @@ _LINEAR_FORM_NOTES = {
 }
 
 
-def linear_form_note(ctrl: Any) -> str:
+def linear_form_note(ctrl: Controller) -> str:
     """One sentence on which linear loop the closed-loop eigenvalues describe (stateful runtimes)."""
     return _LINEAR_FORM_NOTES.get(ctrl.kind, f"Closed-loop eigenvalues and damping are those of the {ctrl.kind} "
                                               "controller's documented linear equivalent.")
@@ -312,7 +316,7 @@ def modes_table(cl: Mapping[str, Any], dt: float) -> tuple[Paragraph, Table]:
     return Paragraph(text), table
 
 
-def section_verification(results: Mapping[str, Any], spec: Any, errors: Mapping[str, str] | None = None,
+def section_verification(results: Mapping[str, Any], spec: DesignSpec, errors: Mapping[str, str] | None = None,
                          note: str = "", motion: Any = None, motion_note: str = "") -> Section:
     """Time responses and metrics of the closed loop on every plant (VerificationResult objects).
 
@@ -395,7 +399,7 @@ def section_verification(results: Mapping[str, Any], spec: Any, errors: Mapping[
                    tuple(blocks), metrics, lead=lead)
 
 
-def section_requirements_from(results: Mapping[str, Any], spec: Any,
+def section_requirements_from(results: Mapping[str, Any], spec: DesignSpec,
                               errors: Mapping[str, str] | None = None) -> Section:
     """The requirements table from the harness's checks on every plant.
 
@@ -419,7 +423,7 @@ def section_requirements_from(results: Mapping[str, Any], spec: Any,
     return section_requirements(spec.requirements, checks, unchecked=tuple(errors or ()))
 
 
-def design_summary(spec: Any, ctrl: Any, results: Mapping[str, Any] | None,
+def design_summary(spec: DesignSpec, ctrl: Controller, results: Mapping[str, Any] | None,
                    req_section: Section | None) -> dict[str, Any]:
     """The row of this design in ``reports/summary.json`` (requirement values of the full nonlinear
     plant; ``None`` where that plant was not run)."""
