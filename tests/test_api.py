@@ -19,7 +19,7 @@ import pytest
 
 import flexctl
 from flexctl.design import load_design
-from flexctl.pipeline import modal_for, reduce_for, synthesize
+from flexctl.pipeline import reduce_for, synthesize
 from flexctl.exceptions import DesignError
 from flexctl.settings import SETTINGS, HinfSettings, LQGSettings, MPCSettings
 

@@ -161,7 +161,7 @@ def test_the_checks_see_any_and_missing_annotations():
     def untyped(a, b: "Any | None" = None) -> "int":
         return 0
 
-    def typed(plant: "control.StateSpace", arm: "ArmParams") -> "Controller":
+    def typed(plant: "control.StateSpace", arm: "ArmParams") -> "Controller":  # noqa: F821 (the API's names)
         raise NotImplementedError
 
     untyped.__module__ = typed.__module__ = "flexctl.api"       # resolved in the API's namespace

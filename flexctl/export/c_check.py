@@ -10,7 +10,7 @@ otherwise: the check an embedded engineer runs after porting the module to a new
 """
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 from ..synthesis.controller import Controller
 from ._ctext import banner, c_array, c_number

@@ -12,7 +12,7 @@ and returns a bit mask of the saturated joints (bit j: joint j + 1).
 """
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 

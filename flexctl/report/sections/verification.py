@@ -6,7 +6,7 @@ call per plant so the progress bar moves); :func:`section_verification` and
 """
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any, Mapping
+from typing import TYPE_CHECKING, Any, Callable, Mapping
 
 import numpy as np
 
