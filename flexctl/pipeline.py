@@ -78,6 +78,15 @@ class ModelCache:
         -------
         ModalModel
             ``modal_analysis(build_fe_model(arm))``, computed on the first call.
+
+        Examples
+        --------
+        >>> from flexctl import load_arm
+        >>> from flexctl.pipeline import ModelCache
+        >>> arm = load_arm("designs/seed_arm.toml").with_(elements_per_link=4)
+        >>> cache = ModelCache()
+        >>> len(cache.modal(arm).frequencies_hz), cache.modal(arm.with_()) is cache.modal(arm)   # 4 * 4 + 2 modes
+        (18, True)
         """
         found = self._modal.get(arm)
         if found is not None:
@@ -92,7 +101,18 @@ class ModelCache:
         return modal
 
     def clear(self) -> None:
-        """Forget every model."""
+        """Forget every model.
+
+        Examples
+        --------
+        >>> from flexctl import load_arm
+        >>> from flexctl.pipeline import ModelCache
+        >>> cache = ModelCache()
+        >>> _ = cache.modal(load_arm("designs/seed_arm.toml").with_(elements_per_link=4))
+        >>> cache.clear()
+        >>> len(cache)
+        0
+        """
         self._modal.clear()
 
     def __len__(self) -> int:
@@ -230,6 +250,12 @@ def synthesizer(kind: str) -> Callable[[DesignSpec, "ReductionResult", "ModalMod
     ------
     ValueError
         For another ``kind`` (a loaded design has one of the three).
+
+    Examples
+    --------
+    >>> from flexctl.pipeline import synthesizer
+    >>> synthesizer("lqg").__module__
+    'flexctl.synthesis.lqg'
     """
     if kind == "lqg":
         from .synthesis.lqg import synthesize as run

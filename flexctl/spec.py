@@ -55,6 +55,12 @@ class ReductionSpec:
         Add the truncated part's exact static compliance as a feedthrough ``D``
         (:func:`flexctl.reduction.reduce_model`): the design model, and the plant the
         harness verifies as ``reduced``, is then the corrected one.
+
+    Examples
+    --------
+    >>> from flexctl.spec import ReductionSpec
+    >>> ReductionSpec(modes=8).method, 2 * ReductionSpec(modes=8).modes      # modes -> states
+    ('modal', 16)
     """
 
     method: str = "modal"
@@ -69,9 +75,20 @@ class ReductionSpec:
 class MeasurementSpec:
     """``[measurements]``: measured outputs and their white noise.
 
-    ``outputs`` names from :data:`MEASURABLE`; ``noise_std`` one standard deviation
-    per output in the output's unit (rad, m, strain), 0 for noiseless; ``seed`` of
-    the noise generator.
+    Attributes
+    ----------
+    outputs : tuple of str
+        Measured outputs, names from :data:`MEASURABLE`.
+    noise_std : tuple of float
+        One standard deviation per output in the output's unit (rad, m, strain); 0 for noiseless.
+    seed : int
+        Seed of the noise generator.
+
+    Examples
+    --------
+    >>> from flexctl.spec import MeasurementSpec
+    >>> MeasurementSpec(outputs=("theta1", "alpha"), noise_std=(1e-5, 1e-5)).seed
+    1
     """
 
     outputs: tuple[str, ...]
@@ -204,8 +221,25 @@ class VerificationSettings:
 class TuneParameter:
     """One tuned key of the controller's table: ``[low, high]`` searched on ``scale``.
 
-    ``kind`` is the key's schema kind (``float``, ``int`` or ``list[float]``) and ``size``
-    the number of elements a list-valued key has in the design (1 for scalars).
+    Attributes
+    ----------
+    name : str
+        The key of the controller's table (``q_tip``, ``r``, ``horizon``, ...).
+    low, high : float
+        The search range, in the key's unit.
+    scale : str
+        ``log`` or ``linear``: how the unit interval of the search maps onto the range.
+    kind : str
+        The key's schema kind: ``float``, ``int`` or ``list[float]``.
+    size : int
+        Number of elements a list-valued key has in the design (1 for scalars).
+
+    Examples
+    --------
+    >>> from flexctl.spec import TuneParameter
+    >>> q = TuneParameter("q_tip", 1e3, 1e7, "log", "float")
+    >>> q.value(0.5), q.unit(1e5)                      # the geometric mean is mid-box
+    (100000.0, 0.5)
     """
 
     name: str
@@ -216,7 +250,26 @@ class TuneParameter:
     size: int = 1
 
     def value(self, u: float) -> float:
-        """The key's value at ``u`` in [0, 1] of the search box, rounded to :data:`SIGNIFICANT_DIGITS`."""
+        """The key's value at ``u`` in [0, 1] of the search box, rounded to :data:`SIGNIFICANT_DIGITS`.
+
+        Parameters
+        ----------
+        u : float
+            Point of the unit interval (clipped to [0, 1]).
+
+        Returns
+        -------
+        float
+            In the key's unit; a whole number for an ``int`` key.
+
+        Examples
+        --------
+        >>> from flexctl.spec import TuneParameter
+        >>> TuneParameter("q_tip", 1e3, 1e7, "log", "float").value(0.25)
+        10000.0
+        >>> TuneParameter("horizon", 10, 50, "linear", "int").value(0.33)
+        23.0
+        """
         u = min(max(float(u), 0.0), 1.0)
         if self.scale == "log":
             v = math.exp(math.log(self.low) + u * (math.log(self.high) - math.log(self.low)))
@@ -227,14 +280,48 @@ class TuneParameter:
         return float(f"{v:.{SIGNIFICANT_DIGITS}g}")
 
     def unit(self, value: float) -> float:
-        """Inverse of :meth:`value`: the point in [0, 1] of ``value`` (clipped to the box)."""
+        """Inverse of :meth:`value`: the point in [0, 1] of ``value`` (clipped to the box).
+
+        Parameters
+        ----------
+        value : float
+            In the key's unit.
+
+        Returns
+        -------
+        float
+            In [0, 1].
+
+        Examples
+        --------
+        >>> from flexctl.spec import TuneParameter
+        >>> TuneParameter("rolloff_hz", 5.0, 25.0, "linear", "float").unit(10.0)
+        0.25
+        """
         v = min(max(float(value), self.low), self.high)
         if self.scale == "log":
             return (math.log(v) - math.log(self.low)) / (math.log(self.high) - math.log(self.low))
         return (v - self.low) / (self.high - self.low)
 
     def setting(self, value: float) -> int | float | tuple[float, ...]:
-        """The value as the controller's table holds it: an int, a float, or ``size`` floats."""
+        """The value as the controller's table holds it: an int, a float, or ``size`` floats.
+
+        Parameters
+        ----------
+        value : float
+            From :meth:`value`.
+
+        Returns
+        -------
+        int, float or tuple of float
+            By ``kind``; a list-valued key gets ``value`` in each of its ``size`` elements.
+
+        Examples
+        --------
+        >>> from flexctl.spec import TuneParameter
+        >>> TuneParameter("r", 1.0, 1e3, "log", "list[float]", size=2).setting(10.0)
+        (10.0, 10.0)
+        """
         if self.kind == "int":
             return int(value)
         if self.kind == "list[float]":
@@ -262,6 +349,27 @@ class TuneSpec:
     candidate's value.  Integer keys (``horizon``) are rounded to the nearest whole number.
     Every candidate value is rounded to :data:`SIGNIFICANT_DIGITS` significant digits before it
     is evaluated, so that the tuned design file holds exactly the settings the tuner measured.
+
+    Attributes
+    ----------
+    parameters : tuple of TuneParameter
+        The tuned keys, in the order of the search's coordinates.
+    budget : int
+        Candidate evaluations.
+    seed : int
+        Seed of the optimizer.
+    popsize : int
+        Differential-evolution population per tuned key.
+    confirm_worst : int
+        Worst interior scenarios confirmed on the nonlinear plant, besides every vertex.
+
+    Examples
+    --------
+    >>> from flexctl.spec import TuneParameter, TuneSpec
+    >>> tune = TuneSpec((TuneParameter("q_tip", 1e3, 1e7, "log", "float"),
+    ...                  TuneParameter("r", 1.0, 1e3, "log", "list[float]", size=2)))
+    >>> tune.names, tune.settings([0.5, 0.0])
+    (('q_tip', 'r'), {'q_tip': 100000.0, 'r': (1.0, 1.0)})
     """
 
     parameters: tuple[TuneParameter, ...]
@@ -272,18 +380,72 @@ class TuneSpec:
 
     @property
     def names(self) -> tuple[str, ...]:
+        """The tuned keys, in the order of the search's coordinates."""
         return tuple(p.name for p in self.parameters)
 
     def settings(self, u: np.ndarray) -> dict[str, Any]:
-        """Controller-table values of the point ``u`` (one entry per tuned key, in [0, 1])."""
+        """Controller-table values of the point ``u``.
+
+        Parameters
+        ----------
+        u : array_like, shape (len(parameters),)
+            One coordinate in [0, 1] per tuned key.
+
+        Returns
+        -------
+        dict
+            Key -> value as the controller's table holds it (:meth:`TuneParameter.setting`).
+
+        Examples
+        --------
+        >>> from flexctl.spec import TuneParameter, TuneSpec
+        >>> TuneSpec((TuneParameter("horizon", 10, 50, "linear", "int"),)).settings([1.0])
+        {'horizon': 50}
+        """
         return {p.name: p.setting(p.value(x)) for p, x in zip(self.parameters, np.asarray(u, float))}
 
     def values(self, u: np.ndarray) -> dict[str, float]:
-        """The tuned numbers of the point ``u`` (one per key)."""
+        """The tuned numbers of the point ``u`` (one per key).
+
+        Parameters
+        ----------
+        u : array_like, shape (len(parameters),)
+            One coordinate in [0, 1] per tuned key.
+
+        Returns
+        -------
+        dict
+            Key -> :meth:`TuneParameter.value` (a list-valued key's one number).
+
+        Examples
+        --------
+        >>> from flexctl.spec import TuneParameter, TuneSpec
+        >>> TuneSpec((TuneParameter("r", 1.0, 1e3, "log", "list[float]", size=2),)).values([1.0])
+        {'r': 1000.0}
+        """
         return {p.name: p.value(x) for p, x in zip(self.parameters, np.asarray(u, float))}
 
     def start(self, settings: Mapping[str, Any]) -> np.ndarray:
-        """The point of the design's own settings (the first element of a list-valued key)."""
+        """The point of the design's own settings (the first element of a list-valued key).
+
+        Parameters
+        ----------
+        settings : mapping
+            The controller's table (e.g. ``DesignSpec.controller_settings``); it holds every tuned key.
+
+        Returns
+        -------
+        ndarray, shape (len(parameters),)
+            In [0, 1] (a setting outside the box is clipped to its edge).
+
+        Examples
+        --------
+        >>> from flexctl import LQGSettings
+        >>> from flexctl.spec import TuneParameter, TuneSpec
+        >>> tune = TuneSpec((TuneParameter("r", 1.0, 1e2, "log", "list[float]", size=2),))
+        >>> tune.start(LQGSettings(r=(10.0, 10.0)))
+        array([0.5])
+        """
         out = []
         for p in self.parameters:
             v = settings[p.name]
@@ -321,6 +483,17 @@ class DesignSpec:
         The ``[uncertainty]`` table (:mod:`flexctl.uncertainty`): the scenarios the report verifies.
     tune : TuneSpec or None
         The ``[tune]`` table (:class:`TuneSpec`): the controller keys ``flexctl tune`` may change.
+    expected_reason : str
+        Why a design is expected to fail (empty for ``expected = "pass"``).
+
+    Examples
+    --------
+    >>> import flexctl
+    >>> spec = flexctl.load_design("designs/lqg.toml")
+    >>> spec.controller, spec.sample_time, spec.measurements.outputs
+    ('lqg', 0.001, ('theta1', 'alpha', 'tip_deflection'))
+    >>> type(spec.controller_settings).__name__, spec.arm.elements_per_link
+    ('LQGSettings', 50)
     """
 
     file: str
@@ -347,5 +520,23 @@ DESIGN_OUTPUTS = ("theta1", "theta2", "alpha", "tip", "tip_deflection")
 
 
 def design_outputs(spec: DesignSpec) -> tuple[str, ...]:
-    """Outputs of the design model: :data:`DESIGN_OUTPUTS` then any other measurements."""
+    """Outputs of the design model: :data:`DESIGN_OUTPUTS` then any other measurements.
+
+    Parameters
+    ----------
+    spec : DesignSpec
+        The design (its ``measurements.outputs``).
+
+    Returns
+    -------
+    tuple of str
+        What the reduction of the design keeps as outputs.
+
+    Examples
+    --------
+    >>> import flexctl
+    >>> from flexctl.spec import design_outputs
+    >>> design_outputs(flexctl.load_design("designs/lqg.toml"))
+    ('theta1', 'theta2', 'alpha', 'tip', 'tip_deflection')
+    """
     return DESIGN_OUTPUTS + tuple(o for o in spec.measurements.outputs if o not in DESIGN_OUTPUTS)

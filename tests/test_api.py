@@ -370,13 +370,32 @@ def property_problems(prop: property, name: str) -> list[str]:
     return [] if doc.strip() and doc.splitlines()[0].strip() else [f"{name}: no docstring"]
 
 
-def _public_api():
-    """``(name, object, required sections)`` of every public name of ``flexctl``, the public methods
-    of its classes (those defined in flexctl) and their properties (required sections None)."""
+#: modules whose public functions and classes are documented with the API (docs/api.rst)
+DOCUMENTED = ("flexctl.spec", "flexctl.pipeline")
+
+
+def _public_names():
+    """``(name, object, sections of a function)``: ``flexctl.__all__``, then the rest of :data:`DOCUMENTED`."""
+    seen = set()
     for name in flexctl.__all__:
         obj = getattr(flexctl, name)
+        seen.add(id(obj))
+        yield name, obj, FULL
+    for module_name in DOCUMENTED:
+        module = importlib.import_module(module_name)
+        for name in module.__all__:
+            obj = getattr(module, name)
+            if id(obj) not in seen and getattr(obj, "__module__", None) == module_name:
+                seen.add(id(obj))
+                yield f"{module_name}.{name}", obj, METHOD
+
+
+def _public_api():
+    """``(name, object, required sections)`` of every public name (:func:`_public_names`), the public
+    methods of its classes (those defined in flexctl) and their properties (required sections None)."""
+    for name, obj, function_sections in _public_names():
         if inspect.isfunction(obj):
-            yield name, obj, FULL
+            yield name, obj, function_sections
         elif inspect.isclass(obj) and not issubclass(obj, Exception):
             yield name, obj, CLASS
             seen = set()
@@ -410,7 +429,9 @@ def test_the_public_api_is_walked():
     names = {n for n, _, _ in _API}
     assert {"lqg", "verify", "Controller", "Controller.discrete", "Controller.runtime", "Controller.order",
             "ArmParams.with_", "Reference.outputs", "Reference.n", "Verification.check",
-            "Verification.from_result", "LQGSettings.replace", "ManeuverSpec.t_final"} <= names
+            "Verification.from_result", "LQGSettings.replace", "ManeuverSpec.t_final", "flexctl.spec.DesignSpec",
+            "flexctl.spec.TuneSpec.start", "flexctl.spec.design_outputs", "flexctl.pipeline.synthesize",
+            "flexctl.pipeline.ModelCache.modal"} <= names
 
 
 def test_docstring_check_finds_what_is_missing():
