@@ -8,7 +8,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Mapping
 
-from ._validate import (Field, all_of, bounded, check_budget, in_range, int_at_least, int_at_most, load_toml,
+from ._validate import (Check, Field, all_of, bounded, check_budget, in_range, int_at_least, int_at_most, load_toml,
                         name_check, one_of, positive, read_table)
 from .exceptions import DesignError
 
@@ -121,6 +121,7 @@ class ArmParams:
 
     @property
     def links(self) -> tuple[LinkParams, LinkParams]:
+        """``(link1, link2)``."""
         return (self.link1, self.link2)
 
     @property
@@ -135,16 +136,34 @@ class ArmParams:
         ----------
         **changes
             New values of fields, e.g. ``payload_mass=0.02`` (kg).
+
+        Returns
+        -------
+        ArmParams
+            A new arm; this one is unchanged.
+
+        Raises
+        ------
+        TypeError
+            For a name that is not a field.
+
+        Examples
+        --------
+        >>> import flexctl
+        >>> arm = flexctl.load_arm("designs/seed_arm.toml")
+        >>> heavier = arm.with_(payload_mass=0.02)        # 20 g at the tip
+        >>> heavier.payload_mass, arm.payload_mass, heavier.link1 == arm.link1
+        (0.02, 0.0, True)
         """
         return replace(self, **changes)
 
 
-def _physical(lo: float, hi: float, unit: str, what: str) -> Any:
+def _physical(lo: float, hi: float, unit: str, what: str) -> Check:
     """> 0 first (the sign is the common typo), then the physical range of ``what``."""
     return all_of(positive, bounded(lo, hi, unit, lo_open=False, why=what))
 
 
-def _mass_range(hi: float, unit: str) -> Any:
+def _mass_range(hi: float, unit: str) -> Check:
     return bounded(0.0, hi, unit, lo_open=False, why="a motor or payload of a table-top arm")
 
 
