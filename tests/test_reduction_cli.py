@@ -77,8 +77,6 @@ def test_missing_file_exit_2(capsys, tmp_path):
 @pytest.mark.slow
 def test_controller_design_file_gives_defaults(capsys):
     path = ROOT / "designs" / "lqg.toml"
-    if not path.exists():
-        pytest.skip("no designs/lqg.toml")
     out = _json(capsys, ["reduce", str(path), "--json"])
     from flexctl.design import load_design
     from flexctl.spec import design_outputs
