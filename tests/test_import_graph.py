@@ -1,6 +1,6 @@
 """The package's import graph: data flows one way, records and the loader -> plant ->
-reduction -> synthesis -> verification -> the orchestrator (flexctl.pipeline) -> report,
-sweeps, tuning, export, CLI and the public API.
+reduction -> synthesis -> verification -> the orchestrator (flexctl.pipeline) -> export
+(the code and bundle generators) -> report, sweeps, tuning, CLI and the public API.
 
 Every ``import`` and ``from ... import`` statement of every module is read with ``ast``
 (at the top, inside functions and under ``TYPE_CHECKING`` alike) and resolved to the
@@ -24,7 +24,7 @@ PACKAGE = Path(__file__).resolve().parents[1] / "flexctl"
 LAYERS = (
     # helpers that import no other flexctl module
     ("flexctl.exceptions", "flexctl._blas", "flexctl._interrupt", "flexctl._json", "flexctl._lazy",
-     "flexctl._progress"),
+     "flexctl._progress", "flexctl._versions"),
     # records, validation and the design-file loader
     ("flexctl._validate", "flexctl.params", "flexctl.settings", "flexctl.spec", "flexctl.variation",
      "flexctl.uncertainty", "flexctl.design"),
@@ -33,7 +33,9 @@ LAYERS = (
     ("flexctl.synthesis",),
     ("flexctl.verification",),
     ("flexctl.pipeline",),
-    ("flexctl.report", "flexctl.sweep", "flexctl.tune", "flexctl.export", "flexctl.cli", "flexctl.api",
+    # the export bundle and code generators: the report links what they write, never the reverse
+    ("flexctl.export",),
+    ("flexctl.report", "flexctl.sweep", "flexctl.tune", "flexctl.cli", "flexctl.api",
      "flexctl.results", "flexctl.__main__", "flexctl"),
 )
 
@@ -223,6 +225,14 @@ def test_the_bottom_layers_have_no_import_cycle():
     low = [m for m in GRAPH if layer(m) <= 2]
     cycles = sorted(f"{m} <-> {d}" for m in low for d in GRAPH[m] if d in low and m in reachable(d) and m < d)
     assert cycles == []
+
+
+def test_export_and_report_import_one_way():
+    """The report runs the export (its section links the bundle); the export imports nothing of
+    the report, however indirectly."""
+    assert "flexctl.export" in GRAPH["flexctl.report.sections.export"]
+    assert sorted(m for m in reachable("flexctl.export") if _within(m, ("flexctl.report",))) == []
+    assert importers_of(("flexctl.report",), ("flexctl.export",)) == []
 
 
 def test_the_report_does_not_import_the_command_line():

@@ -17,7 +17,7 @@ from flexctl.report.figures import continuous_equivalent, mode_map_sets
 from flexctl.report.html import format_cell, page_order, render_page
 from flexctl.report.sections.requirements import failed_text, measured_cell, with_robust_fractions
 from flexctl.report.sections.verification import modes_table
-from flexctl.report.versions import git_commit
+from flexctl._versions import git_commit
 
 PNG = b"\x89PNG\r\n\x1a\n"
 
@@ -136,7 +136,7 @@ def test_git_commit_from_the_repository_files_when_git_cannot_run(tmp_path, monk
 
 
 def test_git_commit_of_this_checkout_matches_git():
-    from flexctl.report.versions import SOURCE_ROOT
+    from flexctl._versions import SOURCE_ROOT
 
     try:
         head = subprocess.run(["git", "-C", str(SOURCE_ROOT), "rev-parse", "HEAD"], capture_output=True,

@@ -20,7 +20,7 @@ from typing import Any
 
 from ..exceptions import DesignError
 from ..report.atomic import atomic_write_text
-from ..report.versions import versions
+from .._versions import versions
 from .._json import to_jsonable
 from ._common import positive_int
 

@@ -141,7 +141,7 @@ def _sha256(path: str | Path) -> str:
 
 def provenance(spec: Any) -> dict[str, Any]:
     """Design and arm file (path, SHA-256) and the versions of flexctl and its numerical dependencies."""
-    from ..report.versions import versions
+    from .._versions import versions
 
     v = versions()
     return {"design_file": str(spec.file), "design_sha256": _sha256(spec.file),

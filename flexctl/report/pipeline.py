@@ -35,7 +35,7 @@ from .html import render_page
 from .sections import section_inputs, section_run, section_versions
 from .stages import STAGES, Context, Stage, run_stage  # noqa: F401  (Stage re-exported)
 from .summary import write_summary
-from .versions import git_commit, versions
+from .._versions import git_commit, versions
 
 __all__ = ["run_report", "build_report", "DesignReport", "Stage", "STAGES", "EXIT_PASS", "EXIT_FAIL",
            "EXIT_BAD_INPUT"]

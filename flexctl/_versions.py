@@ -1,5 +1,7 @@
-"""Versions of flexctl, Python and the dependencies, and the git commit of the flexctl source,
-for the report page."""
+"""Versions of flexctl, Python and the dependencies, and the git commit of the flexctl source:
+the provenance the report page, the export bundle and the benchmarks record.
+
+Imports no other flexctl module, so every layer that records provenance can use it."""
 from __future__ import annotations
 
 import platform
@@ -11,7 +13,7 @@ from pathlib import Path
 __all__ = ["versions", "git_commit", "DISTRIBUTIONS"]
 
 #: The folder holding the flexctl package (a git checkout's top level when flexctl is run from one).
-SOURCE_ROOT = Path(__file__).resolve().parents[2]
+SOURCE_ROOT = Path(__file__).resolve().parents[1]
 
 #: Distributions whose versions are reported (optional ones shown as "not installed").
 DISTRIBUTIONS = ("flexctl", "numpy", "scipy", "control", "cvxpy", "clarabel", "casadi",
