@@ -16,8 +16,9 @@ def to_jsonable(obj: Any) -> Any:
     """A copy of ``obj`` in plain JSON types.
 
     Mappings become dicts with string keys, lists, tuples and arrays become lists (recursively),
-    numpy scalars become Python numbers and booleans, non-finite floats become ``None`` and paths
-    their text; anything else is returned as it is.
+    numpy scalars become Python numbers and booleans, a complex number becomes the pair
+    ``[real, imag]`` (so a complex array becomes a list of pairs), non-finite floats become
+    ``None`` and paths their text; anything else is returned as it is.
 
     Parameters
     ----------
@@ -34,6 +35,8 @@ def to_jsonable(obj: Any) -> Any:
     >>> import numpy as np
     >>> to_jsonable({"a": np.arange(2), "b": float("nan"), 3: np.bool_(True)})
     {'a': [0, 1], 'b': None, '3': True}
+    >>> to_jsonable(np.array([0.5 + 2j, 1.0]))
+    [[0.5, 2.0], [1.0, 0.0]]
     """
     import numpy as np
 
@@ -50,16 +53,15 @@ def to_jsonable(obj: Any) -> Any:
     if isinstance(obj, (float, np.floating)):
         f = float(obj)
         return f if math.isfinite(f) else None
+    if isinstance(obj, (complex, np.complexfloating)):
+        return [to_jsonable(float(obj.real)), to_jsonable(float(obj.imag))]
     if isinstance(obj, Path):
         return str(obj)
     return obj
 
 
 def json_default(obj: Any) -> Any:
-    """``default`` hook of :func:`json.dumps` for what :func:`to_jsonable` leaves: a complex number
-    as ``[real, imag]``, any other object by its text."""
-    if isinstance(obj, complex) or hasattr(obj, "imag") and hasattr(obj, "real"):
-        return [float(obj.real), float(obj.imag)]
+    """``default`` hook of :func:`json.dumps` for what :func:`to_jsonable` leaves: an object by its text."""
     return str(obj)
 
 

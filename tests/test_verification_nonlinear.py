@@ -74,5 +74,7 @@ def test_design_cli_summary_json():
     out = json.loads(proc.stdout)
     assert out["controller"] == "lqg" and out["design_model_states"] == 12
     assert out["order"] == out["design_model_states"] + 2 + 2 * 4   # + disturbance + 2 filter copies
-    z = np.asarray(out["closed_loop_poles"]["real"]) + 1j * np.asarray(out["closed_loop_poles"]["imag"])
+    pairs = np.asarray(out["closed_loop_poles"], float)             # one [real, imag] pair per pole
+    assert pairs.ndim == 2 and pairs.shape[1] == 2 and len(pairs) == out["order"] + out["design_model_states"]
+    z = pairs[:, 0] + 1j * pairs[:, 1]
     assert np.all(np.abs(z) < 1.0)

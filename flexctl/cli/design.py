@@ -21,7 +21,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def controller_summary(spec, controller) -> dict:
-    """JSON-ready summary: type, order, sample time, gains, poles on the design model, timing."""
+    """Summary: type, order, sample time, gains, poles on the design model, timing.
+
+    Complex values (the poles) stay complex arrays; :func:`~flexctl._json.dump_json` writes each
+    complex number as ``[real, imag]``.
+    """
     info = dict(controller.info)
     poles = np.asarray(info.get("closed_loop_poles", []), complex)
     out = {
@@ -29,15 +33,12 @@ def controller_summary(spec, controller) -> dict:
         "sample_time_s": controller.dt, "measurements": list(controller.measurements),
         "design_model_states": int(controller.design_model.nstates),
         "closed_loop_poles_domain": info.get("pole_domain", ""),
-        "closed_loop_poles": {"real": poles.real, "imag": poles.imag},
+        "closed_loop_poles": poles,
         "synthesis_time_s": info.get("synthesis_time_s"),
     }
     for k, v in info.items():
-        if k in ("closed_loop_poles", "pole_domain", "synthesis_time_s"):
-            continue
-        if isinstance(v, np.ndarray) and np.iscomplexobj(v):
-            v = {"real": v.real, "imag": v.imag}
-        out[k] = v
+        if k not in ("closed_loop_poles", "pole_domain", "synthesis_time_s"):
+            out[k] = v
     return out
 
 
@@ -48,9 +49,8 @@ def _print_text(s: dict) -> None:
     for k in ("K_norm", "L_norm", "gamma", "riccati_residual"):
         if k in s and s[k] is not None:
             print(f"  {k}: {float(s[k]):.6g}")
-    re, im = np.asarray(s["closed_loop_poles"]["real"]), np.asarray(s["closed_loop_poles"]["imag"])
-    if re.size:
-        z = re + 1j * im
+    z = np.asarray(s["closed_loop_poles"], complex)
+    if z.size:
         discrete = s["closed_loop_poles_domain"].startswith("z")
         sc = np.log(z) / s["sample_time_s"] if discrete else z
         order = np.argsort(np.abs(sc))

@@ -188,7 +188,7 @@ def section_controller(ctrl: Any, spec: Any, margins_note: str = "", robustness:
     domain = str(info.get("pole_domain", "s"))
     dt = _pole_dt(domain, float(ctrl.dt))
     for k, p in poles.items():
-        metrics[k] = {"real": p.real.tolist(), "imag": p.imag.tolist()}
+        metrics[k] = p                     # JSON: one [real, imag] pair per pole (flexctl._json)
     if poles:
         blocks.append(Heading("Poles on the design model"))
         blocks.append(Figure("poles", plot_poles(poles, domain, dt),
