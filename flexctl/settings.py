@@ -3,6 +3,9 @@
 Each is a frozen dataclass with one field per key of the design file's controller table
 (``[lqg]``, ``[hinf]``, ``[mpc]``; ``designs/README.md``).  The dataclass is the one statement
 of every key: its name, type, default, the check of its values (``_key``) and its docstring.
+The Kalman filter's keys that ``[lqg]`` and ``[mpc]`` share are stated once, in ``_FilterKeys``,
+which both classes inherit after their own keys (``_LQGKeys``, ``_MPCKeys``), so each table keeps
+its key order.
 The table's schema, the :class:`~flexctl._validate.Field` mapping the design-file loader and
 the syntheses validate with (:meth:`_Settings.schema`), is derived from it, so construction in
 Python and a design file run the same validation and raise the same
@@ -183,27 +186,24 @@ def _plain(table: Mapping[str, Any]) -> dict[str, Any]:
 
 
 @dataclasses.dataclass(frozen=True)
-class LQGSettings(_Settings):
-    """LQG synthesis settings (the ``[lqg]`` table): LQR weights, Kalman filter, options.
+class _FilterKeys(_Settings):
+    """The Kalman filter's keys that ``[lqg]`` and ``[mpc]`` share, the last keys of both tables."""
 
-    The cost weighs the design model's joint errors, their rates, the elastic tip deflection
-    and the tip tracking error, and the torques (:mod:`flexctl.synthesis.lqg`); weights are
-    continuous-time cost rates.
-
-    Raises
-    ------
-    DesignError
-        When a value is out of range (as in a design file).
-
-    Examples
-    --------
-    >>> from flexctl import LQGSettings
-    >>> s = LQGSettings(q_tip=1e5, r=(100.0, 100.0), rolloff_hz=10.0)
-    >>> s.variant, s["r"]
-    ('discrete', (100.0, 100.0))
+    feedforward_bandwidth_hz: float = _key(1.0, positive)
+    """Corner frequency (Hz) of the first-order model of the feed-forward disturbance
+    (``feedforward_disturbance``).
     """
+    measurement_noise: tuple[float, ...] = _key((0.0,), nonnegative)
+    """Measurement standard deviations assumed by the filter (output units); 0 uses the measurement noise given
+    to the synthesis, floored at ``noise_floor``.
+    """
+    noise_floor: float = _key(1e-06, positive)
+    """Smallest measurement standard deviation the filter assumes (output units)."""
 
-    TABLE: ClassVar[str] = "lqg"
+
+@dataclasses.dataclass(frozen=True)
+class _LQGKeys(_Settings):
+    """The keys of ``[lqg]`` before the shared filter keys (:class:`LQGSettings` has both)."""
 
     variant: str = _key('discrete', one_of("continuous", "discrete"))
     """``continuous`` (run Tustin-discretized at the sample time) or ``discrete`` (designed on the ZOH model at
@@ -251,16 +251,32 @@ class LQGSettings(_Settings):
     """Corner (Hz) of a 2nd-order Butterworth roll-off on each torque command, included in the design model; 0
     = none.
     """
-    feedforward_bandwidth_hz: float = _key(1.0, positive)
-    """Corner frequency (Hz) of the first-order model of the feed-forward disturbance
-    (``feedforward_disturbance``).
+
+
+@dataclasses.dataclass(frozen=True)
+class LQGSettings(_FilterKeys, _LQGKeys):
+    """LQG synthesis settings (the ``[lqg]`` table): LQR weights, Kalman filter, options.
+
+    The cost weighs the design model's joint errors, their rates, the elastic tip deflection
+    and the tip tracking error, and the torques (:mod:`flexctl.synthesis.lqg`); weights are
+    continuous-time cost rates.  The keys are those of ``_LQGKeys`` then the filter keys
+    ``feedforward_bandwidth_hz``, ``measurement_noise`` and ``noise_floor`` (``_FilterKeys``,
+    shared with :class:`MPCSettings`), in that order.
+
+    Raises
+    ------
+    DesignError
+        When a value is out of range (as in a design file).
+
+    Examples
+    --------
+    >>> from flexctl import LQGSettings
+    >>> s = LQGSettings(q_tip=1e5, r=(100.0, 100.0), rolloff_hz=10.0)
+    >>> s.variant, s["r"]
+    ('discrete', (100.0, 100.0))
     """
-    measurement_noise: tuple[float, ...] = _key((0.0,), nonnegative)
-    """Measurement standard deviations assumed by the filter (output units); 0 uses the measurement noise given
-    to the synthesis, floored at ``noise_floor``.
-    """
-    noise_floor: float = _key(1e-06, positive)
-    """Smallest measurement standard deviation the filter assumes (output units)."""
+
+    TABLE: ClassVar[str] = "lqg"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -387,26 +403,8 @@ class HinfSettings(_Settings):
 
 
 @dataclasses.dataclass(frozen=True)
-class MPCSettings(_Settings):
-    """Linear MPC settings (the ``[mpc]`` table): horizon, QP solver, weights, constraints, filter.
-
-    Weights are continuous-time cost rates (multiplied by the sample time in the QP,
-    :mod:`flexctl.synthesis.mpc`); the hard bounds are the torque limits given to the synthesis.
-
-    Raises
-    ------
-    DesignError
-        When a value is out of range (as in a design file).
-
-    Examples
-    --------
-    >>> from flexctl import MPCSettings
-    >>> s = MPCSettings(horizon=20, solver="daqp")
-    >>> s.horizon, s.formulation
-    (20, 'condensed')
-    """
-
-    TABLE: ClassVar[str] = "mpc"
+class _MPCKeys(_Settings):
+    """The keys of ``[mpc]`` before the shared filter keys (:class:`MPCSettings` has both)."""
 
     horizon: int = _key(40, int_at_least(1))
     """Prediction horizon N (samples)."""
@@ -463,16 +461,32 @@ class MPCSettings(_Settings):
     """White-noise intensity on every design-model state (state units^2 / s) of the Kalman filter; > 0 speeds
     up the estimation of the lightly damped modes.
     """
-    feedforward_bandwidth_hz: float = _key(1.0, positive)
-    """Corner frequency (Hz) of the first-order model of the feed-forward disturbance
-    (``feedforward_disturbance``).
+
+
+@dataclasses.dataclass(frozen=True)
+class MPCSettings(_FilterKeys, _MPCKeys):
+    """Linear MPC settings (the ``[mpc]`` table): horizon, QP solver, weights, constraints, filter.
+
+    Weights are continuous-time cost rates (multiplied by the sample time in the QP,
+    :mod:`flexctl.synthesis.mpc`); the hard bounds are the torque limits given to the synthesis.
+    The keys are those of ``_MPCKeys`` then the filter keys ``feedforward_bandwidth_hz``,
+    ``measurement_noise`` and ``noise_floor`` (``_FilterKeys``, shared with
+    :class:`LQGSettings`), in that order.
+
+    Raises
+    ------
+    DesignError
+        When a value is out of range (as in a design file).
+
+    Examples
+    --------
+    >>> from flexctl import MPCSettings
+    >>> s = MPCSettings(horizon=20, solver="daqp")
+    >>> s.horizon, s.formulation
+    (20, 'condensed')
     """
-    measurement_noise: tuple[float, ...] = _key((0.0,), nonnegative)
-    """Measurement standard deviations assumed by the filter (output units); 0 uses the measurement noise given
-    to the synthesis, floored at ``noise_floor``.
-    """
-    noise_floor: float = _key(1e-06, positive)
-    """Smallest measurement standard deviation the filter assumes (output units)."""
+
+    TABLE: ClassVar[str] = "mpc"
 
 
 #: controller kind -> its settings class

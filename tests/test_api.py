@@ -92,7 +92,15 @@ def test_settings_field_docstrings_state_units_or_choices():
 
 
 def _attribute_docstrings(cls: type) -> dict[str, str]:
-    """``field -> docstring`` of the string literals that follow each annotated field."""
+    """``field -> docstring`` of the string literals that follow each annotated field, in ``cls``
+    and the dataclasses it inherits fields from (as Sphinx reads an inherited attribute's)."""
+    out: dict[str, str] = {}
+    for klass in reversed([k for k in cls.__mro__ if dataclasses.is_dataclass(k)]):
+        out.update(_own_attribute_docstrings(klass))
+    return out
+
+
+def _own_attribute_docstrings(cls: type) -> dict[str, str]:
     tree = ast.parse(textwrap.dedent(inspect.getsource(cls)))
     body = tree.body[0].body
     out = {}
@@ -101,6 +109,39 @@ def _attribute_docstrings(cls: type) -> dict[str, str]:
                 and isinstance(b.value, ast.Constant) and isinstance(b.value.value, str):
             out[a.target.id] = b.value.value
     return out
+
+
+def test_every_settings_key_is_stated_once():
+    """A key two tables share (the Kalman filter's) is one field with one docstring, inherited by
+    both classes: no field is declared twice across the settings classes."""
+    declared: dict[str, list[str]] = {}
+    for klass in {k for cls in SETTINGS.values() for k in cls.__mro__ if dataclasses.is_dataclass(k)}:
+        for name in _own_attribute_docstrings(klass):
+            declared.setdefault(name, []).append(klass.__name__)
+    shared = {"feedforward_bandwidth_hz", "measurement_noise", "noise_floor"}
+    assert {n: c for n, c in declared.items() if n in shared} == {n: ["_FilterKeys"] for n in shared}
+    lqg, mpc = dataclasses.fields(LQGSettings), dataclasses.fields(MPCSettings)
+    assert [f.name for f in lqg[-3:]] == [f.name for f in mpc[-3:]] == sorted(shared, key=list(LQG_KEYS).index)
+    assert lqg[-1] is mpc[-1]                                            # the same field object
+
+
+#: the ``[lqg]`` keys in table order (the design-file schema's order)
+LQG_KEYS = ("variant", "q_joint", "joint_weights", "q_joint_rate", "q_tip_deflection", "q_tip_rate", "q_tip",
+            "q_tip_error_rate", "q_modal", "r", "integral", "q_integral", "process_noise", "process_noise_states",
+            "estimator", "feedforward_disturbance", "rolloff_hz", "feedforward_bandwidth_hz", "measurement_noise",
+            "noise_floor")
+#: the ``[mpc]`` keys in table order
+MPC_KEYS = ("horizon", "solver", "formulation", "warm_start", "q_joint", "q_joint_rate", "joint_weights",
+            "q_tip_deflection", "q_tip_rate", "q_tip", "r", "r_rate", "tip_deflection_limit", "soft_penalty",
+            "soft_penalty_quadratic", "feedforward_preview", "static_correction", "offset_free", "process_noise",
+            "disturbance_noise", "feedforward_disturbance", "state_noise", "feedforward_bandwidth_hz",
+            "measurement_noise", "noise_floor")
+
+
+def test_settings_keep_the_table_order():
+    """The shared filter keys come last in both tables, as in the design files' documentation."""
+    assert tuple(LQGSettings.schema()) == tuple(f.name for f in dataclasses.fields(LQGSettings)) == LQG_KEYS
+    assert tuple(MPCSettings.schema()) == tuple(f.name for f in dataclasses.fields(MPCSettings)) == MPC_KEYS
 
 
 # --------------------------------------------------------------------------- synthesis: API == design file

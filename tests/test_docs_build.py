@@ -33,10 +33,13 @@ def test_api_reference_builds_without_warnings(tmp_path):
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-6000:]
     page = (tmp_path / "html" / "api.html").read_text()
     for name in ("flexctl.api.lqg", "flexctl.api.verify", "flexctl.settings.LQGSettings.rolloff_hz",
+                 "flexctl.settings.LQGSettings.noise_floor", "flexctl.settings.MPCSettings.noise_floor",
                  "flexctl.results.Verification"):
         assert f'id="{name}"' in page, name
     text = re.sub(r"<[^>]+>", "", page)
     assert "Corner (Hz) of a 2nd-order Butterworth roll-off" in text      # a field's own docstring
+    assert text.count("Smallest measurement standard deviation the filter assumes") == 2   # shared, under both
+    assert 'id="flexctl.settings.LQGSettings.keys"' not in page             # the Mapping methods are not fields
 
 
 def test_docs_extra_and_test_extra_carry_sphinx():
