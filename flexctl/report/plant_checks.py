@@ -24,7 +24,7 @@ from ..plant.exact import reference_frequencies_hz
 from ..plant.fe import FEModel, build_fe_model
 from ..plant.modal import ModalModel, modal_analysis
 
-__all__ = ["Check", "FrequencyComparison", "PlantResult", "plant_stage", "closed_form_inertias",
+__all__ = ["PlantCheck", "FrequencyComparison", "PlantResult", "plant_stage", "closed_form_inertias",
            "FREQ_TOL"]
 
 #: Relative tolerance on the first four frequencies at 50 elements per link.
@@ -33,8 +33,9 @@ N_COMPARE = 4
 
 
 @dataclass(frozen=True)
-class Check:
-    """One validation check: measured against expected, with its tolerance."""
+class PlantCheck:
+    """One validation check of the FE model: a measured number against its known answer, with its
+    tolerance (not a requirement of a design: those are :class:`flexctl.results.Check`)."""
 
     name: str
     measured: float
@@ -69,7 +70,7 @@ class PlantResult:
     fe : FEModel
         The free arm at the design's mesh.
     modal : ModalModel
-    checks : tuple of Check
+    checks : tuple of PlantCheck
     comparisons : tuple of FrequencyComparison
         ``free``, ``ccc``, ``ccf``.
     mode_x : ndarray, shape (2N,)
@@ -81,7 +82,7 @@ class PlantResult:
     arm: ArmParams
     fe: FEModel
     modal: ModalModel
-    checks: tuple[Check, ...]
+    checks: tuple[PlantCheck, ...]
     comparisons: tuple[FrequencyComparison, ...]
     mode_x: np.ndarray
     mode_u: np.ndarray
@@ -107,7 +108,7 @@ def _rel(measured: float, expected: float) -> float:
     return abs(measured - expected) / abs(expected)
 
 
-def _energy_checks(fe: FEModel) -> list[Check]:
+def _energy_checks(fe: FEModel) -> list[PlantCheck]:
     m, inertia = closed_form_inertias(fe.params)
     tol_T = 1e-9 if fe.mass_kind == "consistent" else 1e-3
     out = []
@@ -116,10 +117,10 @@ def _energy_checks(fe: FEModel) -> list[Check]:
             ("rotation about joint 1", fe.rotation_field(), 0.5 * inertia, "J (= kg m^2 at unit rate)", tol_T)):
         T, U = fe.energies(v)
         e = _rel(T, expected)
-        out.append(Check(f"kinetic energy, unit {label}", T, expected, unit, e, tol, e <= tol))
+        out.append(PlantCheck(f"kinetic energy, unit {label}", T, expected, unit, e, tol, e <= tol))
         scale = 0.5 * float(np.abs(v) @ (abs(fe.K_full) @ np.abs(v)))
         eu = abs(U) / scale if scale > 0 else abs(U)
-        out.append(Check(f"strain energy, unit {label} (relative to |v|'|K||v|/2)", U, 0.0, "J", eu, 1e-10,
+        out.append(PlantCheck(f"strain energy, unit {label} (relative to |v|'|K||v|/2)", U, 0.0, "J", eu, 1e-10,
                          eu <= 1e-10))
     return out
 
@@ -151,9 +152,9 @@ def plant_stage(arm: ArmParams) -> PlantResult:
     checks = _energy_checks(fe)
     rigid = modal.frequencies_hz[:modal.n_rigid]
     rigid_max = float(np.max(np.abs(rigid))) if rigid.size else float("nan")
-    checks.append(Check("rigid-body modes of the free arm (count)", float(modal.n_rigid), 2.0, "modes",
+    checks.append(PlantCheck("rigid-body modes of the free arm (count)", float(modal.n_rigid), 2.0, "modes",
                         abs(modal.n_rigid - 2.0), 0.0, modal.n_rigid == 2))
-    checks.append(Check("largest rigid-body frequency", rigid_max, 0.0, "Hz", rigid_max, 1e-6,
+    checks.append(PlantCheck("largest rigid-body frequency", rigid_max, 0.0, "Hz", rigid_max, 1e-6,
                         bool(rigid.size) and rigid_max <= 1e-6))
     comparisons = [_compare(arm, fe, modal)]
     for bc in ("ccc", "ccf"):
@@ -164,7 +165,7 @@ def plant_stage(arm: ArmParams) -> PlantResult:
         if c.exact_hz is None:
             continue
         err = float(np.max(np.abs(c.rel_error)))
-        checks.append(Check(f"first {N_COMPARE} frequencies, bc={c.bc}: max relative error vs {c.note}",
+        checks.append(PlantCheck(f"first {N_COMPARE} frequencies, bc={c.bc}: max relative error vs {c.note}",
                             err, 0.0, "1", err, tol, err <= tol))
     N = fe.n_nodes
     k = min(N_COMPARE, modal.n_modes - modal.n_rigid)
