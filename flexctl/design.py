@@ -23,8 +23,8 @@ from ._validate import (SAMPLE_BUDGET, Field, all_of, bounded, check_budget, in_
 from .exceptions import DesignError
 from .params import ArmParams, fe_coordinates, load_arm
 from .settings import SETTINGS
-from .spec import (MEASURABLE, DesignSpec, ManeuverSpec, MeasurementSpec, ReductionSpec, Requirements, TuneParameter,
-                   TuneSpec, VerificationSettings)
+from .spec import (MEASURABLE, REQUIREMENT_TEXT, DesignSpec, ManeuverSpec, MeasurementSpec, ReductionSpec, Requirements,
+                   TuneParameter, TuneSpec, VerificationSettings)
 
 __all__ = ["load_design", "design_from_mapping", "DESIGN_SCHEMA", "REDUCTION_SCHEMA", "MEASUREMENTS_SCHEMA",
            "MANEUVER_SCHEMA", "LIMITS_SCHEMA", "REQUIREMENTS_SCHEMA", "VERIFICATION_SCHEMA", "TUNE_SCHEMA",
@@ -79,27 +79,34 @@ LIMITS_SCHEMA = {
     "torque": Field("list[float]", (1.0, 0.5), all_of(positive, bounded(0.0, 1e5, "N m")),
                     doc="|tau_j| limits on the total torque (N m)"),
 }
+
+
+def _requirement_doc(key: str) -> str:
+    t = REQUIREMENT_TEXT[key]
+    return t.label + (f" ({t.unit})" if t.unit else "")
+
+
 REQUIREMENTS_SCHEMA = {
     "residual_vibration_mm": Field("float", None, all_of(positive, bounded(0.0, 1e5, "mm")),
-                                   doc="peak |tip deflection| in the window (mm)"),
+                                   doc=_requirement_doc("residual_vibration_mm")),
     "residual_window": Field("list[float]", (0.5, 1.0), bounded(0.0, MAX_RUN_S, "s", lo_open=False),
                              doc="s after the end of the motion"),
     "settling_time": Field("float", None, bounded(0.0, MAX_RUN_S, "s", lo_open=False),
-                           doc="s from the start of the motion (tip within the settling band of the target)"),
+                           doc=_requirement_doc("settling_time")),
     "settling_band_mm": Field("float", None, positive,
                               doc="absolute settling band (mm); default 2 % of the tip travel"),
     "min_damping": Field("float", None, in_range(0.0, 1.0, why="a damping ratio: 1 is critical damping"),
-                         doc="least closed-loop damping ratio, full linear plant"),
+                         doc=_requirement_doc("min_damping")),
     "max_torque_fraction": Field("float", None, all_of(positive, bounded(0.0, 1e3, "")),
-                                 doc="peak |tau_j| / limit_j"),
+                                 doc=_requirement_doc("max_torque_fraction")),
     "max_tip_error_mm": Field("float", None, all_of(positive, bounded(0.0, 1e5, "mm")),
-                              doc="peak tip tracking error (mm)"),
-    "final_tip_error_mm": Field("float", None, positive, doc="largest tip position error, last 0.1 s (mm)"),
-    "overshoot_mm": Field("float", None, nonnegative, doc="tip overshoot past the target along the path (mm)"),
+                              doc=_requirement_doc("max_tip_error_mm")),
+    "final_tip_error_mm": Field("float", None, positive, doc=_requirement_doc("final_tip_error_mm")),
+    "overshoot_mm": Field("float", None, nonnegative, doc=_requirement_doc("overshoot_mm")),
     "robust_pass_fraction": Field("float", None, in_range(0.0, 1.0, lo_open=True),
-                                  doc="least fraction of the uncertainty scenarios meeting every requirement"),
+                                  doc=_requirement_doc("robust_pass_fraction")),
     "robust_stable": Field("bool", None, lambda v: None if v else "must be true (leave the key out for no check)",
-                           doc="every scenario's full linear loop stable"),
+                           doc=_requirement_doc("robust_stable")),
 }
 VERIFICATION_SCHEMA = {
     "substeps": Field("int", 2, int_in_range(1, 1000), doc="nonlinear integrator steps per controller sample"),

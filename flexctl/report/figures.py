@@ -11,11 +11,11 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from ._mpl import figure, legend_outside, to_png
+from .sections.requirements import PLANT_LABEL
 
-__all__ = ["PLANT_LABEL", "PLANT_STYLE", "plot_key_response", "continuous_equivalent", "plot_mode_map",
+__all__ = ["PLANT_STYLE", "plot_key_response", "continuous_equivalent", "plot_mode_map",
            "plot_w3", "plot_design_overlay", "plot_limits_chart", "DAMPING_FLOOR"]
 
-PLANT_LABEL = {"reduced": "reduced model", "linear": "full linear plant", "nonlinear": "full nonlinear plant"}
 PLANT_STYLE = {"reduced": dict(color="C2", ls=":"), "linear": dict(color="C0", ls="--"),
                "nonlinear": dict(color="C3", ls="-")}
 

@@ -9,22 +9,21 @@ import json
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
+from ..spec import REQUIREMENT_TEXT
 from ._section import Figure
 from .figures import plot_design_overlay, plot_limits_chart
 from .sections.requirements import measured_cell
+from .summary import COMPARED_ON, REQUIREMENT_COLUMNS
 
 __all__ = ["index_extras", "CHART_CHECKS", "COLUMN_CHECKS"]
 
-#: harness check -> label of the limits chart (the checks a reviewer compares designs on)
-CHART_CHECKS = {"residual_vibration": "residual vibration", "settling_time": "settling time",
-                "max_tip_error": "peak tip error", "max_torque_fraction": "peak torque / limit",
-                "min_damping": "least damping (linear plant)"}
+#: harness check -> (label of the limits chart, plant it is read on): the requirements a reviewer
+#: compares designs on (:data:`~flexctl.report.summary.COMPARED_ON`)
+CHART_CHECKS = {REQUIREMENT_TEXT[k].check: (REQUIREMENT_TEXT[k].short + (" (linear plant)" if p == "linear" else ""), p)
+                for k, p in COMPARED_ON.items()}
 
 #: summary column -> (harness check, plant whose verdict colours it)
-COLUMN_CHECKS = {"residual_vibration_mm": ("residual_vibration", "nonlinear"),
-                 "settling_time_s": ("settling_time", "nonlinear"),
-                 "peak_torque_fraction": ("max_torque_fraction", "nonlinear"),
-                 "min_damping": ("min_damping", "linear")}
+COLUMN_CHECKS = {col: (REQUIREMENT_TEXT[k].check, COMPARED_ON[k]) for col, k in REQUIREMENT_COLUMNS.items()}
 
 
 def _read(path: Path) -> Any:
@@ -61,9 +60,8 @@ def index_extras(out_dir: str | Path, rows: Sequence[Mapping[str, Any]],
         if s:
             series[r["name"]] = s
         chart.append({"design": r["name"], "checks": [
-            {"key": k, "label": CHART_CHECKS[k], "value": c["measured"].get("linear" if k == "min_damping"
-                                                                           else "nonlinear"),
-             "limit": c["limit"], "passed": c["passed"].get("linear" if k == "min_damping" else "nonlinear")}
+            {"key": k, "label": CHART_CHECKS[k][0], "value": c["measured"].get(CHART_CHECKS[k][1]),
+             "limit": c["limit"], "passed": c["passed"].get(CHART_CHECKS[k][1])}
             for k, c in checks.items() if k in CHART_CHECKS and c.get("limit")]})
         run = m.get("sections", {}).get("run", {}).get("metrics", {})
         if run.get("date_utc"):

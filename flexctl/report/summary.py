@@ -10,10 +10,29 @@ from pathlib import Path
 from typing import Any
 
 from .._json import to_jsonable
+from ..spec import REQUIREMENT_TEXT
 from .atomic import atomic_write_text
 from .html import render_index
+from .sections.requirements import PLANT_LABEL
 
-__all__ = ["write_summary", "collect_summary", "SUMMARY_COLUMNS"]
+__all__ = ["write_summary", "collect_summary", "SUMMARY_COLUMNS", "COMPARED_ON", "REQUIREMENT_COLUMNS"]
+
+#: requirement key -> the plant on which the index page compares the designs' values of it
+COMPARED_ON = {"residual_vibration_mm": "nonlinear", "settling_time": "nonlinear", "max_tip_error_mm": "nonlinear",
+               "max_torque_fraction": "nonlinear", "min_damping": "linear"}
+
+#: column of the comparison table (a key of each report's ``summary`` block) -> the requirement
+#: it shows, on its :data:`COMPARED_ON` plant
+REQUIREMENT_COLUMNS = {"residual_vibration_mm": "residual_vibration_mm", "settling_time_s": "settling_time",
+                       "peak_torque_fraction": "max_torque_fraction", "min_damping": "min_damping"}
+
+
+def requirement_heading(key: str) -> str:
+    """Heading of a requirement's column: its words, the plant, the unit (``(mm)``; none for a ratio)."""
+    t = REQUIREMENT_TEXT[key]
+    unit = f" ({t.unit})" if t.unit not in ("", "1") else ""
+    return f"{t.short}, {PLANT_LABEL[COMPARED_ON[key]]}{unit}"
+
 
 #: (key, heading, format) of the comparison table; keys of each report's ``summary`` block.
 SUMMARY_COLUMNS = (
@@ -22,10 +41,7 @@ SUMMARY_COLUMNS = (
     ("controller", "controller", ""),
     ("plant", "plant", ""),
     ("requirements_met", "requirements met", ""),
-    ("residual_vibration_mm", "residual tip vibration, nonlinear plant (mm)", ".4g"),
-    ("settling_time_s", "settling time, nonlinear plant (s)", ".4g"),
-    ("peak_torque_fraction", "peak |torque| / limit, nonlinear plant", ".4g"),
-    ("min_damping", "least closed-loop damping, full linear plant", ".4g"),
+    *((col, requirement_heading(key), ".4g") for col, key in REQUIREMENT_COLUMNS.items()),
     ("synthesis_time_s", "synthesis time (s)", ".3g"),
     ("solve_time_s", "controller solve time per sample, max (s)", ".3g"),
     ("outcome", "outcome (against [design] expected)", ""),

@@ -4,25 +4,22 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any, Mapping, Sequence
 
+from ...spec import REQUIREMENT_TEXT, RUN_CHECK_TEXT, RequirementText, requirement_of_check
 from .._section import Cell, Paragraph, Section, Table
 
-__all__ = ["RequirementCheck", "requirement_list", "section_requirements", "with_robust_fractions", "PLANTS"]
+__all__ = ["RequirementCheck", "requirement_list", "section_requirements", "with_robust_fractions", "check_text",
+           "PLANTS", "PLANT_LABEL"]
 
 PLANTS = ("reduced", "linear", "nonlinear")
+#: plant -> its name in the report's sentences and headings
+PLANT_LABEL = {"reduced": "reduced model", "linear": "full linear plant", "nonlinear": "full nonlinear plant"}
 
-#: requirement field -> (description, unit, sense); sense "max": measured <= limit, "min": >= limit
-REQUIREMENT_TEXT = {
-    "residual_vibration_mm": ("peak |tip deflection| in the residual window", "mm", "max"),
-    "settling_time": ("settling time into the settling band, from the start of the motion", "s", "max"),
-    "min_damping": ("least closed-loop damping ratio (full linear plant)", "1", "min"),
-    "max_torque_fraction": ("peak |tau_j| / limit_j", "1", "max"),
-    "max_tip_error_mm": ("peak tip tracking error", "mm", "max"),
-    "final_tip_error_mm": ("largest tip position error over the last 0.1 s of the run", "mm", "max"),
-    "overshoot_mm": ("tip overshoot past the target along the path", "mm", "max"),
-    "robust_pass_fraction": ("least fraction of the uncertainty scenarios meeting every requirement "
-                             "(robustness section)", "1", "min"),
-    "robust_stable": ("every scenario's full linear loop stable (robustness section)", "", "min"),
-}
+
+def check_text(name: str) -> RequirementText | None:
+    """The words of a harness check (:data:`flexctl.spec.REQUIREMENT_TEXT`, or the checks every run
+    gets); None for a name neither table knows."""
+    key = requirement_of_check(name)
+    return None if key is None else {**REQUIREMENT_TEXT, **RUN_CHECK_TEXT}[key]
 
 
 @dataclass(frozen=True)
@@ -96,8 +93,8 @@ def section_requirements(requirements: Any, checks: Sequence[RequirementCheck] |
     rows = []
     if checks is None:
         for key, limit in requirement_list(requirements):
-            text, unit, sense = REQUIREMENT_TEXT[key]
-            rows.append((text, ("<= " if sense == "max" else ">= ") + f"{limit:g}", unit, None, None, None,
+            t = REQUIREMENT_TEXT[key]
+            rows.append((t.label, ("<= " if t.sense == "max" else ">= ") + f"{limit:g}", t.unit, None, None, None,
                          "not verified"))
         status = "missing"
         verdicts: list[Any] = []
@@ -139,22 +136,16 @@ def section_requirements(requirements: Any, checks: Sequence[RequirementCheck] |
     return Section("requirements", "Requirements", status, (), metrics, lead=tuple(blocks))
 
 
-_PLANT_WORDS = {"reduced": "reduced model", "linear": "full linear plant", "nonlinear": "full nonlinear plant"}
-#: harness check -> short words of the verdict line
-_CHECK_WORDS = {"residual_vibration": "residual vibration", "settling_time": "settling time",
-                "min_damping": "least closed-loop damping", "max_torque_fraction": "peak torque / limit",
-                "max_tip_error": "peak tip error"}
-
-
 def failed_text(check: Mapping[str, Any]) -> str:
     """A failed requirement in words for the verdict line: what, where, the value against the limit
     (``check``: one entry of the requirements section's ``checks``)."""
-    bad = [_PLANT_WORDS.get(p, p) for p, ok in check["passed"].items() if not ok]
+    bad = [PLANT_LABEL.get(p, p) for p, ok in check["passed"].items() if not ok]
     if check["key"] == "no_divergence":
         return "the run diverged on the " + ", ".join(bad)
     if check["key"] == "closed_loop_stable":
         return "the closed loop is unstable on the " + ", ".join(bad)
-    what = _CHECK_WORDS.get(check["key"], check["key"].replace("_", " "))
+    text = check_text(check["key"])
+    what = check["key"].replace("_", " ") if text is None else text.short
     unit = f" {check['unit']}" if check.get("unit") and check["unit"] != "1" else ""
     parts = []
     for p, ok in check["passed"].items():
@@ -162,8 +153,8 @@ def failed_text(check: Mapping[str, Any]) -> str:
             continue
         v = check["measured"].get(p)
         shown = NEVER_TEXT.get(check["key"], "not measured") if v is None else f"{v:.3g}{unit}"
-        parts.append(f"{shown} on the {_PLANT_WORDS.get(p, p)}")
-    sign = ">=" if check.get("sense", "max") == "min" or check["key"] == "min_damping" else "<="
+        parts.append(f"{shown} on the {PLANT_LABEL.get(p, p)}")
+    sign = ">=" if check.get("sense", text.sense if text is not None else "max") == "min" else "<="
     return f"{what} {', '.join(parts)} (limit {sign} {check['limit']:g}{unit})"
 
 

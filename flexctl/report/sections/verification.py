@@ -12,25 +12,12 @@ import numpy as np
 
 from .._mpl import figure, legend_outside, to_png
 from .._section import Cell, Figure, Heading, Paragraph, Section, Table, skipped_section
-from ..figures import PLANT_LABEL, PLANT_STYLE as _STYLE, plot_key_response
-from .requirements import PLANTS, RequirementCheck, section_requirements
+from ..figures import PLANT_STYLE as _STYLE, plot_key_response
+from .requirements import PLANT_LABEL, PLANTS, RequirementCheck, check_text, section_requirements
 
 __all__ = ["run_verification", "section_verification", "section_requirements_from", "design_summary", "solve_times",
            "plot_time_responses"]
 
-
-#: check name of the harness -> (requirement text, unit, sense)
-CHECK_TEXT = {
-    "no_divergence": ("run completes without divergence (1 = diverged)", "", "max"),
-    "closed_loop_stable": ("closed-loop spectral radius |z| < 1", "|z|", "max"),
-    "residual_vibration": ("peak |tip deflection| in the residual window", "mm", "max"),
-    "settling_time": ("settling time into the settling band, from the start of the motion", "s", "max"),
-    "min_damping": ("least closed-loop damping ratio", "1", "min"),
-    "max_torque_fraction": ("peak commanded |tau_j| / limit_j", "1", "max"),
-    "max_tip_error": ("peak tip tracking error", "mm", "max"),
-    "final_tip_error": ("largest tip position error over the last 0.1 s of the run", "mm", "max"),
-    "overshoot": ("tip overshoot past the target along the path", "mm", "max"),
-}
 
 
 # ----------------------------------------------------------------------------- adapter
@@ -410,7 +397,9 @@ def section_requirements_from(results: Mapping[str, Any], spec: Any,
     for n in names:
         per = {p: next((c for c in r.checks if c["name"] == n), None) for p, r in results.items()}
         first = next(c for c in per.values() if c is not None)
-        text, unit, sense = CHECK_TEXT.get(n, (n.replace("_", " "), first.get("unit", ""), "max"))
+        t = check_text(n)
+        text, unit, sense = (n.replace("_", " "), first.get("unit", ""), "max") if t is None else \
+            (t.label, t.unit, t.sense)
         notes = sorted({c["note"] for c in per.values() if c is not None and c.get("note")})
         desc = text + (f" ({'; '.join(notes)})" if notes else "")
         checks.append(RequirementCheck(n, desc, first.get("unit", unit), sense, float(first["limit"]),
