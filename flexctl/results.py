@@ -10,6 +10,8 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass
 from typing import TYPE_CHECKING, Any
 
+from .spec import requirement_of_check
+
 if TYPE_CHECKING:
     from .verification.harness import VerificationResult
 
@@ -23,8 +25,9 @@ class Check:
     Parameters
     ----------
     name : str
-        The requirement (``residual_vibration``, ``settling_time``, ..., and the checks that
-        every run gets: ``no_divergence``, ``closed_loop_stable``).
+        The requirement key as the design file's ``[requirements]`` writes it
+        (``residual_vibration_mm``, ``settling_time``, ...), or a check that every run gets:
+        ``no_divergence``, ``closed_loop_stable``.
     value : float or None
         The measured value in ``unit``; None when it could not be measured (a diverged run).
     limit : float
@@ -39,7 +42,7 @@ class Check:
     Examples
     --------
     >>> from flexctl.results import Check
-    >>> Check("overshoot", 0.2, 1.0, "mm", True).passed
+    >>> Check("overshoot_mm", 0.2, 1.0, "mm", True).passed
     True
     """
 
@@ -146,7 +149,8 @@ class Verification:
                    final_tip_error_mm=mm("tip_position_error_final_m"), overshoot_mm=mm("overshoot_m"),
                    min_damping=None if loop is None else float(loop["min_damping"]),
                    max_torque_fraction=peak, closed_loop_stable=None if loop is None else bool(loop["stable"]),
-                   checks=tuple(Check(**c) for c in result.checks), series=result)
+                   checks=tuple(Check(**{**c, "name": requirement_of_check(c["name"]) or c["name"]})
+                                for c in result.checks), series=result)
 
     def check(self, name: str) -> Check:
         """The check named ``name``.
@@ -154,7 +158,7 @@ class Verification:
         Parameters
         ----------
         name : str
-            E.g. ``residual_vibration``.
+            A requirement key, e.g. ``residual_vibration_mm``.
 
         Returns
         -------
@@ -167,7 +171,7 @@ class Verification:
 
         Examples
         --------
-        >>> # res.check("residual_vibration").passed
+        >>> # res.check("residual_vibration_mm").passed
         """
         for c in self.checks:
             if c.name == name:

@@ -22,6 +22,7 @@ from flexctl.design import load_design
 from flexctl.pipeline import modal_for, reduce_for, synthesize
 from flexctl.exceptions import DesignError
 from flexctl.settings import SETTINGS, HinfSettings, LQGSettings, MPCSettings
+from flexctl.spec import requirement_of_check
 
 ROOT = Path(__file__).resolve().parents[1]
 DESIGNS = ROOT / "designs"
@@ -258,7 +259,9 @@ def _assert_same_run(res, harness_result):
                        ("max_torque_fraction", "max_torque_fraction")):
         expected = checks[check]["value"]                               # None: not measured (never settled)
         assert getattr(res, key) == (None if expected is None else pytest.approx(expected, rel=1e-15)), key
-        assert res.check(check).passed == checks[check]["passed"]
+        assert res.check(key).passed == checks[check]["passed"]         # checked under the requirement's key
+        assert res.check(key).value == expected and res.check(key).limit == checks[check]["limit"]
+    assert sorted(c.name for c in res.checks) == sorted(requirement_of_check(c["name"]) for c in harness_result.checks)
     assert res.passed == harness_result.passed
     d = res.to_dict()
     assert "series" not in d and d["residual_vibration_mm"] == res.residual_vibration_mm
