@@ -79,3 +79,28 @@ def test_checks_keep_their_values_under_the_requirement_key():
                    "max_tip_error_mm": (pytest.approx(4.0), False)}
     with pytest.raises(KeyError, match="residual_vibration_mm"):
         res.check("residual_vibration")                 # the harness's internal name is not the public one
+
+
+def test_the_requirements_table_reads_the_same_verified_or_not():
+    """A requirement's row has the table's words, unit and sense whether the design was verified
+    (the harness's checks) or not (the design file's keys alone)."""
+    from flexctl.report.sections.requirements import section_requirements
+    from flexctl.report.sections.verification import section_requirements_from
+
+    req = Requirements(residual_vibration_mm=0.5, settling_time=1.5, min_damping=1e-3, max_torque_fraction=0.9,
+                       max_tip_error_mm=5.0, final_tip_error_mm=1.0, overshoot_mm=2.0)
+    harness = requirement_checks(req, _metrics(), diverged=False, reason="", modes=None, stateful=True)
+    for c in harness:
+        c.pop("note", None)                              # the notes are appended to the label
+    results = {p: SimpleNamespace(checks=harness) for p in ("reduced", "linear", "nonlinear")}
+    spec = SimpleNamespace(requirements=req)
+
+    def rows(section):
+        (table,) = [b for b in section.lead if getattr(b, "id", "") == "requirements"]
+        return {r[0]: r[1:3] for r in table.rows}
+
+    verified, unverified = rows(section_requirements_from(results, spec)), rows(section_requirements(req, None, "x"))
+    assert {k: v for k, v in verified.items() if k != RUN_CHECK_TEXT["no_divergence"].label} == unverified
+    assert unverified[REQUIREMENT_TEXT["min_damping"].label] == (">= 0.001", "1")
+    assert unverified[REQUIREMENT_TEXT["residual_vibration_mm"].label] == ("<= 0.5", "mm")
+    assert len(unverified) == 7

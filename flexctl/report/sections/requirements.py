@@ -154,7 +154,7 @@ def failed_text(check: Mapping[str, Any]) -> str:
         v = check["measured"].get(p)
         shown = NEVER_TEXT.get(check["key"], "not measured") if v is None else f"{v:.3g}{unit}"
         parts.append(f"{shown} on the {PLANT_LABEL.get(p, p)}")
-    sign = ">=" if check.get("sense", text.sense if text is not None else "max") == "min" else "<="
+    sign = ">=" if text is not None and text.sense == "min" else "<="
     return f"{what} {', '.join(parts)} (limit {sign} {check['limit']:g}{unit})"
 
 
