@@ -15,12 +15,12 @@ import numpy as np
 
 from .._mpl import figure, to_png
 from .._section import Figure, Paragraph, Section, Table
+from .requirements import PLANT_LABEL
 
 __all__ = ["run_scenarios", "section_scenarios", "robust_summary", "plot_heat_map", "plot_worst_response",
            "TITLE"]
 
 TITLE = "Robustness: verification on the uncertainty scenarios"
-PLANT_LABEL = {"linear": "full linear plant", "nonlinear": "full nonlinear plant"}
 
 
 def run_scenarios(ctx: Any) -> tuple[Any, list[Section]]:
