@@ -15,6 +15,7 @@ import numpy as np
 
 from .._mpl import figure, to_png
 from .._section import Figure, Paragraph, Section, Table
+from .requirements import PLANT_LABEL
 
 if TYPE_CHECKING:
     from ...spec import DesignSpec
@@ -24,7 +25,6 @@ __all__ = ["run_scenarios", "section_scenarios", "robust_summary", "plot_heat_ma
            "TITLE"]
 
 TITLE = "Robustness: verification on the uncertainty scenarios"
-PLANT_LABEL = {"linear": "full linear plant", "nonlinear": "full nonlinear plant"}
 
 
 def run_scenarios(ctx: Any) -> tuple[Any, list[Section]]:

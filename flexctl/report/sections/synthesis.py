@@ -194,7 +194,7 @@ def section_controller(ctrl: Controller, spec: DesignSpec, margins_note: str = "
     domain = str(info.get("pole_domain", "s"))
     dt = _pole_dt(domain, float(ctrl.dt))
     for k, p in poles.items():
-        metrics[k] = {"real": p.real.tolist(), "imag": p.imag.tolist()}
+        metrics[k] = p                     # JSON: one [real, imag] pair per pole (flexctl._json)
     if poles:
         blocks.append(Heading("Poles on the design model"))
         blocks.append(Figure("poles", plot_poles(poles, domain, dt),
