@@ -207,6 +207,13 @@ class RequirementText:
     check : str
         Name of the verification harness's check of it
         (:func:`flexctl.verification.metrics.requirement_checks`).
+
+    Examples
+    --------
+    >>> from flexctl.spec import REQUIREMENT_TEXT
+    >>> t = REQUIREMENT_TEXT["residual_vibration_mm"]
+    >>> t.unit, t.sense, t.check
+    ('mm', 'max', 'residual_vibration')
     """
 
     label: str
@@ -253,6 +260,16 @@ _BY_CHECK = {t.check: key for key, t in {**REQUIREMENT_TEXT, **RUN_CHECK_TEXT}.i
 
 def requirement_of_check(check: str) -> str | None:
     """The requirement key (or run check) a harness check name stands for; None for an unknown name.
+
+    Parameters
+    ----------
+    check : str
+        A check name of the verification harness (``residual_vibration``, ``no_divergence``, ...).
+
+    Returns
+    -------
+    str or None
+        The requirement key as a design file writes it, the run check's own name, or None.
 
     Examples
     --------
