@@ -219,15 +219,18 @@ def test_full_plant_weighted_norm_matches_dense_grid(seed_hinf):
     low-gain collocated PD (theta1 -> tau1, alpha -> tau2; stabilizes the full plant): the 412-state
     loop's hinf_norm equals a dense grid maximum to 1e-3 (the grid can only be lower)."""
     from flexctl.synthesis.controller import Controller
+    from flexctl.synthesis.hinf import design_generalized_plant
     from flexctl.verification.robustness import hinf_generalized_plants
 
     spec, red, modal = seed_hinf
     pd = control.ss(control.tf([0.05, 0.1], [0.002, 1.0]))           # 0.1 + 0.05 s, lag at 80 Hz
     K = control.append(pd, pd, control.ss([], [], [], [[0.0]]))
     K = control.ss(K.A, K.B, np.asarray(K.C)[:2], np.asarray(K.D)[:2])
-    ctrl = Controller("hinf", spec.sample_time, tuple(spec.measurements.outputs), red.system, lti=K,
-                      settings=spec.controller_settings)
-    gp = hinf_generalized_plants(spec, ctrl, red, modal)
+    meas = tuple(spec.measurements.outputs)
+    hd = design_generalized_plant(red.system, meas, spec.controller_settings, modal=modal, kept=red.kept_modes)
+    ctrl = Controller("hinf", spec.sample_time, meas, red.system, lti=K, settings=spec.controller_settings,
+                      hinf_design=hd)
+    gp = hinf_generalized_plants(ctrl, modal)
     assert gp["P_full"].nstates == 404 + gp["P_reduced"].nstates - red.system.nstates
     r = closed_loop_norm(gp["P_full"], gp["K_scaled"], gp["nmeas"], gp["ncon"])
     assert r.stable and r.closed_loop_states == gp["P_full"].nstates + K.nstates
@@ -242,20 +245,20 @@ def test_full_generalized_plant_is_the_designs_weights_around_the_full_plant(see
     state-space realization) and the weights: e = r - S^-1 G_full u, z2 = W2 u, z1 = W1 (r - y_rigid)
     for the joint outputs (performance = "rigid": the rigid-mode sum only), at frequencies including
     the first truncated modes; the disturbance drives only the modes below disturbance_below_hz."""
-    import dataclasses
-
     from flexctl.plant import frequency_response as modal_response
     from flexctl.synthesis.controller import Controller
+    from flexctl.synthesis.hinf import design_generalized_plant
     from flexctl.synthesis.weights import JOINT_OUTPUTS, frequency_response
     from flexctl.verification.robustness import hinf_generalized_plants
 
     spec, red, modal = seed_hinf
     meas = tuple(spec.measurements.outputs)
-    alt = dataclasses.replace(spec, controller_settings={**spec.controller_settings, "performance": "rigid",
-                                                         "disturbance_below_hz": 30.0,
-                                                         "disturbance_feedthrough": False})
-    ctrl = Controller("hinf", spec.sample_time, meas, red.system, lti=control.ss([], [], [], np.zeros((2, 3))))
-    gp = hinf_generalized_plants(alt, ctrl, red, modal)
+    alt = {**spec.controller_settings, "performance": "rigid", "disturbance_below_hz": 30.0,
+           "disturbance_feedthrough": False}
+    hd = design_generalized_plant(red.system, meas, alt, modal=modal, kept=red.kept_modes)
+    ctrl = Controller("hinf", spec.sample_time, meas, red.system, lti=control.ss([], [], [], np.zeros((2, 3))),
+                      hinf_design=hd)
+    gp = hinf_generalized_plants(ctrl, modal)
     P, ws, sc = gp["P_full"], gp["design"].weights, gp["design"].output_scale
     p, m = len(meas), 2
     md = ws.Wd.shape[1]
@@ -279,21 +282,28 @@ def test_full_generalized_plant_is_the_designs_weights_around_the_full_plant(see
     assert np.all(Bd[f >= 30.0] == 0) and np.any(Bd[f < 30.0] != 0)
 
 
+@pytest.fixture(scope="module")
+def seed_hinf_controller(seed_hinf):
+    from flexctl.pipeline import synthesize
+
+    spec, red, _ = seed_hinf
+    return synthesize(spec, red)
+
+
 @pytest.mark.slow
-def test_seed_hinf_design_reduced_norm_reproduces_gamma(seed_hinf):
+def test_seed_hinf_design_reduced_norm_reproduces_gamma(seed_hinf, seed_hinf_controller):
     """The synthesized seed H-infinity controller: ||T_zw|| with the reduced model reproduces
     info['gamma'] to 1e-9 (the same transfer function by two routes: the LMI module closes the plant
     with D22 = 0 around K0, this one the plant with its D22 around the loop-shifted K); with the full plant, a stable loop's norm agrees with a dense grid to
     1e-3 and an unstable one is the harness's own verdict (closed_loop_modes spectral radius)."""
     import dataclasses
 
-    from flexctl.pipeline import synthesize
     from flexctl.plant import full_plant
     from flexctl.verification.modes import closed_loop_modes
     from flexctl.verification.robustness import compare_robustness, feedback_controller, hinf_generalized_plants
 
     spec, red, modal = seed_hinf
-    ctrl = synthesize(spec, red)
+    ctrl = seed_hinf_controller
     rc = compare_robustness(spec, ctrl, red, modal)
     assert rc.norm_reduced.gamma == pytest.approx(ctrl.info["gamma"], rel=1e-9)
     assert rc.gamma_design == ctrl.info["gamma"]
@@ -308,11 +318,55 @@ def test_seed_hinf_design_reduced_norm_reproduces_gamma(seed_hinf):
     own = closed_loop_modes(lin, red.system, red.kept_modes)            # the harness's 'reduced' plant
     assert rc.reduced.spectral_radius == pytest.approx(own.spectral_radius, rel=1e-9)
     if rc.norm_full.stable:
-        gp = hinf_generalized_plants(spec, ctrl, red, modal)
+        gp = hinf_generalized_plants(ctrl, modal)
         g, _ = _grid_peak(lower_lft(gp["P_full"], gp["K_scaled"], gp["nmeas"], gp["ncon"]))
         assert g <= rc.norm_full.gamma * (1 + 1e-6) and g == pytest.approx(rc.norm_full.gamma, rel=1e-3)
     else:
         assert rc.norm_full.gamma == np.inf
+
+
+@pytest.mark.slow
+def test_robustness_reads_the_synthesized_generalized_plant(seed_hinf, seed_hinf_controller, monkeypatch, tmp_path):
+    """The comparison takes the generalized plant, weights and W3 fit the synthesis built
+    (``Controller.hinf_design``) and builds none of its own (the builders are made to fail); the
+    design survives the report cache's pickle with every matrix and the W3 curve bit for bit; an
+    H-infinity controller without it is refused, not silently redesigned."""
+    import dataclasses
+
+    import flexctl.synthesis.hinf as hinf
+    from flexctl.report.cache import Cache
+    from flexctl.verification.robustness import hinf_generalized_plants
+
+    spec, red, modal = seed_hinf
+    ctrl = seed_hinf_controller
+    hd = ctrl.hinf_design
+    assert isinstance(hd, hinf.HinfDesign) and hd.w3_fit is not None and "hinf_design" not in ctrl.info
+
+    def fail(*a, **k):
+        raise AssertionError("the generalized plant was rebuilt")
+    monkeypatch.setattr(hinf, "design_generalized_plant", fail)
+    monkeypatch.setattr(hinf, "measured_w3", fail)
+    gp = hinf_generalized_plants(ctrl, modal)
+    assert gp["design"] is hd and gp["P_reduced"] is hd.plant
+    assert (gp["nmeas"], gp["ncon"]) == (hd.nmeas, hd.ncon)
+
+    cache = Cache(tmp_path)
+    assert cache.store("synthesis", "k", ctrl)
+    hit, back = cache.load("synthesis", "k")
+    assert hit and isinstance(back.hinf_design, hinf.HinfDesign)
+    b = back.hinf_design
+    for name in ("A", "B", "C", "D"):
+        assert np.array_equal(getattr(b.plant, name), getattr(hd.plant, name))
+        assert np.array_equal(getattr(b.design_model, name), getattr(hd.design_model, name))
+        assert np.array_equal(getattr(b.weights.W3, name), getattr(hd.weights.W3, name))
+    assert np.array_equal(b.output_scale, hd.output_scale) and (b.nmeas, b.ncon) == (hd.nmeas, hd.ncon)
+    assert np.array_equal(b.w3_fit.bound, hd.w3_fit.bound) and b.w3_fit.k == hd.w3_fit.k
+    assert b.weights.rigid_rows == hd.weights.rigid_rows and b.uncertainty == hd.uncertainty
+    gb = hinf_generalized_plants(back, modal)
+    assert np.array_equal(gb["P_full"].A, gp["P_full"].A) and np.array_equal(gb["P_full"].B, gp["P_full"].B)
+
+    with pytest.raises(ValueError, match="hinf_design"):
+        hinf_generalized_plants(dataclasses.replace(ctrl, hinf_design=None), modal)
 
 
 def test_controller_section_shows_the_comparison_table():

@@ -16,10 +16,13 @@ harness always runs controllers sampled-data at ``Controller.dt`` through
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, Mapping, Protocol, runtime_checkable
+from typing import TYPE_CHECKING, Any, Mapping, Protocol, runtime_checkable
 
 import control
 import numpy as np
+
+if TYPE_CHECKING:
+    from .hinf import HinfDesign
 
 __all__ = ["Controller", "ControllerRuntime", "LTIRuntime", "discretize_controller"]
 
@@ -84,6 +87,10 @@ class Controller:
     info : mapping
         JSON-ready summary (gains norms, gamma, closed-loop poles on the design
         model, synthesis time in s, solver data...).
+    hinf_design : HinfDesign or None
+        H-infinity controllers: the generalized plant, weights, output scaling and measured
+        W3 fit the synthesis built (:class:`flexctl.synthesis.hinf.HinfDesign`), which the
+        robustness comparison puts around the full plant; None for the other kinds.
 
     Examples
     --------
@@ -99,6 +106,7 @@ class Controller:
     factory: Any = None
     settings: Mapping[str, Any] = field(default_factory=dict)
     info: Mapping[str, Any] = field(default_factory=dict)
+    hinf_design: HinfDesign | None = None
 
     def __post_init__(self) -> None:
         if (self.lti is None) == (self.factory is None):

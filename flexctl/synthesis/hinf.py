@@ -459,7 +459,8 @@ def hinf_design_controller(design: control.StateSpace, measurements: Sequence[st
     Controller
         ``kind="hinf"``, continuous ``lti`` from ``e = r - y`` (SI) to ``u`` (N m);
         ``info``: gamma (independent closed-loop norm), gamma_lmi, solver time,
-        condition numbers, order, ``||W3 T||``, the W3 curves, design-model poles.
+        condition numbers, order, ``||W3 T||``, the W3 curves, design-model poles;
+        ``hinf_design``: the :class:`HinfDesign` synthesized on (generalized plant, weights, W3 fit).
     """
     t0 = time.perf_counter()
     s = settings
@@ -497,25 +498,29 @@ def hinf_design_controller(design: control.StateSpace, measurements: Sequence[st
         info["w3_curve"] = {"freq_hz": f.w[::k] / (2 * np.pi), "error": f.error[::k], "bound": f.bound[::k],
                             "k": f.k, "wz_hz": f.wz / (2 * np.pi), "wp_hz": f.wp / (2 * np.pi),
                             "order": f.order, "zeta": f.zeta}
-    return lti_controller(K, meas, dt, design, s, info, modal)
+    return lti_controller(K, meas, dt, design, s, info, modal, hinf_design=hd)
 
 
 def hinf_controller(K: control.StateSpace, spec: Any, design: control.StateSpace, settings: Mapping[str, Any],
-                    info: Mapping[str, Any], modal: Any) -> Controller:
+                    info: Mapping[str, Any], modal: Any, *, hinf_design: HinfDesign | None = None) -> Controller:
     """:func:`lti_controller` with the measurements and sample time of ``spec`` (a ``DesignSpec``)."""
-    return lti_controller(K, spec.measurements.outputs, spec.sample_time, design, settings, info, modal)
+    return lti_controller(K, spec.measurements.outputs, spec.sample_time, design, settings, info, modal,
+                          hinf_design=hinf_design)
 
 
 def lti_controller(K: control.StateSpace, measurements: Sequence[str], dt: float, design: control.StateSpace,
-                   settings: Mapping[str, Any], info: Mapping[str, Any], modal: Any) -> Controller:
+                   settings: Mapping[str, Any], info: Mapping[str, Any], modal: Any, *,
+                   hinf_design: HinfDesign | None = None) -> Controller:
     """Wrap ``K`` (``e -> u``, continuous) as the design's :class:`Controller`: with the quasi-static
-    feed-forward prefilter (:class:`HinfFactory`) unless ``feedforward_prefilter = "none"`` (plain LTI)."""
+    feed-forward prefilter (:class:`HinfFactory`) unless ``feedforward_prefilter = "none"`` (plain LTI);
+    ``hinf_design`` (what ``K`` was synthesized on) travels with it as ``Controller.hinf_design``."""
     meas = tuple(measurements)
     dt = float(dt)
     if settings["feedforward_prefilter"] == "none":
         return Controller(kind="hinf", dt=dt, measurements=meas, design_model=design, lti=K,
-                          settings=dict(settings), info=dict(info))
+                          settings=dict(settings), info=dict(info), hinf_design=hinf_design)
     C_ff = quasi_static_compliance(modal, meas)
     info = {**info, "feedforward_prefilter": "quasi_static", "feedforward_compliance": C_ff}
     return Controller(kind="hinf", dt=dt, measurements=meas, design_model=design,
-                      factory=HinfFactory(K, dt, C_ff), settings=dict(settings), info=dict(info),)
+                      factory=HinfFactory(K, dt, C_ff), settings=dict(settings), info=dict(info),
+                      hinf_design=hinf_design)

@@ -21,7 +21,8 @@ in its place:
 * **Closed-loop H-infinity norm** (H-infinity designs only), continuous time like the
   design's gamma: the design's weights (``W1, W2, W3``, disturbance scaling, performance
   outputs, :class:`flexctl.synthesis.weights.MixedSensitivityWeights`) and output scaling
-  put around the reduced design model (the design's own generalized plant: this reproduces
+  put around the reduced design model (the design's own generalized plant, which the
+  controller carries as ``Controller.hinf_design``: this reproduces
   ``Controller.info["gamma"]``) and around the full linear plant by the one function
   :func:`flexctl.synthesis.weights.generalized_plant`, closed with the controller
   (:func:`flexctl.lti.loops.closed_loop_norm`, certified to its relative tolerance).
@@ -227,15 +228,23 @@ def feedback_controller(controller: Any) -> control.StateSpace:
     return lin
 
 
-def hinf_generalized_plants(spec: Any, controller: Any, reduced: Any, modal: Any) -> dict[str, Any]:
+def hinf_generalized_plants(controller: Any, modal: Any) -> dict[str, Any]:
     """The H-infinity design's generalized plant around the reduced model and around the full plant.
 
-    :func:`flexctl.synthesis.hinf.design_generalized_plant` builds the design's scaled model,
-    its weights (:class:`~flexctl.synthesis.weights.MixedSensitivityWeights`) and the
-    generalized plant around the design model; :func:`flexctl.synthesis.weights.generalized_plant`
+    The synthesis's :class:`~flexctl.synthesis.hinf.HinfDesign` (``controller.hinf_design``) holds the
+    design's scaled model, its weights (:class:`~flexctl.synthesis.weights.MixedSensitivityWeights`)
+    and the generalized plant around the design model; :func:`flexctl.synthesis.weights.generalized_plant`
     puts the same weights around the full plant (all modes, so no static correction), scaled
     alike.  Both plants have their rigid-body modes first, which the rigid performance outputs
     rely on.
+
+    Parameters
+    ----------
+    controller : Controller
+        An H-infinity controller with its ``hinf_design`` (as :func:`flexctl.synthesis.hinf.synthesize`
+        returns it); ``design_model`` is the reduced model it was designed on.
+    modal : ModalModel
+        The complete modal model of the arm (the full plant).
 
     Returns
     -------
@@ -243,15 +252,21 @@ def hinf_generalized_plants(spec: Any, controller: Any, reduced: Any, modal: Any
         ``P_reduced``, ``P_full`` (StateSpace), ``nmeas``, ``ncon``, ``K_scaled`` (the controller
         from scaled errors), ``design_model`` (reduced model as designed, SI outputs, true rigid
         poles), ``design`` (the HinfDesign).
+
+    Raises
+    ------
+    ValueError
+        The controller carries no ``hinf_design``.
     """
     from ..plant import full_plant
-    from ..synthesis.hinf import design_generalized_plant
     from ..synthesis.weights import generalized_plant
 
-    s = spec.controller_settings
+    hd = controller.hinf_design
+    if hd is None:
+        raise ValueError(f"the {controller.kind} controller carries no H-infinity design (Controller.hinf_design): "
+                         "synthesize it with flexctl.synthesis.hinf")
     meas = tuple(controller.measurements)
-    design = reduced.system
-    hd = design_generalized_plant(design, meas, s, modal=modal, file=spec.file, kept=reduced.kept_modes)
+    design = controller.design_model
     sc = np.asarray(hd.output_scale, float)
     K = feedback_controller(controller)
     Ks = control.ss(K.A, np.asarray(K.B) * sc[None, :], K.C, np.asarray(K.D) * sc[None, :])
@@ -273,7 +288,8 @@ def compare_robustness(spec: Any, controller: Any, reduced: Any, modal: Any) -> 
     ----------
     spec : DesignSpec
     controller : Controller
-        LTI, or with a ``factory.linear_equivalent`` (H-infinity with prefilter, MPC).
+        LTI, or with a ``factory.linear_equivalent`` (H-infinity with prefilter, MPC); an H-infinity
+        one with its ``hinf_design`` (the generalized plant its synthesis built, not rebuilt here).
     reduced : ReductionResult
         The reducer's result; its ``.system`` is the design model.
     modal : ModalModel
@@ -295,7 +311,7 @@ def compare_robustness(spec: Any, controller: Any, reduced: Any, modal: Any) -> 
                         else " (unconstrained, no bound active)"))
     nr = nf = gamma = bare = None
     if controller.kind == "hinf":
-        gp = hinf_generalized_plants(spec, controller, reduced, modal)
+        gp = hinf_generalized_plants(controller, modal)
         red_model = gp["design_model"]
         n = int(reduced.system.nstates)
         desc = (f"the {n}-state design model with the static compliance of the truncated modes, as designed"
