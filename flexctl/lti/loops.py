@@ -118,6 +118,12 @@ class DiscreteResponse:
         self.A = A
         if blocks:                                    # A: (k, 2, 2)
             self.poles = np.concatenate([np.linalg.eigvals(a) for a in A]) if len(A) else np.zeros(0)
+            k, (p, m) = A.shape[0], D.shape
+            B2, C2 = B.reshape(k, 2, m), C.reshape(p, k, 2)
+            # C_k [[z - d, b], [c, z - a]] B_k = sum_ij (entry ij) C_k[:, i] B_k[j, :]: the four outer
+            # products per block, (k, p m) each, so the sum over the blocks is a matrix product
+            self._outer = [np.einsum("pk,km->kpm", C2[:, :, i], B2[:, j, :]).reshape(k, p * m)
+                           .astype(complex) for i, j in ((0, 0), (0, 1), (1, 0), (1, 1))]
         else:
             self.poles = np.linalg.eigvals(A) if A.size else np.zeros(0)
 
@@ -133,13 +139,12 @@ class DiscreteResponse:
                 return np.broadcast_to(Dz, (w.size, p, m)).astype(complex)
             a, b, c, d = self.A[:, 0, 0], self.A[:, 0, 1], self.A[:, 1, 0], self.A[:, 1, 1]
             zz = z[:, None]
-            det = (zz - a) * (zz - d) - b * c                 # (nf, k)
-            B2, C2 = self.B.reshape(k, 2, m), self.C.reshape(p, k, 2)
-            # (zI - A_k)^-1 B_k = [[z - d, b], [c, z - a]] B_k / det
-            x0 = ((zz - d)[:, :, None] * B2[None, :, 0, :] + b[None, :, None] * B2[None, :, 1, :]) / det[:, :, None]
-            x1 = (c[None, :, None] * B2[None, :, 0, :] + (zz - a)[:, :, None] * B2[None, :, 1, :]) / det[:, :, None]
-            return (np.einsum("pk,fkm->fpm", C2[:, :, 0], x0) + np.einsum("pk,fkm->fpm", C2[:, :, 1], x1)
-                    + Dz)
+            za, zd = zz - a, zz - d
+            r = 1.0 / (za * zd - b * c)                        # 1 / det(zI - A_k), (nf, k)
+            # C_k (zI - A_k)^-1 B_k = C_k [[z - d, b], [c, z - a]] B_k / det
+            o00, o01, o10, o11 = self._outer
+            H = (zd * r) @ o00 + (b * r) @ o01 + (c * r) @ o10 + (za * r) @ o11
+            return H.reshape(w.size, p, m) + Dz
         n = self.A.shape[0]
         if n == 0:
             return np.broadcast_to(Dz, (w.size, p, m)).astype(complex)

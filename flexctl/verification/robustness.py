@@ -191,18 +191,22 @@ def loop_margins(K: control.StateSpace, plant: control.StateSpace, measurements:
                               Ak, Bk, Ck, Dk)
 
     w = frequency_grid(dt, np.concatenate([Gr.poles, Kr.poles]))
-    L = Lf(w)
-    names = list(plant.input_labels)
-    loops = []
+    grids = []
     for j in range(m):
-        def Lj(x, j=j):
-            return loop_at_a_time(Lf(np.atleast_1d(x)), j)[0]
         # L_j also has the poles of the other loops closed: cluster grid points around them too
         S = np.eye(m)
         S[j, j] = 0.0
-        wj = np.union1d(w, frequency_grid(dt, np.linalg.eigvals(closed(S)), n_log=0)) if m > 1 else w
+        grids.append(np.union1d(w, frequency_grid(dt, np.linalg.eigvals(closed(S)), n_log=0)) if m > 1 else w)
+    W = np.unique(np.concatenate([w, *grids]))          # every grid point, L evaluated once on them
+    LW = Lf(W)
+    L = LW[np.searchsorted(W, w)]
+    names = list(plant.input_labels)
+    loops = []
+    for j, wj in enumerate(grids):
+        def Lj(x, j=j):
+            return loop_at_a_time(Lf(np.atleast_1d(x)), j)[0]
         loops.append(siso_margins(names[j] if j < len(names) else f"u{j + 1}", Lj, wj,
-                                   loop_at_a_time(Lf(wj), j)))
+                                   loop_at_a_time(LW[np.searchsorted(W, wj)], j)))
 
     def smin(x):
         return float(np.linalg.svd(np.eye(m) + Lf(np.atleast_1d(x))[0], compute_uv=False)[-1])
