@@ -66,30 +66,38 @@ def _block_eig(A: np.ndarray) -> tuple[np.ndarray, np.ndarray, list[np.ndarray]]
 
 @dataclass(frozen=True)
 class _Evaluator:
-    """Largest singular value of ``G(jw) = C (jwI - A)^-1 B + D`` at many frequencies."""
+    """Largest singular value of ``G(jw) = C (jwI - A)^-1 B + D`` at many frequencies.
+
+    By the eigen-decomposition of ``A`` (block by block, :func:`_block_eig`) when its eigenvectors
+    are well conditioned (``cond(V) < 1e8``); otherwise (a defective or nearly defective ``A``, e.g.
+    a weight's repeated poles) in the complex Schur form ``A = Z T Z^H``: one triangular solve of
+    ``(jw I - T)`` per frequency, ``O(n^2)`` instead of a dense ``O(n^3)`` factorization, backward
+    stable (``Z`` is unitary).  ``exact=True`` evaluates by a dense LU solve with ``A`` itself.
+    """
 
     A: np.ndarray
     B: np.ndarray
     C: np.ndarray
     D: np.ndarray
     poles: np.ndarray             # eigenvalues of A
-    lam: np.ndarray | None        # eigenvalues (diagonal route) or None (direct solves)
-    Bv: np.ndarray | None
-    Cv: np.ndarray | None
+    lam: np.ndarray | None        # eigenvalues (diagonal route) or None (Schur route)
+    Bv: np.ndarray | None         # V^-1 B (diagonal route) or Z^H B (Schur route)
+    Cv: np.ndarray | None         # C V or C Z
+    T: np.ndarray | None = None   # upper-triangular Schur factor (Schur route)
 
     @classmethod
     def build(cls, A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray) -> "_Evaluator":
         lam, V, blocks = _block_eig(A)
-        lam_v = Bv = Cv = None
-        sv = np.concatenate([np.linalg.svd(V[np.ix_(b, b)], compute_uv=False) for b in blocks]) \
-            if A.shape[0] else np.zeros(0)
-        if A.shape[0] and sv.min() > 0 and sv.max() / sv.min() < 1e8:
+        if A.shape[0] == 0:
+            return cls(A, B, C, D, lam, None, None, None)
+        sv = np.concatenate([np.linalg.svd(V[np.ix_(b, b)], compute_uv=False) for b in blocks])
+        if sv.min() > 0 and sv.max() / sv.min() < 1e8:
             Bv = np.zeros(B.shape, complex)
             for b in blocks:
                 Bv[b] = la.solve(V[np.ix_(b, b)], B[b].astype(complex))
-            lam_v, Cv = lam, C @ V
-        return cls(A, B, C, D, lam, lam_v, Bv, Cv)
-
+            return cls(A, B, C, D, lam, lam, Bv, C @ V)
+        T, Z = la.schur(A.astype(complex), output="complex")
+        return cls(A, B, C, D, lam, None, Z.conj().T @ B, C @ Z, T)
 
     def response(self, w: np.ndarray, exact: bool = False) -> np.ndarray:
         """G(jw), shape (len(w), p, m)."""
@@ -99,6 +107,17 @@ class _Evaluator:
             return np.einsum("pn,fn,nm->fpm", self.Cv, R, self.Bv) + self.D[None]
         n = self.A.shape[0]
         out = np.empty((w.size, self.C.shape[0], self.B.shape[1]), complex)
+        if n == 0:
+            out[:] = self.D[None]
+            return out
+        if self.T is not None and not exact:
+            M = -self.T
+            diag = np.diag_indices(n)
+            d0 = M[diag].copy()
+            for k, wk in enumerate(w):
+                M[diag] = d0 + 1j * wk                    # jw I - T
+                out[k] = self.Cv @ la.solve_triangular(M, self.Bv, check_finite=False) + self.D
+            return out
         for k, wk in enumerate(w):
             out[k] = self.C @ la.solve(1j * wk * np.eye(n) - self.A, self.B) + self.D
         return out
@@ -193,8 +212,9 @@ def hinf_norm(sys: control.StateSpace, *, rtol: float = 1e-6, return_frequency: 
     Notes
     -----
     Cost: one dense eigenvalue problem of size ``2n`` per iteration, plus cheap
-    gain evaluations by the eigen-decomposition of ``A`` (direct solves when its
-    eigenvectors are ill-conditioned).  ``A`` is first balanced by a diagonal
+    gain evaluations by the eigen-decomposition of ``A`` (triangular solves in its
+    complex Schur form when its eigenvectors are ill-conditioned); the value at the
+    peak is evaluated again by a dense solve (and returned, after Schur-form gains).  ``A`` is first balanced by a diagonal
     similarity (``scipy.linalg.matrix_balance``) which does not change ``G``.
     """
     if not (0.0 < rtol < 0.1):
@@ -274,7 +294,10 @@ def hinf_norm(sys: control.StateSpace, *, rtol: float = 1e-6, return_frequency: 
         raise FlexctlNumericalError(f"hinf_norm: no convergence in {max_iter} Hamiltonian iterations")
 
     if np.isfinite(w_pk):                          # final value by a direct solve
-        g_lb = max(g_lb, float(ev.sigma(np.array([w_pk]), exact=True)[0]))
+        direct = float(ev.sigma(np.array([w_pk]), exact=True)[0])
+        # the Schur route's gains near a defective pole carry its conditioning: the direct value is
+        # the one returned (the peak's frequency is flat to first order, so it is the peak's value)
+        g_lb = direct if ev.T is not None else max(g_lb, direct)
     return (g_lb, w_pk) if return_frequency else g_lb
 
 
