@@ -85,7 +85,14 @@ def frequency_response(sys: control.StateSpace, w: np.ndarray) -> np.ndarray:
         H = np.einsum("pk,kf,km->pmf", Cv, 1.0 / (1j * w[None, :] - lam[:, None]), Bv)
         return H + D[:, :, None]
     n = A.shape[0]
-    return np.stack([C @ np.linalg.solve(1j * wi * np.eye(n) - A, B) + D for wi in w], axis=-1)
+    # dense solves (ill-conditioned eigenvectors: repeated or rigid-body poles), batched over
+    # frequencies in chunks of at most ~2**22 matrix entries
+    step = max(1, 2**22 // max(n * n, 1))
+    out = []
+    for i in range(0, len(w), step):
+        M = 1j * np.asarray(w[i:i + step], float)[:, None, None] * np.eye(n)[None] - A[None]
+        out.append(C @ np.linalg.solve(M, B[None]) + D)
+    return np.moveaxis(np.concatenate(out), 0, -1) if out else np.zeros((*D.shape, 0), complex)
 
 
 def multiplicative_error(G_full: np.ndarray, G_red: np.ndarray) -> np.ndarray:
@@ -160,16 +167,22 @@ def _numerator(w: np.ndarray, wz: np.ndarray, q: int) -> np.ndarray:
     return np.abs(1 + 1j * w[None, :] / wz[:, None]) ** q
 
 
+def _denominator(w: np.ndarray, wp: float, q: int, zeta: float = 1.0) -> np.ndarray:
+    """``|den(jw)|`` with ``den = (1 + jw/wp)^q`` (``zeta = 1``) or
+    ``(1 - (w/wp)^2 + 2 j zeta w/wp)^(q // 2) (1 + jw/wp)^(q % 2)`` (complex upper poles, plus one real
+    pole for an odd ``q``: a sharper knee), shape (len(w),)."""
+    if zeta == 1.0:
+        return np.abs(1 + 1j * w / wp) ** q
+    x = w / wp
+    return np.abs(1 - x**2 + 2j * zeta * x) ** (q // 2) * np.abs(1 + 1j * x) ** (q % 2)
+
+
 def _shape(w: np.ndarray, wz: np.ndarray, wp: float, q: int, zeta: float = 1.0,
            num: np.ndarray | None = None) -> np.ndarray:
-    """``|(1 + jw/wz)^q / den(jw)|`` with ``den = (1 + jw/wp)^q`` (``zeta = 1``) or
-    ``(1 - (w/wp)^2 + 2 j zeta w/wp)^(q // 2) (1 + jw/wp)^(q % 2)`` (complex upper poles, plus one real
-    pole for an odd ``q``: a sharper knee).  ``num``: :func:`_numerator` of ``wz``, when known."""
+    """``|(1 + jw/wz)^q / den(jw)|`` (:func:`_denominator`), shape (len(wz), len(w)).
+    ``num``: :func:`_numerator` of ``wz``, when known."""
     num = _numerator(w, wz, q) if num is None else num
-    if zeta == 1.0:
-        return num / np.abs(1 + 1j * w / wp) ** q
-    x = w / wp
-    return num / (np.abs(1 - x**2 + 2j * zeta * x) ** (q // 2) * np.abs(1 + 1j * x) ** (q % 2))
+    return num / _denominator(w, wp, q, zeta)
 
 
 #: damping ratios of the upper (plateau) poles tried by the plateau fit (1 = real double poles)
@@ -222,23 +235,30 @@ def fit_uncertainty_weight(w: np.ndarray, error: np.ndarray, *, order: int = 2, 
         wps = np.array([10.0 * w[-1] if wp is None else float(wp)])
     inband = w <= band
     zetas = PLATEAU_ZETAS if fit_wp and order >= 2 else (1.0,)
-    best = (np.inf, 0.0, 0.0, 0.0, 1.0)
-    num = _numerator(w, wz, order)          # the same for every upper corner: computed once
+    best = (np.inf, -1, 0.0, 1.0)
+    # the numerator is the same for every upper corner: its reciprocal and the means of its log
+    # are computed once; per corner, log|w3| = log k + log num - log den splits the same way
+    num = _numerator(w, wz, order)
+    inv_num = 1.0 / num
+    lognum = np.log(num)
+    num_band, num_all = np.mean(lognum[:, inband], axis=1), np.mean(lognum, axis=1)
     for zeta in zetas:
         for wpi in wps:
-            ok = wz < wpi
-            if not np.any(ok):
+            ok = np.flatnonzero(wz < wpi)
+            if not ok.size:
                 continue
-            S = _shape(w, wz[ok], wpi, order, zeta, num=num[ok])
-            k = np.max(err[None, :] / S, axis=1)
-            logS = np.log(S)
-            score = np.log(k) + np.mean(logS[:, inband], axis=1)
+            den = _denominator(w, wpi, order, zeta)
+            logk = np.log(np.max(inv_num[ok] * (err * den)[None, :], axis=1))   # least k: k |S| >= err
+            logden = np.log(den)
+            score = logk + num_band[ok] - np.mean(logden[inband])
             if fit_wp:          # and as small as the data allow over the whole grid (the plateau)
-                score = score + np.log(k) + np.mean(logS, axis=1)
+                score = score + logk + num_all[ok] - np.mean(logden)
             i = int(np.argmin(score))
             if score[i] < best[0]:
-                best = (float(score[i]), float(k[i]), float(wz[ok][i]), float(wpi), zeta)
-    _, kz, wzi, wp, zeta = best
+                best = (float(score[i]), int(ok[i]), float(wpi), zeta)
+    _, j, wp, zeta = best
+    wzi = float(wz[j])
+    kz = float(np.max(err / _shape(w, wz[j:j + 1], wp, order, zeta, num=num[j:j + 1])[0]))
     num = np.poly1d([1.0 / wzi, 1.0]) ** order
     if zeta == 1.0:
         den = np.poly1d([1.0 / wp, 1.0]) ** order
