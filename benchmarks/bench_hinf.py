@@ -11,13 +11,25 @@ within 2 % of the Riccati gamma, LMI synthesis under 10 s for the seed design
 (the median of ``--repeat`` runs, 3 by default; the spread of their gammas
 shows the synthesis is deterministic).  Per case: number of SDPs, their
 solver / compile (cvxpy canonicalization) split, iterations, and the condition
-numbers of the reconstruction.  Prints one JSON object.
+numbers of the reconstruction.
+
+``--stage`` times instead the H-infinity design stage as the report runs it (its synthesis
+stage: :func:`flexctl.pipeline.synthesize` and
+:func:`flexctl.verification.robustness.compare_robustness`, single-threaded BLAS), per design,
+split into the W3 measurement with the generalized plant, the LMI synthesis, the certificate,
+the closed-loop norms and the margins; each run is a fresh process of a tree's flexctl (imports
+included, the modal model and the design model made before the clock starts).  With
+``--baseline DIR`` (a checkout of another commit, e.g. ``git worktree add /tmp/base <commit>``)
+that tree's stage is run alternately with this one (``--repeat`` times each) and the ratios are
+added.  Target: the whole stage under 15 s on a quiet machine.  Prints one JSON object.
 """
 from __future__ import annotations
 
 import argparse
 import json
 import os
+import subprocess
+import sys
 import time
 import warnings
 from pathlib import Path
@@ -99,11 +111,103 @@ def case(name: str, P, nmeas: int, ncon: int, repeat: int = 1, **kw) -> dict:
     return out
 
 
+#: the report's H-infinity synthesis stage in a child process of a tree's flexctl: the parts are
+#: timed by wrapping the module functions the stage calls (the same names in every tree)
+_STAGE_CHILD = r"""
+import json, os, sys, time
+from collections import defaultdict
+from flexctl._blas import single_threaded_blas
+from flexctl.design import load_design
+from flexctl.pipeline import modal_for, reduce_for, synthesize
+import flexctl.synthesis.hinf as hinf
+import flexctl.verification.robustness as rob
+
+parts = defaultdict(float)
+def timed(mod, name, part):
+    f = getattr(mod, name)
+    def g(*a, **k):
+        t0 = time.perf_counter()
+        try:
+            return f(*a, **k)
+        finally:
+            parts[part] += time.perf_counter() - t0
+    setattr(mod, name, g)
+timed(hinf, "design_generalized_plant", "w3_and_generalized_plant_s")
+timed(hinf, "hinfsyn_lmi", "lmi_s")
+timed(hinf, "robust_stability_index", "certificate_s")
+timed(rob, "closed_loop_norm", "closed_loop_norms_s")
+timed(rob, "loop_margins", "margins_s")
+spec = load_design(sys.argv[1])
+with single_threaded_blas():
+    modal = modal_for(spec.arm)
+    red = reduce_for(spec)
+    load0 = os.getloadavg()[0]
+    t0 = time.perf_counter()
+    ctrl = synthesize(spec, red)
+    t1 = time.perf_counter()
+    rc = rob.compare_robustness(spec, ctrl, red, modal)
+    t2 = time.perf_counter()
+print(json.dumps({"stage_s": t2 - t0, "synthesis_s": t1 - t0, "robustness_s": t2 - t1, **parts,
+                  "gamma": float(ctrl.info["gamma"]), "w3T_hinf": ctrl.info.get("w3T_hinf"),
+                  "norm_full": rc.norm_full.gamma if rc.norm_full else None,
+                  "mimo_margin_full": rc.full.mimo_margin, "load_before": load0,
+                  "load_after": os.getloadavg()[0]}))
+"""
+
+#: the whole H-infinity design stage on a quiet machine (s)
+TARGET_STAGE_S = 15.0
+
+
+def _stage_run(tree: Path, design: str) -> dict:
+    env = dict(os.environ, PYTHONPATH=str(tree))
+    p = subprocess.run([sys.executable, "-c", _STAGE_CHILD, str(ROOT / "designs" / design)], cwd=tree, env=env,
+                       capture_output=True, text=True)
+    if p.returncode:
+        return {"error": (p.stderr.strip().splitlines() or [""])[-1][:300]}
+    return json.loads(p.stdout.strip().splitlines()[-1])
+
+
+def stage_benchmark(baseline: str | None, repeat: int) -> dict:
+    """The report's H-infinity stage per design, this tree and (alternately) ``baseline``."""
+    from flexctl.cli.bench import machine_description
+
+    trees = {"this_tree": ROOT} | ({"baseline": Path(baseline).resolve()} if baseline else {})
+    cases = []
+    for design in ("hinf.toml", "hinf_additive.toml"):
+        runs: dict[str, list[dict]] = {k: [] for k in trees}
+        for _ in range(max(1, repeat)):
+            for k, tree in trees.items():
+                runs[k].append(_stage_run(tree, design))
+        case: dict = {"design": f"designs/{design}"}
+        for k, rs in runs.items():
+            ok = [r for r in rs if "error" not in r]
+            best = min(ok, key=lambda r: r["stage_s"]) if ok else rs[0]
+            case[k] = {"runs": rs, "fastest": best}
+        mine = case["this_tree"]["fastest"]
+        case["stage_s"] = mine.get("stage_s")
+        case["under_target"] = bool(mine.get("stage_s", np.inf) < TARGET_STAGE_S)
+        if baseline and "stage_s" in mine and "stage_s" in case["baseline"]["fastest"]:
+            base = case["baseline"]["fastest"]
+            case["speedup"] = {k: base[k] / mine[k] for k in mine
+                               if k.endswith("_s") and k in base and mine[k] > 0}
+            case["gamma_rel_diff"] = abs(mine["gamma"] - base["gamma"]) / base["gamma"]
+        cases.append(case)
+    return {"benchmark": "hinf_stage", "target_stage_s": TARGET_STAGE_S, "machine": machine_description(),
+            "repeat": repeat, "cases": cases}
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="small published problem only (smoke run)")
-    ap.add_argument("--repeat", type=int, default=3, help="seed-design LMI runs (the median is reported)")
+    ap.add_argument("--repeat", type=int, default=3, help="seed-design LMI runs (the median is reported); "
+                    "with --stage, runs of each tree (the fastest is reported)")
+    ap.add_argument("--stage", action="store_true", help="time the report's H-infinity design stage instead")
+    ap.add_argument("--baseline", default=None, metavar="DIR",
+                    help="with --stage: a checkout of another flexctl commit, run alternately for the ratios")
     args = ap.parse_args(argv)
+    if args.stage:
+        print(json.dumps(stage_benchmark(args.baseline, args.repeat), indent=2, default=str))
+        return 0
     cases = [case("skogestad_S_KS", *skogestad_plant())]
     if not args.quick:
         for name, design in (("seed_design", "hinf.toml"), ("seed_design_additive", "hinf_additive.toml")):
