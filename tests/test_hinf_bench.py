@@ -18,3 +18,25 @@ def test_bench_hinf_quick_prints_one_json_object():
     assert case["case"] == "skogestad_S_KS" and case["gamma_lmi"] > 0
     if "gamma_riccati" in case:
         assert case["gamma_rel_diff"] < 0.02
+
+
+def test_stage_benchmark_times_the_functions_the_stage_calls():
+    """``bench_hinf.py --stage`` times the parts by wrapping module functions: each wrapped name is
+    the one the report's stage calls through its module (a renamed function would time nothing)."""
+    import importlib.util
+    import re
+
+    import flexctl.synthesis.hinf as hinf
+    import flexctl.verification.robustness as rob
+
+    spec = importlib.util.spec_from_file_location("bench_hinf", ROOT / "benchmarks" / "bench_hinf.py")
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    wrapped = re.findall(r'timed\((\w+), "(\w+)", "(\w+)"\)', bench._STAGE_CHILD)
+    assert {p for _, _, p in wrapped} == {"w3_and_generalized_plant_s", "lmi_s", "certificate_s",
+                                          "closed_loop_norms_s", "margins_s"}
+    for mod, name, _ in wrapped:
+        module = {"hinf": hinf, "rob": rob}[mod]
+        assert callable(getattr(module, name))
+        caller = hinf.hinf_design_controller if mod == "hinf" else rob.compare_robustness
+        assert name in caller.__code__.co_names          # looked up in the module at call time
