@@ -47,7 +47,8 @@ OUTPUT_SCALE_DEFAULT = {"theta1": 1e-3, "theta2": 1e-3, "alpha": 1e-3, "tip": 1e
 
 @dataclass(frozen=True, eq=False)
 class HinfDesign:
-    """Everything the arm's H-infinity design built (for the report and tests).
+    """Everything the arm's H-infinity design built: the synthesized controller carries it as
+    ``Controller.hinf_design``, and the robustness comparison puts its weights around the full plant.
 
     Attributes
     ----------
