@@ -21,7 +21,8 @@ in its place:
 * **Closed-loop H-infinity norm** (H-infinity designs only), continuous time like the
   design's gamma: the design's weights (``W1, W2, W3``, disturbance scaling, performance
   outputs, :class:`flexctl.synthesis.weights.MixedSensitivityWeights`) and output scaling
-  put around the reduced design model (the design's own generalized plant: this reproduces
+  put around the reduced design model (the design's own generalized plant, which the
+  controller carries as ``Controller.hinf_design``: this reproduces
   ``Controller.info["gamma"]``) and around the full linear plant by the one function
   :func:`flexctl.synthesis.weights.generalized_plant`, closed with the controller
   (:func:`flexctl.lti.loops.closed_loop_norm`, certified to its relative tolerance).
@@ -196,18 +197,22 @@ def loop_margins(K: control.StateSpace, plant: control.StateSpace, measurements:
                               Ak, Bk, Ck, Dk)
 
     w = frequency_grid(dt, np.concatenate([Gr.poles, Kr.poles]))
-    L = Lf(w)
-    names = list(plant.input_labels)
-    loops = []
+    grids = []
     for j in range(m):
-        def Lj(x, j=j):
-            return loop_at_a_time(Lf(np.atleast_1d(x)), j)[0]
         # L_j also has the poles of the other loops closed: cluster grid points around them too
         S = np.eye(m)
         S[j, j] = 0.0
-        wj = np.union1d(w, frequency_grid(dt, np.linalg.eigvals(closed(S)), n_log=0)) if m > 1 else w
+        grids.append(np.union1d(w, frequency_grid(dt, np.linalg.eigvals(closed(S)), n_log=0)) if m > 1 else w)
+    W = np.unique(np.concatenate([w, *grids]))          # every grid point, L evaluated once on them
+    LW = Lf(W)
+    L = LW[np.searchsorted(W, w)]
+    names = list(plant.input_labels)
+    loops = []
+    for j, wj in enumerate(grids):
+        def Lj(x, j=j):
+            return loop_at_a_time(Lf(np.atleast_1d(x)), j)[0]
         loops.append(siso_margins(names[j] if j < len(names) else f"u{j + 1}", Lj, wj,
-                                   loop_at_a_time(Lf(wj), j)))
+                                   loop_at_a_time(LW[np.searchsorted(W, wj)], j)))
 
     def smin(x):
         return float(np.linalg.svd(np.eye(m) + Lf(np.atleast_1d(x))[0], compute_uv=False)[-1])
@@ -233,16 +238,23 @@ def feedback_controller(controller: Controller) -> control.StateSpace:
     return lin
 
 
-def hinf_generalized_plants(spec: DesignSpec, controller: Controller, reduced: ReductionResult,
-                            modal: ModalModel) -> dict[str, Any]:
+def hinf_generalized_plants(controller: Controller, modal: ModalModel) -> dict[str, Any]:
     """The H-infinity design's generalized plant around the reduced model and around the full plant.
 
-    :func:`flexctl.synthesis.hinf.design_generalized_plant` builds the design's scaled model,
-    its weights (:class:`~flexctl.synthesis.weights.MixedSensitivityWeights`) and the
-    generalized plant around the design model; :func:`flexctl.synthesis.weights.generalized_plant`
+    The synthesis's :class:`~flexctl.synthesis.hinf.HinfDesign` (``controller.hinf_design``) holds the
+    design's scaled model, its weights (:class:`~flexctl.synthesis.weights.MixedSensitivityWeights`)
+    and the generalized plant around the design model; :func:`flexctl.synthesis.weights.generalized_plant`
     puts the same weights around the full plant (all modes, so no static correction), scaled
     alike.  Both plants have their rigid-body modes first, which the rigid performance outputs
     rely on.
+
+    Parameters
+    ----------
+    controller : Controller
+        An H-infinity controller with its ``hinf_design`` (as :func:`flexctl.synthesis.hinf.synthesize`
+        returns it); ``design_model`` is the reduced model it was designed on.
+    modal : ModalModel
+        The complete modal model of the arm (the full plant).
 
     Returns
     -------
@@ -250,15 +262,21 @@ def hinf_generalized_plants(spec: DesignSpec, controller: Controller, reduced: R
         ``P_reduced``, ``P_full`` (StateSpace), ``nmeas``, ``ncon``, ``K_scaled`` (the controller
         from scaled errors), ``design_model`` (reduced model as designed, SI outputs, true rigid
         poles), ``design`` (the HinfDesign).
+
+    Raises
+    ------
+    ValueError
+        The controller carries no ``hinf_design``.
     """
     from ..plant import full_plant
-    from ..synthesis.hinf import design_generalized_plant
     from ..synthesis.weights import generalized_plant
 
-    s = spec.controller_settings
+    hd = controller.hinf_design
+    if hd is None:
+        raise ValueError(f"the {controller.kind} controller carries no H-infinity design (Controller.hinf_design): "
+                         "synthesize it with flexctl.synthesis.hinf")
     meas = tuple(controller.measurements)
-    design = reduced.system
-    hd = design_generalized_plant(design, meas, s, modal=modal, file=spec.file, kept=reduced.kept_modes)
+    design = controller.design_model
     sc = np.asarray(hd.output_scale, float)
     K = feedback_controller(controller)
     Ks = control.ss(K.A, np.asarray(K.B) * sc[None, :], K.C, np.asarray(K.D) * sc[None, :])
@@ -281,7 +299,8 @@ def compare_robustness(spec: DesignSpec, controller: Controller, reduced: Reduct
     ----------
     spec : DesignSpec
     controller : Controller
-        LTI, or with a ``factory.linear_equivalent`` (H-infinity with prefilter, MPC).
+        LTI, or with a ``factory.linear_equivalent`` (H-infinity with prefilter, MPC); an H-infinity
+        one with its ``hinf_design`` (the generalized plant its synthesis built, not rebuilt here).
     reduced : ReductionResult
         The reducer's result; its ``.system`` is the design model.
     modal : ModalModel
@@ -303,7 +322,7 @@ def compare_robustness(spec: DesignSpec, controller: Controller, reduced: Reduct
                         else " (unconstrained, no bound active)"))
     nr = nf = gamma = bare = None
     if controller.kind == "hinf":
-        gp = hinf_generalized_plants(spec, controller, reduced, modal)
+        gp = hinf_generalized_plants(controller, modal)
         red_model = gp["design_model"]
         n = int(reduced.system.nstates)
         desc = (f"the {n}-state design model with the static compliance of the truncated modes, as designed"
