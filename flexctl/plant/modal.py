@@ -10,14 +10,17 @@ model gives rigid "frequencies" near 0.01 Hz).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Sequence
+from typing import TYPE_CHECKING, Sequence
 
 import numpy as np
 import scipy.linalg as la
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from .fe import FEModel, OUTPUT_NAMES
+from .fe import FEModel
+
+if TYPE_CHECKING:
+    import control
 
 __all__ = ["ModalModel", "modal_analysis", "full_plant", "frequency_response", "DEFAULT_OUTPUTS"]
 

@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
-from typing import Any, Mapping, Sequence
+from typing import TYPE_CHECKING, Any, Mapping, Sequence
 
 import control
 import numpy as np
@@ -39,6 +39,11 @@ from ..lti.modal import modal_coefficients
 from ..settings import LQG_SCHEMA as SCHEMA
 from ..settings import LQGSettings
 from .controller import Controller
+
+if TYPE_CHECKING:
+    from ..plant.modal import ModalModel
+    from ..reduction import ReductionResult
+    from ..spec import DesignSpec
 
 __all__ = ["SCHEMA", "synthesize", "lqg_controller", "lqg_weights", "LQGWeights", "estimator_model",
            "EstimatorModel", "lqr", "dlqr", "kalman", "dkalman", "lqg_regulator", "flexible_input", "rigid_projector", "rolloff_filter",
@@ -295,7 +300,7 @@ def filter_noise_std(settings: Mapping[str, Any], noise_std: Sequence[float], p:
     return np.maximum(per_channel(std, p, file, f"{table}.measurement_noise"), settings["noise_floor"])
 
 
-def synthesize(spec: "DesignSpec", reduced: "ReductionResult", modal: "ModalModel") -> Controller:
+def synthesize(spec: DesignSpec, reduced: ReductionResult, modal: ModalModel) -> Controller:
     """LQG controller for ``spec`` on ``reduced`` (:func:`flexctl.pipeline.synthesize` calls it).
 
     Parameters
