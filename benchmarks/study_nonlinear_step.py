@@ -76,7 +76,7 @@ def ramped_step(self, tau):
     for j in range(self.n_sub):
         f = (j + 1) / self.n_sub
         if not self.sim.step((1 - f) * prev + f * tau):
-            self.failed = "integrator did not converge"
+            self._failure = "integrator did not converge"
             break
     self._prev_tau = tau.copy()
     self.k += 1

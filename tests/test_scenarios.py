@@ -358,3 +358,35 @@ def test_a_prebuilt_plant_gives_the_verification_that_builds_its_own(lqg):
         verify(spec, K, "linear", reduced=red, model=LinearPlant(G, spec.sample_time, outputs[::-1]))
     with pytest.raises(ValueError, match="zoh"):
         closed_loop_modes(K, G, zoh=zoh_discretize(G, 2 * K.dt))
+
+
+def _sleep_task(context, seconds):
+    """A pool task: sleep ``seconds``, return (process id, seconds)."""
+    import os
+    import time
+
+    time.sleep(seconds)
+    return os.getpid(), seconds
+
+
+def test_a_stopped_pool_terminates_its_running_workers():
+    """An exception while the pool runs (here from the ``done`` callback after the first, short
+    task) stops the workers at once: the two 60 s tasks are abandoned, their processes gone."""
+    import multiprocessing
+    import time
+
+    from flexctl.verification.scenarios import _ScenarioPool
+
+    seen = []
+
+    def done(i, res):
+        seen.append(res)
+        raise RuntimeError("stop")
+
+    t0 = time.monotonic()
+    with pytest.raises(RuntimeError, match="stop"):
+        with _ScenarioPool(None, 3, run=_sleep_task) as pool:
+            pool.map([0.0, 60.0, 60.0], done)
+    assert time.monotonic() - t0 < 30.0
+    assert [s for _, s in seen] == [0.0]
+    assert multiprocessing.active_children() == []

@@ -26,11 +26,23 @@ __all__ = ["Controller", "ControllerRuntime", "LTIRuntime", "discretize_controll
 
 @runtime_checkable
 class ControllerRuntime(Protocol):
-    """A running controller: call :meth:`reset` once, then :meth:`step` every sample."""
+    """A running controller, as the sampled-data loop (:func:`flexctl.verification.loop.run_loop`)
+    drives it: :meth:`reset` once, then every sample :meth:`set_feedforward` and :meth:`step`;
+    :meth:`statistics` after the run."""
 
-    def reset(self) -> None: ...
+    def reset(self) -> None:
+        """Back to the initial state (zero estimate, no history)."""
 
-    def step(self, y: np.ndarray, r: np.ndarray) -> np.ndarray: ...
+    def set_feedforward(self, tau_ff_future: np.ndarray) -> None:
+        """The feed-forward torque (N m) from this sample on, shape (k, 2), row 0 = this sample;
+        called before each :meth:`step`.  A control law that does not use it ignores it."""
+
+    def step(self, y: np.ndarray, r: np.ndarray) -> np.ndarray:
+        """One sample: measured outputs ``y`` and their references ``r`` -> torque correction (N m)."""
+
+    def statistics(self) -> dict[str, Any] | None:
+        """JSON-ready statistics of the run since :meth:`reset` (solver work), or None when the
+        controller keeps none."""
 
 
 def discretize_controller(K: control.StateSpace, dt: float, method: str = "tustin") -> control.StateSpace:
@@ -53,11 +65,18 @@ class LTIRuntime:
     def reset(self) -> None:
         self.x = np.zeros(self.A.shape[0])
 
+    def set_feedforward(self, tau_ff_future: np.ndarray) -> None:
+        """Ignored: the LTI controller acts on ``e = r - y`` alone."""
+
     def step(self, y: np.ndarray, r: np.ndarray) -> np.ndarray:
         e = np.asarray(r, float) - np.asarray(y, float)
         u = self.C @ self.x + self.D @ e
         self.x = self.A @ self.x + self.B @ e
         return u
+
+    def statistics(self) -> None:
+        """None: a matrix product per sample, no solver work to report."""
+        return None
 
 
 @dataclass(frozen=True, eq=False)

@@ -302,6 +302,10 @@ class HinfRuntime:
     def step(self, y: np.ndarray, r: np.ndarray) -> np.ndarray:
         return self._lti.step(y, np.asarray(r, float) + self.C_ff @ self._ff)
 
+    def statistics(self) -> None:
+        """None: an LTI controller and a static prefilter, no solver work to report."""
+        return None
+
 
 class HinfFactory:
     """``factory() -> HinfRuntime``; ``.linear_equivalent`` is the continuous ``e -> u`` controller

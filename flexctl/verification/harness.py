@@ -17,7 +17,7 @@ controller sees the deviation from the rigid motion on every plant.
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -33,6 +33,10 @@ from .metrics import requirement_checks, run_metrics
 from . import PLANTS
 from .modes import ClosedLoopModes, closed_loop_modes
 from .reference import Reference, build_reference
+
+if TYPE_CHECKING:
+    from ..dynamics.corotational import CorotationalArm
+    from ..dynamics.nonlinear import NonlinearArm
 
 __all__ = ["VerificationResult", "verify", "verify_all", "run_verification", "linear_form", "PLANTS"]
 
@@ -152,7 +156,7 @@ class _NonlinearRunner:
                outputs: tuple[str, ...]) -> None:
         from ..dynamics.corotational import build_plant, integrator_for
 
-        self.arm = build_plant(arm, NONLINEAR_MODEL)
+        self.arm: CorotationalArm | NonlinearArm = build_plant(arm, NONLINEAR_MODEL)   # both name their .frame
         self.n_sub = settings.substeps
         self.sim = integrator_for(self.arm, dt=ref.dt / self.n_sub, rho_inf=settings.rho_inf,
                                   atol=NEWTON_ATOL)
@@ -160,19 +164,19 @@ class _NonlinearRunner:
         self.outputs = outputs
         self.q0 = self.arm.configuration(float(ref.q[0, 0]), float(ref.q[0, 1]))
         self.last: dict[str, Any] = {}
-        self.failed = ""
+        self._failure = ""
         self.snapshot_every = max(1, ref.n // NODE_SNAPSHOTS)
 
     def reset(self) -> None:
         self.sim.reset(self.q0, np.zeros(self.arm.ndof))
         self.k = 0
-        self.failed = ""
+        self._failure = ""
         self.snapshots: list[tuple[int, np.ndarray, np.ndarray]] = []
 
     def step(self, tau: np.ndarray) -> None:
         for _ in range(self.n_sub):
             if not self.sim.step(tau):
-                self.failed = "integrator did not converge"
+                self._failure = "integrator did not converge"
                 break
         self.k += 1
 
@@ -181,13 +185,17 @@ class _NonlinearRunner:
         k = min(self.k, self.ref.n - 1)
         out = self.arm.outputs(q, qd, reference_angle=float(self.ref.q[k, 0]))
         self.last = out
-        if not self.failed and (self.k % self.snapshot_every == 0 or self.k == self.ref.n - 1):
+        if not self._failure and (self.k % self.snapshot_every == 0 or self.k == self.ref.n - 1):
             rigid = self.arm.configuration(float(self.ref.q[k, 0]), float(self.ref.q[k, 1]))
             self.snapshots.append((self.k, self.arm.node_positions(q), self.arm.node_positions(rigid)))
         y = np.array([out[o] for o in self.outputs], float)
-        if self.failed:
+        if self._failure:
             y[:] = np.nan
         return y
+
+    def failure(self) -> str:
+        """Why the plant stopped ('' while the integrator converges)."""
+        return self._failure
 
     def extra(self) -> dict:
         return {"tip_xy": np.asarray(self.last["tip_xy"], float)}
@@ -195,7 +203,7 @@ class _NonlinearRunner:
     def integrator_info(self) -> dict:
         """Integrator work and recoveries (JSON-ready)."""
         s = self.sim
-        return {"integrator": {"frame": getattr(self.arm, "frame", "root"), "dt_s": s.dt, "steps": s.steps,
+        return {"integrator": {"frame": self.arm.frame, "dt_s": s.dt, "steps": s.steps,
                                "newton_iterations": s.iterations, "factorizations": s.factorizations,
                                "full_newton_retries": s.full_retries, "halved_steps": s.halved_steps,
                                "substeps": s.substeps}}

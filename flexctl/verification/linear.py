@@ -81,3 +81,8 @@ class LinearPlant:
         if self.model.blocks:
             return self._cz @ self._z + self._cdz @ self._dz + self.D @ self._u
         return self.C @ self._x + self.D @ self._u
+
+    def failure(self) -> str:
+        """'': an exact discretization steps on from any state (non-finite outputs are the
+        loop's to report)."""
+        return ""

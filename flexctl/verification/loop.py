@@ -32,15 +32,29 @@ LOOP_METHODS = ("auto", "stepwise", "lifted")
 
 
 class PlantRunner(Protocol):
-    """A plant the loop can drive: ``reset()``, ``step(tau)`` (one held sample), ``read()``."""
+    """A plant the loop can drive: :meth:`reset`, then every sample :meth:`read` and
+    :meth:`step`; :meth:`failure` says why a run that left the divergence bounds stopped.
+
+    Attributes
+    ----------
+    outputs : tuple of str
+        Names of the values :meth:`read` returns, in that order.
+    """
 
     outputs: tuple[str, ...]
 
-    def reset(self) -> None: ...
+    def reset(self) -> None:
+        """Back to the initial state at rest."""
 
-    def step(self, tau: np.ndarray) -> None: ...
+    def step(self, tau: np.ndarray) -> None:
+        """Advance one sample with the torque ``tau`` (N m, shape (2,)) held."""
 
-    def read(self) -> np.ndarray: ...
+    def read(self) -> np.ndarray:
+        """The outputs at the current sample, shape (len(outputs),)."""
+
+    def failure(self) -> str:
+        """Why the plant could not be stepped on ('' when it could: the loop then names the
+        bound that was crossed)."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -119,12 +133,13 @@ def run_loop(plant: PlantRunner, controller: Controller, ref: Reference, r_all: 
     TAU = np.zeros((n, 2))
     SAT = np.zeros((n, 2), bool)
     extras: dict[str, list] = {}
-    rt = controller.runtime()
+    rt = controller.runtime()            # a ControllerRuntime, reset
     plant.reset()
     diverged, reason, k_end = False, "", n
     step, read, ctl = plant.step, plant.read, rt.step
-    # stateful controllers (MPC) that enforce limits on the TOTAL torque get the feed-forward preview
-    preview = getattr(rt, "set_feedforward", None)
+    # the feed-forward preview: an MPC enforces its limits on the total torque, an H-infinity
+    # runtime prefilters the reference with it; an LTI runtime ignores it
+    preview = rt.set_feedforward
     r_meas = r_all[:, mi]
     ff = ref.tau_ff
     lo = -lim
@@ -136,14 +151,13 @@ def run_loop(plant: PlantRunner, controller: Controller, ref: Reference, r_all: 
                 extras.setdefault(key, []).append(v)
         d, e1, e2 = abs(y[i_def]), abs(y[i_th1] - r_all[k, i_th1]), abs(y[i_al] - r_all[k, i_al])
         if not (d <= divergence_tip and e1 <= divergence_joint and e2 <= divergence_joint):
-            why = getattr(plant, "failed", "") or _divergence(y, r_all[k], i_def, i_th1, i_al, divergence_tip,
-                                                               divergence_joint)
+            why = plant.failure() or _divergence(y, r_all[k], i_def, i_th1, i_al, divergence_tip,
+                                                  divergence_joint)
             # keep the offending sample only when it is finite (the series stay finite)
             k_end = k + 1 if np.all(np.isfinite(y)) else k
             diverged, reason = True, f"{why} at t = {ref.t[k]:.4f} s"
             break
-        if preview is not None:
-            preview(ff[k:])
+        preview(ff[k:])
         u = ctl(y[mi] + noise[k], r_meas[k])
         if not (np.isfinite(u[0]) and np.isfinite(u[1])):
             diverged, reason, k_end = True, f"controller output not finite at t = {ref.t[k]:.4f} s", k + 1
@@ -159,7 +173,7 @@ def run_loop(plant: PlantRunner, controller: Controller, ref: Reference, r_all: 
     return LoopRecord(outputs=names, t=ref.t[sl], y=Y[sl], r=r_all[sl], tau_ff=ref.tau_ff[sl], u=U[sl],
                       tau=TAU[sl], saturated=SAT[sl], extra={k: np.asarray(v) for k, v in extras.items()},
                       diverged=diverged, reason=reason,
-                      controller_stats=rt.statistics() if hasattr(rt, "statistics") else None)
+                      controller_stats=rt.statistics())
 
 
 def _run_lifted(plant: LinearPlant, controller: Controller, ref: Reference, r_all: np.ndarray, *,

@@ -325,8 +325,11 @@ def _keep_freed_memory() -> None:
     mallopt(m_trim_threshold, 256 << 20)                        # up to 256 MB of it kept when freed
 
 
-def _start_worker(run: Callable[[Any, Any], Any], context: Any) -> None:
+def _start_worker(run: Callable[[Any, Any], Any], context: Any, pids: Any) -> None:
+    """A worker's initializer: report its process id on ``pids`` (the parent's to stop it), keep
+    ``run`` and ``context`` for the tasks."""
     global _CONTEXT
+    pids.put(os.getpid())
     _CONTEXT = (run, context)
     # Ctrl-C reaches the whole process group; it is the parent's to handle (it stops the workers)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
@@ -357,7 +360,10 @@ class _ScenarioPool:
     """Ordered map of ``run(context, task)`` over tasks (default :func:`_run_task`, a scenario of a
     study): in this process (``workers == 1``) or on ``workers`` processes started once (forked on
     Linux: ``context`` is inherited, not sent; each task and its result are), which ignore Ctrl-C
-    (the parent stops them).  ``run`` is a module-level function (sent by name elsewhere)."""
+    (the parent stops them).  ``run`` is a module-level function (sent by name elsewhere).
+
+    Each worker reports its process id when it starts (on ``_pids``), so that :meth:`close` can stop
+    the workers without the executor's internals."""
 
     def __init__(self, context: Any, workers: int, run: Callable[[Any, Any], Any] = _run_task):
         self.context = context
@@ -366,9 +372,10 @@ class _ScenarioPool:
         self._pool: ProcessPoolExecutor | None = None
         if workers > 1:
             fork = sys.platform.startswith("linux") and "fork" in multiprocessing.get_all_start_methods()
+            mp = multiprocessing.get_context("fork" if fork else None)
+            self._pids = mp.SimpleQueue()
             self._pool = ProcessPoolExecutor(max_workers=workers, initializer=_start_worker,
-                                             initargs=(run, context),
-                                             mp_context=multiprocessing.get_context("fork" if fork else None))
+                                             initargs=(run, context, self._pids), mp_context=mp)
 
     def map(self, tasks: Sequence[Any], done: Callable[[int, Any], None]) -> list:
         """``[run(context, t) for t in tasks]``; ``done(i, result)`` in this process as task ``i`` finishes."""
@@ -393,9 +400,14 @@ class _ScenarioPool:
         if pool is None:
             return
         if stop:
-            for proc in list((getattr(pool, "_processes", None) or {}).values()):
-                proc.terminate()
+            pids = set()
+            while not self._pids.empty():
+                pids.add(self._pids.get())
+            for proc in multiprocessing.active_children():      # the workers still running
+                if proc.pid in pids:
+                    proc.terminate()
         pool.shutdown(wait=True, cancel_futures=True)
+        self._pids.close()
 
     def __enter__(self) -> "_ScenarioPool":
         return self
