@@ -44,7 +44,7 @@ def test_mass_matrix_is_kinetic_energy_of_node_kinematics(nl6):
     eps = 1e-6
     rd = (nl6.node_positions(q + eps * v) - nl6.node_positions(q - eps * v)) / (2 * eps)
     l1, l2 = nl6.links
-    sw1, sp1, sw2, sp2 = nl6._slices
+    sw1, sp1, sw2, sp2 = nl6.floating_frame.slices
     T = 0.5 * (l1.m @ np.sum(rd[0] ** 2, 1) + l2.m @ np.sum(rd[1] ** 2, 1))
     T += 0.5 * (l1.J @ np.concatenate([[v[0]], v[0] + v[sp1]]) ** 2 + l2.J @ np.concatenate([[v[1]], v[1] + v[sp2]]) ** 2)
     assert nl6.kinetic_energy(q, v) == pytest.approx(T, rel=1e-8)

@@ -52,7 +52,7 @@ def test_outputs_keep_their_meaning(ch50, loaded_arm):
     q, _, _ = random_state(ch50, 7, 3e-2)
     P = ch50.node_positions(q)
     y = ch50.outputs(q)
-    _, ip1, _, ip2 = ch50._cidx
+    _, ip1, _, ip2 = ch50.floating_frame.cidx
     chord = lambda p: np.arctan2(p[-1, 1] - p[0, 1], p[-1, 0] - p[0, 0])   # noqa: E731
     # the frame angles are the link chords; motor angles = chord + end rotation
     assert chord(P[0]) == pytest.approx(q[0], rel=1e-12) and chord(P[1]) == pytest.approx(q[1], rel=1e-12)
@@ -69,7 +69,7 @@ def test_mass_matrix_is_kinetic_energy_of_node_kinematics(ch6):
     eps = 1e-6
     rd = (ch6.node_positions(q + eps * v) - ch6.node_positions(q - eps * v)) / (2 * eps)
     l1, l2 = ch6.links
-    _, ip1, _, ip2 = ch6._cidx
+    _, ip1, _, ip2 = ch6.floating_frame.cidx
     T = 0.5 * (l1.m @ np.sum(rd[0] ** 2, 1) + l2.m @ np.sum(rd[1] ** 2, 1))
     T += 0.5 * (l1.J @ (v[0] + v[ip1]) ** 2 + l2.J @ (v[1] + v[ip2]) ** 2)
     assert ch6.kinetic_energy(q, v) == pytest.approx(T, rel=1e-8)

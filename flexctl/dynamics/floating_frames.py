@@ -9,16 +9,21 @@ are the elastic coordinates (their layout in ``q`` is described in :mod:`.nonlin
     through both link ends (pinned-pinned): ``theta_j`` is the chord angle, ``w_1 = w_N = 0``.
 
 Both implement :class:`FloatingFrame`, the frame-dependent half of
-:class:`~flexctl.dynamics.nonlinear.NonlinearArm`: the exact inertial force (the node
-accelerations in the frames, Newton-Euler form of Lagrange's equations), the arrowhead mass
-matrix, the structured iteration matrix of the generalized-alpha integrator, and the
-outputs.  Stiffness, damping, input matrix and everything built from them belong to the arm.
+:class:`~flexctl.dynamics.nonlinear.NonlinearArm`: the layout of the elastic coordinates, the
+pieces the one build (:func:`~flexctl.dynamics.nonlinear.build_nonlinear_arm`) takes from the
+frame (which link coordinates the stiffness keeps, the input matrix, the map to the FE
+model's coordinates), the exact inertial force (the node accelerations in the frames,
+Newton-Euler form of Lagrange's equations), the arrowhead mass matrix, the structured
+iteration matrix of the generalized-alpha integrator, and the outputs.  A frame is built
+from the number of elements per link and the links' node masses alone.
 """
 from __future__ import annotations
 
 from typing import Protocol
 
 import numpy as np
+
+from ._masses import LinkMasses
 
 __all__ = ["FloatingFrame", "RootFrame", "ChordFrame", "FRAME_MODELS"]
 
@@ -28,12 +33,30 @@ class FloatingFrame(Protocol):
 
     Attributes
     ----------
+    name : str
+        The frame's name (``"root"``, ``"chord"``: :data:`FRAME_MODELS`).
+    n : int
+        Number of coordinates, ``4 n_elements + 2``.
     border : ndarray of int
         Border rows/columns of the arrowhead mass matrix (the coordinates whose rows of
         ``M(q)`` depend on the configuration).
+    link_dofs : ndarray of int
+        The coordinates of one link's free-free stiffness, ordered (w_1, psi_1, ..., w_N, psi_N),
+        that are this frame's elastic coordinates of the link, in their order in ``q``.
     """
 
+    name: str
+    n: int
     border: np.ndarray
+    link_dofs: np.ndarray
+
+    def input_matrix(self) -> np.ndarray:
+        """Generalized forces per unit motor torque (tau1, tau2), shape (n, 2)."""
+
+    def fe_entries(self) -> tuple[np.ndarray, np.ndarray]:
+        """(rows, columns) of the unit entries of the elastic part of ``q_fe_full = T q`` about the
+        straight arm at theta = 0; rows index the FE model's full vector (u, phi of link 1's N
+        nodes, then link 2's)."""
 
     def elastic_parts(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Elastic displacements w (m) and rotations psi (rad) in the link frames, each (..., k)."""
@@ -66,14 +89,15 @@ class FloatingFrame(Protocol):
 
 
 class _Layout:
-    """What both frames take from the arm: sizes, node data and link properties."""
+    """What both frames are built from: the number of elements per link and both links' node
+    masses (:func:`~flexctl.dynamics._masses.mass_distribution`, which carry the link properties)."""
 
-    def __init__(self, arm):
-        self.n = arm.ndof
-        self.n_elements = arm.n_elements
-        self.n_nodes = arm.n_nodes
-        self.links = arm.links
-        self.link1, self.link2 = arm.params.link1, arm.params.link2
+    def __init__(self, n_elements: int, links: tuple[LinkMasses, LinkMasses]):
+        self.n_elements = int(n_elements)
+        self.n_nodes = self.n_elements + 1
+        self.n = 4 * self.n_elements + 2
+        self.links = links
+        self.link1, self.link2 = links[0].link, links[1].link
 
     def mass_border_rows(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         b, Mbb, Mbr, _ = self.mass_parts(np.asarray(q, float))
@@ -84,18 +108,48 @@ class _Layout:
 
 class RootFrame(_Layout):
     """Each link's frame clamped at its root tangent (``frame="root"``); border rows
-    (theta1, theta2, w_N,1)."""
+    (theta1, theta2, w_N,1).
 
-    def __init__(self, arm):
-        super().__init__(arm)
-        l1, l2 = arm.links
-        self.slices = arm._slices
+    ``q = (theta1, theta2, w_2, psi_2, ..., w_N, psi_N of link 1, the same of link 2)``;
+    :attr:`slices` picks (w of link 1, psi of link 1, w of link 2, psi of link 2).
+    """
+
+    name = "root"
+
+    def __init__(self, n_elements: int, links: tuple[LinkMasses, LinkMasses]):
+        super().__init__(n_elements, links)
+        ne = self.n_elements
+        l1, l2 = links
+        self.slices = (slice(2, 2 + 2 * ne, 2), slice(3, 2 + 2 * ne, 2), slice(2 + 2 * ne, None, 2),
+                       slice(3 + 2 * ne, None, 2))
         self.x1, self.m1, self.J1, self.J10, self.L1 = l1.x[1:], l1.m[1:], l1.J[1:], l1.J[0], l1.length
         self.x2, self.m2, self.J2, self.J20 = l2.x[1:], l2.m[1:], l2.J[1:], l2.J[0]
         self.m2t = float(np.sum(l2.m))
-        self.iwN = 2 + 2 * (arm.n_elements - 1)
-        self.iwN2 = arm.ndof - 2
+        self.iwN = 2 + 2 * (ne - 1)
+        self.iwN2 = self.n - 2
         self.border = np.array([0, 1, self.iwN])
+        self.link_dofs = np.arange(2, 2 * self.n_nodes)         # clamped root: w_1 = psi_1 = 0
+
+    def input_matrix(self):
+        F = np.zeros((self.n, 2))
+        F[0, 0] = 1.0
+        F[1, 1] = 1.0
+        F[0, 1] = -1.0
+        F[self.iwN + 1, 1] = -1.0                       # stator reaction on link 1's tip rotation
+        return F
+
+    def fe_entries(self):
+        N, ne = self.n_nodes, self.n_elements
+        rows, cols = [], []
+        for i in range(N):
+            u1, p1 = 2 * i, 2 * i + 1
+            u2, p2 = 2 * N + 2 * i, 2 * N + 2 * i + 1
+            rows.append(u2)
+            cols.append(self.iwN)                       # link 2 rides on w_N of link 1
+            if i > 0:
+                rows += [u1, p1, u2, p2]
+                cols += [2 + 2 * (i - 1), 3 + 2 * (i - 1), 2 + 2 * ne + 2 * (i - 1), 3 + 2 * ne + 2 * (i - 1)]
+        return np.array(rows), np.array(cols)
 
     def elastic_parts(self, q):
         q = np.asarray(q)
@@ -272,16 +326,53 @@ class RootFrame(_Layout):
 
 class ChordFrame(_Layout):
     """Each link's frame through both of its ends (``frame="chord"``, pinned-pinned); border
-    rows (theta1, theta2)."""
+    rows (theta1, theta2).
 
-    def __init__(self, arm):
-        super().__init__(arm)
-        l1, l2 = arm.links
-        self.cidx = arm._cidx
+    ``q = (theta1, theta2, psi_1, w_2, psi_2, ..., w_{N-1}, psi_{N-1}, psi_N of link 1, the same
+    of link 2)``; :attr:`cidx` holds the positions in ``q`` of (w of link 1's interior nodes,
+    psi of all of link 1's nodes, the same of link 2).
+    """
+
+    name = "chord"
+
+    def __init__(self, n_elements: int, links: tuple[LinkMasses, LinkMasses]):
+        super().__init__(n_elements, links)
+        l1, l2 = links
+        N = self.n_nodes
+        cidx = []
+        for j in (1, 2):
+            o = 2 + (j - 1) * (2 * N - 2)
+            iw = o + 1 + 2 * np.arange(N - 2)
+            ip = np.concatenate([[o], o + 2 + 2 * np.arange(N - 2), [o + 2 * N - 3]]) if N > 2 else np.array([o, o + 1])
+            cidx += [iw, ip]
+        self.cidx = tuple(cidx)
         self.x1, self.m1, self.J1, self.L1 = l1.x, l1.m, l1.J, l1.length
         self.x2, self.m2, self.J2, self.L2 = l2.x, l2.m, l2.J, l2.length
         self.m2t = float(np.sum(l2.m))
         self.border = np.array([0, 1])
+        self.link_dofs = np.setdiff1d(np.arange(2 * N), [0, 2 * N - 2])     # pinned ends: w_1 = w_N = 0
+
+    def input_matrix(self):
+        _, ip1, _, ip2 = self.cidx
+        F = np.zeros((self.n, 2))
+        F[0, 0] = F[ip1[0], 0] = 1.0                        # tau1 d(theta1 + psi_1,1)
+        F[1, 1] = F[ip2[0], 1] = 1.0                        # tau2 d(theta2 + psi_1,2 - theta1 - psi_N,1)
+        F[0, 1] = F[ip1[-1], 1] = -1.0
+        return F
+
+    def fe_entries(self):
+        N = self.n_nodes
+        iw1, ip1, iw2, ip2 = self.cidx
+        rows, cols = [], []
+        for i in range(N):
+            u1, p1 = 2 * i, 2 * i + 1
+            u2, p2 = 2 * N + 2 * i, 2 * N + 2 * i + 1
+            rows += [p1, p2]
+            cols += [ip1[i], ip2[i]]
+            if 0 < i < N - 1:
+                rows += [u1, u2]
+                cols += [iw1[i - 1], iw2[i - 1]]
+        return np.array(rows), np.array(cols)
 
     def elastic_parts(self, q):
         q = np.asarray(q)

@@ -14,9 +14,12 @@ alpha = 0 equals ``build_fe_model(params, mass="lumped")``.
 
 Code layout: :class:`NonlinearArm` holds what both frames share (stiffness, damping, input
 matrix, mass solves, tangents, energies, linearization); what depends on the frame (the
-inertial force, the arrowhead mass, the integrator's iteration matrix, the outputs) is one
-:class:`~flexctl.dynamics.floating_frames.FloatingFrame` of :mod:`.floating_frames`
-(:attr:`NonlinearArm.floating_frame`).
+coordinate layout, the inertial force, the arrowhead mass, the integrator's iteration matrix,
+the outputs) is one :class:`~flexctl.dynamics.floating_frames.FloatingFrame` of
+:mod:`.floating_frames` (:attr:`NonlinearArm.floating_frame`).  One build,
+:func:`build_nonlinear_arm`, makes either arm: the frame supplies the link coordinates the
+stiffness keeps, the input matrix and the map to the FE model's coordinates; the modal
+damping is then built once, on the frame's mass matrix at the straight arm.
 """
 from __future__ import annotations
 
@@ -59,9 +62,15 @@ def _free_link_stiffness(link, n_e: int) -> np.ndarray:
     return _link_matrices(link, n_e, "lumped", 1.0)[0].toarray()
 
 
-def _link_stiffness(link, n_e: int) -> np.ndarray:
-    """Clamped-root stiffness of one link in (w_2, psi_2, ..., w_N, psi_N), dense (2N-2)^2."""
-    return _free_link_stiffness(link, n_e)[2:, 2:]
+def _dense_mass(parts: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]) -> np.ndarray:
+    """The dense mass matrix from its arrowhead parts ``(b, M_bb, M_br, d)``
+    (:meth:`~flexctl.dynamics.floating_frames.FloatingFrame.mass_parts`)."""
+    b, Mbb, Mbr, d = parts
+    M = np.diag(d)
+    M[b, :] += Mbr
+    M[:, b] += Mbr.T
+    M[np.ix_(b, b)] = Mbb
+    return M
 
 
 @dataclass(frozen=True, eq=False)
@@ -88,8 +97,8 @@ class NonlinearArm:
         theta = 0: ``q_fe = T_fe q`` (lumped FE model with ``n_elements``).
     modal_omega : ndarray, shape (n,)
         Natural frequencies (rad/s) of the linearization at alpha = 0.
-    frame : {'root', 'chord'}
-        Floating frame of each link (see the module docstring).
+    floating_frame : FloatingFrame
+        The frame-dependent half of the model (:mod:`.floating_frames`), built for these links.
     """
 
     params: ArmParams
@@ -101,7 +110,12 @@ class NonlinearArm:
     zeta: float
     T_fe: np.ndarray
     modal_omega: np.ndarray
-    frame: str = "root"
+    floating_frame: FloatingFrame
+
+    @property
+    def frame(self) -> str:
+        """Floating frame of each link, ``'root'`` or ``'chord'`` (see the module docstring)."""
+        return self.floating_frame.name
 
     # -- layout ---------------------------------------------------------------------------
     @property
@@ -121,32 +135,9 @@ class NonlinearArm:
             raise ValueError("the root node is clamped in the link frame: no elastic coordinate")
         return 2 + (link - 1) * 2 * self.n_elements + 2 * (node - 1) + (0 if dof == "w" else 1)
 
-    @cached_property
-    def _slices(self):
-        ne = self.n_elements
-        return (slice(2, 2 + 2 * ne, 2), slice(3, 2 + 2 * ne, 2), slice(2 + 2 * ne, None, 2),
-                slice(3 + 2 * ne, None, 2))
-
-    @cached_property
-    def _cidx(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """Chord frame: positions in q of w (interior nodes, N-2) and psi (all N nodes) of each link."""
-        N = self.n_nodes
-        out = []
-        for j in (1, 2):
-            o = 2 + (j - 1) * (2 * N - 2)
-            iw = o + 1 + 2 * np.arange(N - 2)
-            ip = np.concatenate([[o], o + 2 + 2 * np.arange(N - 2), [o + 2 * N - 3]]) if N > 2 else np.array([o, o + 1])
-            out += [iw, ip]
-        return tuple(out)
-
     def elastic_parts(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Elastic displacements w (m) and rotations psi (rad) in the link frames, each (..., k)."""
         return self.floating_frame.elastic_parts(q)
-
-    @cached_property
-    def floating_frame(self) -> FloatingFrame:
-        """The frame-dependent half of the model (:mod:`.floating_frames`), by ``frame``."""
-        return FRAME_MODELS[self.frame](self)
 
     @cached_property
     def _KC(self) -> np.ndarray:
@@ -193,12 +184,7 @@ class NonlinearArm:
 
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
         """Mass matrix M(q), dense (n, n), symmetric positive definite (kg, kg m, kg m^2)."""
-        b, Mbb, Mbr, d = self._mass_parts(np.asarray(q, float))
-        M = np.diag(d)
-        M[b, :] += Mbr
-        M[:, b] += Mbr.T
-        M[np.ix_(b, b)] = Mbb
-        return M
+        return _dense_mass(self._mass_parts(np.asarray(q, float)))
 
     def solve_mass(self, q: np.ndarray, rhs: np.ndarray) -> np.ndarray:
         """``M(q)^{-1} rhs`` in O(n) by the arrowhead structure; ``rhs`` of shape (n,) or (n, k)."""
@@ -369,22 +355,13 @@ class LinearizedArm:
         return b, rows, cols, diag
 
 
-def _fe_map(links: tuple[LinkMasses, LinkMasses], fe: FEModel) -> np.ndarray:
-    """q_fe = T q about the straight arm at theta = 0: u = x theta + w (+ joint-2 translation),
-    phi = theta + psi."""
-    N = fe.n_nodes
-    n = fe.dof
-    ne = N - 1
-    Tfull = _rigid_fe_map(links, N, n)
-    for i in range(N):
-        u1, p1 = 2 * i, 2 * i + 1
-        u2, p2 = 2 * N + 2 * i, 2 * N + 2 * i + 1
-        Tfull[u2, 2 + 2 * (ne - 1)] = 1.0          # link 2 rides on w_N of link 1
-        if i > 0:
-            Tfull[u1, 2 + 2 * (i - 1)] = 1.0
-            Tfull[p1, 3 + 2 * (i - 1)] = 1.0
-            Tfull[u2, 2 + 2 * ne + 2 * (i - 1)] = 1.0
-            Tfull[p2, 3 + 2 * ne + 2 * (i - 1)] = 1.0
+def _fe_map(links: tuple[LinkMasses, LinkMasses], fe: FEModel, frame: FloatingFrame) -> np.ndarray:
+    """q_fe = T q about the straight arm at theta = 0: the rigid columns (u = x theta, phi = theta,
+    link 2 also u = L1 theta1) and the frame's elastic unit entries
+    (:meth:`~flexctl.dynamics.floating_frames.FloatingFrame.fe_entries`)."""
+    Tfull = _rigid_fe_map(links, fe.n_nodes, fe.dof)
+    rows, cols = frame.fe_entries()
+    Tfull[rows, cols] = 1.0
     return Tfull[fe.kept, :]
 
 
@@ -401,28 +378,12 @@ def _rigid_fe_map(links: tuple[LinkMasses, LinkMasses], N: int, n: int) -> np.nd
     return Tfull
 
 
-def _link_stiffness_chord(link, n_e: int) -> np.ndarray:
-    """Pinned-pinned stiffness of one link in (psi_1, w_2, psi_2, ..., w_{N-1}, psi_{N-1}, psi_N)."""
-    K = _free_link_stiffness(link, n_e)
-    keep = np.setdiff1d(np.arange(K.shape[0]), [0, K.shape[0] - 2])
-    return K[np.ix_(keep, keep)]
-
-
-def _fe_map_chord(links: tuple[LinkMasses, LinkMasses], fe: FEModel, cidx) -> np.ndarray:
-    """q_fe = T q about the straight arm at theta = 0, chord frames: u = x theta + w,
-    phi = theta + psi (link 2: u = L1 theta1 + x theta2 + w)."""
-    N = fe.n_nodes
-    iw1, ip1, iw2, ip2 = cidx
-    Tfull = _rigid_fe_map(links, N, fe.dof)
-    for i in range(N):
-        u1, p1 = 2 * i, 2 * i + 1
-        u2, p2 = 2 * N + 2 * i, 2 * N + 2 * i + 1
-        Tfull[p1, ip1[i]] = 1.0
-        Tfull[p2, ip2[i]] = 1.0
-        if 0 < i < N - 1:
-            Tfull[u1, iw1[i - 1]] = 1.0
-            Tfull[u2, iw2[i - 1]] = 1.0
-    return Tfull[fe.kept, :]
+def _modal_damping(M0: np.ndarray, Phi: np.ndarray, omega: np.ndarray, zeta: float) -> np.ndarray:
+    """``C = (M0 Phi) diag(2 zeta omega) (M0 Phi)'`` for M0-orthonormal modes ``Phi``, symmetrized:
+    every mode of the linearization damped at the ratio ``zeta``."""
+    MPhi = M0 @ Phi
+    C = (MPhi * (2.0 * zeta * omega)) @ MPhi.T
+    return 0.5 * (C + C.T)
 
 
 FRAMES = tuple(FRAME_MODELS)
@@ -431,6 +392,11 @@ FRAMES = tuple(FRAME_MODELS)
 def build_nonlinear_arm(params: ArmParams, n_elements: int | None = None, zeta: float | None = None,
                         frame: str = "root") -> NonlinearArm:
     """Build the nonlinear arm.
+
+    The frame (:data:`~flexctl.dynamics.floating_frames.FRAME_MODELS`) supplies what differs
+    between the frames: the link coordinates the free-free stiffness keeps, the input matrix
+    and the map ``T_fe`` to the FE model's coordinates.  The modal damping is that of the lumped
+    FE model's modes mapped into these coordinates, on the mass matrix at the straight arm.
 
     Parameters
     ----------
@@ -454,51 +420,19 @@ def build_nonlinear_arm(params: ArmParams, n_elements: int | None = None, zeta: 
     if frame not in FRAMES:
         raise ValueError(f"frame={frame!r}: must be one of {FRAMES}")
     links = mass_distribution(params, n_e)
-    n = 4 * n_e + 2
-    if frame == "chord":
-        return _build_chord(params, n_e, zeta, links)
+    ff = FRAME_MODELS[frame](n_e, links)
+    n, m = ff.n, 2 * n_e
+    keep = np.ix_(ff.link_dofs, ff.link_dofs)
     K = np.zeros((n, n))
-    K[2:2 + 2 * n_e, 2:2 + 2 * n_e] = _link_stiffness(params.link1, n_e)
-    K[2 + 2 * n_e:, 2 + 2 * n_e:] = _link_stiffness(params.link2, n_e)
-    F = np.zeros((n, 2))
-    F[0, 0] = 1.0
-    F[1, 1] = 1.0
-    F[0, 1] = -1.0
-    F[3 + 2 * (n_e - 1), 1] = -1.0                      # stator reaction on link 1's tip rotation
+    K[2:2 + m, 2:2 + m] = _free_link_stiffness(params.link1, n_e)[keep]
+    K[2 + m:, 2 + m:] = _free_link_stiffness(params.link2, n_e)[keep]
     fe = build_fe_model(params, n_e, mass="lumped", bc="free")
-    T = _fe_map(links, fe)
+    T = _fe_map(links, fe, ff)
     modal = modal_analysis(fe, zeta=zeta)
     Phi = np.linalg.solve(T, modal.Phi)                 # modes in these coordinates (M0-orthonormal)
-    arm0 = NonlinearArm(params, n_e, links, K, np.zeros((n, n)), F, zeta, T, modal.omega)
-    M0 = arm0.mass_matrix(arm0.configuration())
-    MPhi = M0 @ Phi
-    C = (MPhi * (2.0 * zeta * modal.omega)) @ MPhi.T
-    C = 0.5 * (C + C.T)
-    return NonlinearArm(params, n_e, links, K, C, F, zeta, T, modal.omega)
-
-
-def _build_chord(params: ArmParams, n_e: int, zeta: float, links) -> NonlinearArm:
-    n = 4 * n_e + 2
-    m = 2 * n_e
-    K = np.zeros((n, n))
-    K[2:2 + m, 2:2 + m] = _link_stiffness_chord(params.link1, n_e)
-    K[2 + m:, 2 + m:] = _link_stiffness_chord(params.link2, n_e)
-    dummy = NonlinearArm(params, n_e, links, K, np.zeros((n, n)), np.zeros((n, 2)), zeta, np.eye(n),
-                         np.zeros(n), "chord")
-    iw1, ip1, iw2, ip2 = dummy._cidx
-    F = np.zeros((n, 2))
-    F[0, 0] = F[ip1[0], 0] = 1.0                        # tau1 d(theta1 + psi_1,1)
-    F[1, 1] = F[ip2[0], 1] = 1.0                        # tau2 d(theta2 + psi_1,2 - theta1 - psi_N,1)
-    F[0, 1] = F[ip1[-1], 1] = -1.0
-    fe = build_fe_model(params, n_e, mass="lumped", bc="free")
-    T = _fe_map_chord(links, fe, dummy._cidx)
-    modal = modal_analysis(fe, zeta=zeta)
-    Phi = np.linalg.solve(T, modal.Phi)
-    M0 = dummy.mass_matrix(dummy.configuration())
-    MPhi = M0 @ Phi
-    C = (MPhi * (2.0 * zeta * modal.omega)) @ MPhi.T
-    C = 0.5 * (C + C.T)
-    return NonlinearArm(params, n_e, links, K, C, F, zeta, T, modal.omega, "chord")
+    M0 = _dense_mass(ff.mass_parts(np.zeros(n)))        # the straight arm at theta = 0
+    C = _modal_damping(M0, Phi, modal.omega, zeta)
+    return NonlinearArm(params, n_e, links, K, C, ff.input_matrix(), zeta, T, modal.omega, ff)
 
 
 @dataclass(frozen=True)
