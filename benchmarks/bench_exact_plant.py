@@ -33,6 +33,11 @@ from pathlib import Path
 
 import numpy as np
 
+from flexctl.pipeline import ModelCache
+
+#: the modal models of the arms this module meets, computed once
+CACHE = ModelCache()
+
 ROOT = Path(__file__).resolve().parents[1]
 DT, RHO = 5e-4, 0.9
 
@@ -174,8 +179,8 @@ def closed_loop() -> dict:
     from flexctl.verification import verify
 
     spec = load_design(ROOT / "designs" / "lqg.toml")
-    red = reduce_for(spec)
-    ctrl = synthesize(spec, red)
+    red = reduce_for(spec, CACHE)
+    ctrl = synthesize(spec, red, CACHE)
     base = verify(spec, ctrl, "reduced", reduced=red)
     out, series = {}, {}
     saved = harness.NONLINEAR_MODEL
@@ -183,7 +188,7 @@ def closed_loop() -> dict:
         for model in ("corotational", "floating-frame-chord"):
             harness.NONLINEAR_MODEL = model
             t0 = time.perf_counter()
-            r = verify(spec, ctrl, "nonlinear", reduced=red, modal=modal_for(spec.arm), baseline=base)
+            r = verify(spec, ctrl, "nonlinear", reduced=red, modal=modal_for(spec.arm, CACHE), baseline=base)
             out[model] = {"wall_s": time.perf_counter() - t0, "passed": r.passed, "diverged": r.diverged,
                           "checks": {c["name"]: c["value"] for c in r.checks}}
             series[model] = r.tip_deflection

@@ -42,6 +42,11 @@ from pathlib import Path
 
 import numpy as np
 
+from flexctl.pipeline import ModelCache
+
+#: the modal models of the arms this module meets, computed once
+CACHE = ModelCache()
+
 ROOT = Path(__file__).resolve().parents[1]
 
 DRIVER = r"""
@@ -149,8 +154,8 @@ def bench_one(key, file, reps_c, reps_py, tmp):
     from flexctl.export.cbuild import CFLAGS, MPC_FAST_FLAGS
 
     spec = load_design(ROOT / "designs" / file)
-    red = reduce_for(spec)
-    ctrl = synthesize(spec, red)
+    red = reduce_for(spec, CACHE)
+    ctrl = synthesize(spec, red, CACHE)
     py_ctrl = codegen_controller(ctrl)
     rows = ctrl.factory.problem.N if ctrl.kind == "mpc" else 1
     rec, y, r, ff, ff_full = _record(spec, ctrl, py_ctrl, rows)

@@ -30,6 +30,10 @@ from flexctl.lti.norms import hinf_norm
 from flexctl.synthesis.hinf_lmi import hinfsyn_lmi
 from flexctl.synthesis.hinf_scaling import balanced_system
 from flexctl.synthesis.weights import mixed_sensitivity_plant
+from flexctl.pipeline import ModelCache
+
+#: the modal models of the arms this module meets, computed once
+CACHE = ModelCache()
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -47,9 +51,9 @@ def seed_plant(design: str = "hinf.toml"):
     from flexctl.synthesis.hinf import design_generalized_plant
 
     spec = load_design(ROOT / "designs" / design)
-    red = reduce_for(spec)
+    red = reduce_for(spec, CACHE)
     hd = design_generalized_plant(red.system, spec.measurements.outputs, spec.controller_settings,
-                                  modal=modal_for(spec.arm), file=spec.file)
+                                  modal=modal_for(spec.arm, CACHE), file=spec.file)
     return hd.plant, hd.nmeas, hd.ncon, spec.controller_settings
 
 

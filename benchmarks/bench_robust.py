@@ -43,6 +43,11 @@ from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
 
+from flexctl.pipeline import ModelCache  # noqa: E402
+
+#: the modal models of the arms this module meets, computed once
+CACHE = ModelCache()
+
 ROOT = Path(__file__).resolve().parents[1]
 DESIGN = ROOT / "designs" / "lqg.toml"
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -82,8 +87,8 @@ def main(argv=None) -> int:
 
     spec = load_design(DESIGN)
     spec = replace(spec, uncertainty=_uncertainty(args.quick))
-    red = reduce_for(spec)
-    ctl = synthesize(spec, red)
+    red = reduce_for(spec, CACHE)
+    ctl = synthesize(spec, red, CACHE)
     scen = scenario_set(spec.uncertainty)
 
     workers = default_workers() if args.workers is None else args.workers
@@ -125,9 +130,9 @@ def main(argv=None) -> int:
     for k, sc in enumerate(scen):
         sspec = replace(spec, arm=scenario_arm(spec.arm, sc))
         ref = build_reference(replace(spec, arm=feedforward_arm(spec.arm, spec.uncertainty, sc)))
-        modal_for(sspec.arm)                       # the modal analysis is not part of either loop
+        modal_for(sspec.arm, CACHE)                       # the modal analysis is not part of either loop
         t1 = time.perf_counter()
-        plant = LinearPlant(full_plant(modal_for(sspec.arm), outputs), spec.sample_time, outputs)
+        plant = LinearPlant(full_plant(modal_for(sspec.arm, CACHE), outputs), spec.sample_time, outputs)
         rec = run_loop(plant, ctl, ref, ref.outputs(outputs, "linear"), torque_limit=spec.torque_limit, noise=noise,
                        divergence_tip=np.inf, divergence_joint=np.inf)
         ours.append(time.perf_counter() - t1)
@@ -145,7 +150,7 @@ def main(argv=None) -> int:
     certified, t_struct, t_dense, eig_diff = 0, [], [], []
     n_side = 2 if args.quick else 5
     for k, sc in enumerate(scen):
-        G = full_plant(modal_for(scenario_arm(spec.arm, sc)), tuple(ctl.measurements))
+        G = full_plant(modal_for(scenario_arm(spec.arm, sc), CACHE), tuple(ctl.measurements))
         zm = zoh_discretize(G, ctl.dt)
         i2 = 2 * np.arange(zm.Ad.shape[0])
         w = np.sqrt(np.maximum(-np.asarray(G.A)[i2 + 1, i2], 0.0))

@@ -38,6 +38,11 @@ from pathlib import Path  # noqa: E402
 import control  # noqa: E402
 import numpy as np  # noqa: E402
 
+from flexctl.pipeline import ModelCache  # noqa: E402
+
+#: the modal models of the arms this module meets, computed once
+CACHE = ModelCache()
+
 ROOT = Path(__file__).resolve().parents[1]
 DESIGN = ROOT / "designs" / "lqg.toml"
 
@@ -47,9 +52,9 @@ t0 = time.perf_counter()
 from flexctl.design import load_design
 from flexctl.pipeline import reduce_for, synthesize, verify_design
 spec = load_design(sys.argv[1])
-red = reduce_for(spec)
-ctl = synthesize(spec, red)
-res = verify_design(spec, ctl, tuple(sys.argv[2].split(',')), reduced=red)
+red = reduce_for(spec, CACHE)
+ctl = synthesize(spec, red, CACHE)
+res = verify_design(spec, ctl, tuple(sys.argv[2].split(',')), reduced=red, cache=CACHE)
 print(time.perf_counter() - t0, int(all(r.passed for r in res.values())))
 """
 
@@ -62,7 +67,7 @@ def python_control_loop(spec, controller, ref, noise, outputs):
     t0 = time.perf_counter()
     dt = spec.sample_time
     meas = list(controller.measurements)
-    G = full_plant(modal_for(spec.arm), outputs)
+    G = full_plant(modal_for(spec.arm, CACHE), outputs)
     Gd = control.sample_system(G, dt, method="zoh")
     plant = control.ss(Gd.A, Gd.B, Gd.C, Gd.D, dt, inputs=["tau1", "tau2"], outputs=list(outputs), name="plant")
     Kd = controller.discrete()
@@ -109,8 +114,8 @@ def main(argv=None) -> int:
     if args.quick:
         spec = replace(spec, maneuver=replace(spec.maneuver, hold=0.5),
                        requirements=replace(spec.requirements, residual_window=(0.25, 0.5)))
-    red = reduce_for(spec)
-    ctl = synthesize(spec, red)
+    red = reduce_for(spec, CACHE)
+    ctl = synthesize(spec, red, CACHE)
     ref = build_reference(spec)
     reps = 1 if args.quick else 3
     from flexctl.spec import design_outputs
@@ -125,17 +130,17 @@ def main(argv=None) -> int:
     ours, loops, steps = [], [], []
     for _ in range(reps):
         t0 = time.perf_counter()
-        res = verify(spec, ctl, "linear", reduced=red, modal=modal_for(spec.arm), baseline=None, modes=None,
+        res = verify(spec, ctl, "linear", reduced=red, modal=modal_for(spec.arm, CACHE), baseline=None, modes=None,
                      reference=ref)
         ours.append(time.perf_counter() - t0)
         # the part the python-control route does: 404-state ZOH + the sampled closed loop
         t0 = time.perf_counter()
-        plant = LinearPlant(full_plant(modal_for(spec.arm), outputs), spec.sample_time, outputs)
+        plant = LinearPlant(full_plant(modal_for(spec.arm, CACHE), outputs), spec.sample_time, outputs)
         run_loop(plant, ctl, ref, r_all, torque_limit=spec.torque_limit, noise=noise,
                  divergence_tip=spec.verification.divergence_tip, divergence_joint=spec.verification.divergence_joint)
         loops.append(time.perf_counter() - t0)
         t0 = time.perf_counter()
-        plant = LinearPlant(full_plant(modal_for(spec.arm), outputs), spec.sample_time, outputs)
+        plant = LinearPlant(full_plant(modal_for(spec.arm, CACHE), outputs), spec.sample_time, outputs)
         rec_s = run_loop(plant, ctl, ref, r_all, torque_limit=spec.torque_limit, noise=noise,
                          divergence_tip=spec.verification.divergence_tip,
                          divergence_joint=spec.verification.divergence_joint, method="stepwise")

@@ -43,6 +43,10 @@ from flexctl.design import load_design                       # noqa: E402
 from flexctl.pipeline import modal_for, reduce_for, synthesize  # noqa: E402
 from flexctl.verification.harness import run_verification, verify  # noqa: E402
 from flexctl.verification.reference import build_reference  # noqa: E402
+from flexctl.pipeline import ModelCache  # noqa: E402
+
+#: the modal models of the arms this module meets, computed once
+CACHE = ModelCache()
 
 METRICS = {"residual_vibration_mm": ("residual_vibration_m", 1e3),
            "final_tip_error_mm": ("tip_position_error_final_m", 1e3),
@@ -170,8 +174,8 @@ def main(argv=None):
         return
     for name in args.designs:
         spec = load_design(ROOT / "designs" / name)
-        red = reduce_for(spec)
-        ctrl = synthesize(spec, red)
+        red = reduce_for(spec, CACHE)
+        ctrl = synthesize(spec, red, CACHE)
         ref = build_reference(spec)
         base = verify(spec, ctrl, "reduced", reduced=red, reference=ref).tip_deflection
         s0, rho0 = spec.verification.substeps, spec.verification.rho_inf

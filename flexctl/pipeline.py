@@ -16,9 +16,10 @@ Data flows one way: the numerical packages (:mod:`flexctl.plant`, :mod:`flexctl.
 :mod:`flexctl.synthesis`, :mod:`flexctl.verification`) take models as arguments and never
 import this module or the loader; this module hands each step the output of the one before.
 
-The models a run reuses live in a :class:`ModelCache`, an object passed to each function: the
-process's :data:`MODELS` when none is given (the report and its export bundle share it),
-a cache of its own where a caller wants one (``flexctl verify``, each tuning worker).
+The models a run reuses live in a :class:`ModelCache` that the caller creates and passes to
+each function (the report shares one between its stages and its export bundle, ``flexctl
+verify`` and each tuning worker have their own).  Without one (``cache=None``) a function
+computes what it needs for that call alone.
 """
 from __future__ import annotations
 
@@ -35,7 +36,7 @@ if TYPE_CHECKING:
     from .synthesis.controller import Controller
     from .verification.harness import VerificationResult
 
-__all__ = ["ModelCache", "MODELS", "modal_for", "check_design", "reduce_for", "synthesize", "synthesizer", "verify_design"]
+__all__ = ["ModelCache", "modal_for", "check_design", "reduce_for", "synthesize", "synthesizer", "verify_design"]
 
 
 class ModelCache:
@@ -99,11 +100,6 @@ class ModelCache:
         return len(self._modal)
 
 
-#: the cache of the functions below when none is given (one per process; a forked worker
-#: starts with a copy of its parent's)
-MODELS = ModelCache()
-
-
 def modal_for(arm: "ArmParams", cache: ModelCache | None = None) -> "ModalModel":
     """The complete modal model of ``arm``.
 
@@ -112,7 +108,7 @@ def modal_for(arm: "ArmParams", cache: ModelCache | None = None) -> "ModalModel"
     arm : ArmParams
         The arm.
     cache : ModelCache, optional
-        Where the model is kept (default :data:`MODELS`).
+        Where the model is kept; without one it is computed afresh.
 
     Returns
     -------
@@ -122,11 +118,12 @@ def modal_for(arm: "ArmParams", cache: ModelCache | None = None) -> "ModalModel"
     Examples
     --------
     >>> from flexctl import load_arm
-    >>> from flexctl.pipeline import modal_for
-    >>> len(modal_for(load_arm("designs/seed_arm.toml")).frequencies_hz)
+    >>> from flexctl.pipeline import ModelCache, modal_for
+    >>> cache = ModelCache()
+    >>> len(modal_for(load_arm("designs/seed_arm.toml"), cache).frequencies_hz)
     202
     """
-    return (MODELS if cache is None else cache).modal(arm)
+    return (ModelCache(maxsize=1) if cache is None else cache).modal(arm)
 
 
 def check_design(spec: DesignSpec, cache: ModelCache | None = None) -> None:
@@ -141,7 +138,7 @@ def check_design(spec: DesignSpec, cache: ModelCache | None = None) -> None:
     spec : DesignSpec
         The design (its ``arm``, ``reduction`` and ``sample_time`` are read).
     cache : ModelCache, optional
-        Where the arm's modal model is kept (default :data:`MODELS`).
+        Where the arm's modal model is kept; without one it is computed for this call.
 
     Raises
     ------
@@ -151,8 +148,8 @@ def check_design(spec: DesignSpec, cache: ModelCache | None = None) -> None:
     Examples
     --------
     >>> from flexctl import load_design
-    >>> from flexctl.pipeline import check_design
-    >>> check_design(load_design("designs/lqg.toml")) is None
+    >>> from flexctl.pipeline import ModelCache, check_design
+    >>> check_design(load_design("designs/lqg.toml"), ModelCache()) is None
     True
     """
     if spec.reduction.method == "modal":
@@ -178,7 +175,7 @@ def reduce_for(spec: DesignSpec, cache: ModelCache | None = None) -> "ReductionR
     spec : DesignSpec
         The design (its ``arm``, ``reduction`` and measured outputs are read).
     cache : ModelCache, optional
-        Where the arm's modal model is kept (default :data:`MODELS`).
+        Where the arm's modal model is kept; without one it is computed for this call.
 
     Returns
     -------
@@ -194,8 +191,8 @@ def reduce_for(spec: DesignSpec, cache: ModelCache | None = None) -> "ReductionR
     Examples
     --------
     >>> from flexctl import load_design
-    >>> from flexctl.pipeline import reduce_for
-    >>> reduce_for(load_design("designs/lqg.toml")).system.nstates
+    >>> from flexctl.pipeline import ModelCache, reduce_for
+    >>> reduce_for(load_design("designs/lqg.toml"), ModelCache()).system.nstates
     12
     """
     from .reduction import reduce_model
@@ -253,7 +250,7 @@ def synthesize(spec: DesignSpec, reduced: "ReductionResult | None" = None,
     reduced : ReductionResult, optional
         The design model (default :func:`reduce_for` of ``spec``).
     cache : ModelCache, optional
-        Where the arm's modal model is kept (default :data:`MODELS`).
+        Where the arm's modal model is kept; without one it is computed once for this call.
 
     Returns
     -------
@@ -270,10 +267,11 @@ def synthesize(spec: DesignSpec, reduced: "ReductionResult | None" = None,
     Examples
     --------
     >>> from flexctl import load_design
-    >>> from flexctl.pipeline import synthesize
-    >>> synthesize(load_design("designs/lqg.toml")).kind
+    >>> from flexctl.pipeline import ModelCache, synthesize
+    >>> synthesize(load_design("designs/lqg.toml"), cache=ModelCache()).kind
     'lqg'
     """
+    cache = ModelCache(maxsize=1) if cache is None else cache
     if reduced is None:
         reduced = reduce_for(spec, cache)
     return synthesizer(spec.controller)(spec, reduced, modal_for(spec.arm, cache))
@@ -295,7 +293,7 @@ def verify_design(spec: DesignSpec, controller: "Controller", plants: Sequence[s
     reduced : ReductionResult, optional
         The design model (default :func:`reduce_for` of ``spec``).
     cache : ModelCache, optional
-        Where the arm's modal model is kept (default :data:`MODELS`).
+        Where the arm's modal model is kept; without one it is computed once for this call.
 
     Returns
     -------
@@ -311,9 +309,9 @@ def verify_design(spec: DesignSpec, controller: "Controller", plants: Sequence[s
     Examples
     --------
     >>> from flexctl import load_design
-    >>> from flexctl.pipeline import synthesize, verify_design
-    >>> spec = load_design("designs/lqg.toml")
-    >>> results = verify_design(spec, synthesize(spec), ("reduced", "linear"))
+    >>> from flexctl.pipeline import ModelCache, synthesize, verify_design
+    >>> spec, cache = load_design("designs/lqg.toml"), ModelCache()
+    >>> results = verify_design(spec, synthesize(spec, cache=cache), ("reduced", "linear"), cache=cache)
     >>> sorted(results), results["linear"].plant
     (['linear', 'reduced'], 'linear')
     """
@@ -321,6 +319,7 @@ def verify_design(spec: DesignSpec, controller: "Controller", plants: Sequence[s
     from .verification.harness import verify_all
 
     plants = PLANTS if plants is None else tuple(plants)
+    cache = ModelCache(maxsize=1) if cache is None else cache
     reduced = reduce_for(spec, cache) if reduced is None else reduced
     modal = modal_for(spec.arm, cache) if any(p != "reduced" for p in plants) else None
     return verify_all(spec, controller, plants, reduced=reduced, modal=modal)

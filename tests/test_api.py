@@ -22,6 +22,10 @@ from flexctl.design import load_design
 from flexctl.pipeline import modal_for, reduce_for, synthesize
 from flexctl.exceptions import DesignError
 from flexctl.settings import SETTINGS, HinfSettings, LQGSettings, MPCSettings
+from flexctl.pipeline import ModelCache
+
+#: the modal models of the arms this module meets, computed once
+CACHE = ModelCache()
 
 ROOT = Path(__file__).resolve().parents[1]
 DESIGNS = ROOT / "designs"
@@ -122,10 +126,10 @@ def _same_system(a, b, tol=1e-12):
 def test_api_lqg_equals_the_design_file_route(seed):
     spec, modal, red = seed
     assert red.system.nstates == 12
-    _same_system(red.system, reduce_for(spec).system, tol=0.0)             # the same design model
+    _same_system(red.system, reduce_for(spec, CACHE).system, tol=0.0)             # the same design model
     K = flexctl.lqg(red.system, spec.measurements.outputs, spec.controller_settings, spec.sample_time,
                     noise_std=spec.measurements.noise_std)
-    K0 = synthesize(spec, reduce_for(spec))
+    K0 = synthesize(spec, reduce_for(spec, CACHE), CACHE)
     _same_system(K.lti, K0.lti)
     assert K.measurements == K0.measurements and K.dt == K0.dt and dict(K.settings) == dict(K0.settings)
 
@@ -139,7 +143,7 @@ def test_api_lqg_from_python_settings_equals_the_file(seed):
                         measurement_noise=(0.1,))
     assert typed == spec.controller_settings
     K = flexctl.lqg(red.system, ("theta1", "alpha", "tip_deflection"), typed, 1e-3, noise_std=(1e-5,) * 3)
-    _same_system(K.lti, synthesize(spec, reduce_for(spec)).lti)
+    _same_system(K.lti, synthesize(spec, reduce_for(spec, CACHE), CACHE).lti)
 
 
 def test_api_mpc_equals_the_design_file_route(seed):
@@ -147,7 +151,7 @@ def test_api_mpc_equals_the_design_file_route(seed):
     spec = load_design(DESIGNS / "mpc.toml")
     K = flexctl.mpc(red.system, spec.measurements.outputs, spec.controller_settings, spec.sample_time,
                     spec.torque_limit, noise_std=spec.measurements.noise_std, modal=modal, kept_modes=red.kept_modes)
-    K0 = synthesize(spec, reduce_for(spec))
+    K0 = synthesize(spec, reduce_for(spec, CACHE), CACHE)
     _same_system(K.factory.linear_equivalent, K0.factory.linear_equivalent)
     assert np.array_equal(K.factory.Dm, K0.factory.Dm)
 
@@ -160,7 +164,7 @@ def test_api_hinf_equals_the_design_file_route(seed):
     red = flexctl.reduce_model(modal, n_modes=6, static_correction=True, measure=False)
     K = flexctl.hinf(red.system, spec.measurements.outputs, spec.controller_settings, spec.sample_time,
                      modal=modal, kept_modes=red.kept_modes)
-    K0 = synthesize(spec, reduce_for(spec))
+    K0 = synthesize(spec, reduce_for(spec, CACHE), CACHE)
     _same_system(K.factory.linear_equivalent, K0.factory.linear_equivalent)
 
 
@@ -184,8 +188,8 @@ def test_synthesis_takes_one_documented_type(seed):
 def _harness_and_api(spec, modal, red, plants):
     from flexctl.pipeline import verify_design
 
-    K0 = synthesize(spec, reduce_for(spec))
-    harness = verify_design(spec, K0, plants)
+    K0 = synthesize(spec, reduce_for(spec, CACHE), CACHE)
+    harness = verify_design(spec, K0, plants, cache=CACHE)
     K = flexctl.lqg(red.system, spec.measurements.outputs, spec.controller_settings, spec.sample_time,
                     noise_std=spec.measurements.noise_std)
     ref = flexctl.reference(spec.arm, spec.maneuver, spec.sample_time)

@@ -9,6 +9,11 @@ import control
 import numpy as np
 import pytest
 
+from flexctl.pipeline import ModelCache
+
+#: the modal models of the arms this module meets, computed once
+CACHE = ModelCache()
+
 ROOT = Path(__file__).resolve().parents[1]
 LQG = ROOT / "designs" / "lqg.toml"
 
@@ -19,8 +24,8 @@ def lqg():
     from flexctl.pipeline import reduce_for, synthesize
 
     spec = load_design(LQG)
-    red = reduce_for(spec)
-    return spec, red, synthesize(spec, red)
+    red = reduce_for(spec, CACHE)
+    return spec, red, synthesize(spec, red, CACHE)
 
 
 @pytest.fixture(scope="module")
@@ -193,6 +198,7 @@ def test_report_stage_ships_the_bundle_in_the_design_folder(lqg, tmp_path):
 
         def __init__(self):
             self.spec = spec
+            self.models = CACHE
 
         def spec_key(self):
             return {}
@@ -220,7 +226,7 @@ def test_mpc_bundle_holds_its_linear_equivalent_and_qp_data():
     from flexctl.export.bundle import build_bundle
 
     spec = load_design(ROOT / "designs" / "mpc.toml")
-    ctrl = synthesize(spec, reduce_for(spec))
+    ctrl = synthesize(spec, reduce_for(spec, CACHE), CACHE)
     b = build_bundle(spec, ctrl)
     lin = ctrl.factory.linear_equivalent
     assert b["controller"]["form"] == "mpc_linear_equivalent" and b["controller"]["Ts"] == 0.005

@@ -8,6 +8,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from flexctl.pipeline import ModelCache
+
+#: the modal models of the arms this module meets, computed once
+CACHE = ModelCache()
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -16,8 +21,8 @@ def _design(name):
     from flexctl.pipeline import reduce_for, synthesize
 
     spec = load_design(ROOT / "designs" / name)
-    red = reduce_for(spec)
-    return spec, red, synthesize(spec, red)
+    red = reduce_for(spec, CACHE)
+    return spec, red, synthesize(spec, red, CACHE)
 
 
 def _compiled(spec, ctrl, red, tmp_path, flags=()):
@@ -76,7 +81,7 @@ def test_prefilter_c_matches_python_to_1e12_every_sample(lqg, tmp_path):
     from flexctl.synthesis.hinf import HinfFactory, quasi_static_compliance
 
     spec, red, lqg_ctrl = lqg
-    C_ff = quasi_static_compliance(modal_for(spec.arm), lqg_ctrl.measurements)
+    C_ff = quasi_static_compliance(modal_for(spec.arm, CACHE), lqg_ctrl.measurements)
     assert np.max(np.abs(C_ff)) > 1e-4
     ctrl = Controller(kind="hinf", dt=lqg_ctrl.dt, measurements=lqg_ctrl.measurements,
                       design_model=lqg_ctrl.design_model, factory=HinfFactory(lqg_ctrl.lti, lqg_ctrl.dt, C_ff))
@@ -125,7 +130,7 @@ def test_mpc_c_with_active_torque_bounds_matches_python_to_1e7(mpc, tmp_path, bu
 
     spec, red, _ = mpc
     tight = dataclasses.replace(spec, torque_limit=(0.2, 0.06))
-    ctrl = synthesize(tight, red)
+    ctrl = synthesize(tight, red, CACHE)
     rec, out = _both_loops(tight, ctrl, codegen_controller(ctrl), red, tmp_path, _mpc_flags()[build])
     assert rec.controller_stats["bound_active_steps"] > 50
     assert np.max(np.abs(out["tau"] - rec.tau)) <= 1e-7
@@ -175,7 +180,7 @@ def test_mpc_c_of_the_sparse_formulation_matches_python_to_1e7(mpc, tmp_path):
     spec, red, _ = mpc
     settings = {**spec.controller_settings, "formulation": "sparse", "solver": "qrqp"}
     sparse = dataclasses.replace(spec, controller_settings=settings)
-    ctrl = synthesize(sparse, red)
+    ctrl = synthesize(sparse, red, CACHE)
     assert ctrl.factory().qp.data().iz0 is not None
     rec, out = _both_loops(sparse, ctrl, ctrl, red, tmp_path)
     assert rec.controller_stats["failures"] == 0
@@ -194,7 +199,7 @@ def test_mpc_c_warm_start_does_not_change_the_torques_with_active_bounds(mpc, tm
 
     spec, red, _ = mpc
     tight = dataclasses.replace(spec, torque_limit=(0.2, 0.06))
-    design = synthesize(tight, red)
+    design = synthesize(tight, red, CACHE)
     assert design.factory.solver == "daqp"
     ctrl = codegen_controller(design)
     cold = codegen_controller(ctrl, warm_start=False)

@@ -17,6 +17,10 @@ from flexctl.verification import build_reference
 from flexctl.verification.lifted import _powers, _toeplitz, lift_loop, run_lifted
 from flexctl.verification.linear import LinearPlant
 from flexctl.verification.loop import LOOP_METHODS, measurement_noise, run_loop
+from flexctl.pipeline import ModelCache
+
+#: the modal models of the arms this module meets, computed once
+CACHE = ModelCache()
 
 ROOT = Path(__file__).resolve().parents[1]
 DT = 1e-3
@@ -153,8 +157,8 @@ def test_method_is_validated():
 
 def _setup(name):
     spec = load_design(ROOT / "designs" / name)
-    red = reduce_for(spec)
-    ctl = synthesize(spec, red)
+    red = reduce_for(spec, CACHE)
+    ctl = synthesize(spec, red, CACHE)
     ref = build_reference(spec)
     outputs = tuple(dict.fromkeys(design_outputs(spec) + tuple(ctl.measurements)))
     noise = measurement_noise(spec.measurements.noise_std, ref.n, spec.measurements.seed)
@@ -187,7 +191,7 @@ def lqg():
 
 def test_default_lqg_lifted_equals_stepwise_on_full_and_reduced(lqg):
     spec, red, ctl, ref, outputs, noise = lqg
-    full = full_plant(modal_for(spec.arm), outputs)
+    full = full_plant(modal_for(spec.arm, CACHE), outputs)
     assert full.nstates == 404
     for system in (full, red.system):
         step, fast = _both(spec, system, ctl, ref, outputs, noise)
@@ -221,7 +225,7 @@ def test_non_finite_controller_output_stops_both_paths_alike(lqg):
 
 def test_saturating_design_lifted_equals_stepwise():
     spec, red, ctl, ref, outputs, noise = _setup("lqg_aggressive.toml")
-    step, fast = _both(spec, full_plant(modal_for(spec.arm), outputs), ctl, ref, outputs, noise)
+    step, fast = _both(spec, full_plant(modal_for(spec.arm, CACHE), outputs), ctl, ref, outputs, noise)
     assert step.saturated.sum() > 50 and not step.diverged
     _assert_same(step, fast)
 
@@ -231,7 +235,7 @@ def test_diverging_design_lifted_stops_like_stepwise():
     reason and finite series; on its design model it runs to the end (its controller is itself
     unstable and high-gain: the loosest agreement, still 1e-9)."""
     spec, red, ctl, ref, outputs, noise = _setup("_lqg_spillover.toml")
-    step, fast = _both(spec, full_plant(modal_for(spec.arm), outputs), ctl, ref, outputs, noise)
+    step, fast = _both(spec, full_plant(modal_for(spec.arm, CACHE), outputs), ctl, ref, outputs, noise)
     assert step.diverged and "exceeds verification.divergence_tip" in step.reason
     assert step.y.shape[0] < ref.n
     _assert_same(step, fast)

@@ -11,6 +11,10 @@ from flexctl.pipeline import modal_for, reduce_for
 from flexctl.exceptions import DesignError
 from flexctl.plant import full_plant
 from flexctl.synthesis.hinf import SCHEMA, design_generalized_plant, measured_w3
+from flexctl.pipeline import ModelCache
+
+#: the modal models of the arms this module meets, computed once
+CACHE = ModelCache()
 
 ROOT = Path(__file__).resolve().parents[1]
 HINF = ROOT / "designs" / "hinf.toml"
@@ -35,7 +39,7 @@ def test_schema_rejects_bad_values():
     with pytest.raises(DesignError, match="hinf.bogus"):
         design_from_mapping(mapping(bogus=1), file="x.toml", base=ROOT / "designs")
     spec = design_from_mapping(mapping(w1_dc_gain=[1.0, 2.0]), file="x.toml", base=ROOT / "designs")
-    G = full_plant(modal_for(spec.arm), OUTS, modes=range(6))
+    G = full_plant(modal_for(spec.arm, CACHE), OUTS, modes=range(6))
     with pytest.raises(DesignError, match="hinf.w1_dc_gain"):
         design_generalized_plant(G, OUTS, spec.controller_settings, file="x.toml")
 
@@ -88,8 +92,8 @@ def default_design(request):
     from flexctl.pipeline import synthesize
 
     spec = load_design(ROOT / "designs" / request.param)
-    red = reduce_for(spec)
-    return spec, red, synthesize(spec, red)
+    red = reduce_for(spec, CACHE)
+    return spec, red, synthesize(spec, red, CACHE)
 
 
 @pytest.mark.slow
@@ -106,7 +110,7 @@ def test_default_design_is_stable_on_the_full_plant(default_design):
     # the sampled-data loop (Tustin controller, ZOH plant at dt) with the FULL 404-state plant
     # (the feedback loop is the factory's linear equivalent: the feed-forward prefilter is outside it)
     lin = dataclasses.replace(ctrl, lti=ctrl.factory.linear_equivalent, factory=None)
-    modes = closed_loop_modes(lin, full_plant(modal_for(spec.arm), ctrl.measurements))
+    modes = closed_loop_modes(lin, full_plant(modal_for(spec.arm, CACHE), ctrl.measurements))
     assert np.max(np.abs(modes.z)) < 1.0
     assert np.min(modes.damping) > spec.requirements.min_damping
 
@@ -122,7 +126,7 @@ def test_default_design_gamma_matches_riccati(default_design):
     spec, red, ctrl = default_design
     pytest.importorskip("slycot")
     hd = design_generalized_plant(red.system, spec.measurements.outputs, spec.controller_settings,
-                                  modal=modal_for(spec.arm), kept=red.kept_modes)
+                                  modal=modal_for(spec.arm, CACHE), kept=red.kept_modes)
     Pb = balanced_system(hd.plant)
     _, cl, gam, _ = control.hinfsyn(Pb, hd.nmeas, hd.ncon)
     assert hinf_norm(cl)[0] == pytest.approx(gam, rel=1e-3)      # the Riccati controller achieves it
@@ -143,7 +147,7 @@ def test_default_design_on_every_plant(default_design, plant):
     from flexctl.verification import verify
 
     spec, red, ctrl = default_design
-    res = verify(spec, ctrl, plant, reduced=red, modal=modal_for(spec.arm))
+    res = verify(spec, ctrl, plant, reduced=red, modal=modal_for(spec.arm, CACHE))
     if spec.name == "hinf" and plant == "nonlinear":
         assert [c["name"] for c in res.checks if not c["passed"]] == ["residual_vibration"]
         assert 0.5e-3 < res.metrics["residual_vibration_m"] < 0.52e-3
@@ -164,9 +168,9 @@ def test_default_design_without_the_prefilter_fights_the_feedforward(default_des
 
     spec, red, ctrl = default_design
     plain = hinf_controller(ctrl.factory.linear_equivalent, spec, ctrl.design_model,
-                            {**ctrl.settings, "feedforward_prefilter": "none"}, ctrl.info, modal_for(spec.arm))
+                            {**ctrl.settings, "feedforward_prefilter": "none"}, ctrl.info, modal_for(spec.arm, CACHE))
     assert plain.lti is not None
-    res = verify(spec, plain, "linear", reduced=red, modal=modal_for(spec.arm))
+    res = verify(spec, plain, "linear", reduced=red, modal=modal_for(spec.arm, CACHE))
     assert res.metrics["residual_vibration_m"] > 5e-3
 
 
@@ -189,11 +193,11 @@ def test_default_design_certifies_robust_stability_with_the_measured_w3(default_
     assert np.all(np.asarray(curve["bound"]) >= 1.1 * np.asarray(curve["error"]) * (1 - 1e-9))
     # the grid has the first truncated mode (66.7 Hz) on it, where the error peaks (additive: 4.1e4 scaled
     # units per N m; output multiplicative: 96)
-    hd = design_generalized_plant(red.system, spec.measurements.outputs, s, modal=modal_for(spec.arm),
+    hd = design_generalized_plant(red.system, spec.measurements.outputs, s, modal=modal_for(spec.arm, CACHE),
                                   kept=red.kept_modes)
     # G, W1 (2 dynamic), W2 (first order), 4th-order W3 on 2 torques or on 3 outputs
     assert hd.plant.nstates == 12 + 2 + 2 + (2 if additive else 3) * 4
-    f6 = modal_for(spec.arm).frequencies_hz[6]
+    f6 = modal_for(spec.arm, CACHE).frequencies_hz[6]
     i6 = int(np.argmin(np.abs(hd.w3_fit.w - 2 * np.pi * f6)))
     assert hd.w3_fit.w[i6] == pytest.approx(2 * np.pi * f6) and hd.w3_fit.error[i6] > (1e4 if additive else 50.0)
     assert hd.w3_fit.bound[i6] >= 1.1 * hd.w3_fit.error[i6] * (1 - 1e-9)
@@ -217,7 +221,7 @@ def test_static_correction_is_not_added_twice():
     spec = load_design(HINF)
     on = dataclasses.replace(spec, controller_settings={**spec.controller_settings, "static_correction": True})
     with pytest.raises(DesignError, match="already"):
-        synthesize(on, reduce_for(spec))
+        synthesize(on, reduce_for(spec, CACHE), CACHE)
 
 
 def test_static_residual_is_the_low_frequency_truncation_error(seed_modal):
@@ -312,13 +316,13 @@ def test_rigid_shift_certificate_is_on_the_unshifted_model():
     from flexctl.synthesis.hinf import robust_stability_index
 
     spec = load_design(HINF)
-    red = reduce_for(spec)
+    red = reduce_for(spec, CACHE)
     sp = dataclasses.replace(spec, controller_settings={**spec.controller_settings, "rigid_shift": 0.5})
-    ctrl = synthesize(sp, red)
+    ctrl = synthesize(sp, red, CACHE)
     info = ctrl.info
     assert info["error_T_outside"] is not None and info["robust_stability_certified"] is True
     hd = design_generalized_plant(red.system, sp.measurements.outputs, sp.controller_settings,
-                                  modal=modal_for(sp.arm), kept=red.kept_modes)
+                                  modal=modal_for(sp.arm, CACHE), kept=red.kept_modes)
     K = ctrl.factory.linear_equivalent
     Ks = control.ss(K.A, np.asarray(K.B) * hd.output_scale[None, :], K.C, np.asarray(K.D) * hd.output_scale[None, :])
     shifted = robust_stability_index(hd, Ks)["w3T_hinf"]

@@ -9,6 +9,10 @@ from flexctl.synthesis.hinf_lmi import hinf_state_feedback, hinfsyn_lmi
 from flexctl.synthesis import hinf_scaling as S
 from flexctl.synthesis.hinf_scaling import balance_plant, balanced_system
 from flexctl.synthesis.weights import mixed_sensitivity_plant
+from flexctl.pipeline import ModelCache
+
+#: the modal models of the arms this module meets, computed once
+CACHE = ModelCache()
 
 
 def scalar_plant(a: float) -> control.StateSpace:
@@ -270,8 +274,8 @@ def test_seed_design_synthesis_is_deterministic_and_matches_riccati():
 
     spec = load_design(Path(__file__).resolve().parents[1] / "designs" / "hinf.toml")
     s = spec.controller_settings
-    hd = design_generalized_plant(reduce_for(spec).system, spec.measurements.outputs, s,
-                                  modal=modal_for(spec.arm), file=spec.file)
+    hd = design_generalized_plant(reduce_for(spec, CACHE).system, spec.measurements.outputs, s,
+                                  modal=modal_for(spec.arm, CACHE), file=spec.file)
     assert hd.plant.nstates == 28
     kw = dict(backoff=s["backoff"], gamma_tol=s["gamma_tol"], strictly_proper=s["strictly_proper"],
               rebuild=s["rebuild"])

@@ -9,6 +9,11 @@ import pytest
 from flexctl.synthesis.lqg import (care_residual, dare_residual, dkalman, dlqr, flexible_input, kalman, lqr,
                                    rigid_projector, rolloff_filter)
 
+from flexctl.pipeline import ModelCache
+
+#: the modal models of the arms this module meets, computed once
+CACHE = ModelCache()
+
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -24,7 +29,7 @@ def lqg_spec():
 def lqg_reduced(lqg_spec):
     from flexctl.pipeline import reduce_for
 
-    return reduce_for(lqg_spec)
+    return reduce_for(lqg_spec, CACHE)
 
 
 def test_first_order_lqr_known_answer():
@@ -140,7 +145,7 @@ def test_separation_principle_on_the_design_model(lqg_spec, lqg_reduced, changes
     """Closed-loop poles (controller + design model) = regulator poles + estimator poles."""
     from flexctl.pipeline import synthesize
 
-    c = synthesize(_variant(lqg_spec, **changes), lqg_reduced)
+    c = synthesize(_variant(lqg_spec, **changes), lqg_reduced, CACHE)
     cl = np.sort_complex(np.asarray(c.info["closed_loop_poles"]))
     sep = np.sort_complex(np.concatenate([c.info["regulator_poles"], c.info["estimator_poles"]]))
     assert cl.shape == sep.shape
@@ -162,7 +167,7 @@ def test_integral_action_removes_steady_joint_error(lqg_spec, lqg_reduced):
 
     def dc_gain(integral: bool) -> np.ndarray:
         spec = _variant(lqg_spec, variant="continuous", integral=integral, q_integral=[10.0], rolloff_hz=0.0)
-        c = synthesize(spec, lqg_reduced)
+        c = synthesize(spec, lqg_reduced, CACHE)
         Gm = G[[labels.index(o) for o in c.measurements], :]
         loop = control.feedback(Gm, c.lti, sign=-1)      # u = K(-y) + d
         idx = [c.measurements.index(o) for o in ("theta1", "alpha") if o in c.measurements]
@@ -178,11 +183,11 @@ def test_bad_weights_are_design_errors(lqg_spec, lqg_reduced):
     from flexctl.pipeline import synthesize
 
     with pytest.raises(DesignError, match="lqg.q_joint"):
-        synthesize(_variant(lqg_spec, q_joint=(1.0, 2.0, 3.0)), lqg_reduced)
+        synthesize(_variant(lqg_spec, q_joint=(1.0, 2.0, 3.0)), lqg_reduced, CACHE)
     with pytest.raises(DesignError, match="lqg.integral"):
         spec = replace(lqg_spec, measurements=replace(lqg_spec.measurements, outputs=("tip_deflection",),
                                                       noise_std=(1e-5,)))
-        synthesize(_variant(spec, integral=True), lqg_reduced)
+        synthesize(_variant(spec, integral=True), lqg_reduced, CACHE)
 
 
 def test_modal_weight_is_the_energy_of_each_vibration_mode(lqg_spec, lqg_reduced):
@@ -199,7 +204,7 @@ def test_modal_weight_is_the_energy_of_each_vibration_mode(lqg_spec, lqg_reduced
     zero = {k: (0.0,) * len(v) if isinstance(v, tuple) else 0.0 for k, v in lqg_spec.controller_settings.items()
             if k.startswith("q_")}
     kept = list(lqg_reduced.kept_modes)
-    om = modal_for(lqg_spec.arm).omega[kept]
+    om = modal_for(lqg_spec.arm, CACHE).omega[kept]
     nflex = int(np.sum(om > 0))
     q = np.arange(1.0, nflex + 1.0)
     s = {**lqg_spec.controller_settings, **zero, "q_modal": tuple(q)}

@@ -10,6 +10,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from flexctl.pipeline import ModelCache
+
+#: the modal models of the arms this module meets, computed once
+CACHE = ModelCache()
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -19,8 +24,8 @@ def _setup(name):
     from flexctl.verification.reference import build_reference
 
     spec = load_design(ROOT / "designs" / name)
-    red = reduce_for(spec)
-    ctrl = synthesize(spec, red)
+    red = reduce_for(spec, CACHE)
+    ctrl = synthesize(spec, red, CACHE)
     ref = build_reference(spec)
     runtimes = []
 
@@ -43,9 +48,9 @@ def test_default_mpc_is_stable_on_the_full_linear_plant_and_holds_the_limits():
     assert ctrl.dt == spec.sample_time and ctrl.info["horizon"] == spec.controller_settings["horizon"]
     assert red.system.nstates == 2 * spec.reduction.modes
     lin = dataclasses.replace(ctrl, lti=ctrl.factory.linear_equivalent, factory=None)
-    modes = closed_loop_modes(lin, full_plant(modal_for(spec.arm), ctrl.measurements))
+    modes = closed_loop_modes(lin, full_plant(modal_for(spec.arm, CACHE), ctrl.measurements))
     assert modes.stable and modes.min_damping >= spec.requirements.min_damping    # 404-state plant
-    res = verify(spec, wrapped, "linear", reduced=red, modal=modal_for(spec.arm), reference=ref)
+    res = verify(spec, wrapped, "linear", reduced=red, modal=modal_for(spec.arm, CACHE), reference=ref)
     assert not res.diverged, res.reason
     cmd = np.abs(res.tau_ff + res.tau_fb)
     assert np.all(cmd <= np.asarray(spec.torque_limit) + 1e-12)                    # never saturated
@@ -62,7 +67,7 @@ def test_aggressive_maneuver_mpc_holds_the_limits_its_linear_equivalent_saturate
     spec, red, ctrl, ref, wrapped, runtimes = _setup("mpc_aggressive.toml")
     lim = np.asarray(spec.torque_limit)
     assert np.max(np.abs(ref.tau_ff) / lim) > 0.9                   # the feed-forward nearly uses the limits
-    res = verify(spec, wrapped, "linear", reduced=red, modal=modal_for(spec.arm), reference=ref)
+    res = verify(spec, wrapped, "linear", reduced=red, modal=modal_for(spec.arm, CACHE), reference=ref)
     assert not res.diverged, res.reason
     assert np.all(np.abs(res.tau_ff + res.tau_fb) <= lim + 1e-12)
     # the default LQG design (designs/lqg.toml) on the same maneuver and limits commands more than
@@ -76,7 +81,7 @@ def test_aggressive_maneuver_mpc_holds_the_limits_its_linear_equivalent_saturate
     agg = tomllib.loads((ROOT / "designs" / "mpc_aggressive.toml").read_text())
     lqg["maneuver"], lqg["limits"] = agg["maneuver"], agg["limits"]
     lspec = design_from_mapping(lqg, file="lqg_aggressive", base=ROOT / "designs")
-    res_lqg = verify(lspec, synthesize(lspec), "reduced", reduced=reduce_for(lspec))
+    res_lqg = verify(lspec, synthesize(lspec, cache=CACHE), "reduced", reduced=reduce_for(lspec, CACHE))
     assert np.max(np.abs(res_lqg.tau_ff + res_lqg.tau_fb) / lim) > 1.0
 
 
@@ -86,7 +91,7 @@ def _check_mpc_on(plants):
     from flexctl.pipeline import synthesize, verify_design
 
     spec = load_design(ROOT / "designs" / "mpc.toml")
-    res = verify_design(spec, synthesize(spec), plants)
+    res = verify_design(spec, synthesize(spec, cache=CACHE), plants, cache=CACHE)
     for plant, r in res.items():
         failed = [(c["name"], c["value"]) for c in r.checks if not c["passed"]]
         assert r.passed, (plant, failed)

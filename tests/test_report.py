@@ -16,6 +16,10 @@ from flexctl.report import Figure, Paragraph, Section, Table, atomic_directory, 
 from flexctl.report.html import format_cell, render_page
 from flexctl.report.plant_checks import closed_form_inertias
 from flexctl._progress import Progress
+from flexctl.pipeline import ModelCache
+
+#: the modal models of the arms this module meets, computed once
+CACHE = ModelCache()
 
 ROOT = Path(__file__).resolve().parents[1]
 PNG = b"\x89PNG\r\n\x1a\n"
@@ -304,8 +308,8 @@ def test_controller_design_report_matches_the_harness(tmp_path):
         assert sec[k]["status"] in ("ok", "pass", "fail"), (k, sec[k]["metrics"])
     spec = load_design(path)
     from flexctl.pipeline import synthesize, verify_design
-    ctrl = synthesize(spec)
-    ref = verify_design(spec, ctrl)
+    ctrl = synthesize(spec, cache=CACHE)
+    ref = verify_design(spec, ctrl, cache=CACHE)
     checks = {c["key"]: c for c in sec["requirements"]["metrics"]["checks"]}
     for plant, res in ref.items():
         for c in res.checks:

@@ -18,6 +18,10 @@ from flexctl.report.html import format_cell, page_order, render_page
 from flexctl.report.sections.requirements import failed_text, measured_cell, with_robust_fractions
 from flexctl.report.sections.verification import modes_table
 from flexctl.report.versions import git_commit
+from flexctl.pipeline import ModelCache
+
+#: the modal models of the arms this module meets, computed once
+CACHE = ModelCache()
 
 PNG = b"\x89PNG\r\n\x1a\n"
 
@@ -220,8 +224,8 @@ def test_arm_pictures_are_drawn_from_the_verified_runs_node_positions(tmp_path):
     design = re.sub(r"^residual_window = .*$", "residual_window = [0.1, 0.2]", design, flags=re.M)
     (tmp_path / "d.toml").write_text(design)
     spec = load_design(tmp_path / "d.toml")
-    red = reduce_for(spec)
-    r = verify(spec, synthesize(spec, red), "nonlinear", reduced=red)
+    red = reduce_for(spec, CACHE)
+    r = verify(spec, synthesize(spec, red, CACHE), "nonlinear", reduced=red)
     n = r.t.size
     assert r.node_sample[0] == 0 and r.node_sample[-1] == n - 1
     assert NODE_SNAPSHOTS <= r.node_sample.size <= NODE_SNAPSHOTS + 2

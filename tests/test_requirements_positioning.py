@@ -17,6 +17,10 @@ from flexctl.verification import build_reference
 from flexctl.verification.harness import arrival_direction
 from flexctl.verification.metrics import FINAL_WINDOW_S, requirement_checks, run_metrics
 from flexctl.verification.reference import Reference
+from flexctl.pipeline import ModelCache
+
+#: the modal models of the arms this module meets, computed once
+CACHE = ModelCache()
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -130,8 +134,8 @@ def test_harness_reports_the_positioning_metrics_of_the_default_design():
     spec = load_design(ROOT / "designs" / "lqg.toml")
     spec = replace(spec, requirements=replace(spec.requirements, settling_band_mm=2.0, final_tip_error_mm=1.0,
                                               overshoot_mm=5.0))
-    red = reduce_for(spec)
-    r = verify(spec, synthesize(spec, red), "reduced", reduced=red)
+    red = reduce_for(spec, CACHE)
+    r = verify(spec, synthesize(spec, red, CACHE), "reduced", reduced=red)
     m = r.metrics
     assert m["settling_band_m"] == 2e-3
     d = np.linalg.norm(r.tip_xy - build_reference(spec).tip_xy[-1], axis=1)

@@ -10,6 +10,10 @@ import pytest
 
 from flexctl.lti.loops import closed_loop_norm, disk_margins, lower_lft
 from flexctl.verification.robustness import loop_margins
+from flexctl.pipeline import ModelCache
+
+#: the modal models of the arms this module meets, computed once
+CACHE = ModelCache()
 
 DT = 1e-3
 
@@ -210,7 +214,7 @@ def seed_hinf():
     from flexctl.pipeline import modal_for, reduce_for
 
     spec = load_design("designs/hinf.toml")
-    return spec, reduce_for(spec), modal_for(spec.arm)
+    return spec, reduce_for(spec, CACHE), modal_for(spec.arm, CACHE)
 
 
 @pytest.mark.slow
@@ -293,7 +297,7 @@ def test_seed_hinf_design_reduced_norm_reproduces_gamma(seed_hinf):
     from flexctl.verification.robustness import compare_robustness, feedback_controller, hinf_generalized_plants
 
     spec, red, modal = seed_hinf
-    ctrl = synthesize(spec, red)
+    ctrl = synthesize(spec, red, CACHE)
     rc = compare_robustness(spec, ctrl, red, modal)
     assert rc.norm_reduced.gamma == pytest.approx(ctrl.info["gamma"], rel=1e-9)
     assert rc.gamma_design == ctrl.info["gamma"]
@@ -356,9 +360,9 @@ def test_seed_lqg_full_plant_margins_independent_check():
     from flexctl.verification.robustness import compare_robustness
 
     spec = load_design("designs/lqg.toml")
-    red = reduce_for(spec)
-    ctrl = synthesize(spec, red)
-    modal = modal_for(spec.arm)
+    red = reduce_for(spec, CACHE)
+    ctrl = synthesize(spec, red, CACHE)
+    modal = modal_for(spec.arm, CACHE)
     rc = compare_robustness(spec, ctrl, red, modal)
     assert rc.norm_reduced is None and rc.bare_reduced is None and rc.full.plant_states == 404
     Gf = full_plant(modal, ctrl.measurements)

@@ -20,6 +20,11 @@ import control
 import numpy as np
 import pytest
 
+from flexctl.pipeline import ModelCache
+
+#: the modal models of the arms this module meets, computed once
+CACHE = ModelCache()
+
 ROOT = Path(__file__).resolve().parents[1]
 
 #: the weights of the poorly damped candidate (lqg table keys)
@@ -36,8 +41,8 @@ def scenario0():
     from flexctl.verification.scenarios import verify_scenario
 
     spec = candidate_spec(load_design(ROOT / "designs" / "lqg_robust_start.toml"), WEIGHTS)
-    red = reduce_for(spec)
-    ctl = synthesize(spec, red)
+    red = reduce_for(spec, CACHE)
+    ctl = synthesize(spec, red, CACHE)
     sc = scenario_set(spec.uncertainty)[0]
     assert sc.values == {"payload_mass": 0.0, "link1_E_pct": -15.0, "link2_E_pct": -15.0, "zeta": 0.001}
     run = verify_scenario(spec, ctl, sc, ("linear",), reduced=red)
@@ -56,7 +61,7 @@ def _python_control_joint_errors(spec, ctl, sc):
 
     outputs = verified_outputs(ctl)
     ref = build_reference(replace(spec, arm=feedforward_arm(spec.arm, spec.uncertainty, sc)))
-    G = full_plant(modal_for(scenario_arm(spec.arm, sc)), outputs)
+    G = full_plant(modal_for(scenario_arm(spec.arm, sc), CACHE), outputs)
     Gd = control.sample_system(G, ref.dt, method="zoh")
     Ap, Bp, Cp = (np.asarray(M, float) for M in (Gd.A, Gd.B, Gd.C))
     Kd = ctl.discrete()

@@ -14,6 +14,10 @@ from flexctl.plant import full_plant
 from flexctl.uncertainty import Scenario, UncertainParameter, UncertaintySpec, map_scenarios, scenario_set
 from flexctl.verification import build_reference, closed_loop_modes, verify_all
 from flexctl.verification.scenarios import ScenarioRun, ScenarioStudy, verify_scenario
+from flexctl.pipeline import ModelCache
+
+#: the modal models of the arms this module meets, computed once
+CACHE = ModelCache()
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -21,8 +25,8 @@ ROOT = Path(__file__).resolve().parents[1]
 @pytest.fixture(scope="module")
 def lqg():
     spec = load_design(ROOT / "designs" / "lqg.toml")
-    red = reduce_for(spec)
-    return spec, red, synthesize(spec, red)
+    red = reduce_for(spec, CACHE)
+    return spec, red, synthesize(spec, red, CACHE)
 
 
 def _assert_same(a, b, path=""):
@@ -76,7 +80,7 @@ def _assert_same_modes(a, b, path=""):
 
 def test_the_nominal_scenario_reproduces_the_nominal_verification(lqg):
     spec, red, K = lqg
-    nominal = verify_all(spec, K, ("reduced", "linear"), reduced=red, modal=modal_for(spec.arm))
+    nominal = verify_all(spec, K, ("reduced", "linear"), reduced=red, modal=modal_for(spec.arm, CACHE))
     values = {"payload_mass": spec.arm.payload_mass, "link1_E_pct": 0.0, "link2_E_pct": 0.0, "zeta": spec.arm.zeta}
     run = verify_scenario(spec, K, Scenario(0, "given", values), ("reduced", "linear"), reduced=red)
     for plant in ("reduced", "linear"):
@@ -91,7 +95,7 @@ def test_the_nominal_scenario_reproduces_the_nominal_verification(lqg):
 @pytest.mark.slow
 def test_the_nominal_scenario_reproduces_the_nominal_nonlinear_run(lqg):
     spec, red, K = lqg
-    nominal = verify_all(spec, K, ("nonlinear",), reduced=red, modal=modal_for(spec.arm))["nonlinear"]
+    nominal = verify_all(spec, K, ("nonlinear",), reduced=red, modal=modal_for(spec.arm, CACHE))["nonlinear"]
     run = verify_scenario(spec, K, Scenario(0, "given", {"payload_mass": 0.0}), ("nonlinear",), reduced=red)
     _assert_same(nominal.summary(), run.records["nonlinear"])
 
@@ -110,7 +114,7 @@ def test_default_lqg_on_ei_x08_is_unstable_and_the_mode_is_named(lqg):
     assert not stable["passed"] and run.unstable[0]["origin"] in stable["note"]
     arm = replace(spec.arm, link1=replace(spec.arm.link1, youngs_modulus=0.8 * spec.arm.link1.youngs_modulus),
                   link2=replace(spec.arm.link2, youngs_modulus=0.8 * spec.arm.link2.youngs_modulus))
-    modal = modal_for(arm)
+    modal = modal_for(arm, CACHE)
     for method in ("structured", "dense"):                         # the scenario's own and the cross-check
         ref = closed_loop_modes(K, full_plant(modal, K.measurements), method=method)
         assert ref.spectral_radius == pytest.approx(run.spectral_radius, rel=1e-12)
@@ -119,7 +123,7 @@ def test_default_lqg_on_ei_x08_is_unstable_and_the_mode_is_named(lqg):
     assert mode >= 2                                              # a flexible mode, not a rigid one
     assert run.unstable[0]["plant_mode_frequency_hz"] == pytest.approx(modal.frequencies_hz[mode], rel=1e-12)
     # the nominal arm is stable: the instability is the stiffness change's
-    assert closed_loop_modes(K, full_plant(modal_for(spec.arm), K.measurements)).stable
+    assert closed_loop_modes(K, full_plant(modal_for(spec.arm, CACHE), K.measurements)).stable
 
 
 def test_the_feedforward_knows_only_the_known_parameters(lqg):
@@ -254,7 +258,7 @@ def test_structured_eigen_analysis_equals_the_dense_one_on_scenarios(lqg, values
     from flexctl.uncertainty import scenario_arm
 
     spec, red, K = lqg
-    plant = full_plant(modal_for(scenario_arm(spec.arm, Scenario(0, "given", values))), K.measurements)
+    plant = full_plant(modal_for(scenario_arm(spec.arm, Scenario(0, "given", values)), CACHE), K.measurements)
     dense = closed_loop_modes(K, plant, method="dense")
 
     def no_fallback(*args):
@@ -308,8 +312,8 @@ def test_the_parallel_study_is_the_serial_one(lqg):
                            UncertainParameter("link1_E_pct", -15.0, 15.0)), samples=2, seed=1, nonlinear_worst=1,
                           map_points=(2, 2))
     spec = replace(spec, arm=replace(spec.arm, elements_per_link=10), uncertainty=unc)
-    red = reduce_for(spec)
-    K = synthesize(spec, red)
+    red = reduce_for(spec, CACHE)
+    K = synthesize(spec, red, CACHE)
     notes = {1: [], 2: []}
 
     def note(workers):
@@ -347,8 +351,8 @@ def test_a_prebuilt_plant_gives_the_verification_that_builds_its_own(lqg):
 
     spec, red, K = lqg
     outputs = verified_outputs(K)
-    G = full_plant(modal_for(spec.arm), outputs)
-    own = verify(spec, K, "linear", reduced=red, modal=modal_for(spec.arm)).summary()
+    G = full_plant(modal_for(spec.arm, CACHE), outputs)
+    own = verify(spec, K, "linear", reduced=red, modal=modal_for(spec.arm, CACHE)).summary()
     for model in (G, LinearPlant(G, spec.sample_time, outputs)):
         _identical(own, verify(spec, K, "linear", reduced=red, model=model).summary())
     a = closed_loop_modes(K, G, method="structured")

@@ -21,6 +21,11 @@ import pytest
 
 from conftest import SEED
 
+from flexctl.pipeline import ModelCache
+
+#: the modal models of the arms this module meets, computed once
+CACHE = ModelCache()
+
 DESIGN = """
 [design]
 name = "small"
@@ -117,7 +122,7 @@ def test_arm_has_one_modelled_flexible_mode(small):
     from flexctl.pipeline import modal_for
 
     _, problem = small
-    f = modal_for(problem.spec.arm).frequencies_hz
+    f = modal_for(problem.spec.arm, CACHE).frequencies_hz
     assert f[2] == pytest.approx(12.1, abs=0.1) and f[3] > 30.0
 
 
@@ -134,8 +139,8 @@ def test_tuner_finds_a_point_the_start_fails(small, tuned):
     # independent check: every scenario of the tuned settings passes every requirement, stable
     p = problem.tune.parameters
     spec = candidate_spec(problem.spec, {q.name: q.setting(tuned.best.values[q.name]) for q in p})
-    red = reduce_for(spec)
-    ctrl = synthesize(spec, red)
+    red = reduce_for(spec, CACHE)
+    ctrl = synthesize(spec, red, CACHE)
     for sc in problem.scenarios:
         run = verify_scenario(spec, ctrl, sc, ("linear",), reduced=red, keep_series=False)
         assert run.stable and run.passed("linear"), sc

@@ -16,6 +16,10 @@ from flexctl.lti.modal import is_modal
 from flexctl.lti.zoh import zoh_discretize
 from flexctl.verification.linear import LinearPlant
 from flexctl.verification.metrics import settling_time
+from flexctl.pipeline import ModelCache
+
+#: the modal models of the arms this module meets, computed once
+CACHE = ModelCache()
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -27,12 +31,12 @@ def spec():
 
 @pytest.fixture(scope="module")
 def reduced(spec):
-    return reduce_for(spec)
+    return reduce_for(spec, CACHE)
 
 
 @pytest.fixture(scope="module")
 def controller(spec, reduced):
-    return synthesize(spec, reduced)
+    return synthesize(spec, reduced, CACHE)
 
 
 def _zero_controller(spec, reduced):
@@ -42,19 +46,19 @@ def _zero_controller(spec, reduced):
 
 
 def test_blockwise_zoh_is_exact_on_the_full_plant(spec):
-    G = full_plant(modal_for(spec.arm), ("theta1", "tip"))
+    G = full_plant(modal_for(spec.arm, CACHE), ("theta1", "tip"))
     assert is_modal(np.asarray(G.A))
     dt = 1e-3
     zm = zoh_discretize(G, dt)
     assert zm.blocks and zm.Ad.shape == (202, 2, 2)
     # against python-control's zoh on the low modes (dense expm is accurate there)
-    low = full_plant(modal_for(spec.arm), ("theta1", "tip"), modes=range(10))
+    low = full_plant(modal_for(spec.arm, CACHE), ("theta1", "tip"), modes=range(10))
     ref = control.sample_system(low, dt, "zoh")
     zl = zoh_discretize(low, dt)
     np.testing.assert_allclose(zl.dense(), ref.A, rtol=1e-10, atol=1e-12)
     np.testing.assert_allclose(zl.Bd, ref.B, rtol=1e-9, atol=1e-15)
     # a rigid mode held at torque u for dt: z = f u dt^2 / 2, z' = f u dt (closed form)
-    f = modal_for(spec.arm).f[0]
+    f = modal_for(spec.arm, CACHE).f[0]
     np.testing.assert_allclose(zm.Bd[0], f * dt**2 / 2, rtol=1e-12)
     np.testing.assert_allclose(zm.Bd[1], f * dt, rtol=1e-12)
 
@@ -128,7 +132,7 @@ def test_closed_loop_modes_without_feedback_are_the_plant_modes(spec, reduced, m
     (share 1, the equal-frequency modes of the two links too), as the dense one does."""
     import flexctl.verification.modes as modes_mod
 
-    modal = modal_for(spec.arm)
+    modal = modal_for(spec.arm, CACHE)
     G = full_plant(modal, spec.measurements.outputs)
     K0 = _zero_controller(spec, reduced)
     dense = closed_loop_modes(K0, G, method="dense")
@@ -203,7 +207,7 @@ def test_default_design_on_reduced_and_full_linear(spec, reduced, controller):
     """The default LQG design is stable and meets the vibration, damping and torque requirements on
     both plants, but not the positioning ones: its tip stays about 1 mm (design model) and 2.3 mm
     (full linear plant) from the target at the end of the run, so it fails as the report says."""
-    res = verify_all(spec, controller, ("reduced", "linear"), reduced=reduced, modal=modal_for(spec.arm))
+    res = verify_all(spec, controller, ("reduced", "linear"), reduced=reduced, modal=modal_for(spec.arm, CACHE))
     for plant, r in res.items():
         assert not r.diverged and r.t[-1] == pytest.approx(spec.maneuver.t_final)
         checks = {c["name"]: c for c in r.checks}
@@ -231,7 +235,7 @@ def test_closed_loop_modes_with_a_plant_feedthrough_hold_the_torque(spec, reduce
     from flexctl.reduction import reduce_model
 
     r = spec.reduction
-    sc = reduce_model(modal_for(spec.arm), method="modal", outputs=list(reduced.system.output_labels), measure=False,
+    sc = reduce_model(modal_for(spec.arm, CACHE), method="modal", outputs=list(reduced.system.output_labels), measure=False,
                       n_modes=r.modes, ranking=r.ranking, band_hz=r.band_hz, static_correction=True)
     labels = list(sc.system.output_labels)
     rows = [labels.index(o) for o in controller.measurements]

@@ -10,6 +10,10 @@ import pytest
 from flexctl.design import load_design
 from flexctl.pipeline import modal_for, reduce_for, synthesize
 from flexctl.verification import verify
+from flexctl.pipeline import ModelCache
+
+#: the modal models of the arms this module meets, computed once
+CACHE = ModelCache()
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -17,8 +21,8 @@ ROOT = Path(__file__).resolve().parents[1]
 @pytest.mark.slow
 def test_spillover_design_diverges_on_nonlinear_plant_and_stops_cleanly():
     spec = load_design(ROOT / "designs" / "_lqg_spillover.toml")
-    red = reduce_for(spec)
-    r = verify(spec, synthesize(spec, red), "nonlinear", reduced=red, modal=modal_for(spec.arm))
+    red = reduce_for(spec, CACHE)
+    r = verify(spec, synthesize(spec, red, CACHE), "nonlinear", reduced=red, modal=modal_for(spec.arm, CACHE))
     assert r.diverged and not r.passed
     assert r.t[-1] < 0.5                                   # stopped early, not after 2 s of garbage
     for a in (r.tip_deflection, r.tip_error, r.theta, r.tau, r.tip_xy):
@@ -36,8 +40,8 @@ def test_default_design_on_nonlinear_plant():
     (the rigid tip of the measured joint angles is the true tip to the elastic deflection); the
     filter's slow rigid-mode estimate hardly answers it (docs/theory/corotational.md)."""
     spec = load_design(ROOT / "designs" / "lqg.toml")
-    red = reduce_for(spec)
-    r = verify(spec, synthesize(spec, red), "nonlinear", reduced=red, modal=modal_for(spec.arm))
+    red = reduce_for(spec, CACHE)
+    r = verify(spec, synthesize(spec, red, CACHE), "nonlinear", reduced=red, modal=modal_for(spec.arm, CACHE))
     assert not r.diverged and r.t[-1] == pytest.approx(spec.maneuver.t_final)
     checks = {c["name"]: c for c in r.checks}
     assert checks["max_torque_fraction"]["passed"], checks

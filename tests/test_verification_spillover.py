@@ -7,6 +7,10 @@ import pytest
 
 from flexctl.design import load_design
 from flexctl.pipeline import reduce_for, synthesize, verify_design
+from flexctl.pipeline import ModelCache
+
+#: the modal models of the arms this module meets, computed once
+CACHE = ModelCache()
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -14,8 +18,8 @@ ROOT = Path(__file__).resolve().parents[1]
 @pytest.fixture(scope="module")
 def results():
     spec = load_design(ROOT / "designs" / "_lqg_spillover.toml")
-    red = reduce_for(spec)
-    return spec, verify_design(spec, synthesize(spec, red), ("reduced", "linear"), reduced=red)
+    red = reduce_for(spec, CACHE)
+    return spec, verify_design(spec, synthesize(spec, red, CACHE), ("reduced", "linear"), reduced=red, cache=CACHE)
 
 
 def test_spillover_is_stable_and_damped_on_reduced(results):

@@ -71,7 +71,7 @@ def _where(index: int, label: str) -> str:
 def run(args: argparse.Namespace) -> int:
     from ..design import load_design
     from ..exceptions import DesignError
-    from ..pipeline import check_design
+    from ..pipeline import ModelCache, check_design
     from ..tune.output import write_tuned_design
     from ..tune.problem import build_problem
     from ..tune.report import write_tune_report
@@ -79,7 +79,8 @@ def run(args: argparse.Namespace) -> int:
     from ._common import dump_json
 
     spec = load_design(args.design)
-    check_design(spec)
+    models = ModelCache()
+    check_design(spec, models)
     if spec.tune is None:
         raise DesignError(args.design, "tune", "<missing>",
                           "a [tune] table naming the controller keys to tune (designs/README.md)")
@@ -91,7 +92,7 @@ def run(args: argparse.Namespace) -> int:
         raise DesignError("<cli>", "--out", str(out), "a file other than the start design")
     if not out.parent.is_dir():
         raise DesignError("<cli>", "--out", str(out), "a file in an existing folder")
-    problem = build_problem(spec)
+    problem = build_problem(spec, models)
     budget = args.budget if args.budget is not None else spec.tune.budget
     progress = sys.stderr.isatty() and not args.json
     with Executor(problem, workers=args.workers, scheduler=args.scheduler) as ex:

@@ -9,6 +9,7 @@ from pathlib import Path
 from typing import Any
 
 from ..exceptions import DesignError
+from ..pipeline import ModelCache
 from .formats import CODEGEN_SOLVER, EXACT_QP_SOLVERS, FORMATS
 
 __all__ = ["FORMATS", "export_files", "export_design", "check_exportable", "c_prefix", "CODEGEN_SOLVER",
@@ -41,10 +42,12 @@ def check_exportable(spec: Any, fmt: str) -> None:
                               f"verified: export needs an exact solver, one of {', '.join(EXACT_QP_SOLVERS)}")
 
 
-def export_files(spec: Any, fmt: str, controller: Any, replay_check: bool = True) -> dict[str, bytes]:
+def export_files(spec: Any, fmt: str, controller: Any, replay_check: bool = True,
+                 cache: ModelCache | None = None) -> dict[str, bytes]:
     """The files of one format: ``<p>.json``, ``<p>.mat``, or the C module (``<p>_controller.h/.c``, for
     an MPC the CasADi-generated ``<p>_qp.h/.c``, and unless ``replay_check`` is False the replay check
-    program ``<p>_controller_check.c``, which costs one closed-loop run), ``p`` = :func:`c_prefix`."""
+    program ``<p>_controller_check.c``, which costs one closed-loop run), ``p`` = :func:`c_prefix`;
+    ``cache`` holds the arm's modal model (the full linear plant's)."""
     from ._systems import codegen_controller, provenance
 
     check_exportable(spec, fmt)
@@ -52,7 +55,7 @@ def export_files(spec: Any, fmt: str, controller: Any, replay_check: bool = True
     if fmt in ("json", "mat"):
         from .bundle import build_bundle, bundle_json, bundle_mat
 
-        b = build_bundle(spec, controller)
+        b = build_bundle(spec, controller, cache)
         return {f"{p}.json": bundle_json(b).encode()} if fmt == "json" else {f"{p}.mat": bundle_mat(b)}
     from .c_check import check_source
 
@@ -67,26 +70,29 @@ def export_files(spec: Any, fmt: str, controller: Any, replay_check: bool = True
 
         files = {k: v.encode() for k, v in lti_sources(spec, controller, prov).items()}
     if replay_check:
-        files[f"{p}_controller_check.c"] = check_source(spec, controller, p, prov).encode()
+        files[f"{p}_controller_check.c"] = check_source(spec, controller, p, prov, cache).encode()
     return files
 
 
 def export_design(spec: Any, fmt: str, out: str | Path, controller: Any = None,
-                  reduced: Any = None, replay_check: bool = True) -> list[Path]:
-    """Write the files of ``fmt`` into ``out`` (created); synthesizes the controller when not given.
+                  reduced: Any = None, replay_check: bool = True,
+                  cache: ModelCache | None = None) -> list[Path]:
+    """Write the files of ``fmt`` into ``out`` (created); synthesizes the controller when not given
+    (``cache``: where the arm's modal model is kept; without one it is computed once for this call).
 
     Returns
     -------
     list of Path
         The files written.
     """
-    check_exportable(spec, fmt)
-    if controller is None:
-        from ..pipeline import reduce_for, synthesize
+    from ..pipeline import reduce_for, synthesize
 
-        reduced = reduce_for(spec) if reduced is None else reduced
-        controller = synthesize(spec, reduced)
-    files = export_files(spec, fmt, controller, replay_check)
+    check_exportable(spec, fmt)
+    cache = ModelCache(maxsize=1) if cache is None else cache
+    if controller is None:
+        reduced = reduce_for(spec, cache) if reduced is None else reduced
+        controller = synthesize(spec, reduced, cache)
+    files = export_files(spec, fmt, controller, replay_check, cache)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     written = []

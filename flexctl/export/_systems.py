@@ -19,6 +19,7 @@ from typing import Any
 import control
 import numpy as np
 
+from ..pipeline import ModelCache
 from ..plant.fe import OUTPUT_NAMES
 from ..synthesis.controller import Controller, discretize_controller
 from .formats import CODEGEN_SOLVER
@@ -100,9 +101,9 @@ def _dense(M) -> np.ndarray:
     return np.asarray(M.full() if hasattr(M, "full") else M, float)
 
 
-def plant_records(spec: Any, controller: Controller) -> dict[str, Any]:
+def plant_records(spec: Any, controller: Controller, cache: ModelCache | None = None) -> dict[str, Any]:
     """The controller's design model (the reduced model it was synthesized on) and the full linear
-    plant, continuous and ZOH-discrete at ``dt``."""
+    plant, continuous and ZOH-discrete at ``dt`` (``cache``: where the arm's modal model is kept)."""
     from ..pipeline import modal_for
     from ..spec import design_outputs
     from ..plant.modal import full_plant
@@ -111,7 +112,7 @@ def plant_records(spec: Any, controller: Controller) -> dict[str, Any]:
     dt = controller.dt
     design = controller.design_model
     outputs = list(dict.fromkeys(design_outputs(spec) + tuple(controller.measurements)))
-    full = full_plant(modal_for(spec.arm), outputs)
+    full = full_plant(modal_for(spec.arm, cache), outputs)
     out: dict[str, Any] = {}
     for name, sys in (("design_model", design), ("plant", full)):
         out[f"{name}_c"] = system_record(sys, Ts=0.0)

@@ -24,6 +24,7 @@ from typing import Any, Mapping
 import control
 import numpy as np
 
+from ..pipeline import ModelCache
 from ..synthesis.controller import Controller
 from ._systems import controller_records, maneuver_record, plant_records, provenance
 
@@ -37,9 +38,10 @@ SYSTEMS = ("controller", "design_model_c", "design_model_d", "plant_c", "plant_d
 FORMAT_VERSION = 1
 
 
-def build_bundle(spec: Any, controller: Controller) -> dict[str, Any]:
-    """Every entry of the bundle (module docstring) as arrays, strings and numbers."""
-    out = {**controller_records(spec, controller), **plant_records(spec, controller),
+def build_bundle(spec: Any, controller: Controller, cache: ModelCache | None = None) -> dict[str, Any]:
+    """Every entry of the bundle (module docstring) as arrays, strings and numbers (``cache``: where
+    the arm's modal model is kept)."""
+    out = {**controller_records(spec, controller), **plant_records(spec, controller, cache),
            "maneuver": maneuver_record(spec, controller)}
     out["provenance"] = {**provenance(spec), "format_version": FORMAT_VERSION}
     return out

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from typing import Any
 
+from ..pipeline import ModelCache
 from ..synthesis.controller import Controller
 from ._ctext import banner, c_array, c_number
 
@@ -21,11 +22,13 @@ __all__ = ["check_source", "TOLERANCE"]
 TOLERANCE = {"lti": 1e-12, "mpc": 1e-7}
 
 
-def check_source(spec: Any, controller: Controller, prefix: str, provenance: dict) -> str:
-    """The text of ``<prefix>_controller_check.c`` (``controller``: the one the C was generated from)."""
+def check_source(spec: Any, controller: Controller, prefix: str, provenance: dict,
+                 cache: ModelCache | None = None) -> str:
+    """The text of ``<prefix>_controller_check.c`` (``controller``: the one the C was generated from;
+    ``cache``: where the arm's modal model is kept)."""
     from .inloop import loop_setup, python_loop
 
-    setup = loop_setup(spec, controller)
+    setup = loop_setup(spec, controller, cache)
     rec = python_loop(setup, controller)
     n = rec.tau.shape[0]
     mi = setup.measured

@@ -8,6 +8,7 @@ from typing import Any
 
 import numpy as np
 
+from ..pipeline import ModelCache
 from ..synthesis.controller import Controller
 
 __all__ = ["LoopSetup", "loop_setup", "python_loop", "c_loop", "feedforward_rows"]
@@ -26,8 +27,9 @@ class LoopSetup:
     divergence: tuple[float, float]
 
 
-def loop_setup(spec: Any, controller: Controller) -> LoopSetup:
-    """The full linear plant and the maneuver of ``spec``, as the verification harness builds them."""
+def loop_setup(spec: Any, controller: Controller, cache: ModelCache | None = None) -> LoopSetup:
+    """The full linear plant and the maneuver of ``spec``, as the verification harness builds them
+    (``cache``: where the arm's modal model is kept)."""
     from ..pipeline import modal_for
     from ..spec import design_outputs
     from ..plant.modal import full_plant
@@ -37,7 +39,7 @@ def loop_setup(spec: Any, controller: Controller) -> LoopSetup:
 
     ref = build_reference(spec)
     outputs = tuple(dict.fromkeys(design_outputs(spec) + tuple(controller.measurements)))
-    plant = LinearPlant(full_plant(modal_for(spec.arm), outputs), ref.dt, outputs)
+    plant = LinearPlant(full_plant(modal_for(spec.arm, cache), outputs), ref.dt, outputs)
     noise = measurement_noise(spec.measurements.noise_std, ref.n, spec.measurements.seed)
     v = spec.verification
     return LoopSetup(plant=plant, ref=ref, r_all=ref.outputs(outputs, "linear"), noise=noise,

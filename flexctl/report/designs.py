@@ -13,7 +13,7 @@ from typing import Sequence
 
 from .._validate import NAME_MAX_CHARS, load_toml
 from ..design import load_design
-from ..pipeline import check_design
+from ..pipeline import ModelCache, check_design
 from ..exceptions import DesignError
 from ..params import ArmParams, load_arm
 from ..spec import DesignSpec
@@ -49,7 +49,7 @@ def _slug(text: str) -> str:
     return s.strip("-.") or "design"
 
 
-def _load_one(path: Path) -> ReportInput:
+def _load_one(path: Path, models: ModelCache | None) -> ReportInput:
     data = load_toml(path)
     if "design" not in data:
         arm = load_arm(path)
@@ -58,12 +58,12 @@ def _load_one(path: Path) -> ReportInput:
                               f"a file name of at most {NAME_MAX_CHARS} characters (it names the report folder)")
         return ReportInput(path, _slug(path.stem), arm)
     spec = load_design(path)
-    check_design(spec)
+    check_design(spec, models)
     return ReportInput(path, _slug(spec.name), spec.arm, spec)
 
 
-def resolve_inputs(paths: Sequence[str | Path] | None,
-                   designs_dir: str | Path = DEFAULT_DESIGNS_DIR) -> list[ReportInput]:
+def resolve_inputs(paths: Sequence[str | Path] | None, designs_dir: str | Path = DEFAULT_DESIGNS_DIR,
+                   models: ModelCache | None = None) -> list[ReportInput]:
     """Validate the files to report on.
 
     Parameters
@@ -72,6 +72,10 @@ def resolve_inputs(paths: Sequence[str | Path] | None,
         Design or arm files.  Empty or None: every controller design (a file with a
         ``[design]`` table) in ``designs_dir``; if there is none, every arm file there.
         Files whose name starts with ``_`` or ``.`` (scratch copies) are not picked up.
+    designs_dir : path
+        Folder searched when ``paths`` is empty.
+    models : ModelCache, optional
+        Where the modal models computed by the designs' checks are kept (the run's cache).
 
     Raises
     ------
@@ -89,7 +93,7 @@ def resolve_inputs(paths: Sequence[str | Path] | None,
         files = controllers or toml
         if not files:
             raise DesignError("<cli>", "DESIGN", str(d), "a folder holding at least one *.toml design file")
-    inputs = [_load_one(p) for p in files]
+    inputs = [_load_one(p, models) for p in files]
     seen: dict[str, Path] = {}
     for i in inputs:
         if i.name in seen:

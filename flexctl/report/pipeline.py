@@ -9,9 +9,9 @@ report in ``<out>``.
 
 A stage that raises is shown as *error* with its message; the stages that need
 its result are *skipped*.  Nothing is faked: a design passes only when every
-requirement was measured and met.  The designs' models are computed once, in the
-process's :data:`~flexctl.pipeline.MODELS` (or the :class:`~flexctl.pipeline.ModelCache`
-given to :func:`build_report`), which the export bundle's plant records read too.
+requirement was measured and met.  The designs' models are computed once, in the one
+:class:`~flexctl.pipeline.ModelCache` of the run (given to :func:`build_report`), which the
+export bundle's plant records read too.
 """
 from __future__ import annotations
 
@@ -26,7 +26,7 @@ from typing import Any, Callable, Sequence
 from .._interrupt import check as check_interrupt
 from .._json import json_default, to_jsonable
 from .._progress import Progress
-from ..pipeline import MODELS, ModelCache
+from ..pipeline import ModelCache
 from ._section import Section, error_section, skipped_section
 from .atomic import atomic_directory, folder_lock, remove_stale
 from .cache import DEFAULT_CACHE_DIR, Cache, source_fingerprint
@@ -131,11 +131,10 @@ def _warning_counts(caught: list) -> list[tuple[str, int]]:
                   key=lambda kv: (-kv[1], kv[0]))
 
 
-def build_report(inp: ReportInput, cache: Cache, progress: Progress,
-                 models: ModelCache | None = None) -> DesignReport:
+def build_report(inp: ReportInput, cache: Cache, progress: Progress, models: ModelCache) -> DesignReport:
     """Run the stages of one design and collect its sections (nothing written); ``models``
-    holds the modal models (default :data:`~flexctl.pipeline.MODELS`)."""
-    ctx = Context(inp, cache, MODELS if models is None else models)
+    holds the modal models (shared by the designs of one run)."""
+    ctx = Context(inp, cache, models)
     sections: list[Section] = []
     timings: list[tuple[str, str, float, bool]] = []
     stage_warnings: list[tuple[str, str, int]] = []
@@ -282,7 +281,8 @@ def run_report(design_paths: Sequence[str | Path] | None = None, out_dir: str | 
     DesignError
         Bad input (the CLI turns it into one line and exit 2); nothing is written.
     """
-    inputs = resolve_inputs(design_paths, designs_dir)
+    models = ModelCache()               # the designs of the run share their arms' modal models
+    inputs = resolve_inputs(design_paths, designs_dir, models)
     out = Path(out_dir)
     _check_writable(out)
     if cache:
@@ -295,7 +295,7 @@ def run_report(design_paths: Sequence[str | Path] | None = None, out_dir: str | 
 
     for inp in inputs:
         with single_threaded_blas():    # dense eigenproblems and SDPs: on shared cores threads only contend
-            rep = build_report(inp, store, prog)
+            rep = build_report(inp, store, prog, models)
         path = write_design_report(rep, out)
         statuses.append(rep.metrics["as_expected"])
         if on_done is not None:

@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable
 
-from ..pipeline import MODELS, ModelCache, reduce_for, synthesize
+from ..pipeline import ModelCache, reduce_for, synthesize
 from ..spec import design_outputs
 from ._section import Figure, Section
 from .cache import Cache
@@ -26,11 +26,11 @@ __all__ = ["Context", "Stage", "STAGES", "CONVERGENCE_ELEMENTS", "CONVERGENCE_PU
 @dataclass
 class Context:
     """What the stages of one design share: its input, the on-disk cache, the cache of its
-    models (the process's :data:`~flexctl.pipeline.MODELS` unless given), the results so far."""
+    models (a new one unless given: the report passes one for all its designs), the results so far."""
 
     inp: ReportInput
     cache: Cache
-    models: ModelCache = MODELS
+    models: ModelCache = field(default_factory=ModelCache)
     results: dict[str, Any] = field(default_factory=dict)
     bar: Any = None
 

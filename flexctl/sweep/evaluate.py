@@ -7,10 +7,11 @@ linear plant, which is cheap).
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
+from ..pipeline import ModelCache
 from ..verification.metrics import LOWER_BOUND_CHECKS, NO_MARGIN_CHECKS, check_margin  # noqa: F401
 from ..variation import apply_to_arm
 from .samples import SweepSample
@@ -59,6 +60,9 @@ class SweepContext:
     feedforward : str
         ``"nominal"``: rigid feed-forward from the nominal arm (default); ``"sample"``:
         from each sample's arm (a payload known to the feed-forward).
+    models : ModelCache
+        The modal models a worker computes (a sample that leaves the arm as it is, a seed or
+        maneuver sweep, reuses the nominal one).
     """
 
     spec: Any
@@ -66,6 +70,7 @@ class SweepContext:
     controller: Any
     plants: tuple[str, ...]
     feedforward: str = "nominal"
+    models: ModelCache = field(default_factory=ModelCache, repr=False)
 
 
 def build_context(design_file: str | Path, plants: tuple[str, ...], feedforward: str = "nominal") -> SweepContext:
@@ -74,9 +79,10 @@ def build_context(design_file: str | Path, plants: tuple[str, ...], feedforward:
     from ..pipeline import reduce_for, synthesize
 
     spec = load_design(design_file)
-    reduced = reduce_for(spec)
-    return SweepContext(spec=spec, reduced=reduced, controller=synthesize(spec, reduced), plants=tuple(plants),
-                        feedforward=feedforward)
+    models = ModelCache()
+    reduced = reduce_for(spec, models)
+    return SweepContext(spec=spec, reduced=reduced, controller=synthesize(spec, reduced, models), plants=tuple(plants),
+                        feedforward=feedforward, models=models)
 
 
 @dataclass(frozen=True, eq=False)
@@ -191,7 +197,7 @@ def evaluate_verification(sample: SweepSample, context: "SweepContext | MultiDes
     base = verify(spec, K, "reduced", reduced=context.reduced, reference=ref)
     modes = modal = None
     if any(p != "reduced" for p in context.plants):
-        modal = modal_for(spec.arm)
+        modal = modal_for(spec.arm, context.models)
         if K.lti is not None:
             modes = closed_loop_modes(K, full_plant(modal, K.measurements))
     results = {p: base if p == "reduced" else verify(spec, K, p, reduced=context.reduced, modal=modal,

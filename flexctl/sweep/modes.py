@@ -6,12 +6,13 @@ benchmark uses it as a fixed-cost workload.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
 from ..params import ArmParams
+from ..pipeline import ModelCache
 from ..variation import apply_to_arm
 from .samples import SweepSample
 
@@ -23,16 +24,18 @@ N_MODES = 4
 
 @dataclass(frozen=True)
 class ModesContext:
-    """The nominal arm and its first vibration frequencies (Hz), shape (N_MODES,)."""
+    """The nominal arm, its first vibration frequencies (Hz), shape (N_MODES,), and the cache of
+    the modal models a worker computes (a sample that leaves the arm as it is reuses its model)."""
 
     arm: ArmParams
     nominal_hz: tuple[float, ...]
+    models: ModelCache = field(default_factory=ModelCache, compare=False, repr=False)
 
 
-def _frequencies(arm: ArmParams) -> np.ndarray:
+def _frequencies(arm: ArmParams, cache: ModelCache | None = None) -> np.ndarray:
     from ..pipeline import modal_for
 
-    modal = modal_for(arm)
+    modal = modal_for(arm, cache)
     return modal.frequencies_hz[modal.n_rigid:modal.n_rigid + N_MODES]
 
 
@@ -41,12 +44,13 @@ def make_context(sweep: Any) -> ModesContext:
     from ..design import load_design
 
     arm = load_design(sweep.design).arm
-    return ModesContext(arm=arm, nominal_hz=tuple(float(f) for f in _frequencies(arm)))
+    models = ModelCache()
+    return ModesContext(arm=arm, nominal_hz=tuple(float(f) for f in _frequencies(arm, models)), models=models)
 
 
 def evaluate(sample: SweepSample, context: ModesContext) -> dict[str, float]:
     """``f<k>_hz`` and ``f<k>_shift_pct`` (change from nominal, %) of vibration modes k = 1..4."""
-    f = _frequencies(apply_to_arm(context.arm, sample.values))
+    f = _frequencies(apply_to_arm(context.arm, sample.values), context.models)
     out: dict[str, float] = {}
     for k, (fk, f0) in enumerate(zip(f, context.nominal_hz), 1):
         out[f"f{k}_hz"] = float(fk)

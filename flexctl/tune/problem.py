@@ -69,27 +69,32 @@ def _nominal_scenario():
 class TuneProblem:
     """What every worker needs: the start design, the tuned keys, the scenarios.
 
-    ``token`` identifies the problem in a worker's cache of the nominal design model.
+    ``token`` identifies the problem in a worker's cache of the nominal design model; ``models``
+    holds the modal models of the nominal and scenario arms, computed once in each process for
+    every candidate (a forked worker starts with its parent's).
     """
 
     spec: Any
     scenarios: tuple
     token: str = field(default_factory=lambda: uuid.uuid4().hex)
+    models: ModelCache = field(default_factory=ModelCache, repr=False)
 
     @property
     def tune(self) -> Any:
         return self.spec.tune
 
 
-def build_problem(spec: Any) -> TuneProblem:
-    """The problem of a design with ``[tune]`` and ``[uncertainty]`` tables."""
+def build_problem(spec: Any, models: ModelCache | None = None) -> TuneProblem:
+    """The problem of a design with ``[tune]`` and ``[uncertainty]`` tables (``models``: the
+    modal models computed so far, e.g. by :func:`~flexctl.pipeline.check_design`)."""
     from ..uncertainty import scenario_set
 
     if spec.tune is None:
         raise ValueError(f"{spec.file}: the design has no [tune] table")
     if spec.uncertainty is None:
         raise ValueError(f"{spec.file}: the design has no [uncertainty] table")
-    return TuneProblem(spec=spec, scenarios=(_nominal_scenario(),) + tuple(scenario_set(spec.uncertainty)))
+    return TuneProblem(spec=spec, scenarios=(_nominal_scenario(),) + tuple(scenario_set(spec.uncertainty)),
+                       models=ModelCache() if models is None else models)
 
 
 def candidate_spec(spec: Any, settings: Mapping[str, Any]) -> Any:
@@ -152,8 +157,6 @@ class Evaluation:
 
 
 _CACHE: dict[str, Any] = {}
-#: the modal models of the scenario arms, computed once per worker process for every candidate
-_MODELS = ModelCache()
 
 
 def _reduced(problem: TuneProblem) -> Any:
@@ -161,7 +164,7 @@ def _reduced(problem: TuneProblem) -> Any:
     red = _CACHE.get(problem.token)
     if red is None:
         _CACHE.clear()
-        red = _CACHE[problem.token] = reduce_for(problem.spec, _MODELS)
+        red = _CACHE[problem.token] = reduce_for(problem.spec, problem.models)
     return red
 
 
@@ -169,7 +172,7 @@ def _controller(problem: TuneProblem, values: Mapping[str, float]) -> tuple[Any,
     tune = problem.tune
     settings = {p.name: p.setting(values[p.name]) for p in tune.parameters}
     spec = candidate_spec(problem.spec, settings)
-    return spec, synthesize(spec, _reduced(problem), _MODELS)
+    return spec, synthesize(spec, _reduced(problem), problem.models)
 
 
 def _unmeasured(check: Mapping[str, Any]) -> bool:
@@ -210,7 +213,7 @@ def evaluate_candidate(problem: TuneProblem, u: Sequence[float]) -> Evaluation:
         unstable = False
         for sc in problem.scenarios:
             run = verify_scenario(spec, ctrl, sc, ("linear",), reduced=_reduced(problem), keep_series=False,
-                                  modal_of=_MODELS.modal)
+                                  modal_of=problem.models.modal)
             rho = run.spectral_radius
             rho_max = max(rho_max, rho if rho is not None else 0.0)
             s_rank, s_bind = worst_check(run.checks("linear"))
@@ -260,6 +263,6 @@ def _confirm(problem: TuneProblem, values: Mapping[str, float], sc: Any, plants:
     with single_threaded_blas():
         spec, ctrl = _controller(problem, values)
         run = verify_scenario(spec, ctrl, sc, tuple(plants), reduced=_reduced(problem), keep_series=False,
-                              modal_of=_MODELS.modal)
+                              modal_of=problem.models.modal)
     return {"scenario": sc.index, "values": dict(sc.values), "label": sc.label() or "nominal arm", "kind": sc.kind, "records": run.records,
             "spectral_radius": run.spectral_radius}

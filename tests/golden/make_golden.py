@@ -38,6 +38,11 @@ import subprocess
 import sys
 from pathlib import Path
 
+from flexctl.pipeline import ModelCache
+
+#: the modal models of the arms this module meets, computed once
+CACHE = ModelCache()
+
 ROOT = Path(__file__).resolve().parents[2]
 GOLDEN = Path(__file__).resolve().parent / "metrics.json"
 #: data files in designs/ that are not controller designs (arm and sweep files)
@@ -76,9 +81,9 @@ def summaries(path: Path, plants: tuple[str, ...] = PLANTS) -> dict:
     from flexctl.pipeline import reduce_for, synthesize, verify_design
 
     spec = load_design(path)
-    reduced = reduce_for(spec)
-    controller = synthesize(spec, reduced)
-    results = verify_design(spec, controller, plants, reduced=reduced)
+    reduced = reduce_for(spec, CACHE)
+    controller = synthesize(spec, reduced, CACHE)
+    results = verify_design(spec, controller, plants, reduced=reduced, cache=CACHE)
     # through JSON text, as metrics.json is written: numpy to plain types, non-finite to null
     return json.loads(json.dumps(to_jsonable({p: r.summary() for p, r in results.items()}), default=str))
 

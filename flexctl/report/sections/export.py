@@ -30,7 +30,7 @@ class ExportSection(Section):
     files: Mapping[str, bytes] = field(default_factory=dict)
 
 
-def _bundle(spec: Any, controller: Any) -> tuple[dict[str, bytes], dict[str, str]]:
+def _bundle(spec: Any, controller: Any, models: Any) -> tuple[dict[str, bytes], dict[str, str]]:
     from ...exceptions import DesignError
     from ...export import FORMATS, check_exportable, export_files
 
@@ -42,7 +42,7 @@ def _bundle(spec: Any, controller: Any) -> tuple[dict[str, bytes], dict[str, str
         except DesignError as exc:
             refused[fmt] = exc.allowed
             continue
-        files.update(export_files(spec, fmt, controller))
+        files.update(export_files(spec, fmt, controller, cache=models))
     return files, refused
 
 
@@ -81,5 +81,5 @@ def run_export(ctx: Any) -> tuple[Any, list[Section]]:
     """The stage: the bundle of the synthesized controller (cached with the design)."""
     spec = ctx.spec
     controller = ctx.results["synthesis"]
-    files, refused = ctx.cached("export", ctx.spec_key(), lambda: _bundle(spec, controller))
+    files, refused = ctx.cached("export", ctx.spec_key(), lambda: _bundle(spec, controller, ctx.models))
     return files, [section_export(files, refused, spec, controller)]
