@@ -71,7 +71,8 @@ def solve_time_statistics(times: Sequence[float], dt: float) -> dict[str, Any]:
 
 
 class MPCRuntime:
-    """The running MPC: ``reset()``, optional ``set_feedforward(tau_ff)``, ``step(y, r) -> u``.
+    """The running MPC (a :class:`~flexctl.synthesis.controller.ControllerRuntime`): ``reset()``,
+    ``set_feedforward(tau_ff)`` before each ``step(y, r) -> u``, ``statistics()`` of its solves.
 
     Parameters
     ----------
