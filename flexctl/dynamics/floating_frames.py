@@ -506,5 +506,6 @@ class ChordFrame(_Layout):
         return out
 
 
-#: the floating frames by the name :func:`~flexctl.dynamics.nonlinear.build_nonlinear_arm` takes
+#: the floating frames by the name :func:`~flexctl.dynamics.nonlinear.build_nonlinear_arm` takes, each
+#: built as ``FRAME_MODELS[name](n_elements, links)`` (``links``: both links' node masses)
 FRAME_MODELS = {"root": RootFrame, "chord": ChordFrame}
