@@ -8,6 +8,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from ..pipeline import ModelCache
 from ..synthesis.controller import Controller
 
 if TYPE_CHECKING:
@@ -29,8 +30,9 @@ class LoopSetup:
     divergence: tuple[float, float]
 
 
-def loop_setup(spec: DesignSpec, controller: Controller) -> LoopSetup:
-    """The full linear plant and the maneuver of ``spec``, as the verification harness builds them."""
+def loop_setup(spec: DesignSpec, controller: Controller, cache: ModelCache | None = None) -> LoopSetup:
+    """The full linear plant and the maneuver of ``spec``, as the verification harness builds them
+    (``cache``: where the arm's modal model is kept)."""
     from ..pipeline import modal_for
     from ..spec import design_outputs
     from ..plant.modal import full_plant
@@ -40,7 +42,7 @@ def loop_setup(spec: DesignSpec, controller: Controller) -> LoopSetup:
 
     ref = build_reference(spec)
     outputs = tuple(dict.fromkeys(design_outputs(spec) + tuple(controller.measurements)))
-    plant = LinearPlant(full_plant(modal_for(spec.arm), outputs), ref.dt, outputs)
+    plant = LinearPlant(full_plant(modal_for(spec.arm, cache), outputs), ref.dt, outputs)
     noise = measurement_noise(spec.measurements.noise_std, ref.n, spec.measurements.seed)
     v = spec.verification
     return LoopSetup(plant=plant, ref=ref, r_all=ref.outputs(outputs, "linear"), noise=noise,

@@ -13,6 +13,7 @@ from typing import TYPE_CHECKING, Any, Mapping
 from .._section import Cell, Paragraph, Section, Table
 
 if TYPE_CHECKING:
+    from ...pipeline import ModelCache
     from ...spec import DesignSpec
     from ...synthesis.controller import Controller
 
@@ -34,7 +35,7 @@ class ExportSection(Section):
     files: Mapping[str, bytes] = field(default_factory=dict)
 
 
-def _bundle(spec: DesignSpec, controller: Controller) -> tuple[dict[str, bytes], dict[str, str]]:
+def _bundle(spec: DesignSpec, controller: Controller, models: ModelCache) -> tuple[dict[str, bytes], dict[str, str]]:
     from ...exceptions import DesignError
     from ...export import FORMATS, check_exportable, export_files
 
@@ -46,7 +47,7 @@ def _bundle(spec: DesignSpec, controller: Controller) -> tuple[dict[str, bytes],
         except DesignError as exc:
             refused[fmt] = exc.allowed
             continue
-        files.update(export_files(spec, fmt, controller))
+        files.update(export_files(spec, fmt, controller, cache=models))
     return files, refused
 
 
@@ -86,5 +87,5 @@ def run_export(ctx: Any) -> tuple[Any, list[Section]]:
     """The stage: the bundle of the synthesized controller (cached with the design)."""
     spec = ctx.spec
     controller = ctx.results["synthesis"]
-    files, refused = ctx.cached("export", ctx.spec_key(), lambda: _bundle(spec, controller))
+    files, refused = ctx.cached("export", ctx.spec_key(), lambda: _bundle(spec, controller, ctx.models))
     return files, [section_export(files, refused, spec, controller)]
