@@ -31,6 +31,7 @@ if TYPE_CHECKING:
     from .params import ArmParams
     from .plant.fe import FEModel
     from .plant.modal import ModalModel
+    from .pipeline import ModelCache
     from .reduction import ReductionResult
     from .results import Verification
     from .settings import HinfSettings, LQGSettings, MPCSettings
@@ -484,7 +485,8 @@ def verify(controller: "Controller", plant: "control.StateSpace | ArmParams", re
            torque_limit: Sequence[float], *, requirements: "Requirements | None" = None,
            noise_std: Sequence[float] | None = None, seed: int = 1,
            settings: "VerificationSettings | None" = None, name: str | None = None,
-           kept_modes: Sequence[int] | None = None, baseline: "Verification | None" = None) -> "Verification":
+           kept_modes: Sequence[int] | None = None, baseline: "Verification | None" = None,
+           cache: "ModelCache | None" = None) -> "Verification":
     """Run ``controller`` with the feed-forward in closed loop on ``plant`` and check the requirements.
 
     The loop is sampled-data: zero-order hold on the torque, saturation of the total torque
@@ -519,6 +521,9 @@ def verify(controller: "Controller", plant: "control.StateSpace | ArmParams", re
     baseline : Verification, optional
         The run on the design model, for the spillover metric
         (``series.metrics["discrepancy_tip_deflection_m"]``).
+    cache : ModelCache, optional
+        Where the arm's modal model is kept between calls (an arm ``plant`` needs it for the
+        closed-loop modes); without one it is computed for this call.
 
     Returns
     -------
@@ -566,7 +571,7 @@ def verify(controller: "Controller", plant: "control.StateSpace | ArmParams", re
     linear = linear_form(controller)
     modes = None
     if linear is not None:
-        model = _full(modal_for(plant), meas) if nonlinear else plant
+        model = _full(modal_for(plant, cache), meas) if nonlinear else plant
         modes = closed_loop_modes(linear, model, None if nonlinear or kept_modes is None else tuple(kept_modes))
     res = run_verification(controller, plant, reference, plant=name or ("nonlinear" if nonlinear else "linear"),
                            torque_limit=tuple(float(v) for v in torque_limit), noise_std=_noise(noise_std, meas),

@@ -127,14 +127,6 @@ class NonlinearArm:
     def n_nodes(self) -> int:
         return self.n_elements + 1
 
-    def index(self, link: int, node: int, dof: str) -> int:
-        """Position in ``q`` of ``dof`` ('w' or 'psi') at ``node`` (1..N-1 counted from 0 at the
-        root, negative from the tip) of ``link`` (1 or 2); the root node has no coordinate."""
-        node = node % self.n_nodes
-        if node == 0:
-            raise ValueError("the root node is clamped in the link frame: no elastic coordinate")
-        return 2 + (link - 1) * 2 * self.n_elements + 2 * (node - 1) + (0 if dof == "w" else 1)
-
     def elastic_parts(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Elastic displacements w (m) and rotations psi (rad) in the link frames, each (..., k)."""
         return self.floating_frame.elastic_parts(q)
