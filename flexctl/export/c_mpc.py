@@ -34,7 +34,12 @@ from .formats import CODEGEN_SOLVER
 if TYPE_CHECKING:
     from ..spec import DesignSpec
 
-__all__ = ["mpc_sources"]
+__all__ = ["mpc_sources", "QP_INT"]
+
+#: the generated QP solve's integer type (CasADi's ``casadi_int``): its sparsity patterns and integer
+#: work are arrays of it, and the QR factorization streams its index arrays once per column; ``int``
+#: halves their size against CasADi's default ``long long`` (every index of the QP fits in an int)
+QP_INT = "int"
 
 STEP_DOC = """ *   y[{P}_NY]                 measured outputs (deviation coordinates of the linear plant, SI)
  *   r[{P}_NY]                 their references
@@ -58,7 +63,7 @@ def _generated_qp(d: Any, name: str) -> tuple[dict[str, bytes], dict[str, int]]:
     sparsity, solver and options as its own conic) and the sizes of its work arrays."""
     conic = ca.conic(name, CODEGEN_SOLVER, {"h": d.H.sparsity(), "a": d.A.sparsity()}, d.options)
     with tempfile.TemporaryDirectory() as tmp:
-        cg = ca.CodeGenerator(f"{name}.c", {"with_header": True})
+        cg = ca.CodeGenerator(f"{name}.c", {"with_header": True, "casadi_int": QP_INT})
         cg.add(conic)
         cg.generate(tmp + os.sep)          # the folder prefix: nothing written to the working directory
         files = {f"{name}.c": Path(tmp, f"{name}.c").read_bytes(), f"{name}.h": Path(tmp, f"{name}.h").read_bytes()}
@@ -128,7 +133,7 @@ typedef struct {{
   double plan[{P}_N * {P}_NU]; /* last successful plan of v = u + d */
   int have_plan, plan_age;
   long steps, failures, fallback_shifted, fallback_lqr;
-  long long qp_iw[{P}_QP_SZ_IW];   /* work of the generated QP solve */
+  {QP_INT} qp_iw[{P}_QP_SZ_IW];   /* work of the generated QP solve (its casadi_int) */
   double qp_w[{P}_QP_SZ_W];
 }} {p}_state;
 
@@ -188,7 +193,7 @@ typedef struct {{
 #define CHECK_DU {c_number(du_tol)}   /* answer check: largest |H x + g + A' lam_a + lam_x| */
 #define RETRY_SCALE {c_number(qd.retry_cost_scale)}   /* cost scale of the last attempt */
 
-typedef char {p}_casadi_int_is_long_long[sizeof(casadi_int) == sizeof(long long) ? 1 : -1];
+typedef char {p}_casadi_int_is_{QP_INT.replace(' ', '_')}[sizeof(casadi_int) == sizeof({QP_INT}) ? 1 : -1];
 
 {''.join(data)}
 {common_definitions(p, rt.limit)}

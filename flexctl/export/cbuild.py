@@ -24,10 +24,12 @@ CFLAGS = ("-std=c99", "-O2", "-fPIC", "-Wall", "-Wextra", "-pedantic")
 #: in IEEE order each is one chain of dependent additions, as slow as the adder's latency.
 #: Reassociation (``-fassociative-math``, which needs ``-fno-signed-zeros -fno-trapping-math``) with
 #: unrolling into several partial sums (``-funroll-loops -fvariable-expansion-in-unroller``) keeps the
-#: adder busy.  Only the rounding of those sums changes; infinities and NaNs keep their IEEE meaning
-#: (no ``-ffinite-math-only``), and the answers are held to the same tolerance as the strict build
-#: (tests/test_export_loop.py)
-MPC_FAST_FLAGS = ("-funroll-loops", "-fvariable-expansion-in-unroller", "-fassociative-math",
+#: adder busy, and ``-O3`` (it overrides :data:`CFLAGS`' ``-O2``) schedules those loops tighter.
+#: Only the rounding of those sums changes; infinities and NaNs keep their IEEE meaning (no
+#: ``-ffinite-math-only``), and the answers are held to the same tolerance as the strict build
+#: (tests/test_export_loop.py).  No ``-march``: the gathered loads of the vectorized loops
+#: (``-march=native`` on an AVX-512 Xeon) make the step slower than scalar code
+MPC_FAST_FLAGS = ("-O3", "-funroll-loops", "-fvariable-expansion-in-unroller", "-fassociative-math",
                   "-fno-signed-zeros", "-fno-trapping-math")
 
 
