@@ -15,7 +15,7 @@ and feed-forward rows of every sample are recorded, then replayed
   largest difference of its torques to the warm-started ones (the strictly convex QP's optimum does
   not depend on the start); with the QP iterations per step of the recorded run and the number of
   steps where a torque bound was active; and through the same C built for deployment, ``CFLAGS``
-  plus ``MPC_FAST_FLAGS`` (:mod:`flexctl.export.cbuild`: GCC reassociation with several partial
+  plus ``MPC_FAST_FLAGS`` (:mod:`flexctl.export.cbuild`: ``-O3`` and GCC reassociation with several partial
   sums; same passes): its step time, the ratio to the strict build's and its torques' largest
   difference to the Python ones.
 
