@@ -10,7 +10,6 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass
 from typing import TYPE_CHECKING, Any
 
-from .spec import requirement_of_check
 
 if TYPE_CHECKING:
     from .verification.harness import VerificationResult
@@ -168,8 +167,7 @@ class Verification:
                    final_tip_error_mm=mm("tip_position_error_final_m"), overshoot_mm=mm("overshoot_m"),
                    min_damping=None if loop is None else float(loop["min_damping"]),
                    max_torque_fraction=peak, closed_loop_stable=None if loop is None else bool(loop["stable"]),
-                   checks=tuple(Check(**{**c, "name": requirement_of_check(c["name"]) or c["name"]})
-                                for c in result.checks), series=result)
+                   checks=tuple(Check(**c) for c in result.checks), series=result)
 
     def check(self, name: str) -> Check:
         """The check named ``name``.

@@ -26,7 +26,7 @@ if TYPE_CHECKING:
 
 __all__ = ["DesignSpec", "ReductionSpec", "MeasurementSpec", "ManeuverSpec", "Requirements",
            "VerificationSettings", "TuneParameter", "TuneSpec", "SIGNIFICANT_DIGITS", "MEASURABLE", "DESIGN_OUTPUTS",
-           "design_outputs", "RequirementText", "REQUIREMENT_TEXT", "RUN_CHECK_TEXT", "requirement_of_check"]
+           "design_outputs", "RequirementText", "REQUIREMENT_TEXT", "RUN_CHECK_TEXT"]
 
 #: outputs a design may measure: joint angles, tip, root strains
 MEASURABLE = ("theta1", "theta2", "alpha", "tip", "tip_deflection", "strain1", "strain2")
@@ -204,23 +204,19 @@ class RequirementText:
         empty).
     sense : str
         ``max``: passes when measured <= limit; ``min``: when measured >= limit.
-    check : str
-        Name of the verification harness's check of it
-        (:func:`flexctl.verification.metrics.requirement_checks`).
 
     Examples
     --------
     >>> from flexctl.spec import REQUIREMENT_TEXT
     >>> t = REQUIREMENT_TEXT["residual_vibration_mm"]
-    >>> t.unit, t.sense, t.check
-    ('mm', 'max', 'residual_vibration')
+    >>> t.unit, t.sense
+    ('mm', 'max')
     """
 
     label: str
     short: str
     unit: str
     sense: str
-    check: str
 
 
 #: every requirement key of ``[requirements]`` (a :class:`Requirements` field that is a limit),
@@ -228,56 +224,27 @@ class RequirementText:
 #: design-file schema take their words from
 REQUIREMENT_TEXT: dict[str, RequirementText] = {
     "residual_vibration_mm": RequirementText("peak |tip deflection| in the residual window", "residual vibration",
-                                             "mm", "max", "residual_vibration"),
+                                             "mm", "max"),
     "settling_time": RequirementText("settling time into the settling band, from the start of the motion",
-                                     "settling time", "s", "max", "settling_time"),
-    "min_damping": RequirementText("least closed-loop damping ratio", "least closed-loop damping", "1", "min",
-                                   "min_damping"),
-    "max_torque_fraction": RequirementText("peak commanded |tau_j| / limit_j", "peak torque / limit", "1", "max",
-                                           "max_torque_fraction"),
-    "max_tip_error_mm": RequirementText("peak tip tracking error", "peak tip error", "mm", "max", "max_tip_error"),
+                                     "settling time", "s", "max"),
+    "min_damping": RequirementText("least closed-loop damping ratio", "least closed-loop damping", "1", "min"),
+    "max_torque_fraction": RequirementText("peak commanded |tau_j| / limit_j", "peak torque / limit", "1", "max"),
+    "max_tip_error_mm": RequirementText("peak tip tracking error", "peak tip error", "mm", "max"),
     "final_tip_error_mm": RequirementText("largest tip position error over the last 0.1 s of the run",
-                                          "final tip error", "mm", "max", "final_tip_error"),
-    "overshoot_mm": RequirementText("tip overshoot past the target along the path", "overshoot", "mm", "max",
-                                    "overshoot"),
+                                          "final tip error", "mm", "max"),
+    "overshoot_mm": RequirementText("tip overshoot past the target along the path", "overshoot", "mm", "max"),
     "robust_pass_fraction": RequirementText("least fraction of the uncertainty scenarios meeting every requirement "
-                                            "(robustness section)", "robust pass fraction", "1", "min",
-                                            "robust_pass_fraction"),
+                                            "(robustness section)", "robust pass fraction", "1", "min"),
     "robust_stable": RequirementText("every scenario's full linear loop stable (robustness section)",
-                                     "robust stability", "1", "min", "robust_stable"),
+                                     "robust stability", "1", "min"),
 }
 
 #: the checks every verification run gets besides the requirements (no key of the design file)
 RUN_CHECK_TEXT: dict[str, RequirementText] = {
-    "no_divergence": RequirementText("run completes without divergence (1 = diverged)", "divergence", "", "max",
-                                     "no_divergence"),
+    "no_divergence": RequirementText("run completes without divergence (1 = diverged)", "divergence", "", "max"),
     "closed_loop_stable": RequirementText("closed-loop spectral radius |z| < 1", "closed-loop stability", "|z|",
-                                          "max", "closed_loop_stable"),
+                                          "max"),
 }
-
-_BY_CHECK = {t.check: key for key, t in {**REQUIREMENT_TEXT, **RUN_CHECK_TEXT}.items()}
-
-
-def requirement_of_check(check: str) -> str | None:
-    """The requirement key (or run check) a harness check name stands for; None for an unknown name.
-
-    Parameters
-    ----------
-    check : str
-        A check name of the verification harness (``residual_vibration``, ``no_divergence``, ...).
-
-    Returns
-    -------
-    str or None
-        The requirement key as a design file writes it, the run check's own name, or None.
-
-    Examples
-    --------
-    >>> from flexctl.spec import requirement_of_check
-    >>> requirement_of_check("residual_vibration"), requirement_of_check("no_divergence")
-    ('residual_vibration_mm', 'no_divergence')
-    """
-    return _BY_CHECK.get(check)
 
 
 @dataclass(frozen=True)

@@ -23,7 +23,6 @@ from flexctl.pipeline import reduce_for, synthesize
 from flexctl.exceptions import DesignError
 from flexctl.settings import SETTINGS, HinfSettings, LQGSettings, MPCSettings
 from flexctl.pipeline import ModelCache
-from flexctl.spec import requirement_of_check
 
 #: the modal models of the arms this module meets, computed once
 CACHE = ModelCache()
@@ -258,14 +257,12 @@ def _assert_same_run(res, harness_result):
     assert res.settling_time == m["settling_time_s"]
     assert res.min_damping == m["closed_loop"]["min_damping"]
     checks = {c["name"]: c for c in harness_result.checks}         # the requirement values the checks report
-    for key, check in (("residual_vibration_mm", "residual_vibration"), ("settling_time", "settling_time"),
-                       ("final_tip_error_mm", "final_tip_error"), ("min_damping", "min_damping"),
-                       ("max_torque_fraction", "max_torque_fraction")):
-        expected = checks[check]["value"]                               # None: not measured (never settled)
+    for key in ("residual_vibration_mm", "settling_time", "final_tip_error_mm", "min_damping", "max_torque_fraction"):
+        expected = checks[key]["value"]                                 # None: not measured (never settled)
         assert getattr(res, key) == (None if expected is None else pytest.approx(expected, rel=1e-15)), key
-        assert res.check(key).passed == checks[check]["passed"]         # checked under the requirement's key
-        assert res.check(key).value == expected and res.check(key).limit == checks[check]["limit"]
-    assert sorted(c.name for c in res.checks) == sorted(requirement_of_check(c["name"]) for c in harness_result.checks)
+        assert res.check(key).passed == checks[key]["passed"]           # checked under the requirement's key
+        assert res.check(key).value == expected and res.check(key).limit == checks[key]["limit"]
+    assert [c.name for c in res.checks] == [c["name"] for c in harness_result.checks]
     assert res.passed == harness_result.passed
     d = res.to_dict()
     assert "series" not in d and d["residual_vibration_mm"] == res.residual_vibration_mm

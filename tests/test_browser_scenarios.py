@@ -60,7 +60,7 @@ def test_robustness_numbers_in_metrics_summary_and_index(report):
     assert robust["pass_fraction_by_plant"] == {"linear": lin_pass, "nonlinear": nl_pass}
     assert robust["pass_fraction"] == min(lin_pass, nl_pass)
     assert robust["stable_fraction"] == sum(r["stable"] for r in runs) / 5
-    assert set(robust["worst"]) >= {"residual_vibration", "settling_time", "final_tip_error", "closed_loop_stable"}
+    assert set(robust["worst"]) >= {"residual_vibration_mm", "settling_time", "final_tip_error_mm", "closed_loop_stable"}
     for w in robust["worst"].values():
         assert w["command"] == f"flexctl verify {tmp / 'lqg_coarse.toml'} --scenario {w['scenario']}"
     assert m["robust"] == m["summary"]["robust"]
@@ -69,7 +69,7 @@ def test_robustness_numbers_in_metrics_summary_and_index(report):
     row = json.loads((out / "summary.json").read_text())["designs"][0]
     assert row["robust"]["pass_fraction"] == robust["pass_fraction"]
     assert row["robust.stable_fraction"] == robust["stable_fraction"]
-    assert "residual_vibration: " in row["robust.worst"]
+    assert "residual_vibration_mm: " in row["robust.worst"]
     heat = sec["metrics"]["map"]
     assert len(heat["payload_kg"]) == 3 and len(heat["stiffness_pct"]) == 2
     assert len(heat["spectral_radius"]) == 2 and len(heat["spectral_radius"][0]) == 3
@@ -94,7 +94,7 @@ def test_heat_maps_and_robustness_table_render_in_headless_chromium(report):
     table = re.search(r'<table id="robustness">(.*?)</table>', body, flags=re.S)
     assert table, "no robustness table"
     rows = table.group(1)
-    assert rows.count("<tr>") >= 8 and "residual_vibration" in rows and "final_tip_error" in rows
+    assert rows.count("<tr>") >= 8 and "residual_vibration_mm" in rows and "final_tip_error_mm" in rows
     assert "--scenario" in rows and "every requirement" in rows
     for plant in ("linear", "nonlinear"):
         t = re.search(rf'<table id="scenarios-{plant}">(.*?)</table>', body, flags=re.S)

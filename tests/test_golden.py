@@ -60,7 +60,7 @@ def test_refresh_eigen_takes_the_eigen_fields_only():
     old = {"plant": "linear", "passed": True,
            "metrics": {"tip_m": 1.0, "closed_loop": {"spectral_radius": 0.9, "least_damped": [{"origin": "mode 3"}]}},
            "checks": [{"name": "closed_loop_stable", "value": 0.9, "note": ""},
-                      {"name": "residual_vibration", "value": 0.2},
+                      {"name": "residual_vibration_mm", "value": 0.2},
                       {"name": "min_damping", "value": 0.1, "note": "least damped: mode 3"}]}
     stored = {"provenance": {}, "designs": {"d.toml": {"linear": old}}}
 

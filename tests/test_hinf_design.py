@@ -149,7 +149,7 @@ def test_default_design_on_every_plant(default_design, plant):
     spec, red, ctrl = default_design
     res = verify(spec, ctrl, plant, reduced=red, modal=modal_for(spec.arm, CACHE))
     if spec.name == "hinf" and plant == "nonlinear":
-        assert [c["name"] for c in res.checks if not c["passed"]] == ["residual_vibration"]
+        assert [c["name"] for c in res.checks if not c["passed"]] == ["residual_vibration_mm"]
         assert 0.5e-3 < res.metrics["residual_vibration_m"] < 0.52e-3
         return
     assert res.passed, [c for c in res.checks if not c["passed"]]

@@ -362,10 +362,10 @@ def test_requirements_verdicts_from_harness_checks():
     req = SimpleNamespace(residual_vibration_mm=0.5, settling_time=None, min_damping=None,
                           max_torque_fraction=None, max_tip_error_mm=None, residual_window=(0.5, 1.0))
     spec = SimpleNamespace(requirements=req)
-    all_ok = {p: res(residual_vibration=0.1) for p in ("reduced", "linear", "nonlinear")}
+    all_ok = {p: res(residual_vibration_mm=0.1) for p in ("reduced", "linear", "nonlinear")}
     s = section_requirements_from(all_ok, spec)
     assert s.status == "pass" and s.metrics["met"] == 1 and s.metrics["total"] == 1
-    one_bad = dict(all_ok, nonlinear=res(residual_vibration=0.7))
+    one_bad = dict(all_ok, nonlinear=res(residual_vibration_mm=0.7))
     s = section_requirements_from(one_bad, spec)
     assert s.status == "fail" and s.metrics["checks"][0]["measured"]["nonlinear"] == 0.7
     (table,) = s.tables

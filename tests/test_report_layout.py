@@ -74,7 +74,7 @@ def test_requirement_cells_tell_never_settled_from_a_number_above_the_limit():
     ok = measured_cell("settling_time", 0.884, True)
     assert (never.value, never.text, never.cls) == (None, "never settled", "never")
     assert (above.value, above.text, above.cls) == (1.856, "1.856", "num fail")
-    assert ok.cls == "num pass" and measured_cell("residual_vibration", None, None).text == "\u2014"
+    assert ok.cls == "num pass" and measured_cell("residual_vibration_mm", None, None).text == "\u2014"
     c = {"key": "settling_time", "unit": "s", "limit": 1.0, "measured": {"reduced": 0.9, "nonlinear": None},
          "passed": {"reduced": True, "nonlinear": False}}
     assert failed_text(c) == "settling time never settled on the full nonlinear plant (limit <= 1 s)"
@@ -85,11 +85,11 @@ def test_requirement_cells_tell_never_settled_from_a_number_above_the_limit():
 
 def test_robust_pass_fraction_joins_the_requirements_table():
     table = Table(("requirement", "result"), (("residual", True), ("settling", False)), id="requirements")
-    req = Section("requirements", "Requirements", "fail", (), {"checks": [{"key": "residual_vibration"},
+    req = Section("requirements", "Requirements", "fail", (), {"checks": [{"key": "residual_vibration_mm"},
                                                                         {"key": "settling_time"}]},
                   lead=(table,))
     scen = Section("scenarios", "Scenarios", "ok", (), {"requirements": {
-        "residual_vibration": {"linear": 0.9, "nonlinear": 0.75}, "settling_time": {"linear": 0.5}}})
+        "residual_vibration_mm": {"linear": 0.9, "nonlinear": 0.75}, "settling_time": {"linear": 0.5}}})
     out = with_robust_fractions([req, scen])
     (t,) = out[0].tables
     assert t.columns[-1].startswith("robust pass fraction") and [r[-1] for r in t.rows] == [0.75, 0.5]
@@ -161,7 +161,7 @@ def test_index_page_compares_designs(tmp_path):
         d.mkdir()
         checks = [{"key": "settling_time", "limit": 1.0, "unit": "s", "measured": {"nonlinear": settling},
                    "passed": {"nonlinear": passed}, "verdict": passed},
-                  {"key": "residual_vibration", "limit": 0.5, "unit": "mm", "measured": {"nonlinear": 0.2},
+                  {"key": "residual_vibration_mm", "limit": 0.5, "unit": "mm", "measured": {"nonlinear": 0.2},
                    "passed": {"nonlinear": True}, "verdict": True}]
         m = {"design": name, "status": "pass" if passed else "fail", "verdict": "Fails: a long sentence.",
              "summary": {"controller": "lqg", "settling_time_s": settling, "residual_vibration_mm": 0.2},

@@ -12,7 +12,7 @@ import pytest
 
 from flexctl.design import REQUIREMENTS_SCHEMA, load_design
 from flexctl.results import Verification
-from flexctl.spec import REQUIREMENT_TEXT, RUN_CHECK_TEXT, Requirements, requirement_of_check
+from flexctl.spec import REQUIREMENT_TEXT, RUN_CHECK_TEXT, Requirements
 from flexctl.verification.metrics import LOWER_BOUND_CHECKS, requirement_checks
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -29,9 +29,7 @@ def test_the_table_has_every_requirement_key_in_the_design_file_order():
     assert list(REQUIREMENT_TEXT) == limits == [k for k in REQUIREMENTS_SCHEMA if k not in PARAMETERS]
     for key, t in {**REQUIREMENT_TEXT, **RUN_CHECK_TEXT}.items():
         assert t.sense in ("max", "min") and t.label and t.short, key
-        assert requirement_of_check(t.check) == key
-    assert {t.check for t in REQUIREMENT_TEXT.values() if t.sense == "min"} - set(ROBUST) == set(LOWER_BOUND_CHECKS)
-    assert requirement_of_check("no_such_check") is None
+    assert {k for k, t in REQUIREMENT_TEXT.items() if t.sense == "min"} - set(ROBUST) == set(LOWER_BOUND_CHECKS)
 
 
 def test_shipped_designs_are_found():
@@ -73,12 +71,13 @@ def test_checks_keep_their_values_under_the_requirement_key():
     harness = requirement_checks(req, _metrics(), diverged=False, reason="", modes=None, stateful=True)
     res = Verification.from_result(SimpleNamespace(plant="reduced", passed=False, diverged=False, reason="",
                                                    metrics=_metrics(), checks=harness))
+    assert [c.name for c in res.checks] == [c["name"] for c in harness]     # the harness names them by key
     got = {c.name: (c.value, c.passed) for c in res.checks}
     assert got == {"no_divergence": (0.0, True), "residual_vibration_mm": (pytest.approx(0.2), True),
                    "final_tip_error_mm": (pytest.approx(0.3), True), "overshoot_mm": (pytest.approx(1.0), True),
                    "max_tip_error_mm": (pytest.approx(4.0), False)}
     with pytest.raises(KeyError, match="residual_vibration_mm"):
-        res.check("residual_vibration")                 # the harness's internal name is not the public one
+        res.check("residual_vibration")                 # the key without its unit names no check
 
 
 def test_the_requirements_table_reads_the_same_verified_or_not():

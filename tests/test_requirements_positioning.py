@@ -102,13 +102,13 @@ def test_constructed_path_with_known_overshoot_final_error_and_settling():
     req = Requirements(settling_time=1.5, settling_band_mm=2.0, final_tip_error_mm=1.0, overshoot_mm=2.5)
     checks = {k["name"]: k for k in requirement_checks(req, m, diverged=False, reason="", modes=None,
                                                        stateful=False)}
-    assert checks["final_tip_error"]["value"] == pytest.approx(0.7) and checks["final_tip_error"]["passed"]
-    assert checks["overshoot"]["value"] == pytest.approx(3.0) and not checks["overshoot"]["passed"]
+    assert checks["final_tip_error_mm"]["value"] == pytest.approx(0.7) and checks["final_tip_error_mm"]["passed"]
+    assert checks["overshoot_mm"]["value"] == pytest.approx(3.0) and not checks["overshoot_mm"]["passed"]
     assert checks["settling_time"]["passed"] and "band 2 mm" in checks["settling_time"]["note"]
     tight = replace(req, final_tip_error_mm=0.5, overshoot_mm=3.5, settling_time=1.3)
     checks = {k["name"]: k["passed"] for k in requirement_checks(tight, m, diverged=False, reason="", modes=None,
                                                                  stateful=False)}
-    assert checks == {"no_divergence": True, "settling_time": False, "final_tip_error": False, "overshoot": True}
+    assert checks == {"no_divergence": True, "settling_time": False, "final_tip_error_mm": False, "overshoot_mm": True}
 
 
 def test_a_run_that_does_not_complete_has_no_final_error_or_overshoot():
@@ -140,4 +140,4 @@ def test_harness_reports_the_positioning_metrics_of_the_default_design():
     assert m["settling_band_m"] == 2e-3
     d = np.linalg.norm(r.tip_xy - build_reference(spec).tip_xy[-1], axis=1)
     assert m["tip_position_error_final_m"] == pytest.approx(d[r.t >= r.t[-1] - 0.1 - 1e-12].max(), rel=1e-12)
-    assert {c["name"] for c in r.checks} >= {"final_tip_error", "overshoot", "settling_time"}
+    assert {c["name"] for c in r.checks} >= {"final_tip_error_mm", "overshoot_mm", "settling_time"}

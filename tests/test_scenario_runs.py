@@ -100,4 +100,4 @@ def test_a_stable_loop_stopped_by_the_joint_guard_is_a_real_one_radian_excursion
     # the checks that need the whole run are not measured (None), and say so
     checks = {c["name"]: c for c in run.checks("linear")}
     assert not checks["no_divergence"]["passed"] and checks["closed_loop_stable"]["passed"]
-    assert checks["residual_vibration"]["value"] is None and not checks["residual_vibration"]["passed"]
+    assert checks["residual_vibration_mm"]["value"] is None and not checks["residual_vibration_mm"]["passed"]

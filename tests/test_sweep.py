@@ -374,7 +374,7 @@ def test_flatten_results_keys_margins_and_divergence():
     ok = SimpleNamespace(
         metrics={"tip_error_max_m": 0.002, "torque_peak_Nm": [0.8, 0.3], "residual_window_s": [1.5, 2.0],
                  "complete": True, "closed_loop": {"min_damping": 0.004, "spectral_radius": 0.99, "least_damped": []}},
-        checks=[{"name": "residual_vibration", "value": 0.2, "limit": 0.5, "unit": "mm", "passed": True},
+        checks=[{"name": "residual_vibration_mm", "value": 0.2, "limit": 0.5, "unit": "mm", "passed": True},
                 {"name": "min_damping", "value": 0.004, "limit": 0.001, "unit": "1", "passed": True},
                 {"name": "settling_time", "value": None, "limit": 0.8, "unit": "s", "passed": False},
                 {"name": "no_divergence", "value": 0.0, "limit": 0.0, "unit": "", "passed": True}],
@@ -385,7 +385,7 @@ def test_flatten_results_keys_margins_and_divergence():
     assert m["linear.tip_error_max_m"] == 0.002 and m["linear.torque_peak_Nm.2"] == 0.3
     assert "linear.residual_window_s.1" not in m and "linear.complete" not in m
     assert m["linear.closed_loop.min_damping"] == 0.004 and m["linear.closed_loop.spectral_radius"] == 0.99
-    assert m["margin.linear.residual_vibration"] == pytest.approx(0.6)     # 1 - 0.2/0.5
+    assert m["margin.linear.residual_vibration_mm"] == pytest.approx(0.6)     # 1 - 0.2/0.5
     assert m["margin.linear.min_damping"] == pytest.approx(3.0)            # 0.004/0.001 - 1
     assert m["margin.linear.settling_time"] is None and m["value.linear.settling_time"] is None
     assert "margin.linear.no_divergence" not in m and m["pass.nonlinear.no_divergence"] is False

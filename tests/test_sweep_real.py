@@ -37,7 +37,7 @@ def test_perturbed_design_file_loads_to_the_perturbed_spec(tmp_path):
 
 
 def test_check_margins():
-    assert check_margin("residual_vibration", 0.75, 0.5) == pytest.approx(-0.5)
+    assert check_margin("residual_vibration_mm", 0.75, 0.5) == pytest.approx(-0.5)
     assert check_margin("min_damping", 0.0005, 0.001) == pytest.approx(-0.5)
     assert check_margin("min_damping", 0.002, 0.0) == 0.002
     assert check_margin("settling_time", None, 0.8) is None

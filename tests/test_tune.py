@@ -242,7 +242,7 @@ def test_infeasible_requirements_exit_1_name_the_binding_one(tmp_path):
     lines = err.getvalue().strip().splitlines()
     assert len(lines) == 1 and "infeasible within 4 evaluations" in lines[0]
     assert ("scenario" in lines[0] or "nominal arm" in lines[0])
-    assert "residual_vibration" in lines[0] or "unstable" in lines[0]
+    assert "residual_vibration_mm" in lines[0] or "unstable" in lines[0]
     spec = load_design(out)
     assert spec.expected == "fail" and spec.expected_reason.startswith("tuned:")
     summary = json.loads((tmp_path / "report" / "tune.json").read_text())
@@ -301,7 +301,7 @@ def test_the_binding_check_is_the_worst_and_a_stopped_run_before_a_capped_value(
     def check(name, value, limit, passed):
         return {"name": name, "value": value, "limit": limit, "unit": "", "passed": passed}
 
-    resid = check("residual_vibration", 6.0, 0.5, False)         # 12 x the limit: capped at 10
+    resid = check("residual_vibration_mm", 6.0, 0.5, False)      # 12 x the limit: capped at 10
     damp = check("min_damping", 0.0009, 0.001, False)             # 2 - 0.9 = 1.1
     settle = check("settling_time", None, 1.5, False)             # never settled: 10
     stop = check("no_divergence", 1.0, 0.0, False)                # the run stopped: 10

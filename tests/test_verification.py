@@ -211,10 +211,10 @@ def test_default_design_on_reduced_and_full_linear(spec, reduced, controller):
     for plant, r in res.items():
         assert not r.diverged and r.t[-1] == pytest.approx(spec.maneuver.t_final)
         checks = {c["name"]: c for c in r.checks}
-        for name in ("closed_loop_stable", "residual_vibration", "min_damping", "max_torque_fraction"):
+        for name in ("closed_loop_stable", "residual_vibration_mm", "min_damping", "max_torque_fraction"):
             assert checks[name]["passed"], (plant, checks[name])
-        assert not checks["final_tip_error"]["passed"] and not r.passed, (plant, checks["final_tip_error"])
-    final = {p: {c["name"]: c for c in r.checks}["final_tip_error"]["value"] for p, r in res.items()}
+        assert not checks["final_tip_error_mm"]["passed"] and not r.passed, (plant, checks["final_tip_error_mm"])
+    final = {p: {c["name"]: c for c in r.checks}["final_tip_error_mm"]["value"] for p, r in res.items()}
     assert 1.0 < final["reduced"] < 1.01 and 2.0 < final["linear"] < 2.5, final
     lin = res["linear"].metrics
     # the truncated modes are visible but small: reduced-vs-full tip deflection differs

@@ -45,8 +45,8 @@ def test_default_design_on_nonlinear_plant():
     assert not r.diverged and r.t[-1] == pytest.approx(spec.maneuver.t_final)
     checks = {c["name"]: c for c in r.checks}
     assert checks["max_torque_fraction"]["passed"], checks
-    assert not checks["final_tip_error"]["passed"] and not r.passed
-    assert checks["final_tip_error"]["value"] > 10.0, checks["final_tip_error"]
+    assert not checks["final_tip_error_mm"]["passed"] and not r.passed
+    assert checks["final_tip_error_mm"]["value"] > 10.0, checks["final_tip_error_mm"]
     # the measured joint angles account for the tip error: not a motion the encoders miss
     L1, L2 = spec.arm.link1.length, spec.arm.link2.length
     th = r.theta[-100:]

@@ -28,7 +28,7 @@ def test_spillover_is_stable_and_damped_on_reduced(results):
     _, res = results
     r = res["reduced"]
     checks = {c["name"]: c for c in r.checks}
-    for name in ("no_divergence", "closed_loop_stable", "residual_vibration", "min_damping", "max_torque_fraction"):
+    for name in ("no_divergence", "closed_loop_stable", "residual_vibration_mm", "min_damping", "max_torque_fraction"):
         assert checks[name]["passed"], checks[name]
     assert r.metrics["closed_loop"]["stable"]
 

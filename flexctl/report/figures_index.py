@@ -17,13 +17,13 @@ from .summary import COMPARED_ON, REQUIREMENT_COLUMNS
 
 __all__ = ["index_extras", "CHART_CHECKS", "COLUMN_CHECKS"]
 
-#: harness check -> (label of the limits chart, plant it is read on): the requirements a reviewer
+#: requirement key -> (label of the limits chart, plant it is read on): the requirements a reviewer
 #: compares designs on (:data:`~flexctl.report.summary.COMPARED_ON`)
-CHART_CHECKS = {REQUIREMENT_TEXT[k].check: (REQUIREMENT_TEXT[k].short + (" (linear plant)" if p == "linear" else ""), p)
+CHART_CHECKS = {k: (REQUIREMENT_TEXT[k].short + (" (linear plant)" if p == "linear" else ""), p)
                 for k, p in COMPARED_ON.items()}
 
-#: summary column -> (harness check, plant whose verdict colours it)
-COLUMN_CHECKS = {col: (REQUIREMENT_TEXT[k].check, COMPARED_ON[k]) for col, k in REQUIREMENT_COLUMNS.items()}
+#: summary column -> (requirement key, plant whose verdict colours it)
+COLUMN_CHECKS = {col: (k, COMPARED_ON[k]) for col, k in REQUIREMENT_COLUMNS.items()}
 
 
 def _read(path: Path) -> Any:

@@ -118,8 +118,11 @@ def requirement_checks(req, metrics: dict, *, diverged: bool, reason: str, modes
                        stateful: bool) -> list[dict]:
     """One check per requirement of the design file, plus stability and divergence.
 
-    Each: ``{name, value, limit, unit, passed}`` (value ``None`` when it could not be measured:
-    a run that diverged or a controller without an LTI form; then ``passed`` is False).
+    Each: ``{name, value, limit, unit, passed}``, ``name`` the requirement's key as the design
+    file's ``[requirements]`` table writes it (:data:`flexctl.spec.REQUIREMENT_TEXT`), or
+    ``no_divergence`` / ``closed_loop_stable`` for the run checks
+    (:data:`flexctl.spec.RUN_CHECK_TEXT`).  ``value`` is ``None`` when it could not be measured
+    (a run that diverged or a controller without an LTI form); then ``passed`` is False.
     """
     checks: list[dict] = []
 
@@ -137,7 +140,7 @@ def requirement_checks(req, metrics: dict, *, diverged: bool, reason: str, modes
             "unstable: " + "; ".join(f"{u['origin']} |z| = {u['abs_z']:.4g}" for u in bad) if bad else "")
     if req.residual_vibration_mm is not None:
         v = metrics["residual_vibration_m"]
-        add("residual_vibration", None if v is None else 1e3 * v, req.residual_vibration_mm, "mm",
+        add("residual_vibration_mm", None if v is None else 1e3 * v, req.residual_vibration_mm, "mm",
             v is not None and 1e3 * v <= req.residual_vibration_mm)
     if req.settling_time is not None:
         v = metrics["settling_time_s"]
@@ -147,13 +150,13 @@ def requirement_checks(req, metrics: dict, *, diverged: bool, reason: str, modes
             if v is not None else "not settled by the end of the run")
     if req.final_tip_error_mm is not None:
         v = metrics.get("tip_position_error_final_m")
-        add("final_tip_error", None if v is None else 1e3 * v, req.final_tip_error_mm, "mm",
+        add("final_tip_error_mm", None if v is None else 1e3 * v, req.final_tip_error_mm, "mm",
             v is not None and 1e3 * v <= req.final_tip_error_mm,
             f"largest distance to the target over the last {FINAL_WINDOW_S:g} s" if v is not None
             else "run not complete")
     if req.overshoot_mm is not None:
         v = metrics.get("overshoot_m")
-        add("overshoot", None if v is None else 1e3 * v, req.overshoot_mm, "mm",
+        add("overshoot_mm", None if v is None else 1e3 * v, req.overshoot_mm, "mm",
             v is not None and 1e3 * v <= req.overshoot_mm, "" if v is not None else "not measured")
     if req.min_damping is not None:
         if modes is None:
@@ -169,7 +172,7 @@ def requirement_checks(req, metrics: dict, *, diverged: bool, reason: str, modes
             "peak commanded |tau_ff + u| / limit")
     if req.max_tip_error_mm is not None:
         v = 1e3 * metrics["tip_error_max_m"]
-        add("max_tip_error", v, req.max_tip_error_mm, "mm", v <= req.max_tip_error_mm)
+        add("max_tip_error_mm", v, req.max_tip_error_mm, "mm", v <= req.max_tip_error_mm)
     return checks
 
 
@@ -188,7 +191,7 @@ def check_margin(name: str, value: float | None, limit: float) -> float | None:
     Examples
     --------
     >>> from flexctl.verification.metrics import check_margin
-    >>> check_margin("residual_vibration", 0.25, 0.5), check_margin("min_damping", 0.003, 0.001)
+    >>> check_margin("residual_vibration_mm", 0.25, 0.5), check_margin("min_damping", 0.003, 0.001)
     (0.5, 2.0)
     """
     if value is None or name in NO_MARGIN_CHECKS:

@@ -4,7 +4,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any, Mapping, Sequence
 
-from ...spec import REQUIREMENT_TEXT, RUN_CHECK_TEXT, RequirementText, requirement_of_check
+from ...spec import REQUIREMENT_TEXT, RUN_CHECK_TEXT, RequirementText
 from .._section import Cell, Paragraph, Section, Table
 
 __all__ = ["RequirementCheck", "requirement_list", "section_requirements", "with_robust_fractions", "check_text",
@@ -16,10 +16,9 @@ PLANT_LABEL = {"reduced": "reduced model", "linear": "full linear plant", "nonli
 
 
 def check_text(name: str) -> RequirementText | None:
-    """The words of a harness check (:data:`flexctl.spec.REQUIREMENT_TEXT`, or the checks every run
-    gets); None for a name neither table knows."""
-    key = requirement_of_check(name)
-    return None if key is None else {**REQUIREMENT_TEXT, **RUN_CHECK_TEXT}[key]
+    """The words of a check (:data:`flexctl.spec.REQUIREMENT_TEXT`, or the checks every run gets,
+    :data:`flexctl.spec.RUN_CHECK_TEXT`); None for a name neither table knows."""
+    return REQUIREMENT_TEXT.get(name) or RUN_CHECK_TEXT.get(name)
 
 
 @dataclass(frozen=True)
