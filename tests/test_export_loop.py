@@ -178,7 +178,7 @@ def test_mpc_c_of_the_sparse_formulation_matches_python_to_1e7(mpc, tmp_path):
     from flexctl.pipeline import synthesize
 
     spec, red, _ = mpc
-    settings = {**spec.controller_settings, "formulation": "sparse", "solver": "qrqp"}
+    settings = spec.controller_settings.replace(formulation="sparse", solver="qrqp")
     sparse = dataclasses.replace(spec, controller_settings=settings)
     ctrl = synthesize(sparse, red, CACHE)
     assert ctrl.factory().qp.data().iz0 is not None

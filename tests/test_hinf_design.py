@@ -219,7 +219,7 @@ def test_static_correction_is_not_added_twice():
     from flexctl.pipeline import synthesize
 
     spec = load_design(HINF)
-    on = dataclasses.replace(spec, controller_settings={**spec.controller_settings, "static_correction": True})
+    on = dataclasses.replace(spec, controller_settings=spec.controller_settings.replace(static_correction=True))
     with pytest.raises(DesignError, match="already"):
         synthesize(on, reduce_for(spec, CACHE), CACHE)
 
@@ -317,7 +317,7 @@ def test_rigid_shift_certificate_is_on_the_unshifted_model():
 
     spec = load_design(HINF)
     red = reduce_for(spec, CACHE)
-    sp = dataclasses.replace(spec, controller_settings={**spec.controller_settings, "rigid_shift": 0.5})
+    sp = dataclasses.replace(spec, controller_settings=spec.controller_settings.replace(rigid_shift=0.5))
     ctrl = synthesize(sp, red, CACHE)
     info = ctrl.info
     assert info["error_T_outside"] is not None and info["robust_stability_certified"] is True

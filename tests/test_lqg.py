@@ -128,9 +128,7 @@ def test_rolloff_filter_is_butterworth():
 
 
 def _variant(spec, **changes):
-    st = dict(spec.controller_settings)
-    st.update(changes)
-    return replace(spec, controller_settings=st)
+    return replace(spec, controller_settings=spec.controller_settings.replace(**changes))
 
 
 @pytest.mark.parametrize("changes", [

@@ -257,8 +257,8 @@ def test_full_generalized_plant_is_the_designs_weights_around_the_full_plant(see
 
     spec, red, modal = seed_hinf
     meas = tuple(spec.measurements.outputs)
-    alt = {**spec.controller_settings, "performance": "rigid", "disturbance_below_hz": 30.0,
-           "disturbance_feedthrough": False}
+    alt = spec.controller_settings.replace(performance="rigid", disturbance_below_hz=30.0,
+                                           disturbance_feedthrough=False)
     hd = design_generalized_plant(red.system, meas, alt, modal=modal, kept=red.kept_modes)
     ctrl = Controller("hinf", spec.sample_time, meas, red.system, lti=control.ss([], [], [], np.zeros((2, 3))),
                       hinf_design=hd)
