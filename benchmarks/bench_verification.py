@@ -50,7 +50,8 @@ COLD = """
 import time, sys
 t0 = time.perf_counter()
 from flexctl.design import load_design
-from flexctl.pipeline import reduce_for, synthesize, verify_design
+from flexctl.pipeline import ModelCache, reduce_for, synthesize, verify_design
+CACHE = ModelCache()
 spec = load_design(sys.argv[1])
 red = reduce_for(spec, CACHE)
 ctl = synthesize(spec, red, CACHE)
