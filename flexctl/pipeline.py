@@ -101,6 +101,29 @@ class ModelCache:
             self._modal.popitem(last=False)
         return modal
 
+    @classmethod
+    def or_new(cls, cache: "ModelCache | None") -> "ModelCache":
+        """``cache``, or a new cache of one arm for a single call when it is None.
+
+        Parameters
+        ----------
+        cache : ModelCache or None
+            The caller's cache, if it keeps one.
+
+        Returns
+        -------
+        ModelCache
+            ``cache`` itself, or a fresh ``ModelCache(maxsize=1)``.
+
+        Examples
+        --------
+        >>> from flexctl.pipeline import ModelCache
+        >>> mine = ModelCache()
+        >>> ModelCache.or_new(mine) is mine, ModelCache.or_new(None).maxsize
+        (True, 1)
+        """
+        return cls(maxsize=1) if cache is None else cache
+
     def clear(self) -> None:
         """Forget every model.
 
@@ -143,7 +166,7 @@ def modal_for(arm: "ArmParams", cache: ModelCache | None = None) -> "ModalModel"
     >>> len(modal_for(load_arm("designs/seed_arm.toml"), cache).frequencies_hz)
     202
     """
-    return (ModelCache(maxsize=1) if cache is None else cache).modal(arm)
+    return ModelCache.or_new(cache).modal(arm)
 
 
 def check_design(spec: DesignSpec, cache: ModelCache | None = None) -> None:
@@ -297,7 +320,7 @@ def synthesize(spec: DesignSpec, reduced: "ReductionResult | None" = None,
     >>> synthesize(load_design("designs/lqg.toml"), cache=ModelCache()).kind
     'lqg'
     """
-    cache = ModelCache(maxsize=1) if cache is None else cache
+    cache = ModelCache.or_new(cache)
     if reduced is None:
         reduced = reduce_for(spec, cache)
     return synthesizer(spec.controller)(spec, reduced, modal_for(spec.arm, cache))
@@ -345,7 +368,7 @@ def verify_design(spec: DesignSpec, controller: "Controller", plants: Sequence[s
     from .verification.harness import verify_all
 
     plants = PLANTS if plants is None else tuple(plants)
-    cache = ModelCache(maxsize=1) if cache is None else cache
+    cache = ModelCache.or_new(cache)
     reduced = reduce_for(spec, cache) if reduced is None else reduced
     modal = modal_for(spec.arm, cache) if any(p != "reduced" for p in plants) else None
     return verify_all(spec, controller, plants, reduced=reduced, modal=modal)

@@ -93,7 +93,7 @@ def export_design(spec: DesignSpec, fmt: str, out: str | Path, controller: Contr
     from ..pipeline import reduce_for, synthesize
 
     check_exportable(spec, fmt)
-    cache = ModelCache(maxsize=1) if cache is None else cache
+    cache = ModelCache.or_new(cache)
     if controller is None:
         reduced = reduce_for(spec, cache) if reduced is None else reduced
         controller = synthesize(spec, reduced, cache)
