@@ -61,19 +61,9 @@ def makeweight(dc_gain: float, crossover: float, hf_gain: float) -> control.Stat
     return control.ss([[-p]], [[1.0]], [[dc * p - hf * p]], [[hf]])
 
 
-def _realization(num: Sequence[float], den: Sequence[float]) -> control.StateSpace:
-    """The controller-canonical state-space realization of ``num(s) / den(s)`` (SISO, descending powers)
-    by ``scipy.signal.tf2ss``: always the same one, where ``control.ss(control.tf(...))`` picks SLICOT's
-    TD04AD when slycot is installed, another realization and so another generalized plant for the
-    SDP, whose controllers then differ beyond rounding."""
-    from scipy.signal import tf2ss
-
-    return control.ss(*tf2ss(np.asarray(num, float), np.asarray(den, float)))
-
-
 def tf_weight(num: Sequence[float], den: Sequence[float]) -> control.StateSpace:
     """A weight given as a transfer function (descending powers of s); must be proper and stable."""
-    sys = _realization(list(num), list(den))
+    sys = control.ss(control.tf(list(num), list(den)))
     if len(num) > len(den):
         raise ValueError(f"weight num={list(num)}, den={list(den)} is improper")
     if sys.nstates and np.max(np.linalg.eigvals(sys.A).real) >= 0:
@@ -274,7 +264,7 @@ def fit_uncertainty_weight(w: np.ndarray, error: np.ndarray, *, order: int = 2, 
         den = np.poly1d([1.0 / wp, 1.0]) ** order
     else:
         den = np.poly1d([1.0 / wp**2, 2.0 * zeta / wp, 1.0]) ** (order // 2) * np.poly1d([1.0 / wp, 1.0]) ** (order % 2)
-    sys = _realization(kz * num.coeffs, den.coeffs)
+    sys = control.ss(control.tf(kz * num.coeffs, den.coeffs))
     bound = kz * _shape(w, np.array([wzi]), wp, order, zeta)[0]
     return UncertaintyWeight(system=sys, w=w, error=np.asarray(error, float), bound=bound, k=kz, wz=wzi,
                              wp=wp, order=order, zeta=zeta)
