@@ -20,12 +20,17 @@ The models a run reuses live in a :class:`ModelCache` that the caller creates an
 each function (the report shares one between its stages and its export bundle, ``flexctl
 verify`` and each tuning worker have their own).  Without one (``cache=None``) a function
 computes what it needs for that call alone.
+
+The modal analysis, the reduction and the synthesis run with one BLAS thread
+(:func:`~flexctl._blas.single_threaded_blas`): a multi-threaded BLAS splits its sums by thread
+count, and the eigenvectors, the design model and the controller would change with the machine.
 """
 from __future__ import annotations
 
 from collections import OrderedDict
 from typing import TYPE_CHECKING, Callable, Sequence
 
+from ._blas import single_threaded_blas
 from .exceptions import DesignError
 from .spec import DesignSpec, design_outputs
 
@@ -95,7 +100,8 @@ class ModelCache:
             return found
         from .plant import build_fe_model, modal_analysis
 
-        modal = modal_analysis(build_fe_model(arm))
+        with single_threaded_blas():    # eigenvectors independent of the BLAS thread count
+            modal = modal_analysis(build_fe_model(arm))
         self._modal[arm] = modal
         if len(self._modal) > self.maxsize:
             self._modal.popitem(last=False)
@@ -249,7 +255,8 @@ def reduce_for(spec: DesignSpec, cache: ModelCache | None = None) -> "ReductionR
     modal = modal_for(spec.arm, cache)
     if r.method == "modal":
         _check_kept_modes(spec, modal.frequencies_hz)
-    return reduce_model(modal, method=r.method, **kwargs)
+    with single_threaded_blas():
+        return reduce_model(modal, method=r.method, **kwargs)
 
 
 def synthesizer(kind: str) -> Callable[[DesignSpec, "ReductionResult", "ModalModel"], "Controller"]:
@@ -323,7 +330,10 @@ def synthesize(spec: DesignSpec, reduced: "ReductionResult | None" = None,
     cache = ModelCache.or_new(cache)
     if reduced is None:
         reduced = reduce_for(spec, cache)
-    return synthesizer(spec.controller)(spec, reduced, modal_for(spec.arm, cache))
+    run = synthesizer(spec.controller)      # imported first: the block then limits the solvers' BLAS too
+    modal = modal_for(spec.arm, cache)
+    with single_threaded_blas():
+        return run(spec, reduced, modal)
 
 
 def verify_design(spec: DesignSpec, controller: "Controller", plants: Sequence[str] | None = None, *,

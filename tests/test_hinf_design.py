@@ -311,13 +311,20 @@ def test_disturbance_band_needs_a_modal_design_model(seed_modal):
 @pytest.mark.slow
 def test_rigid_shift_certificate_is_on_the_unshifted_model():
     """With rigid_shift > 0 the LMI sees shifted rigid poles, but the certificate is computed on the
-    model the controller runs on (W3 was fitted to it), and the out-of-band check is kept."""
+    model the controller runs on (W3 was fitted to it), and the out-of-band check is kept.
+
+    The shift puts the double rigid pole at the lower edge of the certificate's band, ``a = 2 pi
+    w3_from_hz`` (1 Hz, also W1's crossover): there the shifted rigid response ``1 / (j w + a)^2`` has
+    half the magnitude of ``1 / (j w)^2`` (``|1 / (1 - j)^2| = 1/2``), so the shifted and the unshifted
+    models differ by a factor of two inside the band and their certificates by far more than rounding
+    (a shift well below the band changes the loop there only by about ``2 a / w``)."""
     from flexctl.pipeline import synthesize
     from flexctl.synthesis.hinf import robust_stability_index
 
     spec = load_design(HINF)
     red = reduce_for(spec, CACHE)
-    sp = dataclasses.replace(spec, controller_settings=spec.controller_settings.replace(rigid_shift=0.5))
+    shift = 2 * np.pi * spec.controller_settings["w3_from_hz"]
+    sp = dataclasses.replace(spec, controller_settings=spec.controller_settings.replace(rigid_shift=shift))
     ctrl = synthesize(sp, red, CACHE)
     info = ctrl.info
     assert info["error_T_outside"] is not None and info["robust_stability_certified"] is True
@@ -330,3 +337,73 @@ def test_rigid_shift_certificate_is_on_the_unshifted_model():
                                                           hd.design_model.D))
     assert info["w3T_hinf"] == pytest.approx(robust_stability_index(run, Ks)["w3T_hinf"], rel=1e-6)
     assert abs(shifted - info["w3T_hinf"]) > 1e-6 * info["w3T_hinf"]
+
+
+_DESIGN_PATH = """
+import json, sys
+design, what, slycot, out = sys.argv[1:5]
+if slycot == "hidden":
+    sys.modules["slycot"] = None        # import slycot now raises ImportError: python-control works without it
+import numpy as np
+from threadpoolctl import threadpool_info
+from flexctl.design import load_design
+from flexctl.pipeline import ModelCache, reduce_for, synthesize
+
+cache = ModelCache()
+spec = load_design(design)
+red = reduce_for(spec, cache)
+arrays = {"frequencies_hz": np.asarray(cache.modal(spec.arm).frequencies_hz)}
+arrays.update({f"reduced_{k}": np.asarray(getattr(red.system, k), float) for k in "ABCD"})
+if what == "controller":
+    K = synthesize(spec, red, cache).factory.linear_equivalent
+    arrays.update({f"K_{k}": np.asarray(getattr(K, k), float) for k in "ABCD"})
+np.savez(out, **arrays)
+print(json.dumps(sorted({d["num_threads"] for d in threadpool_info() if d["user_api"] == "blas"})))
+"""
+
+
+def _design_path(tmp_path, design, what, threads, slycot):
+    """The arrays of ``_DESIGN_PATH`` run in a fresh process with ``threads`` OpenBLAS threads, and the BLAS
+    thread counts of that process outside the pipeline's single-threaded blocks."""
+    import json
+    import os
+    import subprocess
+    import sys
+
+    out = tmp_path / f"{what}_{threads}_{slycot}.npz"
+    env = {**os.environ, "OPENBLAS_NUM_THREADS": str(threads), "OMP_NUM_THREADS": str(threads)}
+    done = subprocess.run([sys.executable, "-c", _DESIGN_PATH, str(design), what, slycot, str(out)],
+                          capture_output=True, text=True, env=env, check=True)
+    with np.load(out) as data:
+        return dict(data), json.loads(done.stdout.splitlines()[-1])
+
+
+def _assert_same_bits(a, b):
+    assert sorted(a) == sorted(b)
+    for k in a:
+        np.testing.assert_array_equal(a[k], b[k], err_msg=k)
+
+
+def test_design_model_is_independent_of_the_blas_thread_count(tmp_path):
+    """The arm's modal frequencies and the six-mode design model of hinf_additive, computed with one and with
+    two OpenBLAS threads: the same bits (a two-thread eigen-solve sums in another order: frequencies and
+    design model then differ by up to ~1e-9 relative, which the LMI turns into another controller)."""
+    one, threads1 = _design_path(tmp_path, ROOT / "designs" / "hinf_additive.toml", "model", 1, "importable")
+    two, threads2 = _design_path(tmp_path, ROOT / "designs" / "hinf_additive.toml", "model", 2, "importable")
+    assert threads1 == [1] and max(threads2) == 2
+    assert one["reduced_A"].shape == (12, 12) and one["frequencies_hz"].shape == (202,)
+    _assert_same_bits(one, two)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("design", SHIPPED)
+def test_controller_is_independent_of_the_blas_threads_and_of_slycot(tmp_path, design):
+    """The shipped H-infinity controllers synthesized through the pipeline with one BLAS thread and slycot
+    importable, and with two threads and slycot hidden: the same bits, and the controller of the design
+    file (as many states as the generalized plant, strictly proper)."""
+    one, threads1 = _design_path(tmp_path, ROOT / "designs" / design, "controller", 1, "importable")
+    two, threads2 = _design_path(tmp_path, ROOT / "designs" / design, "controller", 2, "hidden")
+    assert threads1 == [1] and max(threads2) == 2
+    n = {"hinf.toml": 28, "hinf_additive.toml": 24}[design]
+    assert one["K_A"].shape == (n, n) and one["K_B"].shape == (n, 3) and not np.any(one["K_D"])
+    _assert_same_bits(one, two)

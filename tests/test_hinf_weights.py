@@ -149,3 +149,52 @@ def test_odd_order_plateau_uses_complex_upper_poles_and_bounds_the_data():
         assert np.sum(np.abs(poles.imag) > 0) == 2
         assert np.allclose(np.abs(poles), fit.wp, rtol=1e-6)
         assert np.min(-poles.real / np.abs(poles)) == pytest.approx(fit.zeta, rel=1e-6)
+
+
+_REALIZE = """
+import json, sys
+if sys.argv[1] == "hidden":
+    sys.modules["slycot"] = None        # import slycot now raises ImportError: python-control works without it
+import numpy as np
+from flexctl.synthesis.weights import fit_uncertainty_weight, tf_weight
+w = np.geomspace(1.0, 100.0, 60)
+fit = fit_uncertainty_weight(w, 0.01 * (1 + (w / 10.0) ** 2), order=4, fit_wp=True, band=20.0)
+W2 = tf_weight([0.31831, 10.0], [1.061e-4, 1.0])
+out = {name: [np.asarray(getattr(W, k), float).tolist() for k in "ABCD"] for name, W in (("w3", fit.system), ("w2", W2))}
+out["w3_parameters"] = [fit.k, fit.wz, fit.wp, fit.zeta]
+print(json.dumps(out))
+"""
+
+
+def _companion(num, den):
+    """The controller-canonical realization of num/den written out: A's first row -a_1 .. -a_n, ones on its
+    subdiagonal, B = e_1, D = num_0 / den_0, C the coefficients of num/den - D over the monic den."""
+    num, den = np.asarray(num, float), np.asarray(den, float)
+    num = np.concatenate([np.zeros(len(den) - len(num)), num]) / den[0]
+    a = den / den[0]
+    n = len(a) - 1
+    A = np.vstack([-a[1:], np.eye(n - 1, n)])
+    D = num[0]
+    return A, np.eye(n, 1), (num[1:] - D * a[1:])[None, :], np.array([[D]])
+
+
+def test_weight_realization_is_the_controller_canonical_form_with_or_without_slycot():
+    """The fitted W3 and a transfer-function W2, realized in a process where slycot is importable and in one
+    where it is hidden: the same matrices to the last bit, equal to the companion form written out (TD04AD,
+    which python-control takes when it finds slycot, gives another basis: B of W2 = 1e4 instead of 1)."""
+    import json
+    import subprocess
+    import sys
+
+    def run(mode):
+        done = subprocess.run([sys.executable, "-c", _REALIZE, mode], capture_output=True, text=True, check=True)
+        return json.loads(done.stdout)
+
+    seen, hidden = run("importable"), run("hidden")
+    assert seen == hidden
+    k, wz, wp, zeta = hidden["w3_parameters"]
+    num = k * np.poly1d([1.0 / wz, 1.0]) ** 4
+    den = (np.poly1d([1.0 / wp**2, 2.0 * zeta / wp, 1.0]) ** 2 if zeta != 1.0 else np.poly1d([1.0 / wp, 1.0]) ** 4)
+    for name, (n, d) in (("w3", (num.coeffs, den.coeffs)), ("w2", ([0.31831, 10.0], [1.061e-4, 1.0]))):
+        for got, want in zip(hidden[name], _companion(n, d)):
+            np.testing.assert_allclose(np.asarray(got), want, rtol=1e-13, atol=0.0, err_msg=name)

@@ -30,7 +30,7 @@ import numpy as np
 
 from ..lti.modal import state_frequencies_hz
 
-__all__ = ["makeweight", "tf_weight", "diag_weight", "multiplicative_error", "additive_error", "UncertaintyWeight",
+__all__ = ["makeweight", "realization", "tf_weight", "diag_weight", "multiplicative_error", "additive_error", "UncertaintyWeight",
            "fit_uncertainty_weight", "mixed_sensitivity_plant", "MixedSensitivityWeights", "generalized_plant",
            "frequency_response", "JOINT_OUTPUTS"]
 
@@ -61,11 +61,33 @@ def makeweight(dc_gain: float, crossover: float, hf_gain: float) -> control.Stat
     return control.ss([[-p]], [[1.0]], [[dc * p - hf * p]], [[hf]])
 
 
+def realization(num: Sequence[float], den: Sequence[float]) -> control.StateSpace:
+    """The controller-canonical state-space realization of the SISO ``num(s) / den(s)``.
+
+    Coefficients in descending powers of ``s``.  With ``d(s) = s^n + a_1 s^(n-1) + ... + a_n`` (``den``
+    divided by its leading coefficient), ``D = num_0 / den_0`` and ``num/den - D = (b_1 s^(n-1) + ... +
+    b_n) / d(s)``, the realization is ``A`` = companion matrix with first row ``[-a_1 ... -a_n]`` and
+    ones on the subdiagonal, ``B = e_1``, ``C = [b_1 ... b_n]`` (``scipy.signal.tf2ss``, through
+    python-control's ``method="scipy"``).  It is polynomial arithmetic only, the same on every
+    installation: ``control.ss(control.tf(...))`` takes SLICOT's TD04AD when slycot is importable,
+    another state basis, and the generalized plant built from the weights, hence the controller
+    its LMI yields, would then depend on what is installed.
+
+    Examples
+    --------
+    >>> W = realization([1.0, 3.0], [1.0, 2.0, 5.0])
+    >>> W.A.tolist(), W.B.tolist(), W.C.tolist(), W.D.tolist()
+    ([[-2.0, -5.0], [1.0, 0.0]], [[1.0], [0.0]], [[1.0, 3.0]], [[0.0]])
+    """
+    return control.tf2ss(control.tf(np.asarray(num, float), np.asarray(den, float)), method="scipy")
+
+
 def tf_weight(num: Sequence[float], den: Sequence[float]) -> control.StateSpace:
-    """A weight given as a transfer function (descending powers of s); must be proper and stable."""
-    sys = control.ss(control.tf(list(num), list(den)))
+    """A weight given as a transfer function (descending powers of s); must be proper and stable
+    (realized by :func:`realization`)."""
     if len(num) > len(den):
         raise ValueError(f"weight num={list(num)}, den={list(den)} is improper")
+    sys = realization(num, den)
     if sys.nstates and np.max(np.linalg.eigvals(sys.A).real) >= 0:
         raise ValueError(f"weight num={list(num)}, den={list(den)} is not stable")
     return sys
@@ -264,7 +286,7 @@ def fit_uncertainty_weight(w: np.ndarray, error: np.ndarray, *, order: int = 2, 
         den = np.poly1d([1.0 / wp, 1.0]) ** order
     else:
         den = np.poly1d([1.0 / wp**2, 2.0 * zeta / wp, 1.0]) ** (order // 2) * np.poly1d([1.0 / wp, 1.0]) ** (order % 2)
-    sys = control.ss(control.tf(kz * num.coeffs, den.coeffs))
+    sys = realization(kz * num.coeffs, den.coeffs)
     bound = kz * _shape(w, np.array([wzi]), wp, order, zeta)[0]
     return UncertaintyWeight(system=sys, w=w, error=np.asarray(error, float), bound=bound, k=kz, wz=wzi,
                              wp=wp, order=order, zeta=zeta)
