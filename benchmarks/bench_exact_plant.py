@@ -20,14 +20,23 @@ rho_inf = 0.9 (the verification harness's step).  Reported:
 * the maximum tip-deflection difference between the exact and the floating-frame plant in
   the standard maneuver, absolute and relative to the exact plant's peak;
 * closed loop (full run only): the default LQG design verified on both nonlinear plants
-  through the harness, wall times and tip-deflection difference.
+  through the harness, wall times and tip-deflection difference;
+* against a baseline revision of this repository (``--baseline REV``, default
+  :data:`BASELINE`, the implementation the speed work started from; ``none`` skips it): the
+  exact plant's open-loop run of that revision and of this tree, each in its own process
+  (``git archive`` of the revision's ``flexctl/`` in a temporary folder), alternated
+  ``--repeats`` times, the minimum wall time of each, their ratio, the Newton work per step
+  and the largest difference of the tip deflections relative to the baseline's peak.
 """
 from __future__ import annotations
 
 import argparse
 import json
 import os
+import subprocess
 import sys
+import tarfile
+import tempfile
 import time
 from pathlib import Path
 
@@ -40,6 +49,9 @@ CACHE = ModelCache()
 
 ROOT = Path(__file__).resolve().parents[1]
 DT, RHO = 5e-4, 0.9
+
+#: the revision whose exact plant the comparison runs (the start of the speed work on it)
+BASELINE = "43ee3b4"
 
 
 def _maneuver(params, n_e):
@@ -111,6 +123,80 @@ def open_loop(quick: bool) -> dict:
         "meets_target": bool(r_ex.wall_time <= 0.3) if not quick else None,
         "_arm": exact, "_fn": fn, "_ours": r_ex,
     }
+
+
+def exact_run(quick: bool, runs: int) -> dict:
+    """The exact plant's open-loop run (warm-up, then ``runs`` timed runs) of whatever
+    ``flexctl`` this process imports: the best wall and process time, Newton work and the tip
+    deflection (the runs are deterministic)."""
+    from flexctl.dynamics.corotational import build_corotational_arm, simulate_exact
+    from flexctl.params import load_arm
+
+    params = load_arm(ROOT / "designs" / "seed_arm.toml")
+    n_e = 10 if quick else params.elements_per_link
+    T = 0.2 if quick else 2.0
+    ff = _maneuver(params, n_e)
+    table = np.array([ff(k * DT, None, None) for k in range(int(round(T / DT)) + 2)])
+
+    def fn(t, q, qd):
+        return table[min(int(round(t / DT)), table.shape[0] - 1)]
+
+    arm = build_corotational_arm(params, n_e)
+    simulate_exact(arm, arm.configuration(), np.zeros(arm.ndof), fn, 0.01, DT, rho_inf=RHO)   # warm-up
+    walls, cpus = [], []
+    for _ in range(runs):
+        c0 = time.process_time()
+        r = simulate_exact(arm, arm.configuration(), np.zeros(arm.ndof), fn, T, DT, rho_inf=RHO)
+        cpus.append(time.process_time() - c0)
+        walls.append(r.wall_time)
+    steps = len(r.t) - 1
+    return {"wall_s": min(walls), "process_s_with_outputs": min(cpus), "completed": r.completed,
+            "newton_iterations_per_step": r.newton_iterations / steps,
+            "factorizations_per_step": r.factorizations / steps, "tip_deflection": r.tip_deflection}
+
+
+def _worker(tree: Path, quick: bool, runs: int, out: Path) -> dict:
+    """:func:`exact_run` in a fresh process importing the ``flexctl`` of ``tree``."""
+    env = dict(os.environ, PYTHONPATH=str(tree))
+    cmd = [sys.executable, str(Path(__file__).resolve()), "--worker", str(out), "--runs", str(runs)]
+    subprocess.run(cmd + (["--quick"] if quick else []), env=env, check=True, cwd=str(ROOT),
+                   stdout=subprocess.DEVNULL)
+    with np.load(out) as z:
+        d = {k: z[k] for k in z.files}
+    return {k: (v if k == "tip_deflection" else v.item()) for k, v in d.items()}
+
+
+def against_baseline(rev: str, quick: bool, repeats: int) -> dict:
+    """This tree's exact plant against revision ``rev``'s, same problem, alternated processes."""
+    with tempfile.TemporaryDirectory(prefix="flexctl-baseline-") as tmp:
+        tmp = Path(tmp)
+        tar = tmp / "flexctl.tar"
+        subprocess.run(["git", "archive", "--format=tar", "-o", str(tar), rev, "flexctl"], cwd=str(ROOT), check=True)
+        with tarfile.open(tar) as t:
+            t.extractall(tmp / "tree", filter="data")
+        runs = {"baseline": [], "this_tree": []}
+        for _ in range(repeats):
+            for name, tree in (("baseline", tmp / "tree"), ("this_tree", ROOT)):
+                runs[name].append(_worker(tree, quick, 1, tmp / f"{name}.npz"))
+    best = {k: min(v, key=lambda d: d["wall_s"]) for k, v in runs.items()}
+    old, new = best["baseline"]["tip_deflection"], best["this_tree"]["tip_deflection"]
+    k = min(old.size, new.size)
+    diff = float(np.abs(new[:k] - old[:k]).max())
+    peak = float(np.abs(old).max())
+    out = {"baseline_revision": rev, "repeats": repeats}
+    for name, runs_ in runs.items():
+        b = best[name]
+        out[name] = {"wall_s_min": b["wall_s"], "wall_s_all": [r["wall_s"] for r in runs_],
+                     "process_s_with_outputs_min": min(r["process_s_with_outputs"] for r in runs_),
+                     "completed": bool(b["completed"]),
+                     "newton_iterations_per_step": b["newton_iterations_per_step"],
+                     "factorizations_per_step": b["factorizations_per_step"]}
+    out["speedup_vs_baseline"] = out["baseline"]["wall_s_min"] / out["this_tree"]["wall_s_min"]
+    out["max_tip_deflection_difference_m"] = diff
+    out["max_tip_deflection_difference_rel_peak"] = diff / peak
+    out["agreement_target_rel_peak"] = 1e-8
+    out["meets_agreement_target"] = bool(diff / peak <= 1e-8)
+    return out
 
 
 class _OverBudget(Exception):
@@ -204,7 +290,15 @@ def closed_loop() -> dict:
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--quick", action="store_true", help="short smoke run")
+    p.add_argument("--baseline", default=BASELINE, metavar="REV",
+                   help=f"git revision whose exact plant to compare with (default {BASELINE}; 'none': skip)")
+    p.add_argument("--repeats", type=int, default=3, help="alternated runs of baseline and this tree (default 3)")
+    p.add_argument("--worker", metavar="NPZ", help=argparse.SUPPRESS)
+    p.add_argument("--runs", type=int, default=1, help=argparse.SUPPRESS)
     args = p.parse_args(argv)
+    if args.worker:
+        np.savez(args.worker, **exact_run(args.quick, args.runs))
+        return 0
     load = os.getloadavg()
     ol = open_loop(args.quick)
     arm, fn, ours = ol.pop("_arm"), ol.pop("_fn"), ol.pop("_ours")
@@ -214,6 +308,9 @@ def main(argv: list[str] | None = None) -> int:
     out = {"benchmark": "exact_plant", "quick": args.quick, "load_average_1_5_15": list(load),
            "open_loop": ol, "solve_ivp": ivp,
            ("speedup_vs_solve_ivp" if ivp["finished"] else "speedup_vs_solve_ivp_lower_bound"): peer / ex_per_s}
+    if args.baseline != "none":
+        out["against_baseline"] = against_baseline(args.baseline, args.quick, max(1, args.repeats))
+        out["load_average_1_5_15_end"] = list(os.getloadavg())
     if not args.quick:
         try:
             out["closed_loop_lqg"] = closed_loop()

@@ -360,22 +360,30 @@ def add_bt(q, dofs, fixed, l0, g, f):
 @njit(cache=True)
 def ldl_factor(ab, D):
     """In-place L D L' of the symmetric banded matrix ``ab`` (lower storage, unit L below the
-    diagonal); False on a zero or non-finite pivot."""
+    diagonal; the diagonal row is left as it was, the pivots go to ``D``); False on a zero or
+    non-finite pivot.
+
+    Right-looking: column j, once final, updates the trailing (p, p) triangle.  Each entry
+    receives its updates ``- l_ik l_jk d_k`` in ascending k, the order of the left-looking
+    (dot-product) form, so both give the same numbers; this one keeps the p updates of a
+    column independent of each other instead of chaining them through one sum."""
     p = ab.shape[0] - 1
     n = ab.shape[1]
+    d = ab[0].copy()
     for j in range(n):
-        dj = ab[0, j]
-        for k in range(max(0, j - p), j):
-            ljk = ab[j - k, k]
-            dj -= ljk * ljk * D[k]
+        dj = d[j]
         if dj == 0.0 or not math.isfinite(dj):
             return False
         D[j] = dj
-        for i in range(j + 1, min(n, j + p + 1)):
-            sij = ab[i - j, j]
-            for k in range(max(0, i - p), j):
-                sij -= ab[i - k, k] * ab[j - k, k] * D[k]
-            ab[i - j, j] = sij / dj
+        top = min(p, n - 1 - j)
+        for m in range(1, top + 1):
+            ab[m, j] = ab[m, j] / dj
+        for m1 in range(1, top + 1):
+            li = ab[m1, j]
+            c = j + m1
+            d[c] -= li * li * dj
+            for m2 in range(m1 + 1, top + 1):
+                ab[m2 - m1, c] -= ab[m2, j] * li * dj
     return True
 
 
@@ -414,8 +422,10 @@ def alpha_step(q, v, qdd, a, ftau, mass, dofs, fixed, fixed_rate, l0, EA, EI, Cs
     ``tol |q_{n+1} - q_n| + atol``, or when the error left after it, estimated from the
     contraction rate ``theta`` as ``theta / (1 - theta) cq |dx|``, is (Hairer and Wanner's
     test for simplified Newton iterations).  ``out`` (4, n) receives q, v, q'' and the acceleration-like variable a at the
-    step end, ``energy[0]`` the mechanical energy ``T + U`` there and ``energy[1]`` the work
-    ``ftau' (q_{n+1} - q_n)`` of the held input over the step; ``counts[0] += iterations``,
+    step end, ``energy[0]`` the mechanical energy ``T + U`` there (``U`` from the last
+    residual's element pass, at the last iterate: the final correction, below the tolerance,
+    moves it by ``f_int' dq``) and ``energy[1]`` the work ``ftau' (q_{n+1} - q_n)`` of the held
+    input over the step; ``counts[0] += iterations``,
     ``counts[1] += factorizations``.  Returns False when the iterations fail (no convergence,
     zero pivot, non-finite numbers)."""
     n = q.shape[0]
@@ -436,6 +446,7 @@ def alpha_step(q, v, qdd, a, ftau, mass, dofs, fixed, fixed_rate, l0, EA, EI, Cs
     qn = np.empty(n)
     vn = np.empty(n)
     prev = np.inf
+    U = 0.0
     k = 0
     refactor = True
     while True:
@@ -449,7 +460,7 @@ def alpha_step(q, v, qdd, a, ftau, mass, dofs, fixed, fixed_rate, l0, EA, EI, Cs
                 ab[0, i] = mass[i]
         if consistent:
             inertia(qn, vn, x, dofs, fixed, fixed_rate, l0, rhoA, xg, wg, R, ab, refactor)
-        forces(qn, vn, dofs, fixed, fixed_rate, l0, EA, EI, Cs, Cr, cq, R, ab, refactor)
+        U = forces(qn, vn, dofs, fixed, fixed_rate, l0, EA, EI, Cs, Cr, cq, R, ab, refactor)
         if refactor:
             counts[1] += 1
             if not ldl_factor(ab, D):
@@ -499,5 +510,5 @@ def alpha_step(q, v, qdd, a, ftau, mass, dofs, fixed, fixed_rate, l0, EA, EI, Cs
     v1 = out[1]
     if consistent:
         T += kinetics(q1, v1, dofs, fixed, fixed_rate, l0, rhoA, xg, wg)[0]
-    energy[0] = T + forces(q1, q1, dofs, fixed, fixed_rate, l0, EA, EI, Cs[:0, :0], Cr[:0, :0], 1.0, R, ab, False)
+    energy[0] = T + U
     return True

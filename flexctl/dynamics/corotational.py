@@ -707,7 +707,6 @@ class CorotationalAlpha:
         self.iterations = self.factorizations = self.halved_steps = self.substeps = 0
         self.full_retries = self.updates = self.energy_rejections = 0
         self.steps = 0
-        self._out = np.empty((4, self.beams.ndof))
         self._counts = np.zeros(2, np.int64)
         self._scratch = np.empty(self.beams.ndof)
         self._energy_out = np.zeros(2)              # T + U at the end of the last converged step, input work
@@ -783,15 +782,26 @@ class CorotationalAlpha:
         self._E = E1
         return True
 
-    def _step(self, ftau: np.ndarray, h: float) -> bool:
+    @cached_property
+    def _system_args(self) -> tuple:
+        """The kernel's arguments that describe the system, in :func:`._corot_kernels.alpha_step`'s
+        order: those after ``fixed_rate`` up to the step size, and those after ``tol, atol,
+        max_iter, out`` (``fixed`` and ``fixed_rate`` are read at every step: the caller sets them)."""
         b = self.beams
-        ok = _k.alpha_step(self.q, self.v, self.qdd, self.a, ftau, b.mass, b.dofs, self.fixed, self.fixed_rate,
-                           b.l0, b.EA, b.EI, *b.damping_blocks, b.bandwidth, h, self.am, self.af, self.gamma, self.beta,
-                           self.tol, self.atol, self.max_iter, self._out, self._counts, b.rhoA, GAUSS_POINTS,
-                           GAUSS_WEIGHTS, self._energy_out)
+        return ((b.l0, b.EA, b.EI, *b.damping_blocks, b.bandwidth),
+                (self._counts, b.rhoA, GAUSS_POINTS, GAUSS_WEIGHTS, self._energy_out))
+
+    def _step(self, ftau: np.ndarray, h: float) -> bool:
+        # a fresh (4, n) array per step: the state's arrays are views of it, never overwritten
+        # later, so the state saved for step reduction needs no copies
+        out = np.empty((4, self.q.shape[0]))
+        system, tail = self._system_args
+        ok = _k.alpha_step(self.q, self.v, self.qdd, self.a, ftau, self.beams.mass, self.beams.dofs, self.fixed,
+                           self.fixed_rate, *system, h, self.am, self.af, self.gamma, self.beta, self.tol, self.atol,
+                           self.max_iter, out, *tail)
         self.iterations, self.factorizations = int(self._counts[0]), int(self._counts[1])
         if ok:
-            self.q, self.v, self.qdd, self.a = (self._out[i].copy() for i in range(4))
+            self.q, self.v, self.qdd, self.a = out
         return ok
 
     def step(self, tau) -> bool:
