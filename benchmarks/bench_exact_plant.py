@@ -129,7 +129,7 @@ def exact_run(quick: bool, runs: int) -> dict:
     """The exact plant's open-loop run (warm-up, then ``runs`` timed runs) of whatever
     ``flexctl`` this process imports: the best wall and process time, Newton work and the tip
     deflection (the runs are deterministic)."""
-    from flexctl.dynamics.corotational import build_corotational_arm, simulate_exact
+    from flexctl.dynamics.corotational import CorotationalAlpha, build_corotational_arm, simulate_exact
     from flexctl.params import load_arm
 
     params = load_arm(ROOT / "designs" / "seed_arm.toml")
@@ -145,12 +145,17 @@ def exact_run(quick: bool, runs: int) -> dict:
     simulate_exact(arm, arm.configuration(), np.zeros(arm.ndof), fn, 0.01, DT, rho_inf=RHO)   # warm-up
     walls, cpus = [], []
     for _ in range(runs):
-        c0 = time.process_time()
         r = simulate_exact(arm, arm.configuration(), np.zeros(arm.ndof), fn, T, DT, rho_inf=RHO)
-        cpus.append(time.process_time() - c0)
         walls.append(r.wall_time)
+        # the same steps again, timed in process time (on a loaded machine, less the others' share)
+        integ = CorotationalAlpha(arm, DT, RHO)
+        integ.reset(arm.configuration(), np.zeros(arm.ndof))
+        c0 = time.process_time()
+        for k in range(len(r.t) - 1):
+            integ.step(table[k])
+        cpus.append(time.process_time() - c0)
     steps = len(r.t) - 1
-    return {"wall_s": min(walls), "process_s_with_outputs": min(cpus), "completed": r.completed,
+    return {"wall_s": min(walls), "process_s": min(cpus), "completed": r.completed,
             "newton_iterations_per_step": r.newton_iterations / steps,
             "factorizations_per_step": r.factorizations / steps, "tip_deflection": r.tip_deflection}
 
@@ -187,11 +192,12 @@ def against_baseline(rev: str, quick: bool, repeats: int) -> dict:
     for name, runs_ in runs.items():
         b = best[name]
         out[name] = {"wall_s_min": b["wall_s"], "wall_s_all": [r["wall_s"] for r in runs_],
-                     "process_s_with_outputs_min": min(r["process_s_with_outputs"] for r in runs_),
+                     "process_s_min": min(r["process_s"] for r in runs_),
                      "completed": bool(b["completed"]),
                      "newton_iterations_per_step": b["newton_iterations_per_step"],
                      "factorizations_per_step": b["factorizations_per_step"]}
     out["speedup_vs_baseline"] = out["baseline"]["wall_s_min"] / out["this_tree"]["wall_s_min"]
+    out["speedup_vs_baseline_process_time"] = out["baseline"]["process_s_min"] / out["this_tree"]["process_s_min"]
     out["max_tip_deflection_difference_m"] = diff
     out["max_tip_deflection_difference_rel_peak"] = diff / peak
     out["agreement_target_rel_peak"] = 1e-8

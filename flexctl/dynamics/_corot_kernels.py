@@ -358,51 +358,52 @@ def add_bt(q, dofs, fixed, l0, g, f):
 
 
 @njit(cache=True)
-def ldl_factor(ab, D):
-    """In-place L D L' of the symmetric banded matrix ``ab`` (lower storage, unit L below the
-    diagonal; the diagonal row is left as it was, the pivots go to ``D``); False on a zero or
-    non-finite pivot.
+def ldl_factor(ab, L):
+    """L D L' of the symmetric banded matrix ``ab`` (lower storage, left as it is) into ``L``
+    (n, p + 1), column by column: ``L[j, 0] = d_j`` and ``L[j, m] = l_{j+m, j}`` (unit lower
+    factor); False on a zero or non-finite pivot.
 
     Right-looking: column j, once final, updates the trailing (p, p) triangle.  Each entry
     receives its updates ``- l_ik l_jk d_k`` in ascending k, the order of the left-looking
     (dot-product) form, so both give the same numbers; this one keeps the p updates of a
-    column independent of each other instead of chaining them through one sum."""
+    column independent of each other instead of chaining them through one sum, and reads and
+    writes each column contiguously."""
     p = ab.shape[0] - 1
     n = ab.shape[1]
-    d = ab[0].copy()
     for j in range(n):
-        dj = d[j]
+        for m in range(p + 1):
+            L[j, m] = ab[m, j] if j + m < n else 0.0
+    for j in range(n):
+        dj = L[j, 0]
         if dj == 0.0 or not math.isfinite(dj):
             return False
-        D[j] = dj
         top = min(p, n - 1 - j)
         for m in range(1, top + 1):
-            ab[m, j] = ab[m, j] / dj
+            L[j, m] = L[j, m] / dj
         for m1 in range(1, top + 1):
-            li = ab[m1, j]
+            li = L[j, m1]
             c = j + m1
-            d[c] -= li * li * dj
+            L[c, 0] -= li * li * dj
             for m2 in range(m1 + 1, top + 1):
-                ab[m2 - m1, c] -= ab[m2, j] * li * dj
+                L[c, m2 - m1] -= L[j, m2] * li * dj
     return True
 
 
 @njit(cache=True)
-def ldl_solve(ab, D, x):
-    """Solve in place with the factors of :func:`ldl_factor`."""
-    p = ab.shape[0] - 1
-    n = ab.shape[1]
+def ldl_solve(L, x):
+    """Solve in place with the factor of :func:`ldl_factor`."""
+    n = L.shape[0]
+    p = L.shape[1] - 1
+    for k in range(n):                      # L y = x, by columns: x_i gets its terms in ascending k
+        xk = x[k]
+        for m in range(1, min(p, n - 1 - k) + 1):
+            x[k + m] -= L[k, m] * xk
     for i in range(n):
+        x[i] /= L[i, 0]
+    for i in range(n - 1, -1, -1):          # L' x = y
         s = x[i]
-        for k in range(max(0, i - p), i):
-            s -= ab[i - k, k] * x[k]
-        x[i] = s
-    for i in range(n):
-        x[i] /= D[i]
-    for i in range(n - 1, -1, -1):
-        s = x[i]
-        for k in range(i + 1, min(n, i + p + 1)):
-            s -= ab[k - i, i] * x[k]
+        for m in range(1, min(p, n - 1 - i) + 1):
+            s -= L[i, m] * x[i + m]
         x[i] = s
 
 
@@ -441,7 +442,7 @@ def alpha_step(q, v, qdd, a, ftau, mass, dofs, fixed, fixed_rate, l0, EA, EI, Cs
     # (rotary inertia ~1e-9 kg m^2) and starts Newton up to a radian away at large steps.
     x = np.zeros(n)
     ab = np.zeros((p + 1, n))
-    D = np.empty(n)
+    L = np.empty((n, p + 1))
     R = np.empty(n)
     qn = np.empty(n)
     vn = np.empty(n)
@@ -463,11 +464,11 @@ def alpha_step(q, v, qdd, a, ftau, mass, dofs, fixed, fixed_rate, l0, EA, EI, Cs
         U = forces(qn, vn, dofs, fixed, fixed_rate, l0, EA, EI, Cs, Cr, cq, R, ab, refactor)
         if refactor:
             counts[1] += 1
-            if not ldl_factor(ab, D):
+            if not ldl_factor(ab, L):
                 counts[0] += k
                 return False
             refactor = False
-        ldl_solve(ab, D, R)
+        ldl_solve(L, R)
         err = 0.0
         step = 0.0
         size = 0.0

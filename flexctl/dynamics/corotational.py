@@ -254,11 +254,7 @@ class BeamSystem:
             return rhs / self.mass
         g, ab = self._inertia(q, v, np.zeros(self.ndof), True)
         rhs = rhs - g
-        D = np.empty(self.ndof)
-        if not _k.ldl_factor(ab, D):
-            raise np.linalg.LinAlgError("mass matrix is singular")
-        _k.ldl_solve(ab, D, rhs)
-        return rhs
+        return _mass_solve(ab, rhs)
 
     def kinetic_energy(self, v: np.ndarray, q: np.ndarray | None = None) -> np.ndarray:
         """1/2 q'' M(q) q' (J); ``v`` (and ``q``, needed with consistent mass) of shape (n,) or (K, n)."""
@@ -298,6 +294,15 @@ class BeamSystem:
             else:
                 raise RuntimeError(f"static equilibrium: increment {j}/{increments} did not converge")
         return q
+
+
+def _mass_solve(ab: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+    """``M^-1 rhs`` (in place in ``rhs``) for the banded mass ``ab`` (lower storage)."""
+    L = np.empty((ab.shape[1], ab.shape[0]))
+    if not _k.ldl_factor(ab, L):
+        raise np.linalg.LinAlgError("mass matrix is singular")
+    _k.ldl_solve(L, rhs)
+    return rhs
 
 
 def _band_to_dense(ab: np.ndarray, p: int) -> np.ndarray:
@@ -736,11 +741,7 @@ class CorotationalAlpha:
             ab[0] = b.mass
             _k.inertia(q0, qd0, np.zeros(n), b.dofs, self.fixed, self.fixed_rate, b.l0, b.rhoA, GAUSS_POINTS,
                        GAUSS_WEIGHTS, f, ab, True)
-            rhs, D = b.F @ tau - f, np.empty(n)
-            if not _k.ldl_factor(ab, D):
-                raise np.linalg.LinAlgError("mass matrix is singular")
-            _k.ldl_solve(ab, D, rhs)
-            self.qdd = rhs
+            self.qdd = _mass_solve(ab, b.F @ tau - f)
         else:
             self.qdd = (b.F @ tau - f) / b.mass
         self.a = self.qdd.copy()
