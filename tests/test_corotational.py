@@ -193,6 +193,39 @@ def test_outputs_keep_their_meaning(co50, loaded_arm):
     assert abs(out["tip_deflection"]) < 1e-15 and abs(out["strain1"]) < 1e-15 and abs(out["strain2"]) < 1e-15
     np.testing.assert_allclose(out["tip_xy"], [L1 * np.cos(0.7) + L2 * np.cos(0.3), L1 * np.sin(0.7) + L2 * np.sin(0.3)])
     np.testing.assert_allclose(co50.node_positions(q)[1, -1], out["tip_xy"])
+    # only the named outputs: the same numbers, the root strains left out unless named
+    qd = q + np.random.default_rng(6).normal(size=co50.ndof) * 1e-3
+    full = co50.outputs(qd, reference_angle=0.7)
+    some = co50.outputs(qd, reference_angle=0.7, names=("theta1", "alpha", "tip_deflection", "strain2"))
+    assert "strain1" not in some and abs(full["strain2"]) > 1e-6
+    for k, v in some.items():
+        np.testing.assert_array_equal(v, full[k])
+
+
+@pytest.mark.parametrize("n, p", [(302, 6), (40, 1), (5, 0), (4, 7)])
+def test_banded_ldl_reconstructs_and_solves(n, p):
+    from flexctl.dynamics import _corot_kernels as _k
+    from flexctl.dynamics.corotational import _band_to_dense
+
+    rng = np.random.default_rng(n + p)
+    ab = rng.normal(size=(p + 1, n))
+    ab[0] = np.where(rng.random(n) < 0.3, -1.0, 1.0) * (2.0 * (p + 1) + rng.random(n))   # indefinite, regular
+    A = _band_to_dense(ab, min(p, n - 1)) if p < n else _band_to_dense(ab[:n], n - 1)
+    L = np.empty((n, p + 1))
+    kept = ab.copy()
+    assert _k.ldl_factor(ab, L)
+    np.testing.assert_array_equal(ab, kept)                       # the assembled matrix is left as it is
+    Lu = np.eye(n)
+    for m in range(1, min(p, n - 1) + 1):
+        Lu[np.arange(m, n), np.arange(n - m)] = L[:n - m, m]
+    assert rel(Lu @ np.diag(L[:, 0]) @ Lu.T, A) < 1e-14
+    b = rng.normal(size=n)
+    x = b.copy()
+    _k.ldl_solve(L, x)
+    assert rel(A @ x, b) < 1e-13
+    ab[0, n // 2] = 0.0                                          # a zero pivot is refused
+    ab[1:, :] = 0.0
+    assert not _k.ldl_factor(ab, L)
 
 
 # -- exact statics ---------------------------------------------------------------------------------

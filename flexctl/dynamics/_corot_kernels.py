@@ -434,9 +434,14 @@ def alpha_step(q, v, qdd, a, ftau, mass, dofs, fixed, fixed_rate, l0, EA, EI, Cs
     r = (1.0 - af) / (1.0 - am)
     cq = h * h * bt * r
     cv = h * gm * r
-    abase = (af * qdd - am * a) / (1.0 - am)
-    qb = q + h * v + h * h * ((0.5 - bt) * a + bt * abase)
-    vb = v + h * ((1.0 - gm) * a + gm * abase)
+    abase = np.empty(n)
+    qb = np.empty(n)
+    vb = np.empty(n)
+    hh = h * h
+    for i in range(n):
+        abase[i] = (af * qdd[i] - am * a[i]) / (1.0 - am)
+        qb[i] = q[i] + h * v[i] + hh * ((0.5 - bt) * a[i] + bt * abase[i])
+        vb[i] = v[i] + h * ((1.0 - gm) * a[i] + gm * abase[i])
     # predictor: no acceleration beyond the alpha-weighted base (q = qb).  The Taylor predictor
     # q + h v + h^2/2 q'' extrapolates the unresolved ringing of the stiff end-node rotations
     # (rotary inertia ~1e-9 kg m^2) and starts Newton up to a radian away at large steps.

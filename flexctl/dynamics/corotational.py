@@ -536,13 +536,14 @@ class CorotationalArm:
         tb2 = np.arctan2(np.sin(tb - beta), np.cos(tb - beta))
         return lk.thickness / 2.0 / le * (-4.0 * tb1 - 2.0 * tb2)
 
-    def outputs(self, q, qd=None, *, reference_angle: float = 0.0) -> dict[str, np.ndarray]:
+    def outputs(self, q, qd=None, *, reference_angle: float = 0.0, names=None) -> dict[str, np.ndarray]:
         """Every output of :data:`flexctl.dynamics.nonlinear.NL_OUTPUT_NAMES` plus ``tip_xy``,
         same meaning as in the floating-frame model: ``theta1``, ``theta2`` are the motor
         angles (link 1's and link 2's root rotations), ``alpha = theta2 - theta_1,N``,
         ``tip_deflection`` the tip's offset from joint 2 across link 2's root tangent,
         ``strain1/2`` the root strains, ``tip`` the tip across the reference line turned by
-        ``reference_angle`` (rad)."""
+        ``reference_angle`` (rad).  ``names`` (optional): the outputs the caller reads; the root
+        strains, the only costly ones, are left out unless named."""
         q = np.asarray(q, float)
         i = self._idx
         xy = self.tip_position(q)
@@ -550,8 +551,10 @@ class CorotationalArm:
         jx = i["jx"]
         d = xy - q[..., jx:jx + 2]
         out = {"theta1": t1, "theta2": t2, "alpha": t2 - q[..., i["t1N"]],
-               "tip_deflection": -np.sin(t2) * d[..., 0] + np.cos(t2) * d[..., 1],
-               "strain1": self._root_strain(q, 1), "strain2": self._root_strain(q, 2)}
+               "tip_deflection": -np.sin(t2) * d[..., 0] + np.cos(t2) * d[..., 1]}
+        for link in (1, 2):
+            if names is None or f"strain{link}" in names:
+                out[f"strain{link}"] = self._root_strain(q, link)
         out["tip"] = -np.sin(reference_angle) * xy[..., 0] + np.cos(reference_angle) * xy[..., 1]
         out["tip_transverse"] = -np.sin(t1) * xy[..., 0] + np.cos(t1) * xy[..., 1]
         out["tip_x"], out["tip_y"] = xy[..., 0], xy[..., 1]

@@ -269,12 +269,13 @@ class NonlinearArm:
         """Positions of every node (m), shape (2, N, 2): link, node, (x, y)."""
         return self.floating_frame.node_positions(q)
 
-    def outputs(self, q: np.ndarray, qd: np.ndarray | None = None, *, reference_angle: float = 0.0
+    def outputs(self, q: np.ndarray, qd: np.ndarray | None = None, *, reference_angle: float = 0.0, names=None
                 ) -> dict[str, np.ndarray]:
         """Every output of :data:`NL_OUTPUT_NAMES` plus ``tip_xy`` (shape (..., 2)).
 
-        ``q`` of shape (n,) or (K, n); ``qd`` is accepted for interface symmetry (no output
-        needs it).  ``reference_angle`` (rad) turns the reference line of ``tip``."""
+        ``q`` of shape (n,) or (K, n); ``qd`` and ``names`` (the outputs the caller reads) are
+        accepted for interface symmetry (no output needs ``qd``; all are cheap here).
+        ``reference_angle`` (rad) turns the reference line of ``tip``."""
         return self.floating_frame.outputs(q, reference_angle)
 
     # -- linearization ----------------------------------------------------------------------

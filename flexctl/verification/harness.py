@@ -186,7 +186,7 @@ class _NonlinearRunner:
     def read(self) -> np.ndarray:
         _, q, qd = self.sim.state
         k = min(self.k, self.ref.n - 1)
-        out = self.arm.outputs(q, qd, reference_angle=float(self.ref.q[k, 0]))
+        out = self.arm.outputs(q, qd, reference_angle=float(self.ref.q[k, 0]), names=self.outputs)
         self.last = out
         if not self._failure and (self.k % self.snapshot_every == 0 or self.k == self.ref.n - 1):
             rigid = self.arm.configuration(float(self.ref.q[k, 0]), float(self.ref.q[k, 1]))
