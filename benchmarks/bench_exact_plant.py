@@ -25,8 +25,10 @@ rho_inf = 0.9 (the verification harness's step).  Reported:
   :data:`BASELINE`, the implementation the speed work started from; ``none`` skips it): the
   exact plant's open-loop run of that revision and of this tree, each in its own process
   (``git archive`` of the revision's ``flexctl/`` in a temporary folder), alternated
-  ``--repeats`` times, the minimum wall time of each, their ratio, the Newton work per step
-  and the largest difference of the tip deflections relative to the baseline's peak.
+  ``--repeats`` times: the minimum wall time of each and their ratio, the same for the step
+  loop alone in process time (less sensitive to the other jobs on a shared machine), the
+  Newton work per step and the largest difference of the tip deflections relative to the
+  baseline's peak (the agreement target: 1e-8).
 """
 from __future__ import annotations
 
@@ -315,7 +317,10 @@ def main(argv: list[str] | None = None) -> int:
            "open_loop": ol, "solve_ivp": ivp,
            ("speedup_vs_solve_ivp" if ivp["finished"] else "speedup_vs_solve_ivp_lower_bound"): peer / ex_per_s}
     if args.baseline != "none":
-        out["against_baseline"] = against_baseline(args.baseline, args.quick, max(1, args.repeats))
+        try:
+            out["against_baseline"] = against_baseline(args.baseline, args.quick, max(1, args.repeats))
+        except (OSError, subprocess.CalledProcessError) as exc:   # no git, or not a checkout holding REV
+            out["against_baseline"] = {"baseline_revision": args.baseline, "error": f"{type(exc).__name__}: {exc}"}
         out["load_average_1_5_15_end"] = list(os.getloadavg())
     if not args.quick:
         try:

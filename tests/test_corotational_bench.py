@@ -28,3 +28,9 @@ def test_exact_plant_benchmark_quick_runs():
     ivp = out["solve_ivp"]
     assert ivp["method"] == "Radau" and ivp["dof"] == ol["exact"]["dof"]
     assert ("speedup_vs_solve_ivp" in out) is ivp["finished"]
+    # the baseline revision's plant, same problem in its own process: the same Newton work and the
+    # same tip deflection to the agreement target
+    base = out["against_baseline"]
+    assert base["baseline"]["completed"] and base["this_tree"]["completed"]
+    assert base["speedup_vs_baseline"] > 0.0 and base["speedup_vs_baseline_process_time"] > 0.0
+    assert base["max_tip_deflection_difference_rel_peak"] <= 1e-8 and base["meets_agreement_target"]

@@ -168,22 +168,24 @@ class BeamSystem:
         return (np.ascontiguousarray(self.Cd[np.ix_(s, s)]), np.ascontiguousarray(self.Cd[np.ix_(~s, ~s)]))
 
     # -- forces ---------------------------------------------------------------------------
-    def _band(self, q: np.ndarray, fixed: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, float]:
+    def _band(self, q: np.ndarray, fixed: np.ndarray | None = None, tangent: bool = True
+              ) -> tuple[np.ndarray, np.ndarray, float]:
         n = self.ndof
         f = np.zeros(n)
-        ab = np.zeros((self.bandwidth + 1, n))
+        ab = np.zeros((self.bandwidth + 1, n) if tangent else (1, 1))
         q = np.ascontiguousarray(q, float)
         fx = self.fixed if fixed is None else fixed
-        U = _k.forces(q, q, self.dofs, fx, fx, self.l0, self.EA, self.EI, _NO_DAMPING, _NO_DAMPING, 1.0, f, ab, True)
+        U = _k.forces(q, q, self.dofs, fx, fx, self.l0, self.EA, self.EI, _NO_DAMPING, _NO_DAMPING, 1.0, f, ab,
+                      tangent)
         return f, ab, U
 
     def internal_force(self, q: np.ndarray, fixed: np.ndarray | None = None) -> np.ndarray:
         """Elastic force f_int(q) = dU/dq, shape (n,)."""
-        return self._band(q, fixed)[0]
+        return self._band(q, fixed, False)[0]
 
     def strain_energy(self, q: np.ndarray) -> float:
         """U(q) (J)."""
-        return float(self._band(q)[2])
+        return float(self._band(q, tangent=False)[2])
 
     def tangent(self, q: np.ndarray, fixed: np.ndarray | None = None) -> np.ndarray:
         """Exact tangent stiffness d f_int / dq (material plus geometric), dense (n, n)."""
@@ -780,7 +782,7 @@ class CorotationalAlpha:
         if not measure:
             self._E = None
             return True
-        E1, work = self._energy_out
+        E1, work = self._energy_out.tolist()
         if enforce and self._creates_energy(E0, E1, work):
             return False
         self._E = E1
@@ -811,9 +813,10 @@ class CorotationalAlpha:
     def step(self, tau) -> bool:
         """Advance one step ``dt`` with ``tau`` held (reduced as the class describes).  True on
         convergence; on failure the state stays at the last converged step."""
-        ftau = self.beams.F @ np.asarray(tau, float).ravel()
-        check = (self.max_halvings > 0 and math.isfinite(self.energy_tol)
-                 and _k.supports_at_rest(self.fixed, self._fixed_last, self.fixed_rate))
+        F = self.beams.F
+        ftau = _k.matvec(F, np.asarray(tau, float).ravel(), np.empty(F.shape[0]))
+        at_rest = _k.supports_at_rest(self.fixed, self._fixed_last, self.fixed_rate)
+        check = at_rest and self.max_halvings > 0 and math.isfinite(self.energy_tol)
         if check and self._E is None:
             self._E = self.energy(self.q, self.v)
         saved = (self.q, self.v, self.qdd, self.a, self._E)
@@ -827,12 +830,13 @@ class CorotationalAlpha:
         if ok:
             self.t += self.dt
             self.steps += 1
-            self._fixed_last[:] = self.fixed
+            if not at_rest:
+                self._fixed_last[:] = self.fixed
         return ok
 
     def _advance_checked(self, saved, ftau) -> bool:
         """Accept the converged full step at ``self.q, self.v`` unless it created energy."""
-        E1, work = self._energy_out
+        E1, work = self._energy_out.tolist()
         if not self._creates_energy(saved[4], E1, work):
             self._E = E1
             return True
