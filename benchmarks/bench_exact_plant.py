@@ -22,13 +22,12 @@ rho_inf = 0.9 (the verification harness's step).  Reported:
 * closed loop (full run only): the default LQG design verified on both nonlinear plants
   through the harness, wall times and tip-deflection difference;
 * against a baseline revision of this repository (``--baseline REV``, default
-  :data:`BASELINE`, the implementation the speed work started from; ``none`` skips it): the
-  exact plant's open-loop run of that revision and of this tree, each in its own process
-  (``git archive`` of the revision's ``flexctl/`` in a temporary folder), alternated
-  ``--repeats`` times: the minimum wall time of each and their ratio, the same for the step
-  loop alone in process time (less sensitive to the other jobs on a shared machine), the
-  Newton work per step and the largest difference of the tip deflections relative to the
-  baseline's peak (the agreement target: 1e-8).
+  :data:`BASELINE`; ``none`` skips it): the exact plant's open-loop run of that revision and of
+  this tree, each in its own process (``git archive`` of the revision's ``flexctl/`` in a
+  temporary folder), alternated ``--repeats`` times: the minimum wall time of each and their
+  ratio, the same for the step loop alone in the main thread's CPU time (less sensitive to the
+  other jobs on a shared machine), the Newton work per step and the largest difference of the
+  tip deflections relative to the baseline's peak (the agreement target: 1e-8).
 """
 from __future__ import annotations
 
@@ -52,7 +51,7 @@ CACHE = ModelCache()
 ROOT = Path(__file__).resolve().parents[1]
 DT, RHO = 5e-4, 0.9
 
-#: the revision whose exact plant the comparison runs (the start of the speed work on it)
+#: the revision whose exact plant the comparison runs (the README's figures compare with it)
 BASELINE = "43ee3b4"
 
 
@@ -129,7 +128,7 @@ def open_loop(quick: bool) -> dict:
 
 def exact_run(quick: bool, runs: int) -> dict:
     """The exact plant's open-loop run (warm-up, then ``runs`` timed runs) of whatever
-    ``flexctl`` this process imports: the best wall and process time, Newton work and the tip
+    ``flexctl`` this process imports: the best wall and CPU time, Newton work and the tip
     deflection (the runs are deterministic)."""
     from flexctl.dynamics.corotational import CorotationalAlpha, build_corotational_arm, simulate_exact
     from flexctl.params import load_arm
@@ -149,15 +148,15 @@ def exact_run(quick: bool, runs: int) -> dict:
     for _ in range(runs):
         r = simulate_exact(arm, arm.configuration(), np.zeros(arm.ndof), fn, T, DT, rho_inf=RHO)
         walls.append(r.wall_time)
-        # the same steps again, timed in process time (on a loaded machine, less the others' share)
+        # the same steps again, in the thread's CPU time (on a loaded machine, less the others' share)
         integ = CorotationalAlpha(arm, DT, RHO)
         integ.reset(arm.configuration(), np.zeros(arm.ndof))
-        c0 = time.process_time()
+        c0 = time.thread_time()
         for k in range(len(r.t) - 1):
             integ.step(table[k])
-        cpus.append(time.process_time() - c0)
+        cpus.append(time.thread_time() - c0)
     steps = len(r.t) - 1
-    return {"wall_s": min(walls), "process_s": min(cpus), "completed": r.completed,
+    return {"wall_s": min(walls), "cpu_s": min(cpus), "completed": r.completed,
             "newton_iterations_per_step": r.newton_iterations / steps,
             "factorizations_per_step": r.factorizations / steps, "tip_deflection": r.tip_deflection}
 
@@ -194,12 +193,12 @@ def against_baseline(rev: str, quick: bool, repeats: int) -> dict:
     for name, runs_ in runs.items():
         b = best[name]
         out[name] = {"wall_s_min": b["wall_s"], "wall_s_all": [r["wall_s"] for r in runs_],
-                     "process_s_min": min(r["process_s"] for r in runs_),
+                     "cpu_s_min": min(r["cpu_s"] for r in runs_),
                      "completed": bool(b["completed"]),
                      "newton_iterations_per_step": b["newton_iterations_per_step"],
                      "factorizations_per_step": b["factorizations_per_step"]}
     out["speedup_vs_baseline"] = out["baseline"]["wall_s_min"] / out["this_tree"]["wall_s_min"]
-    out["speedup_vs_baseline_process_time"] = out["baseline"]["process_s_min"] / out["this_tree"]["process_s_min"]
+    out["speedup_vs_baseline_cpu_time"] = out["baseline"]["cpu_s_min"] / out["this_tree"]["cpu_s_min"]
     out["max_tip_deflection_difference_m"] = diff
     out["max_tip_deflection_difference_rel_peak"] = diff / peak
     out["agreement_target_rel_peak"] = 1e-8

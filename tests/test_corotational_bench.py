@@ -32,5 +32,5 @@ def test_exact_plant_benchmark_quick_runs():
     # same tip deflection to the agreement target
     base = out["against_baseline"]
     assert base["baseline"]["completed"] and base["this_tree"]["completed"]
-    assert base["speedup_vs_baseline"] > 0.0 and base["speedup_vs_baseline_process_time"] > 0.0
+    assert base["speedup_vs_baseline"] > 0.0 and base["speedup_vs_baseline_cpu_time"] > 0.0
     assert base["max_tip_deflection_difference_rel_peak"] <= 1e-8 and base["meets_agreement_target"]
