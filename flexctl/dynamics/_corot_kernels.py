@@ -358,43 +358,52 @@ def add_bt(q, dofs, fixed, l0, g, f):
 
 
 @njit(cache=True)
-def ldl_factor(ab, D):
-    """In-place L D L' of the symmetric banded matrix ``ab`` (lower storage, unit L below the
-    diagonal); False on a zero or non-finite pivot."""
+def ldl_factor(ab, L):
+    """L D L' of the symmetric banded matrix ``ab`` (lower storage, left as it is) into ``L``
+    (n, p + 1), column by column: ``L[j, 0] = d_j`` and ``L[j, m] = l_{j+m, j}`` (unit lower
+    factor); False on a zero or non-finite pivot.
+
+    Right-looking: column j, once final, updates the trailing (p, p) triangle.  Each entry
+    receives its updates ``- l_ik l_jk d_k`` in ascending k, the order of the left-looking
+    (dot-product) form, so both give the same numbers; this one keeps the p updates of a
+    column independent of each other instead of chaining them through one sum, and reads and
+    writes each column contiguously."""
     p = ab.shape[0] - 1
     n = ab.shape[1]
     for j in range(n):
-        dj = ab[0, j]
-        for k in range(max(0, j - p), j):
-            ljk = ab[j - k, k]
-            dj -= ljk * ljk * D[k]
+        for m in range(p + 1):
+            L[j, m] = ab[m, j] if j + m < n else 0.0
+    for j in range(n):
+        dj = L[j, 0]
         if dj == 0.0 or not math.isfinite(dj):
             return False
-        D[j] = dj
-        for i in range(j + 1, min(n, j + p + 1)):
-            sij = ab[i - j, j]
-            for k in range(max(0, i - p), j):
-                sij -= ab[i - k, k] * ab[j - k, k] * D[k]
-            ab[i - j, j] = sij / dj
+        top = min(p, n - 1 - j)
+        for m in range(1, top + 1):
+            L[j, m] = L[j, m] / dj
+        for m1 in range(1, top + 1):
+            li = L[j, m1]
+            c = j + m1
+            L[c, 0] -= li * li * dj
+            for m2 in range(m1 + 1, top + 1):
+                L[c, m2 - m1] -= L[j, m2] * li * dj
     return True
 
 
 @njit(cache=True)
-def ldl_solve(ab, D, x):
-    """Solve in place with the factors of :func:`ldl_factor`."""
-    p = ab.shape[0] - 1
-    n = ab.shape[1]
+def ldl_solve(L, x):
+    """Solve in place with the factor of :func:`ldl_factor`."""
+    n = L.shape[0]
+    p = L.shape[1] - 1
+    for k in range(n):                      # L y = x, by columns: x_i gets its terms in ascending k
+        xk = x[k]
+        for m in range(1, min(p, n - 1 - k) + 1):
+            x[k + m] -= L[k, m] * xk
     for i in range(n):
+        x[i] /= L[i, 0]
+    for i in range(n - 1, -1, -1):          # L' x = y
         s = x[i]
-        for k in range(max(0, i - p), i):
-            s -= ab[i - k, k] * x[k]
-        x[i] = s
-    for i in range(n):
-        x[i] /= D[i]
-    for i in range(n - 1, -1, -1):
-        s = x[i]
-        for k in range(i + 1, min(n, i + p + 1)):
-            s -= ab[k - i, i] * x[k]
+        for m in range(1, min(p, n - 1 - i) + 1):
+            s -= L[i, m] * x[i + m]
         x[i] = s
 
 
@@ -414,8 +423,10 @@ def alpha_step(q, v, qdd, a, ftau, mass, dofs, fixed, fixed_rate, l0, EA, EI, Cs
     ``tol |q_{n+1} - q_n| + atol``, or when the error left after it, estimated from the
     contraction rate ``theta`` as ``theta / (1 - theta) cq |dx|``, is (Hairer and Wanner's
     test for simplified Newton iterations).  ``out`` (4, n) receives q, v, q'' and the acceleration-like variable a at the
-    step end, ``energy[0]`` the mechanical energy ``T + U`` there and ``energy[1]`` the work
-    ``ftau' (q_{n+1} - q_n)`` of the held input over the step; ``counts[0] += iterations``,
+    step end, ``energy[0]`` the mechanical energy ``T + U`` there (``U`` from the last
+    residual's element pass, at the last iterate: the final correction, below the tolerance,
+    moves it by ``f_int' dq``) and ``energy[1]`` the work ``ftau' (q_{n+1} - q_n)`` of the held
+    input over the step; ``counts[0] += iterations``,
     ``counts[1] += factorizations``.  Returns False when the iterations fail (no convergence,
     zero pivot, non-finite numbers)."""
     n = q.shape[0]
@@ -423,19 +434,25 @@ def alpha_step(q, v, qdd, a, ftau, mass, dofs, fixed, fixed_rate, l0, EA, EI, Cs
     r = (1.0 - af) / (1.0 - am)
     cq = h * h * bt * r
     cv = h * gm * r
-    abase = (af * qdd - am * a) / (1.0 - am)
-    qb = q + h * v + h * h * ((0.5 - bt) * a + bt * abase)
-    vb = v + h * ((1.0 - gm) * a + gm * abase)
+    abase = np.empty(n)
+    qb = np.empty(n)
+    vb = np.empty(n)
+    hh = h * h
+    for i in range(n):
+        abase[i] = (af * qdd[i] - am * a[i]) / (1.0 - am)
+        qb[i] = q[i] + h * v[i] + hh * ((0.5 - bt) * a[i] + bt * abase[i])
+        vb[i] = v[i] + h * ((1.0 - gm) * a[i] + gm * abase[i])
     # predictor: no acceleration beyond the alpha-weighted base (q = qb).  The Taylor predictor
     # q + h v + h^2/2 q'' extrapolates the unresolved ringing of the stiff end-node rotations
     # (rotary inertia ~1e-9 kg m^2) and starts Newton up to a radian away at large steps.
     x = np.zeros(n)
     ab = np.zeros((p + 1, n))
-    D = np.empty(n)
+    L = np.empty((n, p + 1))
     R = np.empty(n)
     qn = np.empty(n)
     vn = np.empty(n)
     prev = np.inf
+    U = 0.0
     k = 0
     refactor = True
     while True:
@@ -449,14 +466,14 @@ def alpha_step(q, v, qdd, a, ftau, mass, dofs, fixed, fixed_rate, l0, EA, EI, Cs
                 ab[0, i] = mass[i]
         if consistent:
             inertia(qn, vn, x, dofs, fixed, fixed_rate, l0, rhoA, xg, wg, R, ab, refactor)
-        forces(qn, vn, dofs, fixed, fixed_rate, l0, EA, EI, Cs, Cr, cq, R, ab, refactor)
+        U = forces(qn, vn, dofs, fixed, fixed_rate, l0, EA, EI, Cs, Cr, cq, R, ab, refactor)
         if refactor:
             counts[1] += 1
-            if not ldl_factor(ab, D):
+            if not ldl_factor(ab, L):
                 counts[0] += k
                 return False
             refactor = False
-        ldl_solve(ab, D, R)
+        ldl_solve(L, R)
         err = 0.0
         step = 0.0
         size = 0.0
@@ -499,5 +516,5 @@ def alpha_step(q, v, qdd, a, ftau, mass, dofs, fixed, fixed_rate, l0, EA, EI, Cs
     v1 = out[1]
     if consistent:
         T += kinetics(q1, v1, dofs, fixed, fixed_rate, l0, rhoA, xg, wg)[0]
-    energy[0] = T + forces(q1, q1, dofs, fixed, fixed_rate, l0, EA, EI, Cs[:0, :0], Cr[:0, :0], 1.0, R, ab, False)
+    energy[0] = T + U
     return True

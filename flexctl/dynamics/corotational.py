@@ -168,22 +168,24 @@ class BeamSystem:
         return (np.ascontiguousarray(self.Cd[np.ix_(s, s)]), np.ascontiguousarray(self.Cd[np.ix_(~s, ~s)]))
 
     # -- forces ---------------------------------------------------------------------------
-    def _band(self, q: np.ndarray, fixed: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, float]:
+    def _band(self, q: np.ndarray, fixed: np.ndarray | None = None, tangent: bool = True
+              ) -> tuple[np.ndarray, np.ndarray, float]:
         n = self.ndof
         f = np.zeros(n)
-        ab = np.zeros((self.bandwidth + 1, n))
+        ab = np.zeros((self.bandwidth + 1, n) if tangent else (1, 1))
         q = np.ascontiguousarray(q, float)
         fx = self.fixed if fixed is None else fixed
-        U = _k.forces(q, q, self.dofs, fx, fx, self.l0, self.EA, self.EI, _NO_DAMPING, _NO_DAMPING, 1.0, f, ab, True)
+        U = _k.forces(q, q, self.dofs, fx, fx, self.l0, self.EA, self.EI, _NO_DAMPING, _NO_DAMPING, 1.0, f, ab,
+                      tangent)
         return f, ab, U
 
     def internal_force(self, q: np.ndarray, fixed: np.ndarray | None = None) -> np.ndarray:
         """Elastic force f_int(q) = dU/dq, shape (n,)."""
-        return self._band(q, fixed)[0]
+        return self._band(q, fixed, False)[0]
 
     def strain_energy(self, q: np.ndarray) -> float:
         """U(q) (J)."""
-        return float(self._band(q)[2])
+        return float(self._band(q, tangent=False)[2])
 
     def tangent(self, q: np.ndarray, fixed: np.ndarray | None = None) -> np.ndarray:
         """Exact tangent stiffness d f_int / dq (material plus geometric), dense (n, n)."""
@@ -254,11 +256,7 @@ class BeamSystem:
             return rhs / self.mass
         g, ab = self._inertia(q, v, np.zeros(self.ndof), True)
         rhs = rhs - g
-        D = np.empty(self.ndof)
-        if not _k.ldl_factor(ab, D):
-            raise np.linalg.LinAlgError("mass matrix is singular")
-        _k.ldl_solve(ab, D, rhs)
-        return rhs
+        return _mass_solve(ab, rhs)
 
     def kinetic_energy(self, v: np.ndarray, q: np.ndarray | None = None) -> np.ndarray:
         """1/2 q'' M(q) q' (J); ``v`` (and ``q``, needed with consistent mass) of shape (n,) or (K, n)."""
@@ -298,6 +296,15 @@ class BeamSystem:
             else:
                 raise RuntimeError(f"static equilibrium: increment {j}/{increments} did not converge")
         return q
+
+
+def _mass_solve(ab: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+    """``M^-1 rhs`` (in place in ``rhs``) for the banded mass ``ab`` (lower storage)."""
+    L = np.empty((ab.shape[1], ab.shape[0]))
+    if not _k.ldl_factor(ab, L):
+        raise np.linalg.LinAlgError("mass matrix is singular")
+    _k.ldl_solve(L, rhs)
+    return rhs
 
 
 def _band_to_dense(ab: np.ndarray, p: int) -> np.ndarray:
@@ -531,13 +538,14 @@ class CorotationalArm:
         tb2 = np.arctan2(np.sin(tb - beta), np.cos(tb - beta))
         return lk.thickness / 2.0 / le * (-4.0 * tb1 - 2.0 * tb2)
 
-    def outputs(self, q, qd=None, *, reference_angle: float = 0.0) -> dict[str, np.ndarray]:
+    def outputs(self, q, qd=None, *, reference_angle: float = 0.0, names=None) -> dict[str, np.ndarray]:
         """Every output of :data:`flexctl.dynamics.nonlinear.NL_OUTPUT_NAMES` plus ``tip_xy``,
         same meaning as in the floating-frame model: ``theta1``, ``theta2`` are the motor
         angles (link 1's and link 2's root rotations), ``alpha = theta2 - theta_1,N``,
         ``tip_deflection`` the tip's offset from joint 2 across link 2's root tangent,
         ``strain1/2`` the root strains, ``tip`` the tip across the reference line turned by
-        ``reference_angle`` (rad)."""
+        ``reference_angle`` (rad).  ``names`` (optional): the outputs the caller reads; the root
+        strains, the only costly ones, are left out unless named."""
         q = np.asarray(q, float)
         i = self._idx
         xy = self.tip_position(q)
@@ -545,8 +553,10 @@ class CorotationalArm:
         jx = i["jx"]
         d = xy - q[..., jx:jx + 2]
         out = {"theta1": t1, "theta2": t2, "alpha": t2 - q[..., i["t1N"]],
-               "tip_deflection": -np.sin(t2) * d[..., 0] + np.cos(t2) * d[..., 1],
-               "strain1": self._root_strain(q, 1), "strain2": self._root_strain(q, 2)}
+               "tip_deflection": -np.sin(t2) * d[..., 0] + np.cos(t2) * d[..., 1]}
+        for link in (1, 2):
+            if names is None or f"strain{link}" in names:
+                out[f"strain{link}"] = self._root_strain(q, link)
         out["tip"] = -np.sin(reference_angle) * xy[..., 0] + np.cos(reference_angle) * xy[..., 1]
         out["tip_transverse"] = -np.sin(t1) * xy[..., 0] + np.cos(t1) * xy[..., 1]
         out["tip_x"], out["tip_y"] = xy[..., 0], xy[..., 1]
@@ -707,7 +717,6 @@ class CorotationalAlpha:
         self.iterations = self.factorizations = self.halved_steps = self.substeps = 0
         self.full_retries = self.updates = self.energy_rejections = 0
         self.steps = 0
-        self._out = np.empty((4, self.beams.ndof))
         self._counts = np.zeros(2, np.int64)
         self._scratch = np.empty(self.beams.ndof)
         self._energy_out = np.zeros(2)              # T + U at the end of the last converged step, input work
@@ -737,11 +746,7 @@ class CorotationalAlpha:
             ab[0] = b.mass
             _k.inertia(q0, qd0, np.zeros(n), b.dofs, self.fixed, self.fixed_rate, b.l0, b.rhoA, GAUSS_POINTS,
                        GAUSS_WEIGHTS, f, ab, True)
-            rhs, D = b.F @ tau - f, np.empty(n)
-            if not _k.ldl_factor(ab, D):
-                raise np.linalg.LinAlgError("mass matrix is singular")
-            _k.ldl_solve(ab, D, rhs)
-            self.qdd = rhs
+            self.qdd = _mass_solve(ab, b.F @ tau - f)
         else:
             self.qdd = (b.F @ tau - f) / b.mass
         self.a = self.qdd.copy()
@@ -777,29 +782,41 @@ class CorotationalAlpha:
         if not measure:
             self._E = None
             return True
-        E1, work = self._energy_out
+        E1, work = self._energy_out.tolist()
         if enforce and self._creates_energy(E0, E1, work):
             return False
         self._E = E1
         return True
 
-    def _step(self, ftau: np.ndarray, h: float) -> bool:
+    @cached_property
+    def _system_args(self) -> tuple:
+        """The kernel's arguments that describe the system, in :func:`._corot_kernels.alpha_step`'s
+        order: those after ``fixed_rate`` up to the step size, and those after ``tol, atol,
+        max_iter, out`` (``fixed`` and ``fixed_rate`` are read at every step: the caller sets them)."""
         b = self.beams
-        ok = _k.alpha_step(self.q, self.v, self.qdd, self.a, ftau, b.mass, b.dofs, self.fixed, self.fixed_rate,
-                           b.l0, b.EA, b.EI, *b.damping_blocks, b.bandwidth, h, self.am, self.af, self.gamma, self.beta,
-                           self.tol, self.atol, self.max_iter, self._out, self._counts, b.rhoA, GAUSS_POINTS,
-                           GAUSS_WEIGHTS, self._energy_out)
+        return ((b.l0, b.EA, b.EI, *b.damping_blocks, b.bandwidth),
+                (self._counts, b.rhoA, GAUSS_POINTS, GAUSS_WEIGHTS, self._energy_out))
+
+    def _step(self, ftau: np.ndarray, h: float) -> bool:
+        # a fresh (4, n) array per step: the state's arrays are views of it, never overwritten
+        # later, so the state saved for step reduction needs no copies
+        out = np.empty((4, self.q.shape[0]))
+        system, tail = self._system_args
+        ok = _k.alpha_step(self.q, self.v, self.qdd, self.a, ftau, self.beams.mass, self.beams.dofs, self.fixed,
+                           self.fixed_rate, *system, h, self.am, self.af, self.gamma, self.beta, self.tol, self.atol,
+                           self.max_iter, out, *tail)
         self.iterations, self.factorizations = int(self._counts[0]), int(self._counts[1])
         if ok:
-            self.q, self.v, self.qdd, self.a = (self._out[i].copy() for i in range(4))
+            self.q, self.v, self.qdd, self.a = out
         return ok
 
     def step(self, tau) -> bool:
         """Advance one step ``dt`` with ``tau`` held (reduced as the class describes).  True on
         convergence; on failure the state stays at the last converged step."""
-        ftau = self.beams.F @ np.asarray(tau, float).ravel()
-        check = (self.max_halvings > 0 and math.isfinite(self.energy_tol)
-                 and _k.supports_at_rest(self.fixed, self._fixed_last, self.fixed_rate))
+        F = self.beams.F
+        ftau = _k.matvec(F, np.asarray(tau, float).ravel(), np.empty(F.shape[0]))
+        at_rest = _k.supports_at_rest(self.fixed, self._fixed_last, self.fixed_rate)
+        check = at_rest and self.max_halvings > 0 and math.isfinite(self.energy_tol)
         if check and self._E is None:
             self._E = self.energy(self.q, self.v)
         saved = (self.q, self.v, self.qdd, self.a, self._E)
@@ -813,12 +830,13 @@ class CorotationalAlpha:
         if ok:
             self.t += self.dt
             self.steps += 1
-            self._fixed_last[:] = self.fixed
+            if not at_rest:
+                self._fixed_last[:] = self.fixed
         return ok
 
     def _advance_checked(self, saved, ftau) -> bool:
         """Accept the converged full step at ``self.q, self.v`` unless it created energy."""
-        E1, work = self._energy_out
+        E1, work = self._energy_out.tolist()
         if not self._creates_energy(saved[4], E1, work):
             self._E = E1
             return True
