@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 from flexctl.report.cache import Cache, canonical, input_hash
+from flexctl.report.stages import STAGES
 
 
 def test_key_changes_with_every_parameter(seed_arm):
@@ -103,6 +104,7 @@ def _copy_package(tmp_path, monkeypatch):
     shutil.copytree(cache._ROOT, root, ignore=shutil.ignore_patterns("__pycache__"))
     monkeypatch.setattr(cache, "_ROOT", root)
     cache._direct_dependencies.cache_clear()
+    cache._lazy_exports.cache_clear()
     cache._closure_digest.cache_clear()
     monkeypatch.setattr(cache, "_closure_digest", cache._closure_digest.__wrapped__)
     return root, cache
@@ -123,6 +125,53 @@ def test_code_fingerprint_changes_with_the_code_that_computes_the_stage(tmp_path
             cache.input_hash("convergence", (1, 3), "flexctl.plant.convergence")
     finally:
         cache._direct_dependencies.cache_clear()
+        cache._lazy_exports.cache_clear()
+
+
+def test_closure_follows_names_a_package_loads_on_first_use():
+    """``from .sections import section_plant`` loads sections/plant.py through the package's
+    lazy exports: the renderer is part of the stage's code."""
+    from flexctl.report.cache import _lazy_exports, module_closure
+
+    assert _lazy_exports("flexctl.report.sections")["section_plant"] == "flexctl.report.sections.plant"
+    assert _lazy_exports("flexctl.report")["Progress"] == "flexctl._progress"        # "._progress": one level up
+    assert _lazy_exports("flexctl.plant")["modal_analysis"] == "flexctl.plant.modal"   # a dict.fromkeys-free entry
+    assert _lazy_exports("flexctl")["LQGSettings"] == "flexctl.settings"            # a **dict.fromkeys spread
+    closure = set(module_closure(["flexctl.report.stages"]))
+    assert {"flexctl.report.sections.plant", "flexctl.report.sections.convergence"} <= closure
+    # ``from ... import verification`` uses the package's names unseen: every module they load
+    assert {"flexctl.verification.reference", "flexctl.verification.modes"} <= \
+        set(module_closure(["flexctl.report.sections.verification"]))
+    # the root package's docstring ("import flexctl") does not make it load its own exports
+    assert "flexctl.api" not in module_closure(["flexctl.plant.convergence"])
+
+
+def test_function_fingerprint_holds_the_code_it_can_run_only(tmp_path, monkeypatch):
+    root, cache = _copy_package(tmp_path, monkeypatch)
+    try:
+        from flexctl.report import stages
+
+        def keys():
+            return {st.key: cache.code_fingerprint(st.run) for st in stages.STAGES}
+
+        base = keys()
+        assert len(set(base.values())) == len(base)                 # every stage has its own code
+        sec = root / "report" / "sections" / "plant.py"
+        sec.write_text(sec.read_text() + "\n# edit\n")            # the plant section's renderer
+        after = keys()
+        assert {k for k in base if base[k] != after[k]} == {"plant"}
+        st = root / "report" / "stages.py"
+        text = st.read_text()
+        assert '"hsv": "Hankel singular values' in text
+        st.write_text(text.replace('"hsv": "Hankel singular values', '"hsv": "Hankel singular values:', 1))
+        again = keys()                                             # a value only the reduction stage names
+        assert {k for k in after if after[k] != again[k]} == {"reduction"}
+        st.write_text(st.read_text().replace("class Context:", "class Context:  # shared", 1))
+        shared = keys()                                            # a class every stage can use
+        assert all(shared[k] != again[k] for k in again)
+    finally:
+        cache._direct_dependencies.cache_clear()
+        cache._lazy_exports.cache_clear()
 
 
 class _Stop(Exception):
@@ -139,15 +188,19 @@ def _stage_keys(design_path) -> dict[str, str]:
     keys: dict[str, str] = {}
 
     class Recorder(Cache):
-        def get_or_compute(self, stage, inputs, compute, code=None):
+        def get_or_compute(self, stage, inputs, compute, code=None, keep=None):
             keys[stage] = input_hash(stage, inputs, code)
             raise _Stop
 
     ctx = stages.Context(inp, Recorder(enabled=False))
     ctx.results["reduction"] = object()           # the design model the synthesis stage reads
     for st in stages.STAGES:
+        try:                                      # the whole stage's key (result and sections)
+            stages.run_stage(ctx, st)
+        except _Stop:
+            pass
         if st.key in ("plant", "convergence", "reduction", "synthesis"):
-            try:
+            try:                                  # the key of the result it computes
                 st.run(ctx)
             except _Stop:
                 pass
@@ -172,13 +225,16 @@ def _edit(path, old, new):
     path.write_text(text.replace(old, new, 1))
 
 
-def test_a_weight_change_invalidates_only_that_designs_synthesis(tmp_path):
+def test_a_weight_change_invalidates_only_that_designs_synthesis_onward(tmp_path):
     d = _design_copy(tmp_path)
-    base = _stage_keys(d / "lqg.toml")
-    assert set(base) == {"plant", "convergence", "reduction", "synthesis"}
+    base, other = _stage_keys(d / "lqg.toml"), _stage_keys(d / "lqg_payload.toml")
+    assert set(base) == {"plant", "convergence", "reduction", "synthesis", *(f"stage-{st.key}" for st in STAGES)}
     _edit(d / "lqg.toml", "q_tip = 1e5", "q_tip = 2e5")
     edited = _stage_keys(d / "lqg.toml")
-    assert {k for k in base if base[k] != edited[k]} == {"synthesis"}
+    # the controller and every stage that reads it; the plant, mesh study and design model are kept
+    assert {k for k in base if base[k] != edited[k]} == {"synthesis", "stage-synthesis", "stage-verification",
+                                                          "stage-scenarios", "stage-export"}
+    assert _stage_keys(d / "lqg_payload.toml") == other          # another design: nothing
 
 
 def test_an_arm_change_invalidates_what_depends_on_that_arm_only(tmp_path):

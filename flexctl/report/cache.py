@@ -9,6 +9,7 @@ cached.
 """
 from __future__ import annotations
 
+import ast
 import copyreg
 import dataclasses
 import hashlib
@@ -152,10 +153,55 @@ _IMPORT = re.compile(r"^[ \t]*(?:from[ \t]+(\.*)([\w.]*)[ \t]+import[ \t]+(\([^)
 _MODULE_NAME = re.compile(r"[\"'](flexctl(?:\.\w+)+)[\"']")
 
 
+def _export_target(package: str, relative: str) -> str:
+    """The module ``importlib.import_module("." + relative, package)`` loads."""
+    dots = len(relative) - len(relative.lstrip("."))
+    return _resolve(package, True, dots + 1, relative.lstrip(".") or None)
+
+
+@lru_cache(maxsize=None)
+def _lazy_exports(package: str) -> dict[str, str]:
+    """``name -> module`` of the names a package loads on first use (its ``_EXPORTS`` table for
+    :func:`flexctl._lazy.lazy_exports`): ``{"name": "sub"}`` entries and
+    ``**dict.fromkeys((names...), "sub")`` spreads, read from the source without importing it."""
+    path = _module_file(package)
+    if path is None or path.name != "__init__.py":
+        return {}
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    table = next((node.value for node in tree.body if isinstance(node, ast.Assign)
+                  and any(isinstance(t, ast.Name) and t.id == "_EXPORTS" for t in node.targets)), None)
+    if not isinstance(table, ast.Dict):
+        return {}
+    out: dict[str, str] = {}
+    for key, value in zip(table.keys, table.values):
+        if key is not None:
+            if isinstance(key, ast.Constant) and isinstance(value, ast.Constant):
+                out[str(key.value)] = _export_target(package, str(value.value))
+            continue
+        # ``**dict.fromkeys((names...), "sub")``
+        if isinstance(value, ast.Call) and len(value.args) == 2 and isinstance(value.args[1], ast.Constant) \
+                and isinstance(value.args[0], (ast.Tuple, ast.List)):
+            target = _export_target(package, str(value.args[1].value))
+            out.update({str(e.value): target for e in value.args[0].elts if isinstance(e, ast.Constant)})
+    return out
+
+
+def _imported(base: str, name: str) -> set[str]:
+    """What ``from base import name`` can load: the submodule ``base.name`` (all of its names
+    loaded on first use when it is such a package: its attributes are used unseen), or the
+    module a package ``base`` loads ``name`` from on first use."""
+    sub = f"{base}.{name}"
+    if _module_file(sub) is not None:
+        return {sub, *_lazy_exports(sub).values()}
+    lazy = _lazy_exports(base).get(name)
+    return {lazy} if lazy else set()
+
+
 @lru_cache(maxsize=None)
 def _direct_dependencies(module: str) -> frozenset[str]:
     """flexctl modules that ``module`` can load: every import statement (at the top or inside a
-    function), the parent packages, and every string naming a flexctl module
+    function), the parent packages, the submodules a package's names are loaded from on first
+    use (:func:`flexctl._lazy.lazy_exports`), and every string naming a flexctl module
     (``importlib.import_module("flexctl.x")``, dispatch tables by controller kind).
 
     A text scan, not a parse: a match inside a docstring only adds a dependency (a key that
@@ -163,16 +209,25 @@ def _direct_dependencies(module: str) -> frozenset[str]:
     path = _module_file(module)
     if path is None:
         return frozenset()
-    text = path.read_text(encoding="utf-8")
-    is_package = path.name == "__init__.py"
+    return _scan(path.read_text(encoding="utf-8"), module, path.name == "__init__.py")
+
+
+def _scan(text: str, module: str, is_package: bool) -> frozenset[str]:
+    """The flexctl modules the source ``text`` of ``module`` can load (see :func:`_direct_dependencies`)."""
     found: set[str] = set(_MODULE_NAME.findall(text))
     for dots, target, names, plain in _IMPORT.findall(text):
         if plain:
-            found.update(n.split(" as ")[0].strip() for n in plain.split(","))
+            for n in plain.split(","):
+                whole = n.split(" as ")[0].strip()
+                found.add(whole)
+                if not (module + ".").startswith(whole + "."):     # not the package's own text naming it
+                    found.update(_lazy_exports(whole).values())
             continue
         base = _resolve(module, is_package, len(dots), target or None)
         found.add(base)
-        found.update(f"{base}.{n.split(' as ')[0].strip()}" for n in names.strip("()").split(",") if n.strip())
+        for n in names.strip("()").split(","):
+            if n.strip():
+                found.update(_imported(base, n.split(" as ")[0].strip()))
     parents = {".".join(module.split(".")[:k]) for k in range(1, module.count(".") + 1)}
     return frozenset(m for m in found | parents if m != module and _module_file(m) is not None)
 
@@ -189,31 +244,116 @@ def module_closure(modules: Iterable[str]) -> tuple[str, ...]:
     return tuple(sorted(seen))
 
 
-def _module_names(code: Any) -> tuple[str, ...]:
+def _code_units(code: Any) -> tuple[str, ...]:
+    """``module`` for a module or a module name, ``module:qualname`` for a function or class."""
     items = code if isinstance(code, (tuple, list)) else (code,)
-    names = []
+    units = []
     for c in items:
         if isinstance(c, str):
-            names.append(c)
+            units.append(c)
         elif isinstance(c, types.ModuleType):
-            names.append(c.__name__)
-        else:                                   # a function or class: the module defining it
-            names.append(getattr(c, "__module__", None) or type(c).__module__)
-    return tuple(names)
+            units.append(c.__name__)
+        else:
+            module = getattr(c, "__module__", None) or type(c).__module__
+            qualname = getattr(c, "__qualname__", None)
+            units.append(f"{module}:{qualname}" if qualname and "<lambda>" not in qualname.split(".")[0]
+                         else module)
+    return tuple(units)
 
 
-@lru_cache(maxsize=64)
-def _closure_digest(names: tuple[str, ...]) -> str:
+_DEFINITION = (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef)
+
+
+def _bound_names(node: ast.stmt) -> list[str]:
+    if isinstance(node, _DEFINITION):
+        return [node.name]
+    targets = node.targets if isinstance(node, ast.Assign) else \
+        [node.target] if isinstance(node, (ast.AnnAssign, ast.AugAssign)) else []
+    return [n.id for t in targets for n in ast.walk(t) if isinstance(n, ast.Name)]
+
+
+def _function_source(module: str, qualname: str) -> tuple[str, frozenset[str]] | None:
+    """The source that defines function (or class) ``qualname`` of ``module``, and the flexctl
+    modules it can load; None when it is not found in the module's text.
+
+    The source is the function's own text, the import statements of the functions enclosing it
+    (a nested function uses their imports), the module's top-level imports, classes and other
+    statements, and every top-level function or value the reached text names, transitively;
+    not the module's other functions."""
+    path = _module_file(module)
+    if path is None:
+        return None
+    text = path.read_text(encoding="utf-8")
+    tree = ast.parse(text)
+    bound: dict[str, list[ast.stmt]] = {}
+    reached: list[ast.AST] = []
+    for node in tree.body:
+        names = _bound_names(node)
+        if names and not isinstance(node, ast.ClassDef):
+            for n in names:
+                bound.setdefault(n, []).append(node)
+        else:               # imports, classes, statements: run on import or shared by every function
+            reached.append(node)
+    scope: list[ast.AST] = [tree]
+    for part in (p for p in qualname.split(".") if p != "<locals>"):
+        body = getattr(scope[-1], "body", [])
+        node = next((n for n in body if isinstance(n, _DEFINITION) and n.name == part), None)
+        if node is None:
+            return None
+        scope.append(node)
+    target = scope[-1]
+    reached += [n for enclosing in scope[1:-1] for n in enclosing.body if isinstance(n, (ast.Import, ast.ImportFrom))]
+    reached.append(target)
+    seen: set[str] = set()
+    todo = [n.id for node in reached for n in ast.walk(node) if isinstance(n, ast.Name)]
+    while todo:
+        name = todo.pop()
+        if name in seen or name not in bound:
+            continue
+        seen.add(name)
+        for node in bound[name]:
+            if node not in reached:
+                reached.append(node)
+                todo.extend(n.id for n in ast.walk(node) if isinstance(n, ast.Name))
+    lines = text.splitlines()
+
+    def segment(node: ast.AST) -> str:         # whole lines, decorators included
+        first = min([node.lineno, *(d.lineno for d in getattr(node, "decorator_list", ()))])
+        return "\n".join(lines[first - 1:node.end_lineno])
+
+    source = "\n".join(segment(node) for node in reached)
+    return source, _scan(source, module, path.name == "__init__.py")
+
+
+@lru_cache(maxsize=256)
+def _closure_digest(units: tuple[str, ...]) -> str:
+    """SHA-256 over the source of ``units`` (modules, or ``module:qualname`` functions: the text
+    that defines the function, :func:`_function_source`) and every flexctl module they can load."""
     h = hashlib.sha256()
-    for m in module_closure(names):
+    start: set[str] = set()
+    for u in units:
+        module, _, qualname = u.partition(":")
+        found = _function_source(module, qualname) if qualname else None
+        if found is None:           # a module, or a function not found in its text: the whole module
+            start.add(module)
+            continue
+        source, deps = found
+        h.update(u.encode() + b"\0" + source.encode() + b"\0")
+        start.update(deps)
+    for m in module_closure(start):
         h.update(m.encode() + b"\0" + _module_file(m).read_bytes() + b"\0")
     return h.hexdigest()
 
 
 def code_fingerprint(code: Any) -> str:
     """SHA-256 over the source of the code that computes a result: ``code`` (a function, a
-    module, a module name, or a tuple of them) and every flexctl module it can load."""
-    return _closure_digest(tuple(sorted(set(_module_names(code)))))
+    module, a module name, or a tuple of them) and every flexctl module it can load.
+
+    A module brings its text and every module it can load; a function brings the text that
+    defines it (its own, its module's imports, classes and top-level statements, and the
+    top-level functions and values it names, transitively) and every module that text can load:
+    editing another function of the same module does not change its fingerprint."""
+    return _closure_digest(tuple(sorted(set(_code_units(code)))))
 
 
 def input_hash(stage: str, inputs: Any, code: Any = None) -> str:

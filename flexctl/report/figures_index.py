@@ -7,13 +7,15 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import TYPE_CHECKING, Any, Mapping, Sequence
 
 from ..spec import REQUIREMENT_TEXT
 from ._section import Figure
-from .figures import plot_design_overlay, plot_limits_chart
 from .sections.requirements import measured_cell
 from .summary import COMPARED_ON, REQUIREMENT_COLUMNS
+
+if TYPE_CHECKING:
+    from .cache import Cache
 
 __all__ = ["index_extras", "CHART_CHECKS", "COLUMN_CHECKS"]
 
@@ -38,11 +40,25 @@ def _checks(metrics: Mapping[str, Any]) -> dict[str, Mapping[str, Any]]:
     return {c["key"]: c for c in req.get("checks", []) or []}
 
 
-def index_extras(out_dir: str | Path, rows: Sequence[Mapping[str, Any]],
-                 formats: Mapping[str, str]) -> tuple[list[dict[str, Any]], list[Figure], str]:
+def _drawn(cache: Cache | None, plot: str, data: Any) -> bytes:
+    """``flexctl.report.figures.<plot>(data)``, through ``cache`` when given (keyed by ``data`` and
+    the code of the plot function; matplotlib is loaded only to draw)."""
+    def draw() -> bytes:
+        from . import figures
+
+        return getattr(figures, plot)(data)
+
+    if cache is None:
+        return draw()
+    return cache.get_or_compute(f"index-{plot}", data, draw, f"{__package__}.figures:{plot}")[0]
+
+
+def index_extras(out_dir: str | Path, rows: Sequence[Mapping[str, Any]], formats: Mapping[str, str],
+                 cache: Cache | None = None) -> tuple[list[dict[str, Any]], list[Figure], str]:
     """``(display rows, figures, header line)`` of the index page.
 
-    ``formats``: column key -> float format of the summary table.
+    ``formats``: column key -> float format of the summary table; ``cache``: where the figures
+    are kept (:func:`_drawn`; default: drawn every time).
     """
     out = Path(out_dir)
     display, series, chart = [], {}, []
@@ -71,12 +87,12 @@ def index_extras(out_dir: str | Path, rows: Sequence[Mapping[str, Any]],
             commits.add(commit)
     figures = []
     if series:
-        figures.append(Figure("overlay", plot_design_overlay(series),
+        figures.append(Figure("overlay", _drawn(cache, "plot_design_overlay", series),
                               "Every design's elastic tip deflection and tip tracking error on the full nonlinear "
                               "plant, the same maneuver where the designs share it (grey: residual window).",
                               alt="tip responses of every design on the full nonlinear plant"))
     if any(c["checks"] for c in chart):
-        figures.append(Figure("limits", plot_limits_chart(chart),
+        figures.append(Figure("limits", _drawn(cache, "plot_limits_chart", chart),
                               "Each design's measured value of each key requirement divided by its limit (full "
                               "nonlinear plant; least damping on the full linear plant). Past the dashed line a "
                               "maximum is missed; a minimum (damping) must reach it.",

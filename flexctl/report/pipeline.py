@@ -11,7 +11,8 @@ A stage that raises is shown as *error* with its message; the stages that need
 its result are *skipped*.  Nothing is faked: a design passes only when every
 requirement was measured and met.  The designs' models are computed once, in the one
 :class:`~flexctl.pipeline.ModelCache` of the run (given to :func:`build_report`), which the
-export bundle's plant records read too.
+export bundle's plant records read too; it keeps them in the on-disk cache as well
+(:class:`~flexctl.report.stages.StoredModels`), where the next run's input checks find them.
 """
 from __future__ import annotations
 
@@ -29,11 +30,11 @@ from .._progress import Progress
 from ..pipeline import ModelCache
 from ._section import Section, error_section, skipped_section
 from .atomic import atomic_directory, folder_lock, remove_stale
-from .cache import DEFAULT_CACHE_DIR, Cache, source_fingerprint
+from .cache import DEFAULT_CACHE_DIR, Cache, input_hash, source_fingerprint
 from .designs import DEFAULT_DESIGNS_DIR, ReportInput, resolve_inputs
 from .html import render_page
 from .sections import section_inputs, section_run, section_versions
-from .stages import STAGES, Context, Stage, run_stage  # noqa: F401  (Stage re-exported)
+from .stages import STAGES, Context, Stage, StoredModels, run_stage  # noqa: F401  (Stage re-exported)
 from .summary import write_summary
 from .._versions import git_commit, versions
 
@@ -134,20 +135,29 @@ def _warning_counts(caught: list) -> list[tuple[str, int]]:
                   key=lambda kv: (-kv[1], kv[0]))
 
 
-def build_report(inp: ReportInput, cache: Cache, progress: Progress, models: ModelCache) -> DesignReport:
-    """Run the stages of one design and collect its sections (nothing written); ``models``
-    holds the modal models (shared by the designs of one run)."""
-    ctx = Context(inp, cache, models)
+def _derived(inp: ReportInput, results: dict[str, Any], body: Sequence[Section]) -> dict[str, Any]:
+    """What a report takes from its stages' results besides their sections: the wall times the
+    stages measured themselves, the design's row of the summary, the index page's series."""
+    from .sections.verification import design_summary, overlay_series, solve_times
+
+    ctrl = results.get("synthesis")
+    measured = {"synthesis time (controller info)": ctrl.info.get("synthesis_time_s") if ctrl is not None else None}
+    for plant, t in solve_times(results.get("verification")).items():
+        measured[f"controller solve time per sample, max, {plant} plant"] = t
+    req = next((s for s in body if s.key == "requirements"), None)
+    summary = design_summary(inp.spec, ctrl, results.get("verification"), req) if inp.spec is not None else {}
+    return {"measured": measured, "summary": summary, "series": overlay_series(results.get("verification"))}
+
+
+def _run_stages(ctx: Context, stages: Sequence[Stage], progress: Progress) -> tuple[list, list, list]:
+    """Run ``stages`` in order: ``(sections, timings, warnings)``."""
     sections: list[Section] = []
     timings: list[tuple[str, str, float, bool]] = []
     stage_warnings: list[tuple[str, str, int]] = []
-    for st in STAGES:
+    for st in stages:
         check_interrupt()
-        label = f"{inp.name}: {st.key}"
-        if st.controller and inp.spec is None:
-            continue
         t0 = time.perf_counter()
-        with progress.stage(label, st.steps) as bar:
+        with progress.stage(f"{ctx.inp.name}: {st.key}", st.steps) as bar:
             ctx.bar = bar
             lacking = [n for n in st.needs if ctx.results.get(n) is None]
             if lacking:
@@ -172,26 +182,54 @@ def build_report(inp: ReportInput, cache: Cache, progress: Progress, models: Mod
         sections += new
         timings.append((st.key, new[0].status, time.perf_counter() - t0,
                         st.key in ctx.results.get("_hits", set())))
-    from .sections.requirements import with_robust_fractions
+    return sections, timings, stage_warnings
 
-    sections = with_robust_fractions(sections)          # the scenarios' pass fractions on the opening screen
+
+def _replay(inp: ReportInput, stages: Sequence[Stage], statuses: Sequence[str], progress: Progress) -> list:
+    """The timings of stages whose whole output came from the cache (each bar shown as cached)."""
+    timings = []
+    for st, status in zip(stages, statuses):
+        t0 = time.perf_counter()
+        with progress.stage(f"{inp.name}: {st.key}", st.steps) as bar:
+            bar.note = "cached"
+            bar.advance(bar.total)
+        timings.append((st.key, status, time.perf_counter() - t0, True))
+    return timings
+
+
+def build_report(inp: ReportInput, cache: Cache, progress: Progress, models: ModelCache) -> DesignReport:
+    """Run the stages of one design and collect its sections (nothing written); ``models``
+    holds the modal models (shared by the designs of one run).
+
+    When every stage's output is in the cache (each :func:`~flexctl.report.stages.stage_key`
+    unchanged), the report's sections and what it takes from the results (:func:`_derived`) are
+    read as one entry, keyed by those stage keys and the code of :func:`_derived`, without
+    loading the results themselves; the inputs, versions and run sections are always new.
+    """
+    from .sections.requirements import with_robust_fractions
+    from .stages import _complete, stage_key
+
+    ctx = Context(inp, cache, models)
+    stages = [st for st in STAGES if not (st.controller and inp.spec is None)]
+    key = input_hash("design", tuple(stage_key(ctx, st) for st in stages), _derived)
+    hit, record = cache.load("design", key)
+    if hit:
+        body, derived, stage_warnings = record["sections"], record["derived"], []
+        timings = _replay(inp, stages, record["statuses"], progress)
+    else:
+        body, timings, stage_warnings = _run_stages(ctx, stages, progress)
+        body = with_robust_fractions(body)      # the scenarios' pass fractions on the opening screen
+        derived = _derived(inp, ctx.results, body)
+        if _complete((None, body)):
+            cache.store("design", key, {"sections": body, "derived": derived,
+                                        "statuses": [status for _, status, _, _ in timings]})
+    sections = list(body)
     sections.insert(0, section_inputs(_input_files(inp), source_fingerprint(), git_commit()))
     sections.append(section_versions(versions()))
-    ctrl = ctx.results.get("synthesis")
-    measured = {"synthesis time (controller info)": ctrl.info.get("synthesis_time_s") if ctrl is not None else None}
-    from .sections.verification import solve_times
-
-    for plant, t in solve_times(ctx.results.get("verification")).items():
-        measured[f"controller solve time per sample, max, {plant} plant"] = t
-    sections.append(section_run(timings, measured, stage_warnings))
+    sections.append(section_run(timings, derived["measured"], stage_warnings))
     status, verdict = _verdict(inp, sections)
     as_expected, outcome, verdict = expected_outcome(inp.spec, status, verdict)
-    from .sections.verification import design_summary
-
-    req = next((s for s in sections if s.key == "requirements"), None)
-    summary = {"plant": inp.arm.name, **(design_summary(inp.spec, ctx.results.get("synthesis"),
-                                                        ctx.results.get("verification"), req)
-                                         if inp.spec is not None else {})}
+    summary = {"plant": inp.arm.name, **derived["summary"]}
     summary["outcome"] = outcome
     scen = next((s for s in sections if s.key == "scenarios"), None)
     if scen is not None and scen.metrics.get("robust"):
@@ -205,9 +243,7 @@ def build_report(inp: ReportInput, cache: Cache, progress: Progress, models: Mod
                                         for t in s.tables if t.id}}
                      for s in sections},
     }
-    from .sections.verification import overlay_series
-
-    return DesignReport(inp, tuple(sections), status, verdict, metrics, overlay_series(ctx.results.get("verification")))
+    return DesignReport(inp, tuple(sections), status, verdict, metrics, derived["series"])
 
 
 def write_design_report(rep: DesignReport, out_dir: Path) -> Path:
@@ -284,14 +320,14 @@ def run_report(design_paths: Sequence[str | Path] | None = None, out_dir: str | 
     DesignError
         Bad input (the CLI turns it into one line and exit 2); nothing is written.
     """
-    models = ModelCache()               # the designs of the run share their arms' modal models
+    if cache:
+        _check_writable(Path(cache_dir), "--cache-dir")
+    store = Cache(cache_dir, enabled=cache)
+    models = StoredModels(store)        # the designs of the run share their arms' modal models
     inputs = resolve_inputs(design_paths, designs_dir, models)
     out = Path(out_dir)
     _check_writable(out)
-    if cache:
-        _check_writable(Path(cache_dir), "--cache-dir")
     remove_stale(out)                   # what a killed run left behind
-    store = Cache(cache_dir, enabled=cache)
     prog = progress if progress is not None else Progress(quiet=quiet)
     statuses = []
     from .._blas import single_threaded_blas
@@ -304,5 +340,5 @@ def run_report(design_paths: Sequence[str | Path] | None = None, out_dir: str | 
         if on_done is not None:
             on_done(rep, path)
     with folder_lock(out):              # a concurrent run's summary is not interleaved with this one
-        write_summary(out)
+        write_summary(out, store)
     return EXIT_PASS if all(statuses) else EXIT_FAIL

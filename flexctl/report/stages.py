@@ -17,14 +17,43 @@ from typing import TYPE_CHECKING, Any, Callable
 from ..pipeline import ModelCache, reduce_for, synthesize
 from ..spec import design_outputs
 from ._section import Figure, Section
-from .cache import Cache
+from .cache import Cache, input_hash
 from .designs import ReportInput
 
 if TYPE_CHECKING:
     from ..reduction import ReductionResult
     from ..spec import DesignSpec
 
-__all__ = ["Context", "Stage", "STAGES", "CONVERGENCE_ELEMENTS", "CONVERGENCE_PULSE_ELEMENTS", "run_stage"]
+__all__ = ["Context", "Stage", "STAGES", "CONVERGENCE_ELEMENTS", "CONVERGENCE_PULSE_ELEMENTS", "run_stage",
+           "stage_inputs", "stage_key", "StoredModels"]
+
+
+class StoredModels(ModelCache):
+    """A :class:`~flexctl.pipeline.ModelCache` whose models are kept in the on-disk cache too: the
+    checks of the designs (:func:`~flexctl.pipeline.check_design`, each arm's natural
+    frequencies) read them there on a later run instead of solving the eigenproblem again.
+
+    Parameters
+    ----------
+    store : Cache
+        The run's on-disk cache (stage ``modal``, keyed by the arm and the code of
+        :meth:`ModelCache.modal <flexctl.pipeline.ModelCache.modal>`).
+    maxsize : int
+        Arms kept in memory.
+    """
+
+    def __init__(self, store: Cache, maxsize: int = 64):
+        super().__init__(maxsize)
+        self.store = store
+
+    def modal(self, arm):
+        """The complete modal model of ``arm``: from memory, else from disk, else computed (and stored)."""
+        if arm not in self._modal:
+            model, _ = self.store.get_or_compute("modal", arm, lambda: ModelCache.modal(self, arm), ModelCache.modal)
+            self._modal.setdefault(arm, model)
+            if len(self._modal) > self.maxsize:
+                self._modal.popitem(last=False)
+        return ModelCache.modal(self, arm)
 
 
 @dataclass
@@ -48,11 +77,16 @@ class Context:
 
         return {f.name: getattr(self.spec, f.name) for f in fields(self.spec) if f.name != "file"}
 
+    def reduction_key(self) -> tuple[Any, ...]:
+        """What the design model is computed from: the arm, the ``[reduction]`` table and the
+        measured outputs."""
+        return (self.spec.arm, self.spec.reduction, design_outputs(self.spec))
+
     def design_model(self) -> ReductionResult:
         """The reduction result the controller is designed on (the reduction stage's result)."""
         return self.results["reduction"]
 
-    def cached(self, stage: str, inputs: Any, compute: Callable[[], Any], code: Any = None) -> Any:
+    def cached(self, stage: str, inputs: Any, compute: Callable[[], Any], code: Any) -> Any:
         """``compute()`` through the cache, keyed by ``inputs`` and the source of ``code`` (the
         function that computes the result, with every flexctl module it can load)."""
         value, hit = self.cache.get_or_compute(stage, inputs, compute, code)
@@ -69,7 +103,8 @@ class Stage:
     """One pipeline stage: ``run(ctx) -> (result, [Section, ...])``.
 
     ``needs`` are the stages whose results it reads; ``controller`` is True for the
-    stages that exist only for controller designs.
+    stages that exist only for controller designs; ``reads(ctx)`` is the part of the design
+    its result and sections are computed from (None: the whole design).
     """
 
     key: str
@@ -78,6 +113,7 @@ class Stage:
     needs: tuple[str, ...] = ()
     controller: bool = False
     steps: int = 1
+    reads: Callable[[Context], Any] | None = None
 
 
 # ----------------------------------------------------------------------------- stages
@@ -112,7 +148,7 @@ def _reduction(ctx: Context) -> tuple[Any, list[Section]]:
     from .sections.reduction import section_reduction
 
     spec = ctx.spec
-    key = (spec.arm, spec.reduction, design_outputs(spec))
+    key = ctx.reduction_key()
     red = ctx.cached("reduction", key, lambda: reduce_for(spec, ctx.models), reduce_for)
     curves = ctx.cached("reduction-curves", key, lambda: reduction_curves(ctx.models.modal(spec.arm), [red]),
                         (reduction_curves, reduce_for))
@@ -171,10 +207,14 @@ def _export(ctx: Context) -> tuple[Any, list[Section]]:
     return run_export(ctx)
 
 
+def _arm(ctx: Context) -> Any:
+    return ctx.inp.arm
+
+
 STAGES: tuple[Stage, ...] = (
-    Stage("plant", "Plant and validation", _plant),
-    Stage("convergence", "Mesh convergence", _convergence),
-    Stage("reduction", "Reduction", _reduction, (), True),
+    Stage("plant", "Plant and validation", _plant, reads=_arm),
+    Stage("convergence", "Mesh convergence", _convergence, reads=_arm),
+    Stage("reduction", "Reduction", _reduction, (), True, reads=Context.reduction_key),
     Stage("synthesis", "Controller", _synthesis, ("reduction",), True),
     Stage("verification", "Verification", _verification, (), True, steps=3),
     Stage("scenarios", "Robustness: uncertainty scenarios", _scenarios, ("synthesis",), True),
@@ -201,19 +241,35 @@ def _complete(value: tuple[Any, list[Section]]) -> bool:
                all(not isinstance(f.png, Path) for f in getattr(s, "figures", ())) for s in value[1])
 
 
-def run_stage(ctx: Context, st: Stage) -> tuple[Any, list[Section]]:
-    """``st.run(ctx)``: its result and sections from the cache when nothing they depend on changed.
+def stage_inputs(ctx: Context, st: Stage) -> tuple[Any, ...]:
+    """What the output of stage ``st`` (result and sections) is computed from, besides its code.
 
-    The key holds the design's inputs (the whole spec, the arm, and the file names the page
-    shows), the stage module's settings and the source of the stage's code with every flexctl
-    module it can load; the results the stage computes are cached on their own, narrower keys
-    too, so a change of the page code only redraws the page.  An output with a failed, skipped
-    or unverified section is not kept.
+    A stage that says what it reads of the design (``st.reads``: the arm for the plant stages,
+    the arm, ``[reduction]`` and outputs for the reduction) is keyed by that and the arm file the
+    page names, so the designs on one arm share it; any other by the whole spec and the design's
+    file and report names.  The stage module's settings (upper-case constants) are part of it.
     """
-    inputs = (str(ctx.inp.path), ctx.inp.name, ctx.inp.arm, ctx.inp.arm.source,
-              ctx.spec_key() if ctx.spec is not None else None, getattr(ctx.spec, "file", None),
-              _module_settings(st.run))
-    value, hit = ctx.cache.get_or_compute(f"stage-{st.key}", inputs, lambda: st.run(ctx), st.run, keep=_complete)
+    settings = _module_settings(st.run)
+    if st.reads is not None:
+        return (ctx.inp.arm.source, st.reads(ctx), settings)
+    return (str(ctx.inp.path), ctx.inp.name, ctx.inp.arm, ctx.inp.arm.source,
+            ctx.spec_key() if ctx.spec is not None else None, getattr(ctx.spec, "file", None), settings)
+
+
+def stage_key(ctx: Context, st: Stage) -> str:
+    """The cache key of the output of ``st``: :func:`stage_inputs` and the source of ``st.run``
+    (:func:`~flexctl.report.cache.code_fingerprint`: the renderers of its sections included)."""
+    return input_hash(f"stage-{st.key}", stage_inputs(ctx, st), st.run)
+
+
+def run_stage(ctx: Context, st: Stage) -> tuple[Any, list[Section]]:
+    """``st.run(ctx)``: its result and sections from the cache when nothing they depend on changed
+    (:func:`stage_key`); the results the stage computes are cached on their own, narrower keys
+    too, so a change of the page code only redraws the page.  An output with a failed, skipped or
+    unverified section is not kept.
+    """
+    value, hit = ctx.cache.get_or_compute(f"stage-{st.key}", stage_inputs(ctx, st), lambda: st.run(ctx), st.run,
+                                          keep=_complete)
     if hit:
         ctx.mark_hit(st.key)
     return value

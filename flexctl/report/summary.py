@@ -7,13 +7,16 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from .._json import to_jsonable
 from ..spec import REQUIREMENT_TEXT
 from .atomic import atomic_write_text
 from .html import render_index
 from .sections.requirements import PLANT_LABEL
+
+if TYPE_CHECKING:
+    from .cache import Cache
 
 __all__ = ["write_summary", "collect_summary", "SUMMARY_COLUMNS", "COMPARED_ON", "REQUIREMENT_COLUMNS"]
 
@@ -88,14 +91,17 @@ def collect_summary(out_dir: str | Path) -> list[dict[str, Any]]:
     return rows
 
 
-def write_summary(out_dir: str | Path) -> list[dict[str, Any]]:
-    """Write ``index.html`` and ``summary.json`` in ``out_dir`` (atomically); returns the rows."""
+def write_summary(out_dir: str | Path, cache: Cache | None = None) -> list[dict[str, Any]]:
+    """Write ``index.html`` and ``summary.json`` in ``out_dir`` (atomically); returns the rows.
+
+    ``cache``: where the index page's figures are kept, keyed by what they are drawn from and
+    the code that draws them (default: drawn every time)."""
     rows = collect_summary(out_dir)
     notes = ("Requirement values are those measured on the full nonlinear plant unless stated; each design's "
              "page has every plant. Synthesis and solve times are wall times on the machine that ran them.",)
     from .figures_index import index_extras
 
-    display, figures, header = index_extras(out_dir, rows, {k: f for k, _, f in SUMMARY_COLUMNS})
+    display, figures, header = index_extras(out_dir, rows, {k: f for k, _, f in SUMMARY_COLUMNS}, cache)
     notes += ("The status word links to each design's verdict; a requirement value is red where it misses its "
               "limit, and a settling time that was never reached reads 'never settled'.",)
     atomic_write_text(Path(out_dir) / "index.html", render_index(display, SUMMARY_COLUMNS, notes, figures, header))

@@ -87,5 +87,8 @@ def run_export(ctx: Any) -> tuple[Any, list[Section]]:
     """The stage: the bundle of the synthesized controller (cached with the design)."""
     spec = ctx.spec
     controller = ctx.results["synthesis"]
-    files, refused = ctx.cached("export", ctx.spec_key(), lambda: _bundle(spec, controller, ctx.models))
+    from ...pipeline import synthesize
+
+    files, refused = ctx.cached("export", ctx.spec_key(), lambda: _bundle(spec, controller, ctx.models),
+                                (_bundle, synthesize))
     return files, [section_export(files, refused, spec, controller)]

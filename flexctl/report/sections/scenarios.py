@@ -50,7 +50,10 @@ def run_scenarios(ctx: Any) -> tuple[Any, list[Section]]:
         if bar is not None:
             bar.advance(note=msg)
 
-    study = ctx.cached("scenarios", ctx.spec_key(), lambda: verify_scenarios(spec, ctrl, reduced=red, progress=note))
+    from ...pipeline import synthesize
+
+    study = ctx.cached("scenarios", ctx.spec_key(), lambda: verify_scenarios(spec, ctrl, reduced=red, progress=note),
+                       (verify_scenarios, synthesize))
     nominal = ctx.results.get("verification")
     return study, [section_scenarios(study, spec, nominal)]
 

@@ -69,13 +69,13 @@ def run_verification(ctx: Any) -> tuple[Any, list]:
                 bar.advance(note=f"{plant} {'failed' if plant in errors else 'done'}")
         return out
 
+    from ...pipeline import synthesize
+
     key = ctx.spec_key()
-    hit, results = ctx.cache.load("verification", _key(key)) if ctx.cache.enabled else (False, None)
-    if not hit:
-        results = compute()
-        if not errors:                     # a run with a failed plant is not cached
-            ctx.cache.store("verification", _key(key), results)
-    else:
+    # a run with a failed plant is not kept; the key holds the code of the runs and of the controller
+    results, hit = ctx.cache.get_or_compute("verification", key, compute, (compute, synthesize),
+                                            keep=lambda _: not errors)
+    if hit:
         ctx.mark_hit("verification")
     if not results:
         from .._section import error_section
@@ -84,7 +84,7 @@ def run_verification(ctx: Any) -> tuple[Any, list]:
         return None, [error_section("verification", "Verification", exc),
                       section_requirements(spec.requirements, None, f"every plant failed ({exc}).")]
     note = linear_form_note(ctrl) if ctrl.lti is None and lti_ctrl is not None else ""
-    motion, motion_note = arm_motion(ctx, key, results)
+    motion, motion_note = arm_motion(ctx, key, results, (compute, synthesize))
     return results, [section_verification(results, spec, errors, note, motion, motion_note),
                      section_requirements_from(results, spec, errors)]
 
@@ -104,34 +104,23 @@ def linear_form_note(ctrl: Controller) -> str:
                                               "controller's documented linear equivalent.")
 
 
-def arm_motion(ctx: Any, key: Any, results: Mapping[str, Any]) -> tuple[Any, str]:
+def arm_motion(ctx: Any, key: Any, results: Mapping[str, Any], code: Any) -> tuple[Any, str]:
     """``((motion, filmstrip PNG, animation GIF) or None, why not)`` of the nonlinear run, cached
-    with the verification's inputs and the source of the drawing code."""
+    with the verification's inputs, the code of the runs (``code``) and the source of the drawing code."""
     nl = results.get("nonlinear")
     if nl is None:
         return None, "no run on the full nonlinear plant"
     if nl.t.size < 2:
         return None, "the nonlinear run stopped at its first sample"
-    import hashlib
-    from pathlib import Path
-
-    from .. import _mpl, figures_arm
-
-    code = hashlib.sha256(b"".join(Path(m.__file__).read_bytes() for m in (figures_arm, _mpl))).hexdigest()
+    from .. import figures_arm
 
     def compute() -> tuple[Any, bytes, bytes]:
         m = figures_arm.arm_motion(ctx.spec, nl)
         return m, figures_arm.plot_filmstrip(m), figures_arm.animate_motion(m)
     try:
-        return ctx.cached("arm-motion", (key, code), compute), ""
+        return ctx.cached("arm-motion", key, compute, (compute, *code)), ""
     except Exception as exc:        # the pictures are an extra: say why they are missing
         return None, f"{type(exc).__name__}: {exc}".splitlines()[0]
-
-
-def _key(inputs: Any) -> str:
-    from ..cache import input_hash
-
-    return input_hash("verification", inputs)
 
 
 # ----------------------------------------------------------------------------- figures
