@@ -31,6 +31,20 @@ COMMANDS: dict[str, tuple[str, str]] = {
 }
 
 
+class _Version(argparse.Action):
+    """``--version``: the installed version, read (importlib.metadata) only when asked for."""
+
+    def __init__(self, option_strings, dest=argparse.SUPPRESS, default=argparse.SUPPRESS,
+                 help="show program's version number and exit"):
+        super().__init__(option_strings, dest, nargs=0, default=default, help=help)
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        from .. import __version__
+
+        print(f"flexctl {__version__}")
+        parser.exit()
+
+
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str) -> None:  # one line, exit 2 (argparse's own convention)
         self.exit(2, f"{self.prog}: error: {message}\n")
@@ -43,11 +57,9 @@ def build_parser(argv: list[str] | None = None) -> argparse.ArgumentParser:
     needs its options, so ``flexctl --help`` and ``flexctl CMD --help`` load one module at most
     (the heavy libraries are imported inside each ``run``).
     """
-    from .. import __version__
-
     wanted = None if argv is None else next((a for a in argv if not a.startswith("-")), "")
     parser = _Parser(prog="flexctl", description="Control design for flexible-link manipulators.")
-    parser.add_argument("--version", action="version", version=f"flexctl {__version__}")
+    parser.add_argument("--version", action=_Version)
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     sub.required = True
     for name, (module, help_) in COMMANDS.items():

@@ -4,11 +4,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-import numpy as np
-
-from ..design import load_design
 from ..exceptions import SynthesisError
-from ..pipeline import synthesize
 from ._common import add_design_argument, dump_json
 
 
@@ -26,6 +22,8 @@ def controller_summary(spec, controller) -> dict:
     Complex values (the poles) stay complex arrays; :func:`~flexctl._json.dump_json` writes each
     complex number as ``[real, imag]``.
     """
+    import numpy as np
+
     info = dict(controller.info)
     poles = np.asarray(info.get("closed_loop_poles", []), complex)
     out = {
@@ -43,6 +41,8 @@ def controller_summary(spec, controller) -> dict:
 
 
 def _print_text(s: dict) -> None:
+    import numpy as np
+
     print(f"{s['name']} ({s['design']}): {s['controller']} controller, order {s['order']}, "
           f"sample time {s['sample_time_s'] * 1e3:.3g} ms, measurements {', '.join(s['measurements'])}")
     print(f"  design model: {s['design_model_states']} states; synthesis {s['synthesis_time_s']:.3f} s")
@@ -70,6 +70,7 @@ def check_file(path: str) -> str:
 
     kind = file_kind(load_toml(path))
     if kind == "design":
+        from ..design import load_design
         from ..pipeline import check_design
 
         spec = load_design(path)
@@ -92,6 +93,9 @@ def run(args: argparse.Namespace) -> int:
     if args.check:
         print(check_file(args.design))
         return 0
+    from ..design import load_design
+    from ..pipeline import synthesize
+
     spec = load_design(args.design)
     try:
         controller = synthesize(spec)

@@ -7,9 +7,8 @@ straight: alpha = 0), with the rigid-body feed-forward torques of the equivalent
 from __future__ import annotations
 
 import argparse
+import math
 import time
-
-import numpy as np
 
 from ..exceptions import DesignError
 from ..params import load_arm
@@ -25,7 +24,7 @@ def _positive_float(text: str) -> float:
         v = float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"{text!r}: must be a number > 0") from None
-    if not np.isfinite(v) or v <= 0:
+    if not math.isfinite(v) or v <= 0:
         raise argparse.ArgumentTypeError(f"{text!r}: must be a number > 0")
     return v
 
@@ -49,6 +48,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def _summary(t, tip_defl, end_of_input, wall, **extra) -> dict:
+    import numpy as np
+
     after = t >= end_of_input
     return {"peak_tip_deflection_mm": 1e3 * float(np.max(np.abs(tip_defl))),
             "residual_tip_deflection_mm": 1e3 * float(np.max(np.abs(tip_defl[after]))) if np.any(after) else None,
@@ -56,6 +57,8 @@ def _summary(t, tip_defl, end_of_input, wall, **extra) -> dict:
 
 
 def run(args: argparse.Namespace) -> int:
+    import numpy as np
+
     from ..dynamics import (LinearModalSimulator, RigidArm, build_nonlinear_arm, feedforward, feedforward_torque,
                             minimum_jerk, pulse_torque, simulate_nonlinear)
     from ..dynamics.plots import SimulationSeries, plot_simulation

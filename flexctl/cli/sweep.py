@@ -10,12 +10,6 @@ from pathlib import Path
 from typing import Any, Callable
 
 from ..exceptions import DesignError
-from ..sweep import draw_samples, load_sweep, run_serial, run_sweep, write_parquet
-from ..sweep.spec import code_fingerprint
-from ..sweep.files import write_sample_files
-from ..sweep.runner import evaluate_row
-from ..sweep.store import RESULTS, TIMING, read_rows
-from ..sweep.summary import summarize
 from ._common import dump_json, whole_number_at_least
 
 DEFAULT_EVALUATE = "flexctl.sweep.evaluate:evaluate_verification"
@@ -91,6 +85,9 @@ def _probe_scheduler(address: str) -> None:
 
 
 def _check_manifest(out: Path, sweep: Any, args: argparse.Namespace, evaluate: Callable) -> None:
+    from ..sweep.spec import code_fingerprint
+    from ..sweep.store import RESULTS, TIMING
+
     path = out / MANIFEST
     fp = sweep.fingerprint()
     source = inspect.getsourcefile(evaluate)
@@ -117,7 +114,9 @@ def _check_manifest(out: Path, sweep: Any, args: argparse.Namespace, evaluate: C
 def _commands(args: argparse.Namespace, sweep: Any, out: Path, rows: Any,
               links: dict[str, list[str]]) -> dict[str, list[str]]:
     from ..design import load_design
+    from ..sweep import draw_samples
     from ..sweep.evaluate import design_labels
+    from ..sweep.files import write_sample_files
 
     specs = [load_design(d) for d in sweep.designs]
     labels = design_labels(specs, sweep.designs) if len(specs) > 1 else ("",)
@@ -138,6 +137,11 @@ def _commands(args: argparse.Namespace, sweep: Any, out: Path, rows: Any,
 
 
 def run(args: argparse.Namespace) -> int:
+    from ..sweep import draw_samples, load_sweep, run_serial, run_sweep, write_parquet
+    from ..sweep.runner import evaluate_row
+    from ..sweep.store import RESULTS, read_rows
+    from ..sweep.summary import summarize
+
     sweep = load_sweep(args.sweep)
     out = Path(args.out) if args.out else Path("sweeps") / sweep.name
     samples = draw_samples(sweep)

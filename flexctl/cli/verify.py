@@ -5,8 +5,6 @@ import argparse
 import sys
 from pathlib import Path
 
-import numpy as np
-
 from ..exceptions import DesignError, SynthesisError
 from ..verification import PLANTS
 from ._common import add_design_argument, dump_json, whole_number_at_least
@@ -24,6 +22,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def _series_csv(r) -> str:
+    import numpy as np
+
     cols = {"t_s": r.t, "tip_deflection_m": r.tip_deflection, "tip_m": r.tip, "tip_ref_m": r.tip_ref,
             "tip_error_m": r.tip_error, "tip_x_m": r.tip_xy[:, 0], "tip_y_m": r.tip_xy[:, 1],
             "theta1_rad": r.theta[:, 0], "alpha_rad": r.theta[:, 1], "theta1_ref_rad": r.theta_ref[:, 0],
@@ -36,6 +36,8 @@ def _series_csv(r) -> str:
 
 
 def _print_text(spec, results) -> None:
+    import numpy as np
+
     print(f"{spec.name} ({spec.file}): {spec.controller}, maneuver {spec.maneuver.kind} "
           f"theta1 {np.degrees(spec.maneuver.theta1[0]):.4g} -> {np.degrees(spec.maneuver.theta1[-1]):.4g} deg "
           f"in {spec.maneuver.duration:g} s")
