@@ -13,7 +13,13 @@ from ._validate import (Check, Field, all_of, bounded, check_budget, in_range, i
 from .exceptions import DesignError
 
 __all__ = ["LinkParams", "ArmParams", "load_arm", "arm_from_mapping", "ARM_SCHEMA", "LINK_SCHEMA",
-           "MASSES_SCHEMA", "fe_coordinates", "check_fe_size"]
+           "MASSES_SCHEMA", "fe_coordinates", "check_fe_size", "MASS_MODELS", "BOUNDARY_CONDITIONS"]
+
+#: Mass models of the FE model (an arm file's ``mass``; ``flexctl modes --mass``).
+MASS_MODELS = ("lumped", "consistent")
+#: Boundary conditions of the FE model (``flexctl modes --bc``; :mod:`flexctl.plant.fe`): the free
+#: manipulator, both links clamped-clamped, link 2 clamped-free.
+BOUNDARY_CONDITIONS = ("free", "ccc", "ccf")
 
 
 @dataclass(frozen=True)
@@ -189,7 +195,7 @@ ARM_SCHEMA = {
     "name": Field("str", "arm", name_check, doc="label used in reports"),
     "elements_per_link": Field("int", 50, all_of(int_at_least(1), int_at_most(FE_MAX_ELEMENTS)),
                                doc="FE elements per link"),
-    "mass": Field("str", "lumped", one_of("lumped", "consistent"), doc="mass model"),
+    "mass": Field("str", "lumped", one_of(*MASS_MODELS), doc="mass model"),
     "rotary_inertia": Field("float", 1.0, _physical(1e-6, 100.0, "", "a factor near 1"),
                             doc="lumped rotary inertia factor on rho*A*le^3/24 per element end"),
     "zeta": Field("float", 0.002, in_range(0.0, 1.0, hi_open=True, why="a damping ratio below critical"),

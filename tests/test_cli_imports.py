@@ -56,6 +56,20 @@ def test_command_help_loads_no_heavy_library(command):
     assert _heavy(out["loaded"]) == []
 
 
+#: commands whose options are read from a package that loads numpy (the export formats)
+_NUMPY_FOR_OPTIONS = {"export"}
+
+
+@pytest.mark.parametrize("command", sorted(set(COMMANDS) - _NUMPY_FOR_OPTIONS))
+def test_command_help_loads_no_numpy(command):
+    """Not even numpy or scipy: a command's options come from light modules (its constants)."""
+    r = subprocess.run([sys.executable, "-c", _PROBE.replace("%r" % (HEAVY,), "('numpy', 'scipy')"), command, "--help"],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    loaded = json.loads(r.stdout.strip().splitlines()[-1])["loaded"]
+    assert not [m for m in loaded if m.split(".")[0] in ("numpy", "scipy")]
+
+
 def test_probe_sees_a_heavy_import():
     """The probe reports a heavy module when one is loaded (so the cases above can fail)."""
     r = subprocess.run([sys.executable, "-c", "import control\n" + _PROBE, "--help"], capture_output=True,

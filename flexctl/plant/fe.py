@@ -24,13 +24,10 @@ from functools import cached_property
 import numpy as np
 import scipy.sparse as sp
 
-from ..params import ArmParams, LinkParams
+from ..params import BOUNDARY_CONDITIONS, MASS_MODELS, ArmParams, LinkParams
 
 __all__ = ["FEModel", "build_fe_model", "element_stiffness", "element_mass", "OUTPUT_NAMES",
            "BOUNDARY_CONDITIONS", "MASS_MODELS"]
-
-BOUNDARY_CONDITIONS = ("free", "ccc", "ccf")
-MASS_MODELS = ("lumped", "consistent")
 
 #: Every output the FE model can provide, with units.
 OUTPUT_NAMES = {

@@ -265,8 +265,13 @@ _DEFINITION = (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef)
 
 
 def _bound_names(node: ast.stmt) -> list[str]:
+    """The names a top-level statement binds (a definition, an assignment, an import)."""
     if isinstance(node, _DEFINITION):
         return [node.name]
+    if isinstance(node, ast.ImportFrom):
+        return [a.asname or a.name for a in node.names if a.name != "*"] if node.module != "__future__" else []
+    if isinstance(node, ast.Import):
+        return [a.asname or a.name.split(".")[0] for a in node.names]
     targets = node.targets if isinstance(node, ast.Assign) else \
         [node.target] if isinstance(node, (ast.AnnAssign, ast.AugAssign)) else []
     return [n.id for t in targets for n in ast.walk(t) if isinstance(n, ast.Name)]
@@ -277,9 +282,10 @@ def _function_source(module: str, qualname: str) -> tuple[str, frozenset[str]] |
     modules it can load; None when it is not found in the module's text.
 
     The source is the function's own text, the import statements of the functions enclosing it
-    (a nested function uses their imports), the module's top-level imports, classes and other
-    statements, and every top-level function or value the reached text names, transitively;
-    not the module's other functions."""
+    (a nested function uses their imports), the module's classes and top-level statements other
+    than definitions, assignments and imports, and every top-level function, value or import the
+    reached text names, transitively; not the module's other functions nor the imports only
+    they use."""
     path = _module_file(module)
     if path is None:
         return None
@@ -289,10 +295,14 @@ def _function_source(module: str, qualname: str) -> tuple[str, frozenset[str]] |
     reached: list[ast.AST] = []
     for node in tree.body:
         names = _bound_names(node)
-        if names and not isinstance(node, ast.ClassDef):
+        if isinstance(node, ast.ImportFrom) and node.module == "__future__":
+            continue
+        if isinstance(node, (ast.Import, ast.ImportFrom)) and any(a.name == "*" for a in node.names):
+            reached.append(node)    # binds names unseen
+        elif names and not isinstance(node, ast.ClassDef):
             for n in names:
                 bound.setdefault(n, []).append(node)
-        else:               # imports, classes, statements: run on import or shared by every function
+        else:               # classes and other statements: run on import or shared by every function
             reached.append(node)
     scope: list[ast.AST] = [tree]
     for part in (p for p in qualname.split(".") if p != "<locals>"):
@@ -350,9 +360,10 @@ def code_fingerprint(code: Any) -> str:
     module, a module name, or a tuple of them) and every flexctl module it can load.
 
     A module brings its text and every module it can load; a function brings the text that
-    defines it (its own, its module's imports, classes and top-level statements, and the
-    top-level functions and values it names, transitively) and every module that text can load:
-    editing another function of the same module does not change its fingerprint."""
+    defines it (its own, its module's classes and top-level statements, and the top-level
+    functions, values and imports it names, transitively) and every module that text can load:
+    editing another function of the same module, or a module only that function imports, does
+    not change its fingerprint."""
     return _closure_digest(tuple(sorted(set(_code_units(code)))))
 
 

@@ -197,9 +197,11 @@ def _replay(inp: ReportInput, stages: Sequence[Stage], statuses: Sequence[str], 
     return timings
 
 
-def build_report(inp: ReportInput, cache: Cache, progress: Progress, models: ModelCache) -> DesignReport:
+def build_report(inp: ReportInput, cache: Cache, progress: Progress, models: ModelCache, *,
+                 provenance: tuple[dict[str, str], str | None] | None = None) -> DesignReport:
     """Run the stages of one design and collect its sections (nothing written); ``models``
-    holds the modal models (shared by the designs of one run).
+    holds the modal models (shared by the designs of one run); ``provenance`` is
+    ``(versions(), git_commit())`` when the caller read them once for its designs.
 
     When every stage's output is in the cache (each :func:`~flexctl.report.stages.stage_key`
     unchanged), the report's sections and what it takes from the results (:func:`_derived`) are
@@ -223,9 +225,10 @@ def build_report(inp: ReportInput, cache: Cache, progress: Progress, models: Mod
         if _complete((None, body)):
             cache.store("design", key, {"sections": body, "derived": derived,
                                         "statuses": [status for _, status, _, _ in timings]})
+    software, commit = (versions(), git_commit()) if provenance is None else provenance
     sections = list(body)
-    sections.insert(0, section_inputs(_input_files(inp), source_fingerprint(), git_commit()))
-    sections.append(section_versions(versions()))
+    sections.insert(0, section_inputs(_input_files(inp), source_fingerprint(), commit))
+    sections.append(section_versions(software))
     sections.append(section_run(timings, derived["measured"], stage_warnings))
     status, verdict = _verdict(inp, sections)
     as_expected, outcome, verdict = expected_outcome(inp.spec, status, verdict)
@@ -330,11 +333,12 @@ def run_report(design_paths: Sequence[str | Path] | None = None, out_dir: str | 
     remove_stale(out)                   # what a killed run left behind
     prog = progress if progress is not None else Progress(quiet=quiet)
     statuses = []
+    provenance = (versions(), git_commit())         # one run, one set of versions and one commit
     from .._blas import single_threaded_blas
 
     for inp in inputs:
         with single_threaded_blas():    # dense eigenproblems and SDPs: on shared cores threads only contend
-            rep = build_report(inp, store, prog, models)
+            rep = build_report(inp, store, prog, models, provenance=provenance)
         path = write_design_report(rep, out)
         statuses.append(rep.metrics["as_expected"])
         if on_done is not None:
