@@ -205,15 +205,16 @@ def build_report(inp: ReportInput, cache: Cache, progress: Progress, models: Mod
 
     When every stage's output is in the cache (each :func:`~flexctl.report.stages.stage_key`
     unchanged), the report's sections and what it takes from the results (:func:`_derived`) are
-    read as one entry, keyed by those stage keys and the code of :func:`_derived`, without
-    loading the results themselves; the inputs, versions and run sections are always new.
+    read as one entry, keyed by those stage keys and the code that derives them from the stages
+    (:func:`_derived`, ``with_robust_fractions``), without loading the results themselves; the
+    inputs, versions and run sections are always new.
     """
     from .sections.requirements import with_robust_fractions
     from .stages import _complete, stage_key
 
     ctx = Context(inp, cache, models)
     stages = [st for st in STAGES if not (st.controller and inp.spec is None)]
-    key = input_hash("design", tuple(stage_key(ctx, st) for st in stages), _derived)
+    key = input_hash("design", tuple(stage_key(ctx, st) for st in stages), (_derived, with_robust_fractions))
     hit, record = cache.load("design", key)
     if hit:
         body, derived, stage_warnings = record["sections"], record["derived"], []
