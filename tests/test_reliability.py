@@ -260,7 +260,7 @@ def test_interrupted_report_leaves_previous_report_and_no_temporary_folder(work,
 
     before = _previous_report(work / "out")
 
-    def build(inp, cache, progress, models):
+    def build(inp, cache, progress, models, **provenance):
         raise KeyboardInterrupt
 
     real_write = pipeline.write_design_report
@@ -273,7 +273,7 @@ def test_interrupted_report_leaves_previous_report_and_no_temporary_folder(work,
     (work / "d.toml").write_text(LQG)
     monkeypatch.setattr(pipeline, "build_report", build)
     assert main(["report", "d.toml", "--out", "out", "--quiet", "--no-cache"]) == 130
-    monkeypatch.setattr(pipeline, "build_report", lambda inp, c, p, m: type("R", (), {"inp": inp})())
+    monkeypatch.setattr(pipeline, "build_report", lambda inp, c, p, m, **provenance: type("R", (), {"inp": inp})())
     monkeypatch.setattr(pipeline, "write_design_report", write_then_interrupt)
     assert main(["report", "d.toml", "--out", "out", "--quiet", "--no-cache"]) == 130
     assert capsys.readouterr().err == "flexctl report: interrupted\n" * 2

@@ -131,9 +131,9 @@ def test_report_exit_code_follows_the_expected_outcomes(tmp_path, monkeypatch, o
             self.status, self.metrics = "fail", {"as_expected": next(it)}
 
     monkeypatch.setattr(pipeline, "resolve_inputs", lambda paths, d, models: list(range(len(outcomes))))
-    monkeypatch.setattr(pipeline, "build_report", lambda inp, cache, prog, models: Rep())
+    monkeypatch.setattr(pipeline, "build_report", lambda inp, cache, prog, models, **provenance: Rep())
     monkeypatch.setattr(pipeline, "write_design_report", lambda rep, out: out)
-    monkeypatch.setattr(pipeline, "write_summary", lambda out: [])
+    monkeypatch.setattr(pipeline, "write_summary", lambda out, cache=None: [])
     assert pipeline.run_report(None, tmp_path / "out", cache=False, quiet=True) == code
 
 
