@@ -2,29 +2,24 @@
 
 For the shipped LQG, H-infinity (with its feed-forward prefilter) and MPC (horizon N = 40) designs:
 the design's maneuver is flown once in closed loop on the full linear plant with the Python
-controller (the MPC with the QP solver its C is generated for); the measured outputs, references
-and feed-forward rows of every sample are recorded, then replayed
+controller (the MPC with the QP solver its C is generated for, daqp: the design's own); the measured
+outputs, references and feed-forward rows of every sample are recorded, then replayed
 
 * through the compiled C module by a compiled timing loop (``clock_gettime`` around every step,
   the whole maneuver several times, reset in between): ns per step, median / p99 / max, in wall
   time (``c``, what a real-time target needs; on a loaded machine it includes preemption) and in
   the thread's CPU time (``c_thread_cpu_time``, the step's own cost; it includes the few hundred
-  ns of the clock call itself);
-* through the Python runtime's ``step`` (and ``set_feedforward``), timed the same way;
-* MPC: through the same C built without the QP's warm start (one pass): its step time, and the
-  largest difference of its torques to the warm-started ones (the strictly convex QP's optimum does
-  not depend on the start); with the QP iterations per step of the recorded run and the number of
-  steps where a torque bound was active; and through the same C built for deployment, ``CFLAGS``
-  plus ``MPC_FAST_FLAGS`` (:mod:`flexctl.export.cbuild`: ``-O3`` and GCC reassociation with several partial
-  sums; same passes): its step time, the ratio to the strict build's and its torques' largest
-  difference to the Python ones.
+  ns of the clock call itself).  The module is built with ``CFLAGS`` (:mod:`flexctl.export.cbuild`);
+  an MPC's is linked statically with the daqp library the casadi wheel ships
+  (:func:`flexctl.export.cbuild.build_args`);
+* through the Python runtime's ``step`` (and ``set_feedforward``), timed the same way.
 
-The C applied torques of the replay are checked against the recorded Python ones.  Targets
-(``meets_target``, on wall time): an LTI step under 2 us (p99, strict ``CFLAGS``); the MPC's p99
-under 20 % of its 5 ms sample time, judged on its deployment build (``target_build_flags``; the
-strict build's verdict is ``meets_target_strict_build``); its worst step is reported against the
-sample time too, and ``meets_target_cpu_time`` judges the CPU time, which a loaded machine inflates
-less.
+MPC: also the number of steps where a torque bound was active in the recorded run.  The C applied
+torques of the replay are checked against the recorded Python ones.  Targets (``meets_target``, on
+wall time): an LTI step under 2 us (p99); the MPC's p99 under 20 % of its 5 ms sample time; its
+worst step is reported against the sample time too, and ``meets_target_cpu_time`` judges the CPU
+time, which a loaded machine inflates less.  The machine (processor, BLAS) and the load average
+at the start and the end are part of the output.
 
 Prints ONE JSON object.  Usage: python benchmarks/bench_export.py [--quick]
 """
@@ -125,16 +120,15 @@ def _python_times(py_ctrl, y, r, ff_full, reps):
     return np.asarray(times, float)
 
 
-def _c_times(spec, ctrl, red, y, r, ff, reps, tmp: Path, extra_flags=()):
+def _c_times(spec, ctrl, red, y, r, ff, reps, tmp: Path):
     from flexctl.export import c_prefix, export_design
-    from flexctl.export.cbuild import CFLAGS, c_compiler, module_sources
+    from flexctl.export.cbuild import CFLAGS, build_args, c_compiler, module_sources
 
     files = export_design(spec, "c", tmp, ctrl, red, replay_check=False)
     p = c_prefix(spec)
     (tmp / "driver.c").write_text(DRIVER.replace("PREFIX", p).replace("PRE_", p.upper() + "_"))
     exe = tmp / "driver"
-    cmd = [c_compiler(), *CFLAGS, *extra_flags, "-o", str(exe), str(tmp / "driver.c"),
-           *map(str, module_sources(files)), "-lm"]
+    cmd = [c_compiler(), *CFLAGS, "-o", str(exe), *build_args([tmp / "driver.c", *module_sources(files)])]
     subprocess.run(cmd, check=True, capture_output=True)
     n = y.shape[0]
     np.hstack([y, r, ff.reshape(n, -1)]).astype(np.float64).tofile(tmp / "inputs.bin")
@@ -151,7 +145,7 @@ def bench_one(key, file, reps_c, reps_py, tmp):
     from flexctl.design import load_design
     from flexctl.pipeline import reduce_for, synthesize
     from flexctl.export._systems import codegen_controller
-    from flexctl.export.cbuild import CFLAGS, MPC_FAST_FLAGS
+    from flexctl.export.cbuild import CFLAGS, daqp_library
 
     spec = load_design(ROOT / "designs" / file)
     red = reduce_for(spec, CACHE)
@@ -164,41 +158,22 @@ def bench_one(key, file, reps_c, reps_py, tmp):
     c, c_cpu, py = _stats(c_ns), _stats(c_cpu_ns), _stats(py_ns)
     out = {"design": file, "controller": ctrl.kind, "controller_states": ctrl.order, "sample_time_s": ctrl.dt,
            "steps_per_pass": int(y.shape[0]), "c_passes": reps_c, "python_passes": reps_py,
+           "build_flags": list(CFLAGS),
            "c": c, "c_thread_cpu_time": c_cpu, "python": py, "speedup_median_python_over_c": py["median_ns"] / c["median_ns"],
            "replay_max_abs_torque_diff_c_vs_python": float(np.max(np.abs(tau_c - rec.tau)))}
     if ctrl.kind == "mpc":
         dt_ns = ctrl.dt * 1e9
-        st = rec.controller_stats
-        # the same C without the QP's warm start, same recorded inputs: its step time and torques
-        cold = codegen_controller(ctrl, warm_start=False)
-        d = tmp / "cold_start"
-        d.mkdir()
-        cold_ns, cold_cpu_ns, tau_cold = _c_times(spec, cold, red, y, r, ff, 1, d)
-        out.update(qp_warm_start=bool(py_ctrl.factory.warm_start), qp_iterations_per_step=st["iterations"],
-                   qp_bound_active_steps=st["bound_active_steps"],
-                   c_cold_start={"c": _stats(cold_ns), "c_thread_cpu_time": _stats(cold_cpu_ns), "c_passes": 1},
-                   replay_max_abs_torque_diff_warm_vs_cold_start=float(np.max(np.abs(tau_c - tau_cold))))
-        # the deployment build (CFLAGS + MPC_FAST_FLAGS), same recorded inputs and passes
-        d = tmp / "fast"
-        d.mkdir()
-        fast_ns, fast_cpu_ns, tau_fast = _c_times(spec, ctrl, red, y, r, ff, reps_c, d, MPC_FAST_FLAGS)
-        fast, fast_cpu = _stats(fast_ns), _stats(fast_cpu_ns)
-        out.update(c_fast={"flags": list(MPC_FAST_FLAGS), "c": fast, "c_thread_cpu_time": fast_cpu,
-                           "c_passes": reps_c,
-                           "cpu_median_ratio_fast_over_strict": fast_cpu["median_ns"] / c_cpu["median_ns"],
-                           "cpu_p99_ratio_fast_over_strict": fast_cpu["p99_ns"] / c_cpu["p99_ns"],
-                           "replay_max_abs_torque_diff_fast_vs_python":
-                               float(np.max(np.abs(tau_fast - rec.tau)))})
         out.update(horizon=ctrl.factory.problem.N, qp_solver=py_ctrl.factory.solver,
-                   design_qp_solver=ctrl.factory.solver, target_build_flags=[*CFLAGS, *MPC_FAST_FLAGS],
-                   c_p99_fraction_of_sample_time=fast["p99_ns"] / dt_ns,
-                   c_max_fraction_of_sample_time=fast["max_ns"] / dt_ns,
-                   c_cpu_p99_fraction_of_sample_time=fast_cpu["p99_ns"] / dt_ns,
-                   c_cpu_max_fraction_of_sample_time=fast_cpu["max_ns"] / dt_ns,
-                   c_strict_build_p99_fraction_of_sample_time=c["p99_ns"] / dt_ns, target_p99_fraction=0.2,
-                   meets_target=bool(fast["p99_ns"] / dt_ns < 0.2),
-                   meets_target_cpu_time=bool(fast_cpu["p99_ns"] / dt_ns < 0.2),
-                   meets_target_strict_build=bool(c["p99_ns"] / dt_ns < 0.2))
+                   design_qp_solver=ctrl.factory.solver, qp_library=str(daqp_library()[1]), qp_link="static",
+                   qp_bound_active_steps=rec.controller_stats["bound_active_steps"],
+                   python_step_fraction_of_sample_time={"median": py["median_ns"] / dt_ns,
+                                                        "p99": py["p99_ns"] / dt_ns},
+                   c_p99_fraction_of_sample_time=c["p99_ns"] / dt_ns,
+                   c_max_fraction_of_sample_time=c["max_ns"] / dt_ns,
+                   c_cpu_p99_fraction_of_sample_time=c_cpu["p99_ns"] / dt_ns,
+                   c_cpu_max_fraction_of_sample_time=c_cpu["max_ns"] / dt_ns, target_p99_fraction=0.2,
+                   meets_target=bool(c["p99_ns"] / dt_ns < 0.2),
+                   meets_target_cpu_time=bool(c_cpu["p99_ns"] / dt_ns < 0.2))
     else:
         # the CPU-time clock call itself costs about a microsecond here: no LTI verdict on it
         out.update(target_p99_ns=2000.0, meets_target=bool(c["p99_ns"] < 2000.0))
@@ -206,6 +181,8 @@ def bench_one(key, file, reps_c, reps_py, tmp):
 
 
 def main(argv=None) -> int:
+    from flexctl.cli.bench import machine_description
+
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="LQG and MPC only, fewer passes (smoke run)")
     args = ap.parse_args(argv)
@@ -213,7 +190,7 @@ def main(argv=None) -> int:
     designs = [d for d in DESIGNS if d[0] != "hinf"] if args.quick else list(DESIGNS)
     out = {"benchmark": "export_c_step_time", "quick": args.quick,
            "peer": "the Python controller's step (flexctl runtime), same recorded inputs",
-           "load_average_1min_at_start": os.getloadavg()[0], "results": {}}
+           "load_average_1min_at_start": os.getloadavg()[0], "machine": machine_description(), "results": {}}
     with tempfile.TemporaryDirectory() as tmp:
         for key, file in designs:
             lti = key != "mpc"

@@ -166,8 +166,47 @@ def test_cli_refuses_c_of_an_mpc_with_an_approximate_qp_solver(tmp_path, capsys)
     rc = main(["export", str(design), "--format", "c", "--out", str(tmp_path / "out")])
     err = capsys.readouterr().err.strip().splitlines()
     assert rc == 2 and len(err) == 1
-    assert "mpc.solver" in err[0] and "'osqp'" in err[0] and "--format c" in err[0] and "qrqp" in err[0]
+    assert "mpc.solver" in err[0] and "'osqp'" in err[0] and "--format c" in err[0] and "'daqp'" in err[0]
     assert not (tmp_path / "out").exists()
+
+
+def test_cli_refuses_c_of_an_mpc_with_the_sparse_formulation(tmp_path, capsys):
+    # daqp needs the condensed QP's positive definite Hessian
+    from flexctl.cli import main
+
+    design = _write_mpc_with(tmp_path, "qrqp")
+    design.write_text(design.read_text().replace('formulation = "condensed"', 'formulation = "sparse"'))
+    rc = main(["export", str(design), "--format", "c", "--out", str(tmp_path / "out")])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 2 and len(err) == 1
+    assert "mpc.formulation" in err[0] and "'sparse'" in err[0] and "'condensed'" in err[0] and "daqp" in err[0]
+    assert not (tmp_path / "out").exists()
+
+
+def test_generated_mpc_module_calls_daqp_and_says_so(tmp_path):
+    # the QP solve is CasADi's daqp wrapper: it includes daqp's header, calls the functions the build
+    # notes name (setup and free of daqp's workspace in every solve) and never reads the initial guess
+    from flexctl.design import load_design
+    from flexctl.export import export_files
+    from flexctl.export.c_mpc import DAQP_CALLS
+    from flexctl.pipeline import reduce_for, synthesize
+
+    spec = load_design(ROOT / "designs" / "mpc.toml")
+    ctrl = synthesize(spec, reduce_for(spec, CACHE), CACHE)
+    files = export_files(spec, "c", ctrl, replay_check=False)
+    assert sorted(files) == ["mpc_README.md", "mpc_controller.c", "mpc_controller.h", "mpc_qp.c", "mpc_qp.h"]
+    qp = files["mpc_qp.c"].decode()
+    assert "#include <daqp/api.h>" in qp
+    for name in DAQP_CALLS:
+        assert f"{name}(" in qp, name
+    solve = qp[qp.index("int casadi_daqp_solve("):qp.index("return 0;", qp.index("int casadi_daqp_solve("))]
+    assert "setup_daqp(" in solve and "free_daqp_workspace(" in solve and "x0" not in solve
+    readme = files["mpc_README.md"].decode()
+    for text in ("https://github.com/darnstrom/daqp", "MIT", "libdaqpstat.a", "malloc", "empty active set",
+                 *DAQP_CALLS):
+        assert text in readme, text
+    for name in ("mpc_controller.c", "mpc_controller.h"):
+        assert "calls the daqp C library" in files[name].decode() and "malloc" not in files[name].decode()
 
 
 def test_cli_rejects_unknown_format_and_unwritable_out(tmp_path, capsys):
@@ -250,8 +289,9 @@ def _small_qrqp():
 
 
 def test_qrqp_answer_outside_its_tolerances_is_solved_again_then_a_failure():
-    # the C's QP logic: a "successful" answer outside the check's tolerances is rejected, solved
-    # again cold, then cold with the cost scaled by RETRY_COST_SCALE, then reported as failed
+    # a design verified with qrqp exports to the daqp C because qrqp's answers are exact: a
+    # "successful" one outside the check's tolerances is rejected, solved again cold, then cold with
+    # the cost scaled by RETRY_COST_SCALE, then reported as failed
     from flexctl.synthesis.mpc_qp import QRQP_CHECK_FACTOR, RETRY_COST_SCALE
 
     qp = _small_qrqp()
@@ -281,7 +321,7 @@ def test_qrqp_answer_outside_its_tolerances_is_solved_again_then_a_failure():
     qp._conic, calls[:] = Outside(), []
     assert not qp.solve(x0, np.zeros(1), -0.5, 0.5).success and len(calls) == 3
     assert "x0" in calls[0] and "x0" not in calls[1] and "x0" not in calls[2]
-    # the design's daqp finds the same optimum as the accepted qrqp answer
+    # daqp (the exported C's solver) finds the same optimum as the accepted qrqp answer
     from flexctl.synthesis.mpc_qp import build_qp
 
     ref = build_qp(qp.problem, "condensed", "daqp").solve(x0, np.zeros(1), -0.5, 0.5, warm_start=False)

@@ -25,22 +25,14 @@ def test_export_benchmark_quick_prints_one_json_object():
     # the replayed C reproduces the recorded Python torques (same inputs, same controller)
     assert res["lqg"]["replay_max_abs_torque_diff_c_vs_python"] <= 1e-12
     assert res["mpc"]["replay_max_abs_torque_diff_c_vs_python"] <= 1e-7
-    assert res["mpc"]["horizon"] == 40 and res["mpc"]["qp_solver"] == "qrqp"
-    # the MPC's verdict is on its deployment build (strict CFLAGS plus MPC_FAST_FLAGS)
-    fast = res["mpc"]["c_fast"]
-    assert res["mpc"]["c_p99_fraction_of_sample_time"] == pytest.approx(fast["c"]["p99_ns"] / 5e6)
-    assert res["mpc"]["meets_target"] == (fast["c"]["p99_ns"] < 1e6)
-    assert res["mpc"]["meets_target_strict_build"] == (res["mpc"]["c"]["p99_ns"] < 1e6)
-    assert res["mpc"]["target_build_flags"][-len(fast["flags"]):] == fast["flags"]
-    assert fast["replay_max_abs_torque_diff_fast_vs_python"] <= 1e-7
-    # the shipped design's bounds are never active: warm and cold starts reach the same unconstrained
-    # optimum, one qrqp iteration per step
     mpc = res["mpc"]
-    assert mpc["qp_warm_start"] is True and mpc["qp_bound_active_steps"] == 0
-    assert mpc["qp_iterations_per_step"]["max"] == 1
-    assert mpc["replay_max_abs_torque_diff_warm_vs_cold_start"] <= 1e-9
-    cold = mpc["c_cold_start"]["c_thread_cpu_time"]
-    assert 0 < cold["median_ns"] <= cold["p99_ns"] <= cold["max_ns"]
-    assert fast["cpu_median_ratio_fast_over_strict"] > 0
-    cpu = fast["c_thread_cpu_time"]
-    assert 0 < cpu["median_ns"] <= cpu["p99_ns"] <= cpu["max_ns"]
+    assert mpc["horizon"] == 40 and mpc["qp_solver"] == mpc["design_qp_solver"] == "daqp"
+    assert mpc["qp_link"] == "static" and mpc["qp_library"].endswith("libdaqpstat.a")
+    # the verdicts: p99 of the wall and of the CPU time per step against 20 % of the 5 ms sample time
+    assert mpc["c_p99_fraction_of_sample_time"] == pytest.approx(mpc["c"]["p99_ns"] / 5e6)
+    assert mpc["meets_target"] == (mpc["c"]["p99_ns"] < 1e6)
+    assert mpc["meets_target_cpu_time"] == (mpc["c_thread_cpu_time"]["p99_ns"] < 1e6)
+    assert mpc["python_step_fraction_of_sample_time"]["median"] == pytest.approx(mpc["python"]["median_ns"] / 5e6)
+    # the shipped design's bounds are never active over its maneuver
+    assert mpc["qp_bound_active_steps"] == 0
+    assert out["machine"]["cpu"] and isinstance(out["machine"]["blas"], list)

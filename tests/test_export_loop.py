@@ -1,7 +1,7 @@
 """Proof in the loop: the generated C controller, compiled by the system C compiler and loaded with
 ctypes, flies the design's maneuver on the full 404-state linear plant; its applied torques match the
-Python controller's at every sample (LTI: 1e-12 N m; MPC: 1e-7 N m against the Python MPC with the
-same QP solver and options)."""
+Python controller's at every sample (LTI: 1e-12 N m; MPC: 1e-7 N m against the Python MPC, whose QP
+solver, daqp, is the one the generated C calls)."""
 import dataclasses
 from pathlib import Path
 
@@ -25,20 +25,20 @@ def _design(name):
     return spec, red, synthesize(spec, red, CACHE)
 
 
-def _compiled(spec, ctrl, red, tmp_path, flags=()):
+def _compiled(spec, ctrl, red, tmp_path):
     from flexctl.export import c_prefix, export_design
     from flexctl.export.cbuild import CController, compile_shared, module_sources
 
     files = export_design(spec, "c", tmp_path, ctrl, red, replay_check=False)
-    lib = compile_shared(module_sources(files), tmp_path / "controller.so", flags)
+    lib = compile_shared(module_sources(files), tmp_path / "controller.so")
     rows = ctrl.factory.problem.N if ctrl.kind == "mpc" else 1
     return CController(lib, c_prefix(spec), len(ctrl.measurements), rows)
 
 
-def _both_loops(spec, ctrl, python_ctrl, red, tmp_path, flags=()):
+def _both_loops(spec, ctrl, python_ctrl, red, tmp_path):
     from flexctl.export.inloop import c_loop, loop_setup, python_loop
 
-    cc = _compiled(spec, ctrl, red, tmp_path, flags)
+    cc = _compiled(spec, ctrl, red, tmp_path)
     setup = loop_setup(spec, ctrl)
     rec = python_loop(setup, python_ctrl)
     out = c_loop(setup, cc)
@@ -97,42 +97,43 @@ def mpc():
     return _design("mpc.toml")
 
 
-def _mpc_flags():
-    from flexctl.export.cbuild import MPC_FAST_FLAGS
+def _needed_libraries(lib):
+    import subprocess
 
-    return {"strict": (), "fast": MPC_FAST_FLAGS}
+    out = subprocess.run(["readelf", "-d", str(lib)], capture_output=True, text=True, check=True).stdout
+    return sorted(line.split("[")[1].split("]")[0] for line in out.splitlines() if "(NEEDED)" in line)
 
 
-@pytest.mark.parametrize("build", ["strict", "fast"])
-def test_mpc_c_matches_python_with_the_same_qp_solver_to_1e7_every_sample(mpc, tmp_path, build):
-    # strict: CFLAGS (IEEE order); fast: the deployment build with reassociated sums (MPC_FAST_FLAGS)
+def test_mpc_c_matches_python_with_the_same_qp_solver_to_1e7_every_sample(mpc, tmp_path):
     from flexctl.export import CODEGEN_SOLVER
     from flexctl.export._systems import codegen_controller
 
     spec, red, ctrl = mpc
-    ref_ctrl = codegen_controller(ctrl)
-    assert ref_ctrl.factory.solver == CODEGEN_SOLVER and ctrl.factory.solver == "daqp"
-    rec, out = _both_loops(spec, ctrl, ref_ctrl, red, tmp_path, _mpc_flags()[build])
+    assert ctrl.factory.solver == CODEGEN_SOLVER == "daqp" and codegen_controller(ctrl) is ctrl
+    rec, out = _both_loops(spec, ctrl, ctrl, red, tmp_path)
     stats = rec.controller_stats
-    assert stats["solver"] == CODEGEN_SOLVER and stats["failures"] == 0
+    assert stats["solver"] == "daqp" and stats["failures"] == 0
     assert np.max(np.abs(out["tau"] - rec.tau)) <= 1e-7
     assert np.max(np.abs(rec.u)) > 1e-3
     assert not np.any(out["flags"] & 12)           # no fallback: every QP solved in C too
+    # daqp linked statically: the module needs the C library and libm only
+    assert _needed_libraries(tmp_path / "controller.so") == ["libc.so.6", "libm.so.6"]
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("build", ["strict", "fast"])
-def test_mpc_c_with_active_torque_bounds_matches_python_to_1e7(mpc, tmp_path, build):
+def test_mpc_c_with_active_torque_bounds_matches_python_to_1e7(mpc, tmp_path):
     # limits below the feed-forward's peaks (0.225, 0.070 N m): the QP's bounds are active over parts
     # of the horizon (tighter ones, 0.14 / 0.05 N m, lose the arm)
-    from flexctl.export._systems import codegen_controller
     from flexctl.pipeline import synthesize
 
     spec, red, _ = mpc
     tight = dataclasses.replace(spec, torque_limit=(0.2, 0.06))
     ctrl = synthesize(tight, red, CACHE)
-    rec, out = _both_loops(tight, ctrl, codegen_controller(ctrl), red, tmp_path, _mpc_flags()[build])
+    rec, out = _both_loops(tight, ctrl, ctrl, red, tmp_path)
     assert rec.controller_stats["bound_active_steps"] > 50
+    at_bound = np.abs(np.abs(out["tau"]) - np.asarray(tight.torque_limit)) < 1e-9
+    assert np.count_nonzero(at_bound) > 10         # the total torque rides its bound: the bounds matter
+    assert not np.any(out["flags"] & 12)
     assert np.max(np.abs(out["tau"] - rec.tau)) <= 1e-7
 
 
@@ -149,14 +150,15 @@ def test_generated_replay_check_program_passes_on_this_machine(lqg, tmp_path):
     import subprocess
 
     from flexctl.export import c_prefix, export_design
-    from flexctl.export.cbuild import CFLAGS, c_compiler, module_sources
+    from flexctl.export.cbuild import CFLAGS, build_args, c_compiler, module_sources
 
     spec, red, ctrl = lqg
     files = export_design(spec, "c", tmp_path, ctrl, red)
     p = c_prefix(spec)
     exe = tmp_path / "check"
-    subprocess.run([c_compiler(), *CFLAGS, "-o", str(exe), str(tmp_path / f"{p}_controller_check.c"),
-                    *map(str, module_sources(files)), "-lm"], check=True, capture_output=True)
+    build = [c_compiler(), *CFLAGS, "-o", str(exe),
+             *build_args([tmp_path / f"{p}_controller_check.c", *module_sources(files)])]
+    subprocess.run(build, check=True, capture_output=True)
     res = subprocess.run([str(exe)], capture_output=True, text=True)
     assert res.returncode == 0 and "2001 samples" in res.stdout and "OK" in res.stdout, res.stdout
     # a controller that differs (one gain changed by 1e-9) fails the check
@@ -166,51 +168,29 @@ def test_generated_replay_check_program_passes_on_this_machine(lqg, tmp_path):
     k = src.index(",", j)
     value = float(src[j:k])
     (tmp_path / f"{p}_controller.c").write_text(src[:j] + repr(value * (1 + 1e-9) + 1e-9) + src[k:])
-    subprocess.run([c_compiler(), *CFLAGS, "-o", str(exe), str(tmp_path / f"{p}_controller_check.c"),
-                    *map(str, module_sources(files)), "-lm"], check=True, capture_output=True)
+    subprocess.run(build, check=True, capture_output=True)
     res = subprocess.run([str(exe)], capture_output=True, text=True)
     assert res.returncode == 1 and "FAIL" in res.stdout
 
 
-@pytest.mark.slow
-def test_mpc_c_of_the_sparse_formulation_matches_python_to_1e7(mpc, tmp_path):
-    # states as QP variables, the initial state pinned by equal bounds (the C's IZ0 path)
-    from flexctl.pipeline import synthesize
+def test_mpc_replay_check_program_built_with_the_wheels_daqp_passes(mpc, tmp_path):
+    # the MPC's on-target check, built as its README says (daqp's headers and static library of the
+    # casadi wheel): it replays the Python closed loop and exits 0 within 1e-7 N m
+    import subprocess
 
-    spec, red, _ = mpc
-    settings = spec.controller_settings.replace(formulation="sparse", solver="qrqp")
-    sparse = dataclasses.replace(spec, controller_settings=settings)
-    ctrl = synthesize(sparse, red, CACHE)
-    assert ctrl.factory().qp.data().iz0 is not None
-    rec, out = _both_loops(sparse, ctrl, ctrl, red, tmp_path)
-    assert rec.controller_stats["failures"] == 0
-    assert np.max(np.abs(out["tau"] - rec.tau)) <= 1e-7
+    from flexctl.export import export_design
+    from flexctl.export.cbuild import CFLAGS, c_compiler, daqp_library
 
-
-@pytest.mark.slow
-def test_mpc_c_warm_start_does_not_change_the_torques_with_active_bounds(mpc, tmp_path):
-    # the QP is strictly convex: its unique optimum does not depend on the start; the warm start only
-    # shortens the active-set search (the bounds are active over parts of the horizon here); qrqp's
-    # answers outside its tolerances are rejected and solved again, so both reach the optimum the
-    # design's own solver (daqp, a different active-set method) finds
-    from flexctl.export._systems import codegen_controller
-    from flexctl.export.inloop import c_loop, loop_setup, python_loop
-    from flexctl.pipeline import synthesize
-
-    spec, red, _ = mpc
-    tight = dataclasses.replace(spec, torque_limit=(0.2, 0.06))
-    design = synthesize(tight, red, CACHE)
-    assert design.factory.solver == "daqp"
-    ctrl = codegen_controller(design)
-    cold = codegen_controller(ctrl, warm_start=False)
-    assert ctrl.factory.warm_start and not cold.factory.warm_start
-    setup = loop_setup(tight, ctrl)
-    (tmp_path / "warm").mkdir()
-    (tmp_path / "cold").mkdir()
-    warm_out = c_loop(setup, _compiled(tight, ctrl, red, tmp_path / "warm"))
-    cold_out = c_loop(setup, _compiled(tight, cold, red, tmp_path / "cold"))
-    at_bound = np.abs(np.abs(warm_out["tau"]) - np.asarray(tight.torque_limit)) < 1e-9
-    assert np.count_nonzero(at_bound) > 10         # the total torque rides its bound: the bounds matter
-    assert not np.any((warm_out["flags"] | cold_out["flags"]) & 12)
-    assert np.max(np.abs(warm_out["tau"] - cold_out["tau"])) <= 1e-9
-    assert np.max(np.abs(warm_out["tau"] - python_loop(setup, design).tau)) <= 1e-7
+    spec, red, ctrl = mpc
+    files = {p.name: p for p in export_design(spec, "c", tmp_path, ctrl, red)}
+    assert sorted(files) == ["mpc_README.md", "mpc_controller.c", "mpc_controller.h", "mpc_controller_check.c",
+                             "mpc_qp.c", "mpc_qp.h"]
+    inc, lib = daqp_library()
+    exe = tmp_path / "check"
+    subprocess.run([c_compiler(), *CFLAGS, f"-I{inc}", "-o", str(exe), str(files["mpc_controller_check.c"]),
+                    str(files["mpc_controller.c"]), str(files["mpc_qp.c"]), str(lib), "-lm"],
+                   check=True, capture_output=True)
+    res = subprocess.run([str(exe)], capture_output=True, text=True)
+    assert res.returncode == 0 and "401 samples" in res.stdout and "OK" in res.stdout, res.stdout
+    worst = float(res.stdout.split("= ")[1].split(" N m")[0])
+    assert worst <= 1e-7

@@ -154,21 +154,20 @@ def provenance(spec: DesignSpec) -> dict[str, Any]:
             "versions": {k: v[k] for k in ("python", "numpy", "scipy", "control", "casadi")}}
 
 
-def codegen_controller(controller: Controller, warm_start: bool | None = None) -> Controller:
+def codegen_controller(controller: Controller) -> Controller:
     """An MPC rebuilt with the :data:`CODEGEN_SOLVER` QP solve (the one whose C is generated),
-    everything else identical (``warm_start``: the QP's warm start switched on or off, None: the
-    design's); any other controller is returned as is."""
+    everything else identical (the controller itself when it already uses it); any other controller
+    is returned as is."""
     if controller.kind != "mpc":
         return controller
     f = controller.factory
-    warm = f.warm_start if warm_start is None else bool(warm_start)
-    if f.solver == CODEGEN_SOLVER and warm == f.warm_start:
+    if f.solver == CODEGEN_SOLVER:
         return controller
     from ..synthesis.mpc import MPCFactory
 
-    g = MPCFactory(f.problem, f.formulation, CODEGEN_SOLVER, f.Cm, f.M, f.nd, f.limit, f.dt, warm,
+    g = MPCFactory(f.problem, f.formulation, CODEGEN_SOLVER, f.Cm, f.M, f.nd, f.limit, f.dt, f.warm_start,
                    f.Dm, f.Bf)
     return Controller(kind="mpc", dt=controller.dt, measurements=controller.measurements,
                       design_model=controller.design_model, factory=g,
-                      settings={**controller.settings, "solver": CODEGEN_SOLVER, "warm_start": warm},
+                      settings={**controller.settings, "solver": CODEGEN_SOLVER},
                       info={**controller.info, "solver": CODEGEN_SOLVER})

@@ -40,8 +40,14 @@ def check_source(spec: DesignSpec, controller: Controller, prefix: str, provenan
     ff = setup.ref.tau_ff
     tol = TOLERANCE["mpc" if controller.kind == "mpc" else "lti"]
     P = prefix.upper()
-    head = banner(spec, provenance, f"Replay check of {prefix}_controller: {n} samples of the design's maneuver "
-                                    f"on the full linear plant, torques within {tol:g} N m of the Python controller")
+    what = (f"Replay check of {prefix}_controller: {n} samples of the design's maneuver on the full linear "
+            f"plant, torques within {tol:g} N m of the Python controller")
+    if controller.kind == "mpc":
+        from .c_mpc import DEPENDS
+
+        head = banner(spec, provenance, what, DEPENDS.format(p=prefix))
+    else:
+        head = banner(spec, provenance, what)
     return f"""{head}#include <math.h>
 #include <stdio.h>
 #include "{prefix}_controller.h"

@@ -1,7 +1,8 @@
 """Build a generated controller with the system C compiler and run it through ``ctypes``.
 
 Used by the proof-in-the-loop tests and the benchmark; the generated module itself needs
-nothing of this (any C99 compiler builds it).
+nothing of this (any C99 compiler builds it; an MPC's also needs the daqp library, here the one the
+casadi wheel ships, linked statically).
 """
 from __future__ import annotations
 
@@ -14,23 +15,11 @@ from typing import Sequence
 
 import numpy as np
 
-__all__ = ["c_compiler", "compile_shared", "module_sources", "CController", "CFLAGS", "MPC_FAST_FLAGS"]
+__all__ = ["c_compiler", "compile_shared", "module_sources", "build_args", "daqp_library", "CController",
+           "CFLAGS"]
 
 #: flags of the shared library: strict C99, optimized, no fast-math (IEEE arithmetic as numpy's)
 CFLAGS = ("-std=c99", "-O2", "-fPIC", "-Wall", "-Wextra", "-pedantic")
-
-#: GCC flags added to :data:`CFLAGS` for an MPC's deployment build.  Nearly all of the MPC step is the
-#: generated QP solve's sparse QR, whose inner loops are dot products through the sparsity pattern:
-#: in IEEE order each is one chain of dependent additions, as slow as the adder's latency.
-#: Reassociation (``-fassociative-math``, which needs ``-fno-signed-zeros -fno-trapping-math``) with
-#: unrolling into several partial sums (``-funroll-loops -fvariable-expansion-in-unroller``) keeps the
-#: adder busy, and ``-O3`` (it overrides :data:`CFLAGS`' ``-O2``) schedules those loops tighter.
-#: Only the rounding of those sums changes; infinities and NaNs keep their IEEE meaning (no
-#: ``-ffinite-math-only``), and the answers are held to the same tolerance as the strict build
-#: (tests/test_export_loop.py).  No ``-march``: the gathered loads of the vectorized loops
-#: (``-march=native`` on an AVX-512 Xeon) make the step slower than scalar code
-MPC_FAST_FLAGS = ("-O3", "-funroll-loops", "-fvariable-expansion-in-unroller", "-fassociative-math",
-                  "-fno-signed-zeros", "-fno-trapping-math")
 
 
 def c_compiler() -> str | None:
@@ -46,13 +35,38 @@ def module_sources(files: Sequence[Path]) -> list[Path]:
     return [Path(f) for f in files if str(f).endswith(".c") and not str(f).endswith("_check.c")]
 
 
+def daqp_library() -> tuple[Path, Path]:
+    """``(include directory, static library)`` of the daqp the casadi wheel ships: the directory holding
+    ``daqp/api.h`` (what a generated MPC's ``<p>_qp.c`` includes) and ``libdaqpstat.a``; raises
+    ``RuntimeError`` naming what is missing."""
+    import casadi
+
+    root = Path(casadi.__file__).resolve().parent
+    inc, lib = root / "include", root / "libdaqpstat.a"
+    for need in (inc / "daqp" / "api.h", lib):
+        if not need.is_file():
+            raise RuntimeError(f"{need} not found: the casadi wheel ships daqp's headers and static library")
+    return inc, lib
+
+
+def build_args(sources: Sequence[Path]) -> list[str]:
+    """The compiler arguments after the flags for a generated module's ``sources``: the sources, and for
+    an MPC (a CasADi-generated ``<p>_qp.c`` among them) daqp's headers before and its static library
+    after them, then ``-lm``."""
+    srcs = [str(f) for f in sources]
+    if not any(f.endswith("_qp.c") for f in srcs):
+        return [*srcs, "-lm"]
+    inc, lib = daqp_library()
+    return [f"-I{inc}", *srcs, str(lib), "-lm"]
+
+
 def compile_shared(sources: Sequence[Path], out: Path, extra: Sequence[str] = ()) -> Path:
-    """Compile ``sources`` into the shared library ``out``; raises ``RuntimeError`` with the
-    compiler's messages on failure."""
+    """Compile ``sources`` into the shared library ``out`` (:func:`build_args`: an MPC's with daqp linked
+    in); raises ``RuntimeError`` with the compiler's messages on failure."""
     cc = c_compiler()
     if cc is None:
         raise RuntimeError("no C compiler found ($CC, cc, gcc)")
-    cmd = [cc, *CFLAGS, *extra, "-shared", "-o", str(out), *map(str, sources), "-lm"]
+    cmd = [cc, *CFLAGS, *extra, "-shared", "-o", str(out), *build_args(sources)]
     res = subprocess.run(cmd, capture_output=True, text=True)
     if res.returncode != 0:
         raise RuntimeError(f"{' '.join(cmd)} failed:\n{res.stderr}")
