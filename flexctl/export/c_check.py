@@ -4,9 +4,10 @@ generated controller and compares its torques with the Python controller's.
 The test vectors are the Python closed loop on the full linear plant
 (:func:`flexctl.export.inloop.python_loop`): per sample the controller's inputs (measured outputs
 with the seeded noise, references, feed-forward) and the applied torque.  Built on the target with
-the controller's sources, the program prints the largest torque difference and exits 0 when it is
-within the tolerance (1e-12 N m for LTI controllers, 1e-7 N m for an MPC: solver tolerances), 1
-otherwise: the check an embedded engineer runs after porting the module to a new compiler or CPU.
+the controller's sources (an MPC's with the daqp library), the program prints the largest torque
+difference and exits 0 when it is within the tolerance (1e-12 N m for LTI controllers, 1e-7 N m for
+an MPC: solver tolerances), 1 otherwise: the check an embedded engineer runs after porting the
+module to a new compiler, CPU or daqp build.
 """
 from __future__ import annotations
 

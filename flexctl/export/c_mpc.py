@@ -139,7 +139,7 @@ typedef struct {{
   double qp_w[{P}_QP_SZ_W];
 }} {p}_state;
 
-{api_declarations(p, "zero estimate, previous torque, plan, warm start and counters", STEP_DOC.format(p=p, P=P))}"""
+{api_declarations(p, "zero estimate, previous torque, plan and counters", STEP_DOC.format(p=p, P=P))}"""
     arrays = [
         ("DM", rt.Dm, f"feedthrough of the held torque on the measurements ({ny} x {nu})"),
         ("CE", rt.Ce, f"estimator output matrix ({ny} x {ne})"),
