@@ -377,7 +377,9 @@ CasADi's daqp wrapper (in `{p}_qp.c`), every call:
   then `daqp_solve`, then `free_daqp_workspace` and `free_daqp_ldp` (`free`): a heap allocation
   and release in every control step, of sizes that depend only on the QP's dimensions;
 * with a daqp built with `PROFILING` (the casadi wheel's is: it calls `clock_gettime`) also times
-  the setup and the solve.
+  the setup and the solve;
+* keeps daqp's problem, workspace and result structures in a static array of `{p}_qp.c` (the
+  controller uses its entry 0): two states of this module must not step concurrently.
 
 A solve daqp does not report optimal is a failed step for the controller (its fallbacks: the
 previous plan shifted, then the LQR gain; flags in `{p}_controller.h`).
