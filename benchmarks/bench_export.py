@@ -172,6 +172,9 @@ def bench_one(key, file, reps_c, reps_py, tmp):
                    c_max_fraction_of_sample_time=c["max_ns"] / dt_ns,
                    c_cpu_p99_fraction_of_sample_time=c_cpu["p99_ns"] / dt_ns,
                    c_cpu_max_fraction_of_sample_time=c_cpu["max_ns"] / dt_ns, target_p99_fraction=0.2,
+                   # how many steps a loaded machine's preemption pushes past the target, against the CPU time's
+                   c_steps_over_target_fraction=float(np.mean(c_ns >= 0.2 * dt_ns)),
+                   c_cpu_steps_over_target_fraction=float(np.mean(c_cpu_ns >= 0.2 * dt_ns)),
                    meets_target=bool(c["p99_ns"] / dt_ns < 0.2),
                    meets_target_cpu_time=bool(c_cpu["p99_ns"] / dt_ns < 0.2))
     else:

@@ -32,6 +32,9 @@ def test_export_benchmark_quick_prints_one_json_object():
     assert mpc["c_p99_fraction_of_sample_time"] == pytest.approx(mpc["c"]["p99_ns"] / 5e6)
     assert mpc["meets_target"] == (mpc["c"]["p99_ns"] < 1e6)
     assert mpc["meets_target_cpu_time"] == (mpc["c_thread_cpu_time"]["p99_ns"] < 1e6)
+    for key in ("c_steps_over_target_fraction", "c_cpu_steps_over_target_fraction"):
+        assert 0.0 <= mpc[key] <= 1.0
+    assert (mpc["c_steps_over_target_fraction"] == 0.0) == (mpc["c"]["max_ns"] < 1e6)
     assert mpc["python_step_fraction_of_sample_time"]["median"] == pytest.approx(mpc["python"]["median_ns"] / 5e6)
     # the shipped design's bounds are never active over its maneuver
     assert mpc["qp_bound_active_steps"] == 0
