@@ -242,7 +242,7 @@ def test_report_stage_ships_the_bundle_in_the_design_folder(lqg, tmp_path):
         def spec_key(self):
             return {}
 
-        def cached(self, stage, inputs, compute):
+        def cached(self, stage, inputs, compute, code):
             return compute()
 
     _, (sec,) = run_export(Ctx())
