@@ -522,8 +522,8 @@ def verify(controller: "Controller", plant: "control.StateSpace | ArmParams", re
         The run on the design model, for the spillover metric
         (``series.metrics["discrepancy_tip_deflection_m"]``).
     cache : ModelCache, optional
-        Where the arm's modal model is kept between calls (an arm ``plant`` needs it for the
-        closed-loop modes); without one it is computed for this call.
+        Where the arm's modal model (an arm ``plant`` needs it for the closed-loop modes) and its
+        nonlinear plant are kept between calls; without one they are built for this call.
 
     Returns
     -------
@@ -555,7 +555,7 @@ def verify(controller: "Controller", plant: "control.StateSpace | ArmParams", re
     import numpy as np
 
     from .params import ArmParams
-    from .pipeline import modal_for
+    from .pipeline import ModelCache, modal_for
     from .results import Verification
     from .verification.harness import linear_form, run_verification
     from .verification.modes import closed_loop_modes
@@ -568,12 +568,14 @@ def verify(controller: "Controller", plant: "control.StateSpace | ArmParams", re
         raise ValueError(f"reference sampled at {reference.dt} s; the controller runs at {controller.dt} s")
     meas = tuple(controller.measurements)
     nonlinear = isinstance(plant, ArmParams)
+    models = ModelCache.or_new(cache)
     linear = linear_form(controller)
     modes = None
     if linear is not None:
-        model = _full(modal_for(plant, cache), meas) if nonlinear else plant
+        model = _full(modal_for(plant, models), meas) if nonlinear else plant
         modes = closed_loop_modes(linear, model, None if nonlinear or kept_modes is None else tuple(kept_modes))
-    res = run_verification(controller, plant, reference, plant=name or ("nonlinear" if nonlinear else "linear"),
+    model = models.nonlinear(plant) if nonlinear else plant
+    res = run_verification(controller, model, reference, plant=name or ("nonlinear" if nonlinear else "linear"),
                            torque_limit=tuple(float(v) for v in torque_limit), noise_std=_noise(noise_std, meas),
                            seed=int(seed), requirements=Requirements() if requirements is None else requirements,
                            settings=VerificationSettings() if settings is None else settings, modes=modes,

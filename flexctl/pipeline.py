@@ -36,6 +36,8 @@ from .spec import DesignSpec, design_outputs
 
 if TYPE_CHECKING:
     from .params import ArmParams
+    from .dynamics.corotational import CorotationalArm
+    from .dynamics.nonlinear import NonlinearArm
     from .plant.modal import ModalModel
     from .reduction import ReductionResult
     from .synthesis.controller import Controller
@@ -45,11 +47,13 @@ __all__ = ["ModelCache", "modal_for", "check_design", "reduce_for", "synthesize"
 
 
 class ModelCache:
-    """The complete modal model of each arm a run meets, computed once.
+    """The complete modal model and the full nonlinear plant of each arm a run meets, built once.
 
     The modal model (an eigen-solve of the 202-coordinate FE model for the seed arm) is what
     the reduction, the H-infinity weight, the static correction, the full linear plant and the
-    margins of one design all read; a scenario set has one arm per scenario.
+    margins of one design all read; a scenario set has one arm per scenario.  The nonlinear
+    plant (:meth:`nonlinear`) is what every design's run on the full nonlinear plant of that
+    arm integrates.
 
     Parameters
     ----------
@@ -71,6 +75,7 @@ class ModelCache:
             raise ValueError(f"maxsize={maxsize!r}: must be at least 1")
         self.maxsize = int(maxsize)
         self._modal: OrderedDict[ArmParams, ModalModel] = OrderedDict()
+        self._nonlinear: OrderedDict[ArmParams, CorotationalArm | NonlinearArm] = OrderedDict()
 
     def modal(self, arm: "ArmParams") -> "ModalModel":
         """The complete modal model of ``arm``: every mode of its FE model.
@@ -107,6 +112,45 @@ class ModelCache:
             self._modal.popitem(last=False)
         return modal
 
+    def nonlinear(self, arm: "ArmParams") -> "CorotationalArm | NonlinearArm":
+        """The full nonlinear plant of ``arm`` that verification integrates.
+
+        A built plant holds only the arm's constant matrices (its integrator holds the state of
+        a run, and no run writes into the plant), so every run on ``arm`` shares it.
+
+        Parameters
+        ----------
+        arm : ArmParams
+            The arm (frozen, compared by value: two equal arms share one plant).
+
+        Returns
+        -------
+        CorotationalArm or NonlinearArm
+            ``build_plant(arm, NONLINEAR_MODEL)`` (:mod:`flexctl.dynamics.corotational`,
+            :data:`flexctl.verification.harness.NONLINEAR_MODEL`), built on the first call with
+            one BLAS thread, as :func:`flexctl.verification.harness.run_verification` builds it.
+
+        Examples
+        --------
+        >>> from flexctl import load_arm
+        >>> from flexctl.pipeline import ModelCache
+        >>> arm = load_arm("designs/seed_arm.toml").with_(elements_per_link=4)
+        >>> cache = ModelCache()
+        >>> cache.nonlinear(arm).ndof, cache.nonlinear(arm.with_()) is cache.nonlinear(arm)   # 6 * 4 + 2
+        (26, True)
+        """
+        found = self._nonlinear.get(arm)
+        if found is not None:
+            self._nonlinear.move_to_end(arm)
+            return found
+        from .verification.harness import build_nonlinear_plant
+
+        plant = build_nonlinear_plant(arm)
+        self._nonlinear[arm] = plant
+        if len(self._nonlinear) > self.maxsize:
+            self._nonlinear.popitem(last=False)
+        return plant
+
     @classmethod
     def or_new(cls, cache: "ModelCache | None") -> "ModelCache":
         """``cache``, or a new cache of one arm for a single call when it is None.
@@ -131,7 +175,7 @@ class ModelCache:
         return cls(maxsize=1) if cache is None else cache
 
     def clear(self) -> None:
-        """Forget every model.
+        """Forget every model and plant.
 
         Examples
         --------
@@ -144,8 +188,10 @@ class ModelCache:
         0
         """
         self._modal.clear()
+        self._nonlinear.clear()
 
     def __len__(self) -> int:
+        """Modal models kept."""
         return len(self._modal)
 
 
@@ -352,7 +398,8 @@ def verify_design(spec: DesignSpec, controller: "Controller", plants: Sequence[s
     reduced : ReductionResult, optional
         The design model (default :func:`reduce_for` of ``spec``).
     cache : ModelCache, optional
-        Where the arm's modal model is kept; without one it is computed once for this call.
+        Where the arm's modal model and nonlinear plant are kept; without one they are built
+        once for this call.
 
     Returns
     -------
@@ -381,4 +428,5 @@ def verify_design(spec: DesignSpec, controller: "Controller", plants: Sequence[s
     cache = ModelCache.or_new(cache)
     reduced = reduce_for(spec, cache) if reduced is None else reduced
     modal = modal_for(spec.arm, cache) if any(p != "reduced" for p in plants) else None
-    return verify_all(spec, controller, plants, reduced=reduced, modal=modal)
+    nonlinear = cache.nonlinear(spec.arm) if "nonlinear" in plants else None
+    return verify_all(spec, controller, plants, reduced=reduced, modal=modal, nonlinear=nonlinear)

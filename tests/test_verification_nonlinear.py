@@ -82,3 +82,47 @@ def test_design_cli_summary_json():
     assert pairs.ndim == 2 and pairs.shape[1] == 2 and len(pairs) == out["order"] + out["design_model_states"]
     z = pairs[:, 0] + 1j * pairs[:, 1]
     assert np.all(np.abs(z) < 1.0)
+
+
+def test_cached_nonlinear_plant_runs_as_fresh_builds():
+    """A plant kept by ModelCache.nonlinear is shared by every run on its arm: two closed loops on
+    the one cached plant give bit for bit the results of two loops on plants built afresh, and no
+    run writes into the plant's matrices (the integrator holds the state)."""
+    from dataclasses import replace
+
+    from flexctl.plant import full_plant
+    from flexctl.verification import build_reference, closed_loop_modes
+
+    spec = load_design(ROOT / "designs" / "lqg.toml")
+    red = reduce_for(spec, CACHE)
+    ctrl = synthesize(spec, red, CACHE)
+    # a shorter run: 0.3 rad in 0.5 s, no hold
+    spec = replace(spec, maneuver=replace(spec.maneuver, theta1=(0.0, 0.3), times=(0.0, 0.5), duration=0.5, hold=0.0))
+    ref = build_reference(spec)
+    modal = modal_for(spec.arm, CACHE)
+    modes = closed_loop_modes(ctrl, full_plant(modal, ctrl.measurements))
+    base = verify(spec, ctrl, "reduced", reduced=red, reference=ref)
+
+    cache = ModelCache()
+    plant = cache.nonlinear(spec.arm)
+    assert cache.nonlinear(replace(spec.arm)) is plant and plant.params == spec.arm
+    fields = ("dofs", "fixed", "l0", "EA", "EI", "mass", "F", "Cd", "rhoA")
+    before = [getattr(plant.beams, f).copy() for f in fields] + [plant.modal_omega.copy(), plant.axial_omega.copy()]
+
+    def run(model):
+        return verify(spec, ctrl, "nonlinear", reduced=red, modal=modal, baseline=base, modes=modes, reference=ref,
+                      model=model)
+
+    cached = [run(plant), run(plant)]
+    fresh = [run(None), run(None)]
+    after = [getattr(plant.beams, f) for f in fields] + [plant.modal_omega, plant.axial_omega]
+    assert all(np.array_equal(a, b) for a, b in zip(before, after))
+    assert cached[0].t.size == ref.n and not cached[0].diverged
+    for c, f in zip(cached, fresh):
+        for name in ("t", "tip_deflection", "tip", "tip_error", "tip_xy", "theta", "tau_fb", "tau", "node_sample",
+                     "nodes", "nodes_rigid"):
+            assert np.array_equal(getattr(c, name), getattr(f, name)), name
+        assert c.info == f.info and c.checks == f.checks
+    assert np.abs(cached[0].tip_deflection).max() > 0.0        # the run moved the arm
+    with pytest.raises(ValueError, match="build_nonlinear_plant"):
+        run(cache.nonlinear(spec.arm.with_(elements_per_link=4)))

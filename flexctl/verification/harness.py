@@ -41,7 +41,8 @@ if TYPE_CHECKING:
     from ..dynamics.nonlinear import NonlinearArm
     from ..reduction import ReductionResult
 
-__all__ = ["VerificationResult", "verify", "verify_all", "run_verification", "linear_form", "PLANTS"]
+__all__ = ["VerificationResult", "verify", "verify_all", "run_verification", "linear_form", "build_nonlinear_plant",
+           "PLANTS"]
 
 #: absolute Newton tolerance (m, rad) of the nonlinear integrator: position corrections below
 #: 1e-12 are far below every reported quantity
@@ -145,21 +146,22 @@ class _NonlinearRunner:
     """
 
     def __init__(self, spec: DesignSpec, ref: Reference, outputs: tuple[str, ...]):
-        self._build(spec.arm, spec.verification, ref, outputs)
+        self._build(build_nonlinear_plant(spec.arm), spec.verification, ref, outputs)
 
     @classmethod
-    def for_arm(cls, arm: ArmParams, settings: VerificationSettings, ref: Reference,
-                outputs: tuple[str, ...]) -> "_NonlinearRunner":
-        """The runner of ``arm`` with the integrator settings ``settings`` (no design file)."""
+    def for_arm(cls, arm: "ArmParams | CorotationalArm | NonlinearArm", settings: VerificationSettings,
+                ref: Reference, outputs: tuple[str, ...]) -> "_NonlinearRunner":
+        """The runner of ``arm`` (an arm, or its plant from :func:`build_nonlinear_plant`) with the
+        integrator settings ``settings`` (no design file)."""
         runner = cls.__new__(cls)
-        runner._build(arm, settings, ref, outputs)
+        runner._build(build_nonlinear_plant(arm) if isinstance(arm, ArmParams) else arm, settings, ref, outputs)
         return runner
 
-    def _build(self, arm: ArmParams, settings: VerificationSettings, ref: Reference,
+    def _build(self, plant: "CorotationalArm | NonlinearArm", settings: VerificationSettings, ref: Reference,
                outputs: tuple[str, ...]) -> None:
-        from ..dynamics.corotational import build_plant, integrator_for
+        from ..dynamics.corotational import integrator_for
 
-        self.arm: CorotationalArm | NonlinearArm = build_plant(arm, NONLINEAR_MODEL)   # both name their .frame
+        self.arm: CorotationalArm | NonlinearArm = plant        # both name their .frame
         self.n_sub = settings.substeps
         self.sim = integrator_for(self.arm, dt=ref.dt / self.n_sub, rho_inf=settings.rho_inf,
                                   atol=NEWTON_ATOL)
@@ -212,6 +214,27 @@ class _NonlinearRunner:
                                "substeps": s.substeps}}
 
 
+def build_nonlinear_plant(arm: ArmParams) -> "CorotationalArm | NonlinearArm":
+    """The full nonlinear plant of ``arm`` (:data:`NONLINEAR_MODEL`), built with one BLAS thread
+    (its modal damping then does not depend on the machine's thread count).
+
+    The plant holds only constant matrices: the integrator holds each run's state, so runs may
+    share one plant (:meth:`flexctl.pipeline.ModelCache.nonlinear` keeps it per arm).
+    """
+    from ..dynamics.corotational import build_plant
+
+    with single_threaded_blas():
+        return build_plant(arm, NONLINEAR_MODEL)
+
+
+def _is_nonlinear_plant(model: Any) -> bool:
+    """``model`` is a plant from :func:`build_nonlinear_plant`."""
+    from ..dynamics.corotational import CorotationalArm
+    from ..dynamics.nonlinear import NonlinearArm
+
+    return isinstance(model, (CorotationalArm, NonlinearArm))
+
+
 def _modal(spec: DesignSpec, modal: ModalModel | None) -> ModalModel:
     """``modal``, or the complete modal model of ``spec.arm`` when none is given."""
     return modal_analysis(build_fe_model(spec.arm)) if modal is None else modal
@@ -219,7 +242,8 @@ def _modal(spec: DesignSpec, modal: ModalModel | None) -> ModalModel:
 
 def verify(spec: DesignSpec, controller: Controller, plant: str = "linear", *, reduced: ReductionResult,
            modal: ModalModel | None = None, baseline: "VerificationResult | None" = None, modes: ClosedLoopModes | None = None,
-           reference: Reference | None = None, model: "control.StateSpace | LinearPlant | None" = None
+           reference: Reference | None = None,
+           model: "control.StateSpace | LinearPlant | CorotationalArm | NonlinearArm | None" = None
            ) -> VerificationResult:
     """Verify ``controller`` in closed loop with feed-forward on one plant.
 
@@ -241,10 +265,11 @@ def verify(spec: DesignSpec, controller: Controller, plant: str = "linear", *, r
         design model's for ``reduced``, the full linear plant's otherwise).
     reference : Reference, optional
         Precomputed :func:`build_reference` of ``spec``.
-    model : control.StateSpace or LinearPlant, optional
-        The linear ``plant`` already built (``linear``: ``full_plant(modal,
-        verified_outputs(controller))``, or that plant's :class:`LinearPlant` at the sample time),
-        run as :func:`run_verification` runs it; built from ``spec`` when omitted.
+    model : control.StateSpace, LinearPlant, CorotationalArm or NonlinearArm, optional
+        The ``plant`` already built (``linear``: ``full_plant(modal, verified_outputs(controller))``,
+        or that plant's :class:`LinearPlant` at the sample time; ``nonlinear``:
+        :func:`build_nonlinear_plant` of ``spec.arm``), run as :func:`run_verification` runs it;
+        built from ``spec`` when omitted.
 
     Returns
     -------
@@ -264,8 +289,8 @@ def verify(spec: DesignSpec, controller: Controller, plant: str = "linear", *, r
         else:
             modal = _modal(spec, modal)
             model = full_plant(modal, outputs)
-    elif plant == "nonlinear":
-        raise ValueError("model: the nonlinear plant is built from spec.arm")
+    elif plant == "nonlinear" and not (_is_nonlinear_plant(model) and model.params == spec.arm):
+        raise ValueError("model: the nonlinear plant must be build_nonlinear_plant(spec.arm)")
     linear = linear_form(controller)
     if modes is None and linear is not None:
         if plant == "reduced":
@@ -290,7 +315,9 @@ def verified_outputs(controller: Controller) -> tuple[str, ...]:
     return tuple(dict.fromkeys(DESIGN_OUTPUTS + tuple(controller.measurements)))
 
 
-def run_verification(controller: Controller, model: "control.StateSpace | LinearPlant | ArmParams", ref: Reference, *,
+def run_verification(controller: Controller,
+                     model: "control.StateSpace | LinearPlant | ArmParams | CorotationalArm | NonlinearArm",
+                     ref: Reference, *,
                      plant: str, torque_limit: tuple[float, float], noise_std: tuple[float, ...], seed: int,
                      requirements: Requirements, settings: VerificationSettings,
                      modes: ClosedLoopModes | None = None,
@@ -299,26 +326,29 @@ def run_verification(controller: Controller, model: "control.StateSpace | Linear
 
     ``model`` is a linear ``StateSpace`` (inputs tau1, tau2; outputs include
     :func:`verified_outputs`), run by exact ZOH, that plant already discretized (a
-    :class:`LinearPlant` at ``ref.dt`` reading :func:`verified_outputs`), or an ``ArmParams``, run
-    as the nonlinear plant; ``plant`` names it in the result (``reduced``, ``linear`` or ``nonlinear``).
+    :class:`LinearPlant` at ``ref.dt`` reading :func:`verified_outputs`), an ``ArmParams``, run
+    as its nonlinear plant, or that plant already built (:func:`build_nonlinear_plant`);
+    ``plant`` names it in the result (``reduced``, ``linear`` or ``nonlinear``).
     ``modes`` is the eigen-analysis of the linear loop reported with the metrics;
     ``baseline_tip_deflection`` the reduced-plant tip deflection of the discrepancy metric.
     """
     if len(noise_std) != len(controller.measurements):
         raise ValueError(f"{len(noise_std)} noise standard deviations for {len(controller.measurements)} "
                          "measurements")
+    from control import StateSpace        # imported with LinearPlant
+
     outputs = verified_outputs(controller)
     coords = "nonlinear" if plant == "nonlinear" else "linear"
     r_all = ref.outputs(outputs, coords)
     noise = measurement_noise(noise_std, ref.n, seed)
-    if isinstance(model, ArmParams):
-        runner = _NonlinearRunner.for_arm(model, settings, ref, outputs)
-        extra = runner.extra
-    elif isinstance(model, LinearPlant):
+    if isinstance(model, LinearPlant):
         if model.outputs != outputs or model.model.dt != ref.dt:
             raise ValueError(f"model: a LinearPlant reading {model.outputs} at dt = {model.model.dt} s; the loop "
                              f"reads {outputs} at dt = {ref.dt} s")
         runner, extra = model, None
+    elif isinstance(model, ArmParams) or not isinstance(model, StateSpace) and _is_nonlinear_plant(model):
+        runner = _NonlinearRunner.for_arm(model, settings, ref, outputs)
+        extra = runner.extra
     else:
         runner = LinearPlant(model, ref.dt, outputs)
         extra = None
@@ -330,7 +360,7 @@ def run_verification(controller: Controller, model: "control.StateSpace | Linear
                   requirements=requirements, torque_limit=torque_limit)
     if rec.controller_stats is not None:
         res = replace(res, metrics={**res.metrics, "controller": rec.controller_stats})
-    if isinstance(model, ArmParams):
+    if isinstance(runner, _NonlinearRunner):
         snaps = [s for s in runner.snapshots if s[0] < res.t.size]
         res = replace(res, info={**res.info, **runner.integrator_info()},
                       node_sample=np.array([s[0] for s in snaps], int),
@@ -407,9 +437,11 @@ def _result(plant: str, rec: LoopRecord, ref: Reference, modes, base_def, statef
 
 
 def verify_all(spec: DesignSpec, controller: Controller, plants: tuple[str, ...] = PLANTS, *,
-               reduced: ReductionResult, modal: ModalModel | None = None) -> dict[str, VerificationResult]:
+               reduced: ReductionResult, modal: ModalModel | None = None,
+               nonlinear: "CorotationalArm | NonlinearArm | None" = None) -> dict[str, VerificationResult]:
     """Verify on several plants sharing the reference, the reduced baseline and the eigen-analysis
-    (``reduced`` and ``modal`` as for :func:`verify`)."""
+    (``reduced`` and ``modal`` as for :func:`verify`; ``nonlinear``: the nonlinear plant of
+    ``spec.arm`` already built, :func:`verify`'s ``model`` of that plant)."""
     bad = [p for p in plants if p not in PLANTS]
     if bad:
         raise ValueError(f"plant={bad[0]!r}: must be one of {PLANTS}")
@@ -423,5 +455,6 @@ def verify_all(spec: DesignSpec, controller: Controller, plants: tuple[str, ...]
     out: dict[str, VerificationResult] = {}
     for p in plants:
         out[p] = base if p == "reduced" else verify(spec, controller, p, reduced=reduced, modal=modal,
-                                                     baseline=base, modes=full_modes, reference=ref)
+                                                     baseline=base, modes=full_modes, reference=ref,
+                                                     model=nonlinear if p == "nonlinear" else None)
     return out

@@ -58,9 +58,11 @@ def run_verification(ctx: Any) -> tuple[Any, list]:
                 if plant != "reduced" and modes is None and lti_ctrl is not None:
                     # shared by the linear and nonlinear runs, as verify_all does
                     modes = verification.closed_loop_modes(lti_ctrl, full_plant(modal, lti_ctrl.measurements))
+                model = ctx.models.nonlinear(spec.arm) if plant == "nonlinear" else None
                 out[plant] = verification.verify(spec, ctrl, plant, reduced=reduced, modal=modal,
                                                  baseline=out.get("reduced"),
-                                                 modes=None if plant == "reduced" else modes, reference=ref)
+                                                 modes=None if plant == "reduced" else modes, reference=ref,
+                                                 model=model)
             except KeyboardInterrupt:
                 raise
             except Exception as exc:       # the other plants still run; the report shows the error
