@@ -413,7 +413,8 @@ class _MPCKeys(_Settings):
     formulation: str = _key('condensed', one_of(*MPC_FORMULATIONS))
     """Condensed (inputs only) or sparse (states kept; osqp, hpipm)."""
     warm_start: bool = _key(True)
-    """Start each solve from the shifted previous solution."""
+    """Start each solve from the shifted previous solution, for solvers that take an initial
+    guess (CasADi's daqp interface ignores one: with ``daqp`` every solve starts cold)."""
     q_joint: tuple[float, ...] = _key((1000.0, 1000.0), nonnegative)
     """Weights on the joint errors theta1, alpha (1/(rad^2 s))."""
     q_joint_rate: tuple[float, ...] = _key((1.0, 1.0), nonnegative)
