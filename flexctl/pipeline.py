@@ -28,7 +28,7 @@ count, and the eigenvectors, the design model and the controller would change wi
 from __future__ import annotations
 
 from collections import OrderedDict
-from typing import TYPE_CHECKING, Callable, Sequence
+from typing import TYPE_CHECKING, Callable, Sequence, TypeVar
 
 from ._blas import single_threaded_blas
 from .exceptions import DesignError
@@ -42,6 +42,8 @@ if TYPE_CHECKING:
     from .reduction import ReductionResult
     from .synthesis.controller import Controller
     from .verification.harness import VerificationResult
+
+_T = TypeVar("_T")
 
 __all__ = ["ModelCache", "modal_for", "check_design", "reduce_for", "synthesize", "synthesizer", "verify_design"]
 
@@ -99,18 +101,13 @@ class ModelCache:
         >>> len(cache.modal(arm).frequencies_hz), cache.modal(arm.with_()) is cache.modal(arm)   # 4 * 4 + 2 modes
         (18, True)
         """
-        found = self._modal.get(arm)
-        if found is not None:
-            self._modal.move_to_end(arm)
-            return found
-        from .plant import build_fe_model, modal_analysis
+        def build() -> "ModalModel":
+            from .plant import build_fe_model, modal_analysis
 
-        with single_threaded_blas():    # eigenvectors independent of the BLAS thread count
-            modal = modal_analysis(build_fe_model(arm))
-        self._modal[arm] = modal
-        if len(self._modal) > self.maxsize:
-            self._modal.popitem(last=False)
-        return modal
+            with single_threaded_blas():    # eigenvectors independent of the BLAS thread count
+                return modal_analysis(build_fe_model(arm))
+
+        return self._kept(self._modal, arm, build)
 
     def nonlinear(self, arm: "ArmParams") -> "CorotationalArm | NonlinearArm":
         """The full nonlinear plant of ``arm`` that verification integrates.
@@ -139,17 +136,25 @@ class ModelCache:
         >>> cache.nonlinear(arm).ndof, cache.nonlinear(arm.with_()) is cache.nonlinear(arm)   # 6 * 4 + 2
         (26, True)
         """
-        found = self._nonlinear.get(arm)
-        if found is not None:
-            self._nonlinear.move_to_end(arm)
-            return found
-        from .verification.harness import build_nonlinear_plant
+        def build() -> "CorotationalArm | NonlinearArm":
+            from .verification.harness import build_nonlinear_plant
 
-        plant = build_nonlinear_plant(arm)
-        self._nonlinear[arm] = plant
-        if len(self._nonlinear) > self.maxsize:
-            self._nonlinear.popitem(last=False)
-        return plant
+            return build_nonlinear_plant(arm)
+
+        return self._kept(self._nonlinear, arm, build)
+
+    def _kept(self, store: "OrderedDict[ArmParams, _T]", arm: "ArmParams", build: "Callable[[], _T]") -> "_T":
+        """``store[arm]``, built by ``build()`` on a miss; the least recently used entry beyond
+        :attr:`maxsize` is dropped."""
+        found = store.get(arm)
+        if found is not None:
+            store.move_to_end(arm)
+            return found
+        value = build()
+        store[arm] = value
+        if len(store) > self.maxsize:
+            store.popitem(last=False)
+        return value
 
     @classmethod
     def or_new(cls, cache: "ModelCache | None") -> "ModelCache":
