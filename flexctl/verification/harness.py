@@ -346,12 +346,12 @@ def run_verification(controller: Controller,
             raise ValueError(f"model: a LinearPlant reading {model.outputs} at dt = {model.model.dt} s; the loop "
                              f"reads {outputs} at dt = {ref.dt} s")
         runner, extra = model, None
-    elif isinstance(model, ArmParams) or not isinstance(model, StateSpace) and _is_nonlinear_plant(model):
-        runner = _NonlinearRunner.for_arm(model, settings, ref, outputs)
-        extra = runner.extra
-    else:
+    elif isinstance(model, StateSpace):
         runner = LinearPlant(model, ref.dt, outputs)
         extra = None
+    else:                                 # an arm, or its nonlinear plant already built
+        runner = _NonlinearRunner.for_arm(model, settings, ref, outputs)
+        extra = runner.extra
     with single_threaded_blas():        # one BLAS thread for the whole run (shared cores)
         rec = run_loop(runner, controller, ref, r_all, torque_limit=torque_limit, noise=noise,
                        divergence_tip=settings.divergence_tip, divergence_joint=settings.divergence_joint,
