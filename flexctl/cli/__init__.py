@@ -90,18 +90,18 @@ def main(argv: list[str] | None = None) -> int:
         code = int(importlib.import_module(args._module).run(args))
         _interrupt.check()              # a Ctrl-C some library caught on the way
         return code
-    except DesignError as exc:
-        if _interrupt.received():
-            return _interrupted(command)
-        print(f"{command}: error: {exc}", file=sys.stderr)
-        return 2
     except KeyboardInterrupt:
         return _interrupted(command)
-    except BrokenPipeError:             # output piped into a reader that quit (``| head``)
-        if _interrupt.received():
+    except Exception as exc:
+        if _interrupt.received():       # raised because of the Ctrl-C (e.g. an import it broke off)
             return _interrupted(command)
-        _quiet_stdout()
-        return 1
+        if isinstance(exc, DesignError):
+            print(f"{command}: error: {exc}", file=sys.stderr)
+            return 2
+        if isinstance(exc, BrokenPipeError):    # output piped into a reader that quit (``| head``)
+            _quiet_stdout()
+            return 1
+        raise
     finally:                            # the record of a Ctrl-C belongs to this command only
         _interrupt.clear()
 
