@@ -9,10 +9,12 @@ of a command), so an interrupted run never writes its result and always exits 13
 from __future__ import annotations
 
 import signal
+import sys
 
 __all__ = ["install", "check", "received", "clear"]
 
 _received = False
+_default_unraisable = sys.unraisablehook
 
 
 def _handler(signum, frame) -> None:
@@ -21,8 +23,21 @@ def _handler(signum, frame) -> None:
     raise KeyboardInterrupt
 
 
+def _unraisable(unraisable) -> None:
+    """:data:`sys.unraisablehook`: a recorded Ctrl-C raised where Python cannot propagate it (a
+    weakref callback, a ``__del__``) is not printed; :func:`check` raises it again."""
+    if _received and isinstance(unraisable.exc_value, KeyboardInterrupt):
+        return
+    _default_unraisable(unraisable)
+
+
 def install() -> None:
-    """Install the recording handler in place of Python's default one (main thread only)."""
+    """Install the recording handler in place of Python's default one (main thread only), and
+    the hook that keeps a recorded Ctrl-C out of the "Exception ignored" messages."""
+    if sys.unraisablehook is not _unraisable:
+        global _default_unraisable
+        _default_unraisable = sys.unraisablehook
+        sys.unraisablehook = _unraisable
     try:
         if signal.getsignal(signal.SIGINT) in (signal.default_int_handler, _handler):
             signal.signal(signal.SIGINT, _handler)

@@ -414,3 +414,17 @@ def test_two_processes_writing_the_same_report_both_finish_complete(work):
     assert [f.name for f in files] == ["a.png", "b.png", "index.html", "metrics.json"]
     assert len({f.read_text() for f in files if f.suffix != ".json"}) == 1   # one writer's complete set
     assert sorted(p.name for p in (work / "out").iterdir()) == ["index.html", "lqg", "summary.json"]
+
+
+@pytest.mark.parametrize("recorded", [True, False])
+def test_a_recorded_ctrl_c_where_python_cannot_raise_it_is_not_printed(recorded):
+    """A KeyboardInterrupt raised in a weakref callback is "unraisable": Python prints it and
+    goes on.  After a recorded SIGINT the hook keeps it quiet (``check`` raises it later); any
+    other unraisable error is still printed."""
+    code = ("import weakref\nfrom flexctl import _interrupt as I\nI.install()\n"
+            f"I._received = {recorded}\nclass A: pass\n"
+            "def cb(r): raise KeyboardInterrupt\na = A(); r = weakref.ref(a, cb); del a\nprint('done')\n")
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         env={**os.environ, "PYTHONPATH": str(ROOT)}, timeout=60)
+    assert res.stdout == "done\n"
+    assert ("Exception ignored" in res.stderr) is (not recorded), res.stderr
