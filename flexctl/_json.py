@@ -45,7 +45,7 @@ def to_jsonable(obj: Any) -> Any:
     if isinstance(obj, (list, tuple)):
         return [to_jsonable(v) for v in obj]
     if isinstance(obj, np.ndarray):
-        return to_jsonable(obj.tolist())
+        return _array_jsonable(obj, np)
     if isinstance(obj, (bool, np.bool_)):
         return bool(obj)
     if isinstance(obj, (int, np.integer)):
@@ -58,6 +58,24 @@ def to_jsonable(obj: Any) -> Any:
     if isinstance(obj, Path):
         return str(obj)
     return obj
+
+
+def _array_jsonable(a: Any, np: Any) -> Any:
+    """:func:`to_jsonable` of an array: whole-array conversions for the numeric kinds (what a
+    controller's matrices are), the element-wise conversion for anything else."""
+    kind = a.dtype.kind
+    if kind in "biu":
+        return a.tolist()
+    if kind == "c":
+        return _array_jsonable(np.stack([a.real, a.imag], axis=-1), np)
+    if kind == "f" and a.dtype.itemsize <= 8:
+        finite = np.isfinite(a)
+        if finite.all():
+            return a.tolist()
+        out = a.astype(object)
+        out[~finite] = None
+        return out.tolist()
+    return to_jsonable(a.tolist())
 
 
 def json_default(obj: Any) -> Any:

@@ -22,3 +22,21 @@ def test_complex_numbers_are_real_imag_pairs():
 def test_real_values_are_unchanged():
     assert to_jsonable({"a": np.float64(0.1), "b": np.arange(3), "c": [np.int64(2), (1.5,)]}) == \
         {"a": 0.1, "b": [0, 1, 2], "c": [2, [1.5]]}
+
+
+def _types(tree):
+    return [_types(v) for v in tree] if isinstance(tree, list) else type(tree)
+
+
+def test_arrays_convert_as_their_elements_do():
+    """The whole-array conversion of numeric arrays gives exactly the element-by-element one of
+    their ``tolist()``: the same values and Python types, non-finite values as None (real and
+    imaginary parts alike)."""
+    rng = np.random.default_rng(3)
+    arrays = [rng.normal(size=(3, 4)), np.array([1.0, np.nan, np.inf, -np.inf]), np.float32([1.5, np.nan]),
+              rng.normal(size=5) + 1j * rng.normal(size=5), np.array([[1 + 1j * np.nan], [np.inf + 0j]]),
+              np.arange(4, dtype=np.int32), np.array([True, False]), np.zeros((0, 3)), np.array(np.nan),
+              np.array(2.5)]
+    for a in arrays:
+        got, one_by_one = to_jsonable(a), to_jsonable(a.tolist())
+        assert json.dumps(got) == json.dumps(one_by_one) and _types(got) == _types(one_by_one), a
