@@ -2,8 +2,8 @@
 
 The payload lowers every natural frequency.  For each arm, nominal and loaded, the same
 settings give a controller designed on that arm's six-mode model, the feed-forward is that
-arm's rigid-body inverse dynamics, and the loop runs on that arm's full linear plant (the
-loaded case is ``designs/lqg_payload.toml``).
+arm's rigid-body inverse dynamics, and the loop runs on that arm's full linear plant
+(``designs/hinf_payload.toml`` is the shipped design for the loaded arm).
 
 Run:  python examples/payload.py
 Set FLEXCTL_EXAMPLES_FAST=1 for a coarse mesh and a shorter hold.

@@ -214,7 +214,7 @@ def _design_copy(tmp_path):
     src = Path(__file__).resolve().parents[1] / "designs"
     d = tmp_path / "designs"
     d.mkdir(parents=True)
-    for name in ("seed_arm.toml", "payload_arm.toml", "lqg.toml", "lqg_payload.toml"):
+    for name in ("seed_arm.toml", "payload_arm.toml", "lqg.toml", "hinf_payload.toml"):
         shutil.copy(src / name, d / name)
     return d
 
@@ -227,20 +227,20 @@ def _edit(path, old, new):
 
 def test_a_weight_change_invalidates_only_that_designs_synthesis_onward(tmp_path):
     d = _design_copy(tmp_path)
-    base, other = _stage_keys(d / "lqg.toml"), _stage_keys(d / "lqg_payload.toml")
+    base, other = _stage_keys(d / "lqg.toml"), _stage_keys(d / "hinf_payload.toml")
     assert set(base) == {"plant", "convergence", "reduction", "synthesis", *(f"stage-{st.key}" for st in STAGES)}
     _edit(d / "lqg.toml", "q_tip = 1e5", "q_tip = 2e5")
     edited = _stage_keys(d / "lqg.toml")
     # the controller and every stage that reads it; the plant, mesh study and design model are kept
     assert {k for k in base if base[k] != edited[k]} == {"synthesis", "stage-synthesis", "stage-verification",
                                                           "stage-scenarios", "stage-export"}
-    assert _stage_keys(d / "lqg_payload.toml") == other          # another design: nothing
+    assert _stage_keys(d / "hinf_payload.toml") == other          # another design: nothing
 
 
 def test_an_arm_change_invalidates_what_depends_on_that_arm_only(tmp_path):
     d = _design_copy(tmp_path)
-    a, pa = _stage_keys(d / "lqg.toml"), _stage_keys(d / "lqg_payload.toml")
+    a, pa = _stage_keys(d / "lqg.toml"), _stage_keys(d / "hinf_payload.toml")
     _edit(d / "seed_arm.toml", "zeta = 0.002", "zeta = 0.003")
-    b, pb = _stage_keys(d / "lqg.toml"), _stage_keys(d / "lqg_payload.toml")
+    b, pb = _stage_keys(d / "lqg.toml"), _stage_keys(d / "hinf_payload.toml")
     assert all(a[k] != b[k] for k in a)                       # every stage of a seed-arm design
     assert pa == pb                                           # a design on another arm file: nothing

@@ -178,28 +178,41 @@ def _git(*args: str) -> str:
 
 
 def _refresh_design(stored: dict, name: str, reason: str) -> int:
-    """Recompute the entry of design ``name`` alone (its results change on purpose); provenance recorded."""
+    """Recompute the entry of design ``name`` alone (its results change on purpose), add the entry of a
+    new shipped design, or drop the entry of a design no longer shipped; provenance recorded."""
     import hashlib
 
     path = ROOT / "designs" / name
-    if name not in stored["designs"] or not path.is_file():
-        print(f"make_golden.py: --design {name!r}: not a shipped design in the golden file", file=sys.stderr)
+    shipped = path in design_files()
+    if name not in stored["designs"] and not shipped:
+        print(f"make_golden.py: --design {name!r}: neither a shipped design nor one in the golden file",
+              file=sys.stderr)
         return 2
-    if _git("status", "--porcelain", "--untracked-files=no", "--", "flexctl", str(path)):
-        print("not written: flexctl/ or the design file has uncommitted changes: commit what is kept",
+    if _git("status", "--porcelain", "--untracked-files=no", "--", "flexctl", "designs"):
+        print("not written: flexctl/ or designs/ has uncommitted changes: commit what is kept",
               file=sys.stderr)
         return 1
-    print(f"{name} ...", flush=True)
-    stored["designs"][name] = summaries(path, tuple(stored["designs"][name]))
+    if shipped and _git("status", "--porcelain", "--", str(path)):
+        print(f"not written: {name} is not committed", file=sys.stderr)
+        return 1
+    entry = {"design": name}
+    if shipped:
+        print(f"{name} ...", flush=True)
+        stored["designs"][name] = summaries(path, tuple(stored["designs"].get(name, PLANTS)))
+        stored["designs"] = dict(sorted(stored["designs"].items()))
+        entry["design_sha256"] = hashlib.sha256(path.read_bytes()).hexdigest()
+    else:
+        del stored["designs"][name]
+        entry["removed"] = True
     prov = dict(stored["provenance"])
     prov["recomputed"] = [*prov.get("recomputed", []), {
-        "design": name, "design_sha256": hashlib.sha256(path.read_bytes()).hexdigest(),
+        **entry,
         "commit": _git("rev-parse", "HEAD"),
         "date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
         "reason": reason, "command": 'python3 tests/golden/make_golden.py --design NAME "reason"'}]
     GOLDEN.write_text(json.dumps({"provenance": prov, "designs": stored["designs"]}, indent=1, allow_nan=False)
                       + "\n", encoding="utf-8")
-    print(f"wrote {GOLDEN.relative_to(ROOT)}: {name}")
+    print(f"wrote {GOLDEN.relative_to(ROOT)}: {name}{'' if shipped else ' removed'}")
     return 0
 
 
