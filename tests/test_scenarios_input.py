@@ -25,6 +25,7 @@ range = [-15.0, 15.0]
 
 def _design(tmp_path, extra="", requirements="", design_keys="", sub=("", "")):
     text = (ROOT / "designs" / "lqg.toml").read_text().replace(*sub)
+    text = re.sub(r"(?m)^(expected|reason) = .*\n", "", text)           # the shipped declaration removed
     text = re.sub(r"(?ms)^\[uncertainty.*?(?=^\[lqg\])", "", text)          # the shipped set removed
     text = text.replace('plant = "seed_arm.toml"', f'plant = "{ROOT / "designs" / "seed_arm.toml"}"')
     text = text.replace('controller = "lqg"\n', 'controller = "lqg"\n' + design_keys)
