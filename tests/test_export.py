@@ -301,26 +301,26 @@ def test_qrqp_answer_outside_its_tolerances_is_solved_again_then_a_failure():
     x0 = np.array([1.0, 0.0])
     good = qp.solve(x0, np.zeros(1), -0.5, 0.5, warm_start=False)
     assert good.success and np.max(np.abs(good.u)) == pytest.approx(0.5)     # the bound is active
-    real, calls = qp._conic, []
+    real, calls = qp._evaluate, []
 
-    class Outside:                    # qrqp's answer 5e-5 N m past the active bound, "success"
-        def __call__(self, **kw):
-            calls.append(kw)
-            sol = real(**kw)
-            return {**sol, "x": sol["x"] * (1.0 + 1e-4)}
+    def outside():                    # qrqp's answer 5e-5 N m past the active bound, "success"
+        calls.append({k: v.copy() for k, v in qp._in.items()})     # the conic's inputs of this attempt
+        real()
+        qp._out["x"] *= 1.0 + 1e-4
 
-        def stats(self):
-            return real.stats()
-
-    qp._conic = Outside()
+    qp._evaluate = outside
     bad = qp.solve(x0, np.zeros(1), -0.5, 0.5, warm_start=False)
     assert not bad.success and bad.status.endswith("outside tolerances") and len(calls) == 2
-    assert "x0" not in calls[0] and np.allclose(np.asarray(calls[1]["h"]), RETRY_COST_SCALE * np.asarray(calls[0]["h"]))
-    qp._conic = real
+    assert not calls[0]["x0"].any() and not calls[0]["lam_x0"].any()              # the cold start
+    np.testing.assert_array_equal(calls[1]["h"], RETRY_COST_SCALE * calls[0]["h"])
+    np.testing.assert_array_equal(calls[1]["g"], RETRY_COST_SCALE * calls[0]["g"])
+    qp._evaluate = real
     qp.solve(x0, np.zeros(1), -0.5, 0.5)                          # a warm start for the next solve
-    qp._conic, calls[:] = Outside(), []
+    qp._evaluate, calls[:] = outside, []
     assert not qp.solve(x0, np.zeros(1), -0.5, 0.5).success and len(calls) == 3
-    assert "x0" in calls[0] and "x0" not in calls[1] and "x0" not in calls[2]
+    assert calls[0]["x0"].any() and not calls[1]["x0"].any() and not calls[2]["x0"].any()
+    np.testing.assert_array_equal(calls[1]["h"], calls[0]["h"])
+    np.testing.assert_array_equal(calls[2]["h"], RETRY_COST_SCALE * calls[0]["h"])
     # daqp (the exported C's solver) finds the same optimum as the accepted qrqp answer
     from flexctl.synthesis.mpc_qp import build_qp
 

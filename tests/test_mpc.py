@@ -273,3 +273,103 @@ def test_feedforward_disturbance_is_estimated_on_the_model(design):
         if q:
             np.testing.assert_allclose(rt.xe[12:14], d, rtol=0.5)       # slow flexible-mode filter
     assert errs[1.0] < 0.3 * errs[0.0]
+
+
+def _reference_loop(rt, design, n, x0, tau_ff):
+    """The MPC's step written out directly from its QP data (``qp.data()``), solved by a conic of its own
+    built with the same sparsity, solver and options and called with the whole argument dict every
+    sample; the same closed loop as :func:`simulate`.  Returns the corrections (n, nu)."""
+    import casadi as ca
+
+    qp = rt.qp
+    d = qp.data()
+    conic = ca.conic("reference", qp.solver, {"h": d.H.sparsity(), "a": d.A.sparsity()}, d.options)
+    A, B, Cm = zoh(design)
+    Bf = B.copy()
+    Bf[:4] = 0.0
+    N, nx, nu, nd = rt.N, rt.nx, rt.nu, rt.nd
+    x = x0.copy()
+    xe = np.zeros(nx + nd)
+    xe[:A.shape[0]] = x0
+    u_prev, tau_prev, prev, U = np.zeros(nu), np.zeros(nu), None, []
+    for k in range(n):
+        y = Cm @ x
+        ff = tau_ff[k:k + N]
+        xe = xe + rt.M @ (y - rt.Dm @ tau_prev - rt.Ce @ xe)
+        xk, dk = xe[:nx], (xe[nx:] if nd else np.zeros(nu))
+        lb, ub = -rt.limit - ff + dk, rt.limit - ff + dk
+        w = ff @ rt.Bf.T if rt.Bf is not None else np.zeros((N, nx))
+        z0 = np.concatenate([xk, u_prev + dk])
+        theta = np.concatenate([z0, w.ravel()])
+        lbx, ubx = d.lbx0.copy(), d.ubx0.copy()
+        lbx[d.iu.ravel()], ubx[d.iu.ravel()] = lb.ravel(), ub.ravel()
+        if d.iz0 is not None:
+            lbx[d.iz0] = ubx[d.iz0] = z0
+        args = dict(h=d.H, a=d.A, g=d.g0 + d.Gz @ theta, lba=d.lba0 - d.Az_lb @ theta,
+                    uba=d.uba0 - d.Az_lb @ theta, lbx=lbx, ubx=ubx)
+        if prev is not None and rt.warm_start:
+            x_ws = prev["x"][d.shift_x]
+            if d.iz0 is not None:
+                x_ws[d.iz0] = z0
+            args.update(x0=np.clip(x_ws, lbx, ubx), lam_x0=prev["lam_x"][d.shift_x])
+            if qp.n_con:
+                args["lam_a0"] = prev["lam_a"][d.shift_a]
+        sol = {key: np.asarray(v, float).ravel() for key, v in conic(**args).items()}
+        assert conic.stats()["success"]
+        prev = sol
+        v = np.clip(sol["x"][d.iu[0]], lb[0], ub[0])
+        u = v - dk
+        xe = rt.Ae @ xe + rt.Be @ u
+        if rt.Bf is not None:
+            xe[:nx] += rt.Bf @ ff[0]
+        u_prev, tau_prev = u, ff[0] + u
+        U.append(u)
+        x = A @ x + B @ u + Bf @ ff[0]
+    return np.array(U)
+
+
+@pytest.mark.parametrize("formulation,solver", [("condensed", "daqp"), ("sparse", "proxqp"), ("sparse", "hpipm"),
+                                                ("condensed", "qpoases")])
+def test_runtime_step_reproduces_the_direct_formulation(design, formulation, solver):
+    # active torque bounds, the soft tip bound (constraint rows), the disturbance estimate, the
+    # feed-forward preview and a feedthrough: every term of the step, against the formulation above
+    D = np.zeros((design.noutputs, design.ninputs))
+    D[list(design.output_labels).index("tip_deflection")] = [2e-5, -1e-5]
+    plant = control.ss(design.A, design.B, design.C, D, inputs=list(design.input_labels),
+                       outputs=list(design.output_labels), states=list(design.state_labels))
+    ctrl = make(plant, horizon=12, formulation=formulation, solver=solver, offset_free=True,
+                tip_deflection_limit=2e-4)
+    n = 60
+    t = np.arange(n + 12) * DT
+    tau_ff = np.column_stack([0.6 * np.sin(2 * np.pi * t), 0.3 * np.cos(3 * np.pi * t)])
+    x0 = np.zeros(design.nstates)
+    x0[1], x0[3] = 1.5, -1.5
+    rt = ctrl.runtime()
+    assert rt.nd == 2 and rt.qp.n_con > 0 and rt.Bf is not None and np.any(rt.Dm)
+    rt.xe[:design.nstates] = x0
+    A, B, Cm = zoh(design)
+    Bf = B.copy()
+    Bf[:4] = 0.0
+    x, U = x0.copy(), []
+    for k in range(n):
+        rt.set_feedforward(tau_ff[k:k + rt.N])
+        u = rt.step(Cm @ x, np.zeros(3))
+        U.append(u)
+        x = A @ x + B @ u + Bf @ tau_ff[k]
+    st = rt.statistics()
+    assert st["failures"] == 0 and st["bound_active_steps"] > 5 and st["max_slack"] > 0
+    ref = _reference_loop(ctrl.runtime(), design, n, x0, tau_ff)
+    assert np.max(np.abs(np.array(U) - ref)) <= 1e-12
+
+
+def test_runtime_without_new_feedforward_shifts_the_last_profile(design):
+    ctrl = make(design, horizon=5)
+    rt = ctrl.runtime()
+    profile = np.arange(10.0).reshape(5, 2) * 0.01
+    rt.set_feedforward(profile)
+    rt.step(np.zeros(3), np.zeros(3))
+    np.testing.assert_array_equal(rt.tau_ff, np.vstack([profile[1:], profile[-1:]]))
+    rt.set_feedforward(profile[:2])                  # fewer rows than the horizon: the last one repeated
+    np.testing.assert_array_equal(rt.tau_ff, np.vstack([profile[:2]] + [profile[1:2]] * 3))
+    with pytest.raises(ValueError, match="no rows"):
+        rt.set_feedforward(np.zeros((0, 2)))

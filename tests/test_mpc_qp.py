@@ -166,3 +166,51 @@ def test_bad_choices_list_the_valid_ones():
         build_qp(p, "condensed", "hpipm")
     with pytest.raises(ValueError, match="expected"):
         MPCProblem(np.eye(2), np.ones((3, 1)), np.eye(3), np.eye(3), np.eye(1), np.eye(1), N=5)
+
+
+@pytest.mark.parametrize("soft", [False, True])
+@pytest.mark.parametrize("formulation,solver", COMBOS)
+def test_solve_on_bound_arrays_equals_the_conics_ordinary_call(formulation, solver, soft):
+    # every evaluation of a warm-started run with active bounds: the conic's answer from the solve's
+    # preallocated, bound arrays against its ordinary call (DM arguments) on the same inputs
+    import casadi as ca
+
+    p, rng = random_problem(seed=3, N=12, soft=soft)
+    qp = build_qp(p, formulation, solver)
+    real, diffs = qp._evaluate, []
+
+    def compared():
+        args = {k: v.copy() for k, v in qp._in.items() if k not in ("h", "a", "q", "p")}
+        sol = qp._conic(h=ca.DM(qp._H.sparsity(), qp._in["h"]), a=qp._A, **args)
+        real()
+        diffs.append(max(float(np.max(np.abs(np.asarray(sol[k], float).ravel() - qp._out[k]), initial=0.0))
+                         for k in ("x", "lam_x", "lam_a", "cost")))
+
+    qp._evaluate = compared
+    x, up, active = 3.0 * rng.standard_normal(p.nx), np.zeros(p.nu), 0
+    for k in range(8):
+        res = qp.solve(x, up, -0.4, 0.4)
+        active += bool(np.any(np.abs(np.abs(res.u) - 0.4) < 1e-6))
+        up = res.u[0]
+        x = p.A @ x + p.B @ up
+    assert active > 0 and len(diffs) >= 8
+    assert max(diffs) <= 1e-12
+
+
+@pytest.mark.parametrize("formulation,solver", [("condensed", "daqp"), ("sparse", "osqp")])
+def test_a_pickled_qp_solves_on_its_own_arrays(formulation, solver):
+    import pickle
+
+    p, rng = random_problem(seed=5, N=8)
+    qp = build_qp(p, formulation, solver)
+    x, up = 3.0 * rng.standard_normal(p.nx), np.zeros(p.nu)
+    first = qp.solve(x, up, -0.4, 0.4)
+    x1 = p.A @ x + p.B @ first.u[0]
+    other = pickle.loads(pickle.dumps(qp))
+    assert other.solve(x1, first.u[0], -0.3, 0.3).success
+    np.testing.assert_array_equal(qp._in["lbx"][qp._iu], np.full((p.N, p.nu), -0.4))   # not the copy's
+    twin = pickle.loads(pickle.dumps(qp))               # with the warm start of the first solve
+    a = twin.solve(x1, first.u[0], -0.4, 0.4)
+    b = qp.solve(x1, first.u[0], -0.4, 0.4)
+    np.testing.assert_array_equal(a.u, b.u)
+    assert a.success and np.max(np.abs(a.u)) > 0.4 - 1e-6                # a bound is active

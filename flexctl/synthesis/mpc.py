@@ -116,7 +116,7 @@ class MPCRuntime:
         self.xe = np.zeros(self.nx + self.nd)       # prior estimate of [x; d]
         self.u_prev = np.zeros(self.nu)
         self.tau_prev = np.zeros(self.nu)             # total torque held over the last sample
-        self.tau_ff = np.zeros((self.N, self.nu))
+        self.tau_ff = np.zeros((self.N, self.nu))     # the feed-forward over the horizon, written in place
         self.plan: np.ndarray | None = None          # last successful plan of v = u + d, (N, nu)
         self.plan_age = 0
         self.qp.reset()
@@ -128,6 +128,9 @@ class MPCRuntime:
         self.steps = 0
         self.max_slack = 0.0
         self.bound_active_steps = 0
+        self._d0 = np.zeros(self.nu)                  # the disturbance estimate without offset_free
+        self._lb = np.empty((self.N, self.nu))        # the horizon's bounds on v = u + d
+        self._ub = np.empty((self.N, self.nu))
 
     def set_feedforward(self, tau_ff_future: np.ndarray) -> None:
         """Feed-forward torque (N m) for the coming samples, shape (k, nu), row 0 = this step.
@@ -135,23 +138,29 @@ class MPCRuntime:
         Call before :meth:`step`; ``k < N`` rows are padded with the last row, rows beyond
         ``N`` are ignored.  Without it the feed-forward is taken as zero.
         """
-        f = np.asarray(tau_ff_future, float).reshape(-1, self.nu)
-        if f.shape[0] == 0:
+        f = np.reshape(tau_ff_future, (-1, self.nu))
+        k = f.shape[0]
+        if k == 0:
             raise ValueError("tau_ff_future has no rows")
-        if f.shape[0] >= self.N:
-            self.tau_ff = f[:self.N].copy()
+        if k >= self.N:
+            self.tau_ff[:] = f[:self.N]
         else:
-            self.tau_ff = np.vstack([f, np.repeat(f[-1:], self.N - f.shape[0], axis=0)])
+            self.tau_ff[:k] = f
+            self.tau_ff[k:] = f[-1]
 
     def step(self, y: np.ndarray, r: np.ndarray) -> np.ndarray:
         """One sample: measured outputs ``y`` and references ``r`` (p,) -> torque correction (nu,)."""
+        ff = self.tau_ff
         # measured deviation; the model's feedthrough (static correction) acts on the held total torque
         dev = np.asarray(y, float) - np.asarray(r, float) - self.Dm @ self.tau_prev
         xe = self.xe + self.M @ (dev - self.Ce @ self.xe)
-        x, d = xe[:self.nx], xe[self.nx:] if self.nd else np.zeros(self.nu)
-        lb = -self.limit - self.tau_ff + d
-        ub = self.limit - self.tau_ff + d
-        w = None if self.Bf is None else self.tau_ff @ self.Bf.T            # (N, nx) feed-forward excitation
+        x, d = xe[:self.nx], xe[self.nx:] if self.nd else self._d0
+        lb, ub = self._lb, self._ub
+        np.subtract(-self.limit, ff, out=lb)
+        lb += d
+        np.subtract(self.limit, ff, out=ub)
+        ub += d
+        w = None if self.Bf is None else ff @ self.Bf.T                     # (N, nx) feed-forward excitation
         res = self.qp.solve(x, self.u_prev + d, lb, ub, warm_start=self.warm_start, w=w)
         self.steps += 1
         self.solve_times.append(res.solve_time)
@@ -162,7 +171,7 @@ class MPCRuntime:
             self.plan, self.plan_age = res.u, 0
             v = res.u[0]
             if res.slack.size:
-                self.max_slack = max(self.max_slack, float(np.max(res.slack)))
+                self.max_slack = max(self.max_slack, float(res.slack.max()))
         else:
             self.failures += 1
             self.plan_age += 1
@@ -172,17 +181,18 @@ class MPCRuntime:
             else:
                 v = -self.qp.K @ np.concatenate([x, self.u_prev + d])
                 self.fallbacks["lqr"] += 1
-        v = np.clip(v, lb[0], ub[0])        # hard bounds exactly (removes solver tolerances)
-        if np.any(np.isclose(v, lb[0], atol=1e-9, rtol=0) | np.isclose(v, ub[0], atol=1e-9, rtol=0)):
+        lo, hi = lb[0], ub[0]
+        v = np.minimum(np.maximum(v, lo), hi)       # hard bounds exactly (removes solver tolerances)
+        if min(np.abs(v - lo).min(), np.abs(v - hi).min()) <= 1e-9:
             self.bound_active_steps += 1
         u = v - d
         self.u_prev = u
-        self.tau_prev = self.tau_ff[0] + u
+        self.tau_prev = ff[0] + u
         self.xe = self.Ae @ xe + self.Be @ u
         if self.Bf is not None:
-            self.xe[:self.nx] += self.Bf @ self.tau_ff[0]
+            self.xe[:self.nx] += self.Bf @ ff[0]
         # the horizon moves on: without a new set_feedforward the last profile is shifted
-        self.tau_ff = np.vstack([self.tau_ff[1:], self.tau_ff[-1:]])
+        ff[:-1] = ff[1:]
         return u
 
     def statistics(self) -> dict[str, Any]:

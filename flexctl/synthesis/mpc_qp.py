@@ -44,7 +44,7 @@ from ..settings import QP_SOLVERS as SOLVERS
 
 __all__ = ["MPCProblem", "QPResult", "QPData", "ParametricQP", "build_qp", "lqr_gain", "terminal_cost",
            "augmented_model", "SOLVERS", "FORMULATIONS", "available_solvers", "QRQP_CHECK_FACTOR",
-           "RETRY_COST_SCALE"]
+           "RETRY_COST_SCALE", "CALLED_SOLVERS"]
 
 _INF = np.inf
 
@@ -52,6 +52,14 @@ _INF = np.inf
 #: (primal ``constr_viol_tol``, dual ``dual_inf_tol``): ``qrqp`` can report success at a point that
 #: violates a bound by orders of magnitude more
 QRQP_CHECK_FACTOR = 10.0
+
+#: the plugins a solve calls by the conic's ordinary call instead of a reused ``casadi.FunctionBuffer``:
+#: casadi's hpipm interface answers wrongly from the buffer's second evaluation on, where its ordinary
+#: call with the same inputs answers right (tests/test_mpc_qp.py compares the two for every solver)
+CALLED_SOLVERS = frozenset({"hpipm"})
+
+#: the vector inputs of the conic that :meth:`ParametricQP._call` passes
+_CALL_INPUTS = ("g", "lba", "uba", "lbx", "ubx", "x0", "lam_x0", "lam_a0")
 
 #: the last attempt of a checked solve: the cost scaled by this power of two (exact in binary
 #: floating point, the same minimizer), which shifts the balance of the solver's primal and dual
@@ -334,11 +342,11 @@ class ParametricQP:
         self.n_var, self.n_con = H.shape[0], A.shape[0]
         self._opts = _solver_options(solver, formulation, problem, options)
         self._conic = ca.conic("mpc_qp", solver, {"h": self._H.sparsity(), "a": self._A.sparsity()}, self._opts)
-        self._check = self._H_retry = None
+        self._check = None
         if solver == "qrqp":
             self._check = (QRQP_CHECK_FACTOR * self._opts["constr_viol_tol"],
                            QRQP_CHECK_FACTOR * self._opts["dual_inf_tol"])
-            self._H_retry = _dm(RETRY_COST_SCALE * H)
+        self._bind()
         self.reset()
 
     def data(self) -> QPData:
@@ -472,11 +480,62 @@ class ParametricQP:
         return H.tocsc(), A.tocsc(), g0, Gz, lba0, uba0, Az_lb, lbx0, ubx0
 
     # -- runtime ------------------------------------------------------------------------------------------
+    def _bind(self) -> None:
+        """Preallocate every array of a solve and bind them to a ``casadi.FunctionBuffer`` of the conic.
+
+        A solve writes its parameters into these arrays in place and evaluates the conic on them, so
+        nothing is converted to ``casadi.DM`` and back; what does not change between solves (the
+        Hessian's and the constraint matrix's nonzeros, the entries of the variable bounds that are
+        not input bounds) is written here once.
+        """
+        f = self._conic
+        p = self.problem
+        self._in = {name: np.zeros(f.nnz_in(i)) for i, name in enumerate(f.name_in())}
+        self._out = {name: np.zeros(f.nnz_out(i)) for i, name in enumerate(f.name_out())}
+        self._bind_buffer()
+        self._h = np.asarray(self._H.nonzeros(), float)          # the conic's own sparsity (_dm)
+        self._in["h"][:] = self._h
+        self._in["a"][:] = np.asarray(self._A.nonzeros(), float)
+        self._in["lbx"][:] = self._lbx0
+        self._in["ubx"][:] = self._ubx0
+        self._in["lba"][:] = self._lba0
+        self._in["uba"][:] = self._uba0
+        self._h_scale = 1.0                                       # the cost scale the "h" input holds
+        self._theta = np.zeros(self._Gz.shape[1])                 # [z0; w_0 .. w_{N-1}]
+        self._g = np.zeros(self.n_var)                            # g0 + Gz theta (unscaled)
+        self._shift_lb = np.zeros(self.n_con)                     # Az_lb theta
+        self._x_prev = np.zeros(self.n_var)                       # the last accepted solution
+        self._lam_x_prev = np.zeros(self.n_var)
+        self._lam_a_prev = np.zeros(self.n_con)
+        self._nz = p.nx + p.nu
+
+    def _bind_buffer(self) -> None:
+        """The conic's ``FunctionBuffer`` on the arrays ``self._in`` / ``self._out`` (or its ordinary
+        call, :data:`CALLED_SOLVERS`) as ``self._evaluate`` and where its statistics are read."""
+        f = self._conic
+        self._buffer, self._evaluate = f.buffer()
+        self._stats = self._buffer.stats
+        if self.solver in CALLED_SOLVERS:
+            self._evaluate, self._stats = self._call, f.stats
+        for i, name in enumerate(f.name_in()):
+            self._buffer.set_arg(i, memoryview(self._in[name]))
+        for i, name in enumerate(f.name_out()):
+            self._buffer.set_res(i, memoryview(self._out[name]))
+
+    def __getstate__(self) -> dict:
+        # the buffer holds pointers into this object's arrays: bound again after a copy or unpickling
+        state = self.__dict__.copy()
+        for k in ("_buffer", "_evaluate", "_stats"):
+            state.pop(k)
+        return state
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        self._bind_buffer()
+
     def reset(self) -> None:
         """Forget the warm start."""
-        self._x_prev = None
-        self._lam_x_prev = None
-        self._lam_a_prev = None
+        self._have_prev = False
 
     def solve(self, x0: np.ndarray, u_prev: np.ndarray, lb: np.ndarray, ub: np.ndarray,
               warm_start: bool = True, w: np.ndarray | None = None) -> QPResult:
@@ -497,61 +556,93 @@ class ParametricQP:
             (e.g. the feed-forward's excitation of the flexible modes); default zero.
         """
         p = self.problem
-        N, nu = p.N, p.nu
-        z0 = np.concatenate([np.asarray(x0, float).ravel(), np.asarray(u_prev, float).ravel()])
-        lb = np.broadcast_to(np.asarray(lb, float), (N, nu))
-        ub = np.broadcast_to(np.asarray(ub, float), (N, nu))
-        wv = np.zeros(N * p.nx) if w is None else np.asarray(w, float).reshape(N * p.nx)
-        theta = np.concatenate([z0, wv])
-        g = self._g0 + self._Gz @ theta
-        shift = self._Az_lb @ theta
-        lba = self._lba0 - shift
-        uba = self._uba0 - shift
-        lbx, ubx = self._lbx0.copy(), self._ubx0.copy()
-        lbx[self._iu.ravel()] = lb.ravel()
-        ubx[self._iu.ravel()] = ub.ravel()
+        nx, nz = p.nx, self._nz
+        th, g, inp = self._theta, self._g, self._in
+        th[:nx] = x0
+        th[nx:nz] = u_prev
+        th[nz:] = 0.0 if w is None else np.reshape(w, p.N * nx)
+        np.matmul(self._Gz, th, out=g)
+        np.add(self._g0, g, out=g)
+        lbx, ubx = inp["lbx"], inp["ubx"]
+        lbx[self._iu] = lb                      # (N, nu), (nu,) or a scalar: broadcast to the horizon
+        ubx[self._iu] = ub
         if self._iz0 is not None:
-            lbx[self._iz0] = z0
-            ubx[self._iz0] = z0
-        args = dict(h=self._H, g=g, a=self._A, lba=lba, uba=uba, lbx=lbx, ubx=ubx)
-        starts: list[tuple[dict, float]] = [({}, 1.0)]
-        if warm_start and self._x_prev is not None:
-            x_ws = self._x_prev[self._shift_x]
-            if self._iz0 is not None:
-                x_ws[self._iz0] = z0
-            start = dict(x0=np.clip(x_ws, lbx, ubx), lam_x0=self._lam_x_prev[self._shift_x])
-            if self.n_con:
-                start["lam_a0"] = self._lam_a_prev[self._shift_a]
-            starts = [(start, 1.0)] + (starts if self._check is not None else [])
+            lbx[self._iz0] = th[:nz]
+            ubx[self._iz0] = th[:nz]
+        if self.n_con:
+            np.matmul(self._Az_lb, th, out=self._shift_lb)
+            np.subtract(self._lba0, self._shift_lb, out=inp["lba"])
+            np.subtract(self._uba0, self._shift_lb, out=inp["uba"])
+        attempts = [(False, 1.0)]                   # (from the warm start, cost scale)
+        if warm_start and self._have_prev:
+            attempts = [(True, 1.0)] + (attempts if self._check is not None else [])
         if self._check is not None:       # the attempts after a rejected answer (QPData.check_tolerances)
-            starts.append(({}, RETRY_COST_SCALE))
+            attempts.append((False, RETRY_COST_SCALE))
+        out = self._out
+        x, lam_x, lam_a = out["x"], out["lam_x"], out["lam_a"]
         t0 = time.perf_counter()
         iterations: int | None = 0
-        for start, scale in starts:
-            if scale == 1.0:
-                sol = self._conic(**args, **start)
-            else:
-                sol = self._conic(**{**args, "h": self._H_retry, "g": scale * g}, **start)
-            st = self._conic.stats()
-            x = np.asarray(sol["x"], float).ravel()
-            lam_x = np.asarray(sol["lam_x"], float).ravel() / scale
-            lam_a = np.asarray(sol["lam_a"], float).ravel() / scale
-            ok = bool(st.get("success", False)) and bool(np.all(np.isfinite(x)))
+        for warm, scale in attempts:
+            st = self._attempt(warm, scale)
+            if scale != 1.0:
+                lam_x /= scale
+                lam_a /= scale
+            ok = bool(st.get("success", False)) and bool(np.isfinite(x).all())
             status = str(st.get("return_status", ""))
             it = st.get("iter_count", -1)
             iterations = None if iterations is None or it is None or int(it) < 0 else iterations + int(it)
-            if ok and self._check is not None and not self._within_check(x, lam_x, lam_a, g, lbx, ubx, lba, uba):
+            if ok and self._check is not None and not self._within_check(x, lam_x, lam_a, g, lbx, ubx,
+                                                                         inp["lba"], inp["uba"]):
                 ok, status = False, f"{status}, outside tolerances"
             if ok:
                 break
         elapsed = time.perf_counter() - t0
         if ok:
-            self._x_prev, self._lam_x_prev, self._lam_a_prev = x, lam_x, lam_a
+            np.copyto(self._x_prev, x)
+            np.copyto(self._lam_x_prev, lam_x)
+            np.copyto(self._lam_a_prev, lam_a)
+            self._have_prev = True
         else:
             self.reset()
-        return QPResult(u=x[self._iu.ravel()].reshape(N, nu), slack=x[self._is.ravel()].reshape(N, p.ns),
-                        cost=float(sol["cost"]) / scale, success=ok, status=status, iterations=iterations,
-                        solve_time=elapsed)
+        return QPResult(u=x[self._iu], slack=x[self._is], cost=float(out["cost"][0]) / scale, success=ok,
+                        status=status, iterations=iterations, solve_time=elapsed)
+
+    def _attempt(self, warm: bool, scale: float) -> dict:
+        """One evaluation of the conic on the bound arrays: from the previous solution shifted by one
+        step (``warm``, clipped to the bounds) or from zero, with the cost scaled by ``scale``; the
+        answer is left in ``self._out``.  Returns the conic's statistics."""
+        inp = self._in
+        x0, lam_x0, lam_a0 = inp["x0"], inp["lam_x0"], inp["lam_a0"]
+        if warm:
+            np.take(self._x_prev, self._shift_x, out=x0)
+            if self._iz0 is not None:
+                x0[self._iz0] = self._theta[:self._nz]
+            np.clip(x0, inp["lbx"], inp["ubx"], out=x0)
+            np.take(self._lam_x_prev, self._shift_x, out=lam_x0)
+            if self.n_con:
+                np.take(self._lam_a_prev, self._shift_a, out=lam_a0)
+        else:
+            x0.fill(0.0)
+            lam_x0.fill(0.0)
+            lam_a0.fill(0.0)
+        if scale != self._h_scale:                  # scale is a power of two: exact
+            np.multiply(self._h, scale, out=inp["h"])
+            self._h_scale = scale
+        if scale == 1.0:
+            np.copyto(inp["g"], self._g)
+        else:
+            np.multiply(self._g, scale, out=inp["g"])
+        self._evaluate()
+        return self._stats()
+
+    def _call(self) -> None:
+        """The conic's ordinary call on the values of the bound input arrays (:data:`CALLED_SOLVERS`),
+        its answer copied into the bound output arrays."""
+        inp = self._in
+        h = self._H if self._h_scale == 1.0 else ca.DM(self._H.sparsity(), inp["h"])
+        sol = self._conic(h=h, a=self._A, **{k: inp[k] for k in _CALL_INPUTS})
+        for k, v in self._out.items():
+            v[:] = np.asarray(sol[k], float).ravel()
 
     def _within_check(self, x, lam_x, lam_a, g, lbx, ubx, lba, uba) -> bool:
         """The answer's largest bound or constraint violation and dual residual
