@@ -317,7 +317,8 @@ class ParametricQP:
     """The MPC quadratic program, built once; :meth:`solve` every sample, warm-started.
 
     Use :func:`build_qp`.  Parameters of each solve: the augmented initial state
-    ``z0 = [x0; u_prev]`` and the per-step input bounds.
+    ``z0 = [x0; u_prev]`` and the per-step input bounds.  A solve writes them into arrays allocated
+    once and evaluates the conic on those (:meth:`_bind`).
     """
 
     def __init__(self, problem: MPCProblem, formulation: str, solver: str, options: dict | None = None):
@@ -493,7 +494,7 @@ class ParametricQP:
         self._in = {name: np.zeros(f.nnz_in(i)) for i, name in enumerate(f.name_in())}
         self._out = {name: np.zeros(f.nnz_out(i)) for i, name in enumerate(f.name_out())}
         self._bind_buffer()
-        self._h = np.asarray(self._H.nonzeros(), float)          # the conic's own sparsity (_dm)
+        self._h = np.asarray(self._H.nonzeros(), float)          # in the order of the conic's sparsity of h
         self._in["h"][:] = self._h
         self._in["a"][:] = np.asarray(self._A.nonzeros(), float)
         self._in["lbx"][:] = self._lbx0
