@@ -183,7 +183,8 @@ class MPCRuntime:
                 self.fallbacks["lqr"] += 1
         lo, hi = lb[0], ub[0]
         v = np.minimum(np.maximum(v, lo), hi)       # hard bounds exactly (removes solver tolerances)
-        if min(np.abs(v - lo).min(), np.abs(v - hi).min()) <= 1e-9:
+        # a bound is active when a torque is within 1e-9 N m of it (a few floats: Python is cheaper here)
+        if any(abs(a - b) <= 1e-9 or abs(a - c) <= 1e-9 for a, b, c in zip(v.tolist(), lo.tolist(), hi.tolist())):
             self.bound_active_steps += 1
         u = v - d
         self.u_prev = u
