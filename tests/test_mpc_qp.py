@@ -214,3 +214,20 @@ def test_a_pickled_qp_solves_on_its_own_arrays(formulation, solver):
     b = qp.solve(x1, first.u[0], -0.4, 0.4)
     np.testing.assert_array_equal(a.u, b.u)
     assert a.success and np.max(np.abs(a.u)) > 0.4 - 1e-6                # a bound is active
+
+
+def test_solvers_that_ignore_an_initial_guess_answer_the_same_from_any():
+    # INITIAL_GUESS_IGNORED: their solves prepare no warm start, which is right only if the answer
+    # from an arbitrary guess is the cold one to the bit
+    from flexctl.synthesis.mpc_qp import INITIAL_GUESS_IGNORED
+
+    p, rng = random_problem(seed=4, N=10, soft=True)
+    for solver in INITIAL_GUESS_IGNORED:
+        qp = build_qp(p, "condensed", solver)
+        cold = qp.solve(3.0 * rng.standard_normal(p.nx), np.zeros(p.nu), -0.4, 0.4, warm_start=False)
+        assert cold.success and np.max(np.abs(cold.u)) > 0.4 - 1e-9                 # a bound is active
+        args = {k: v.copy() for k, v in qp._in.items() if k not in ("h", "a", "q", "p")}
+        for k in ("x0", "lam_x0", "lam_a0"):
+            args[k] = rng.standard_normal(args[k].shape)
+        sol = qp._conic(h=qp._H, a=qp._A, **args)
+        np.testing.assert_array_equal(np.asarray(sol["x"], float).ravel()[qp._iu], cold.u)

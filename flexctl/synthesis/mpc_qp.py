@@ -44,7 +44,7 @@ from ..settings import QP_SOLVERS as SOLVERS
 
 __all__ = ["MPCProblem", "QPResult", "QPData", "ParametricQP", "build_qp", "lqr_gain", "terminal_cost",
            "augmented_model", "SOLVERS", "FORMULATIONS", "available_solvers", "QRQP_CHECK_FACTOR",
-           "RETRY_COST_SCALE", "CALLED_SOLVERS"]
+           "RETRY_COST_SCALE", "CALLED_SOLVERS", "INITIAL_GUESS_IGNORED"]
 
 _INF = np.inf
 
@@ -57,6 +57,10 @@ QRQP_CHECK_FACTOR = 10.0
 #: casadi's hpipm interface answers wrongly from the buffer's second evaluation on, where its ordinary
 #: call with the same inputs answers right (tests/test_mpc_qp.py compares the two for every solver)
 CALLED_SOLVERS = frozenset({"hpipm"})
+
+#: the plugins whose casadi interface ignores an initial guess (``x0``, ``lam_x0``, ``lam_a0``; daqp
+#: starts every solve from an empty active set): their solves do not prepare a warm start
+INITIAL_GUESS_IGNORED = frozenset({"daqp"})
 
 #: the vector inputs of the conic that :meth:`ParametricQP._call` passes
 _CALL_INPUTS = ("g", "lba", "uba", "lbx", "ubx", "x0", "lam_x0", "lam_a0")
@@ -551,7 +555,8 @@ class ParametricQP:
         lb, ub : ndarray, shape (N, nu) or (nu,)
             Input bounds per step (``-inf``/``inf`` allowed).
         warm_start : bool
-            Start from the previous solution shifted by one step.
+            Start from the previous solution shifted by one step (not for the solvers of
+            :data:`INITIAL_GUESS_IGNORED`).
         w : ndarray, shape (N, nx), optional
             Known additive terms of the prediction, ``x_{k+1} = A x_k + B u_k + w_k``
             (e.g. the feed-forward's excitation of the flexible modes); default zero.
@@ -575,7 +580,7 @@ class ParametricQP:
             np.subtract(self._lba0, self._shift_lb, out=inp["lba"])
             np.subtract(self._uba0, self._shift_lb, out=inp["uba"])
         attempts = [(False, 1.0)]                   # (from the warm start, cost scale)
-        if warm_start and self._have_prev:
+        if warm_start and self._have_prev and self.solver not in INITIAL_GUESS_IGNORED:
             attempts = [(True, 1.0)] + (attempts if self._check is not None else [])
         if self._check is not None:       # the attempts after a rejected answer (QPData.check_tolerances)
             attempts.append((False, RETRY_COST_SCALE))
