@@ -30,6 +30,9 @@ STYLE = {
     "path.simplify": True,
 }
 
+#: margin (inches) around the drawn content of a saved figure
+PAD_INCHES = 0.08
+
 
 @contextmanager
 def figure(nrows: int = 1, ncols: int = 1, *, width: float = 7.0, height: float = 3.6,
@@ -53,7 +56,6 @@ def legend_outside(ax, *, ncol: int = 1, handles=None, labels=None, where: str =
     kw = {} if handles is None else {"handles": handles, "labels": labels}
     if where == "bottom":       # under the figure, below the x label (kept by to_png's tight bounding box)
         fig = ax.figure
-        fig.tight_layout()
         return fig.legend(loc="upper center", bbox_to_anchor=(0.5, 0.0), ncol=ncol, fontsize=7, frameon=False, **kw)
     if where == "top":
         return ax.legend(loc="lower left", bbox_to_anchor=(0.0, 1.02, 1.0, 0.2), mode="expand", ncol=ncol,
@@ -64,9 +66,17 @@ def legend_outside(ax, *, ncol: int = 1, handles=None, labels=None, where: str =
 
 def to_png(fig: plt.Figure) -> bytes:
     """The figure as PNG bytes, deterministic (no metadata, tight layout; legends placed outside
-    the axes are kept inside the image)."""
+    the axes are kept inside the image).
+
+    Laid out once (``tight_layout``), then saved cropped to the bounding box of everything drawn,
+    legends outside the axes included, padded by :data:`PAD_INCHES`: the box
+    ``bbox_inches="tight"`` gives, without the draw matplotlib's ``savefig`` runs first to lay out
+    a figure that has a layout engine or that ``"tight"`` asks it to measure.
+    """
     buf = io.BytesIO()
     with plt.rc_context(STYLE):
         fig.tight_layout()
-        fig.savefig(buf, format="png", metadata={"Software": None}, bbox_inches="tight", pad_inches=0.08)
+        fig.set_layout_engine(None)         # laid out: nothing for savefig to lay out again
+        box = fig.get_tightbbox(fig.canvas.get_renderer()).padded(PAD_INCHES)
+        fig.savefig(buf, format="png", metadata={"Software": None}, bbox_inches=box)
     return buf.getvalue()

@@ -11,20 +11,21 @@ are; the rigid arm at the reference angles is drawn in grey behind it.
 """
 from __future__ import annotations
 
+import io
 import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Sequence
 
 import numpy as np
 
-from ._mpl import STYLE, figure, plt, to_png
+from ._mpl import figure, to_png
 
 if TYPE_CHECKING:
     from ..spec import DesignSpec
     from ..verification.harness import VerificationResult
 
-__all__ = ["ArmMotion", "arm_motion", "plot_filmstrip", "animate_motion", "scale_text", "FILMSTRIP_FRAMES",
-           "ANIMATION_FRAMES"]
+__all__ = ["ArmMotion", "arm_motion", "plot_filmstrip", "animate_motion", "gif_bytes", "scale_text",
+           "FILMSTRIP_FRAMES", "ANIMATION_FRAMES"]
 
 FILMSTRIP_FRAMES = 10
 ANIMATION_FRAMES = 60
@@ -128,22 +129,35 @@ def _limits(m: ArmMotion) -> tuple[tuple[float, float], tuple[float, float]]:
     return (lo[0] - pad, hi[0] + pad), (lo[1] - pad, hi[1] + pad)
 
 
-def _draw(ax, m: ArmMotion, i: int, *, trace_to: int | None = None, small: bool = False) -> None:
-    for link in range(2):
-        ax.plot(m.rigid[i, link, :, 0], m.rigid[i, link, :, 1], color="0.75", lw=3.0 if not small else 2.2,
-                solid_capstyle="round", zorder=1)
-    for link, color in ((0, "C0"), (1, "C3")):
-        ax.plot(m.nodes[i, link, :, 0], m.nodes[i, link, :, 1], color=color, lw=1.8 if not small else 1.4,
-                zorder=3)
-    ax.plot([0.0], [0.0], "ks", ms=4 if small else 6, zorder=4)
-    ax.plot([m.nodes[i, 1, 0, 0]], [m.nodes[i, 1, 0, 1]], "ko", ms=3 if small else 5, zorder=4)
+def _draw(ax, m: ArmMotion, i: int, *, trace_to: int | None = None, small: bool = False) -> dict[str, list]:
+    """Draw frame ``i`` of ``m`` on ``ax`` (limits fixed by :func:`_limits`, equal aspect): the
+    rigid arm, the tip path up to sample ``trace_to`` (when given), both links, the base and the
+    elbow.  Returns those artists by name, for :func:`_show_frame`."""
+    arts = {"rigid": [ax.plot(m.rigid[i, link, :, 0], m.rigid[i, link, :, 1], color="0.75",
+                              lw=3.0 if not small else 2.2, solid_capstyle="round", zorder=1)[0] for link in range(2)]}
     if trace_to is not None:
-        ax.plot(m.tip_trace[:trace_to + 1, 0], m.tip_trace[:trace_to + 1, 1], color="C1", lw=0.8, zorder=2,
-                label="tip path so far (true scale)")
+        arts["trace"] = ax.plot(m.tip_trace[:trace_to + 1, 0], m.tip_trace[:trace_to + 1, 1], color="C1", lw=0.8,
+                                zorder=2, label="tip path so far (true scale)")
+    arts["links"] = [ax.plot(m.nodes[i, link, :, 0], m.nodes[i, link, :, 1], color=color,
+                             lw=1.8 if not small else 1.4, zorder=3)[0] for link, color in ((0, "C0"), (1, "C3"))]
+    arts["base"] = ax.plot([0.0], [0.0], "ks", ms=4 if small else 6, zorder=4)
+    arts["elbow"] = ax.plot([m.nodes[i, 1, 0, 0]], [m.nodes[i, 1, 0, 1]], "ko", ms=3 if small else 5, zorder=4)
     xl, yl = _limits(m)
     ax.set_xlim(*xl)
     ax.set_ylim(*yl)
     ax.set_aspect("equal")
+    return arts
+
+
+def _show_frame(arts: dict[str, list], m: ArmMotion, i: int, trace_to: int | None = None) -> None:
+    """Move the artists of :func:`_draw` to frame ``i``: the data :func:`_draw` plots for it."""
+    for link, line in enumerate(arts["rigid"]):
+        line.set_data(m.rigid[i, link, :, 0], m.rigid[i, link, :, 1])
+    if trace_to is not None:
+        arts["trace"][0].set_data(m.tip_trace[:trace_to + 1, 0], m.tip_trace[:trace_to + 1, 1])
+    for link, line in enumerate(arts["links"]):
+        line.set_data(m.nodes[i, link, :, 0], m.nodes[i, link, :, 1])
+    arts["elbow"][0].set_data([m.nodes[i, 1, 0, 0]], [m.nodes[i, 1, 0, 1]])
 
 
 def plot_filmstrip(m: ArmMotion) -> bytes:
@@ -167,29 +181,68 @@ def plot_filmstrip(m: ArmMotion) -> bytes:
         return to_png(fig)
 
 
+def _frame_title(m: ArmMotion, i: int) -> str:
+    return f"t = {m.t[i]:.2f} s   {scale_text(m.exaggeration)}"
+
+
+def gif_bytes(frames: Sequence[np.ndarray], fps: int) -> bytes:
+    """A looping GIF of RGB frames ``(H, W, 3)`` uint8 on one shared palette of at most 256 colours.
+
+    The palette is the median cut of the last frame (in an animation of a motion, the frame that
+    holds every colour drawn: the whole tip path); every pixel of every frame is mapped to its
+    nearest palette colour (Euclidean in RGB, no dithering), through a lookup of each colour that
+    occurs.  Frames with at most 256 colours in all, each in the last frame, are stored exactly.
+    """
+    from PIL import Image
+
+    last = frames[-1]
+    med = Image.fromarray(last).quantize(colors=256, method=Image.Quantize.MEDIANCUT, dither=Image.Dither.NONE)
+    pal = np.asarray(med.getpalette(), np.int32).reshape(-1, 3)[:256]
+    keys = [(f[..., 0].astype(np.int32) << 16) | (f[..., 1].astype(np.int32) << 8) | f[..., 2] for f in frames]
+    present = np.zeros(1 << 24, bool)
+    for k in keys:
+        present[k] = True
+    colours = np.flatnonzero(present)
+    rgb = np.stack([(colours >> 16) & 255, (colours >> 8) & 255, colours & 255], axis=1)
+    lut = np.zeros(1 << 24, np.uint8)
+    lut[colours] = np.sum((rgb[:, None, :] - pal[None, :, :]) ** 2, axis=-1).argmin(axis=1)
+    images = []
+    for k in keys:
+        im = Image.frombytes("P", (k.shape[1], k.shape[0]), lut[k].tobytes())
+        im.putpalette(pal.astype(np.uint8).tobytes())
+        images.append(im)
+    buf = io.BytesIO()
+    images[0].save(buf, format="GIF", save_all=True, append_images=images[1:], duration=int(1000 / fps), loop=0)
+    return buf.getvalue()
+
+
 def animate_motion(m: ArmMotion, fps: int = 10, dpi: int = 72) -> bytes:
-    """Animated GIF of the whole maneuver (loops; deterministic bytes for the same motion)."""
-    import tempfile
-    from pathlib import Path
+    """Animated GIF of the whole maneuver (loops; deterministic bytes for the same motion).
 
-    from matplotlib.animation import PillowWriter
-
-    with plt.rc_context(STYLE):
-        fig, ax = plt.subplots(figsize=(5.6, 4.2))
-        try:
-            writer = PillowWriter(fps=fps, metadata={})
-            with tempfile.TemporaryDirectory() as tmp:
-                path = Path(tmp) / "motion.gif"
-                with writer.saving(fig, str(path), dpi):
-                    for i in range(m.t.size):
-                        ax.cla()
-                        _draw(ax, m, i, trace_to=int(m.sample[i]))
-                        ax.set_title(f"t = {m.t[i]:.2f} s   {scale_text(m.exaggeration)}", fontsize=9)
-                        ax.set_xlabel("x (m)")
-                        ax.set_ylabel("y (m)")
-                        fig.tight_layout()
-                        writer.grab_frame()
-                data = path.read_bytes()
-        finally:
-            plt.close(fig)
-    return data
+    One figure is drawn and laid out once (the limits are fixed by :func:`_limits`); its static
+    part (axes, grid, ticks, labels) is rendered once.  Each frame restores that image, moves the
+    arm's artists (:func:`_show_frame`) and sets the title, and draws them over it in matplotlib's
+    order (z-order, then order of creation).  The frames go to :func:`gif_bytes`.
+    """
+    frames = []
+    with figure(width=5.6, height=4.2) as (fig, ax):
+        arts = _draw(ax, m, 0, trace_to=int(m.sample[0]))
+        title = ax.set_title(_frame_title(m, 0), fontsize=9)
+        ax.set_xlabel("x (m)")
+        ax.set_ylabel("y (m)")
+        fig.tight_layout()          # at the report's dpi, as every figure; then rendered at ``dpi``
+        fig.set_dpi(dpi)
+        moving = sorted([a for group in arts.values() for a in group] + [title], key=lambda a: a.get_zorder())
+        for a in moving:
+            a.set_animated(True)
+        canvas = fig.canvas
+        canvas.draw()
+        static = canvas.copy_from_bbox(fig.bbox)
+        for i in range(m.t.size):
+            _show_frame(arts, m, i, trace_to=int(m.sample[i]))
+            title.set_text(_frame_title(m, i))
+            canvas.restore_region(static)
+            for a in moving:
+                ax.draw_artist(a)
+            frames.append(np.array(canvas.buffer_rgba())[..., :3])
+    return gif_bytes(frames, fps)
