@@ -185,27 +185,45 @@ def _frame_title(m: ArmMotion, i: int) -> str:
     return f"t = {m.t[i]:.2f} s   {scale_text(m.exaggeration)}"
 
 
+#: colours of a GIF's palette taken exactly: the most frequent ones (background, grid, lines)
+GIF_EXACT_COLOURS = 16
+
+
 def gif_bytes(frames: Sequence[np.ndarray], fps: int) -> bytes:
     """A looping GIF of RGB frames ``(H, W, 3)`` uint8 on one shared palette of at most 256 colours.
 
-    The palette is the median cut of the last frame (in an animation of a motion, the frame that
-    holds every colour drawn: the whole tip path); every pixel of every frame is mapped to its
-    nearest palette colour (Euclidean in RGB, no dithering), through a lookup of each colour that
-    occurs.  Frames with at most 256 colours in all, each in the last frame, are stored exactly.
+    The palette holds the :data:`GIF_EXACT_COLOURS` most frequent colours of the last frame
+    exactly (in an animation of a motion, the frame with every colour drawn: the whole tip path)
+    and the median cut of every other colour that occurs in any frame, each colour counted once,
+    so a rare anti-aliased blend weighs as much as a large area.  Every pixel is mapped to its
+    nearest palette colour (Euclidean in RGB, no dithering) through a lookup of each colour that
+    occurs.  Frames with at most 256 colours in all are stored exactly.
     """
     from PIL import Image
 
-    last = frames[-1]
-    med = Image.fromarray(last).quantize(colors=256, method=Image.Quantize.MEDIANCUT, dither=Image.Dither.NONE)
-    pal = np.asarray(med.getpalette(), np.int32).reshape(-1, 3)[:256]
-    keys = [(f[..., 0].astype(np.int32) << 16) | (f[..., 1].astype(np.int32) << 8) | f[..., 2] for f in frames]
+    def packed(f: np.ndarray) -> np.ndarray:
+        return (f[..., 0].astype(np.int32) << 16) | (f[..., 1].astype(np.int32) << 8) | f[..., 2]
+
+    def rgb(k: np.ndarray) -> np.ndarray:
+        return np.stack([(k >> 16) & 255, (k >> 8) & 255, k & 255], axis=-1)
+
+    keys = [packed(f) for f in frames]
     present = np.zeros(1 << 24, bool)
     for k in keys:
         present[k] = True
     colours = np.flatnonzero(present)
-    rgb = np.stack([(colours >> 16) & 255, (colours >> 8) & 255, colours & 255], axis=1)
+    if colours.size <= 256:
+        pal = rgb(colours)
+    else:
+        last, count = np.unique(keys[-1], return_counts=True)
+        exact = last[np.argsort(-count, kind="stable")[:GIF_EXACT_COLOURS]]
+        rest = rgb(np.setdiff1d(colours, exact)).astype(np.uint8)[None]
+        cut = Image.fromarray(rest).quantize(colors=256 - exact.size, method=Image.Quantize.MEDIANCUT,
+                                             dither=Image.Dither.NONE)
+        pal = np.concatenate([rgb(exact), np.asarray(cut.getpalette(), np.int32).reshape(-1, 3)[:256 - exact.size]])
+    c = rgb(colours)
     lut = np.zeros(1 << 24, np.uint8)
-    lut[colours] = np.sum((rgb[:, None, :] - pal[None, :, :]) ** 2, axis=-1).argmin(axis=1)
+    lut[colours] = np.sum((c[:, None, :] - pal[None, :, :]) ** 2, axis=-1).argmin(axis=1)
     images = []
     for k in keys:
         im = Image.frombytes("P", (k.shape[1], k.shape[0]), lut[k].tobytes())
