@@ -68,10 +68,11 @@ def to_png(fig: plt.Figure) -> bytes:
     """The figure as PNG bytes, deterministic (no metadata, tight layout; legends placed outside
     the axes are kept inside the image).
 
-    Laid out once (``tight_layout``), then saved cropped to the bounding box of everything drawn,
-    legends outside the axes included, padded by :data:`PAD_INCHES`: the box
-    ``bbox_inches="tight"`` gives, without the draw matplotlib's ``savefig`` runs first to lay out
-    a figure that has a layout engine or that ``"tight"`` asks it to measure.
+    Laid out once (``tight_layout``) and saved cropped to the tight bounding box of everything
+    drawn (legends outside the axes included) padded by :data:`PAD_INCHES`: the image
+    ``savefig(bbox_inches="tight")`` gives.  The box is measured here, on the laid-out figure left
+    without a layout engine, so that ``savefig`` renders the figure once instead of drawing it a
+    further time to lay it out and measure it.
     """
     buf = io.BytesIO()
     with plt.rc_context(STYLE):
