@@ -8,10 +8,11 @@ Timed:
 
 1. the whole stage (:func:`flexctl.verification.scenarios.verify_scenarios`) on ``--workers``
    processes (default: every core; 1: in this process): 50 linear scenarios (each: its arm's
-   modal analysis, the 404-state plant, the reduced baseline, the structured eigen-analysis of
-   controller + full plant, the lifted closed loop, metrics) with the 4 heat-map runs queued after
-   them, then 8 nonlinear runs; wall time of the linear pass (from the start of the stage to the
-   last linear scenario's result) and linear scenarios per second;
+   modal analysis, the 404-state plant, the structured eigen-analysis of controller + full plant,
+   the lifted closed loop, metrics; the reduced baselines, one per payload), then 8 nonlinear
+   runs, then the 4 heat-map runs; wall time of the linear pass (from the start of the stage to
+   the last linear scenario's result), linear scenarios per second, and the time from there to
+   the last nonlinear run's result (``nonlinear_pass_s``);
 2. the 50 linear closed loops alone (each scenario's plant, exact ZOH and the sampled loop with
    feed-forward, noise and saturation, as :func:`run_loop` runs it) against the same 50 loops
    through python-control (``sample_system`` + ``interconnect`` with a saturation ``nlsys`` +
@@ -21,11 +22,23 @@ Timed:
    on the first scenarios the structured and the dense one (``numpy.linalg.eig`` of the 426 x 426
    loop matrix) timed side by side, with their largest eigenvalue difference.
 
+4. against a baseline revision of this repository (``--baseline REV``, default :data:`BASELINE`;
+   ``none`` skips it): the report's workload, the scenario stage of each of ``--designs`` (default
+   the LQG, H-infinity and MPC designs, each with its own ``[uncertainty]`` set) one after the other
+   in one process sharing one :class:`~flexctl.pipeline.ModelCache`, after each design's synthesis
+   and nominal verification (untimed, as the report runs them before this stage), on
+   ``--workers`` processes.  That revision's ``flexctl/`` (``git archive`` into a temporary
+   folder) and this tree run it each in its own process, alternated ``--repeats`` times: the
+   least wall and CPU time (this process and its workers) of each design and of all, their
+   ratio, and whether every scenario's records, spectral radius, unstable modes, eigenvalues,
+   kept time series and heat map are identical (``identical``, with the first differences).
+
 Target: the 50 linear scenarios of the stage in under 5 s on the 2-core machine
 (``meets_target``).  BLAS runs with one thread (set before numpy loads: the machine is shared).
 The repository's own package is imported (its folder first on ``sys.path``).  Prints ONE JSON
 object (with the load average before and after).  ``--quick``: 6 scenarios (4 vertices), 2
-nonlinear runs, python-control on 2 scenarios.  ``--stage-only``: the stage alone (1.).
+nonlinear runs, python-control on 2 scenarios, the baseline comparison on the LQG design alone.
+``--stage-only``: the stage alone (1.) and the baseline comparison (4.).
 """
 from __future__ import annotations
 
@@ -35,25 +48,122 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
 import argparse  # noqa: E402
+import inspect  # noqa: E402
 import json  # noqa: E402
+import pickle  # noqa: E402
+import subprocess  # noqa: E402
 import sys  # noqa: E402
+import tarfile  # noqa: E402
+import tempfile  # noqa: E402
 import time  # noqa: E402
 from dataclasses import replace  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-from flexctl.pipeline import ModelCache  # noqa: E402
-
-#: the modal models of the arms this module meets, computed once
-CACHE = ModelCache()
-
 ROOT = Path(__file__).resolve().parents[1]
 DESIGN = ROOT / "designs" / "lqg.toml"
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-sys.path.insert(0, str(ROOT))
+if "--worker" not in sys.argv:      # a worker imports the flexctl of the tree on its PYTHONPATH
+    sys.path.insert(0, str(ROOT))
 
 TARGET_LINEAR_S = 5.0
+
+#: the revision whose scenario stage the comparison runs
+BASELINE = "b1593f6"
+
+#: the designs of the comparison (designs/NAME.toml)
+DESIGNS = ("lqg", "hinf", "mpc")
+
+
+def _cpu_s() -> float:
+    """CPU time of this process and of its children that ended (the pool's workers)."""
+    t = os.times()
+    return t.user + t.system + t.children_user + t.children_system
+
+
+def _run_data(r) -> list:
+    """Everything a scenario run holds, for an exact comparison."""
+    modes = None if r.modes is None else [r.modes.z, r.modes.s, r.modes.plant_mode, r.modes.share]
+    return [r.scenario.index, r.scenario.kind, dict(r.scenario.values), r.records, r.spectral_radius, r.unstable,
+            modes, {p: [v.t, v.tip, v.tau, v.tip_deflection, v.tip_error] for p, v in r.series.items()}]
+
+
+def stage_worker(designs: list[str], workers: int, out: Path) -> None:
+    """The comparison's workload (module docstring, 4.) with the ``flexctl`` this process imports:
+    per design the stage's wall and CPU time; every run's data pickled into ``out``."""
+    from flexctl.design import load_design
+    from flexctl.pipeline import ModelCache, reduce_for, synthesize, verify_design
+    from flexctl.verification.scenarios import verify_scenarios
+
+    cache = ModelCache(maxsize=256)
+    shares_models = "models" in inspect.signature(verify_scenarios).parameters
+    times, data = {}, {}
+    for name in designs:
+        spec = load_design(ROOT / "designs" / f"{name}.toml")
+        red = reduce_for(spec, cache)
+        ctl = synthesize(spec, red, cache)
+        verify_design(spec, ctl, reduced=red, cache=cache)
+        kw = {"models": cache} if shares_models else {}
+        w0, c0 = time.perf_counter(), _cpu_s()
+        study = verify_scenarios(spec, ctl, reduced=red, workers=workers, **kw)
+        times[name] = {"wall_s": time.perf_counter() - w0, "cpu_s": _cpu_s() - c0}
+        data[name] = {"runs": [_run_data(r) for r in study.runs], "map": [_run_data(r) for r in study.map_runs],
+                      "summary": study.summary(), "commands": list(study.commands)}
+    out.write_bytes(pickle.dumps({"times": times, "data": data}))
+
+
+def _differences(a, b, path: str = "") -> list[str]:
+    """Where ``a`` and ``b`` differ (nothing: identical, NaN equal to NaN)."""
+    if isinstance(a, dict) and isinstance(b, dict):
+        if list(a) != list(b):
+            return [f"{path}: keys {list(a)} != {list(b)}"]
+        return [d for k in a for d in _differences(a[k], b[k], f"{path}.{k}")]
+    if isinstance(a, (list, tuple)) and isinstance(b, (list, tuple)):
+        if len(a) != len(b):
+            return [f"{path}: length {len(a)} != {len(b)}"]
+        return [d for i, (x, y) in enumerate(zip(a, b)) for d in _differences(x, y, f"{path}[{i}]")]
+    if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
+        same = np.shape(a) == np.shape(b) and np.array_equal(a, b, equal_nan=np.asarray(a).dtype.kind in "fc")
+        return [] if same else [f"{path}: arrays differ"]
+    if isinstance(a, float) and isinstance(b, float) and np.isnan(a) and np.isnan(b):
+        return []
+    return [] if type(a) is type(b) and a == b else [f"{path}: {a!r} != {b!r}"]
+
+
+def against_baseline(rev: str, designs: list[str], workers: int, repeats: int) -> dict:
+    """This tree's scenario stages against revision ``rev``'s (module docstring, 4.)."""
+    with tempfile.TemporaryDirectory(prefix="flexctl-baseline-") as tmp:
+        tmp = Path(tmp)
+        tar = tmp / "flexctl.tar"
+        subprocess.run(["git", "archive", "--format=tar", "-o", str(tar), rev, "flexctl"], cwd=str(ROOT), check=True)
+        with tarfile.open(tar) as t:
+            t.extractall(tmp / "tree", filter="data")
+        runs: dict[str, list] = {"baseline": [], "this_tree": []}
+        for _ in range(repeats):
+            for name, tree in (("baseline", tmp / "tree"), ("this_tree", ROOT)):
+                out = tmp / f"{name}.pkl"
+                cmd = [sys.executable, str(Path(__file__).resolve()), "--worker", str(out), "--workers", str(workers),
+                       "--designs", ",".join(designs)]
+                subprocess.run(cmd, env=dict(os.environ, PYTHONPATH=str(tree)), check=True, cwd=str(ROOT),
+                               stdout=subprocess.DEVNULL)
+                runs[name].append(pickle.loads(out.read_bytes()))
+    res: dict = {"baseline_revision": rev, "designs": designs, "workers": workers, "repeats": repeats}
+    for name, rs in runs.items():
+        per = {d: {"wall_s_min": min(r["times"][d]["wall_s"] for r in rs),
+                   "cpu_s_min": min(r["times"][d]["cpu_s"] for r in rs),
+                   "wall_s_all": [r["times"][d]["wall_s"] for r in rs]} for d in designs}
+        res[name] = {"designs": per,
+                     "wall_s_min": min(sum(r["times"][d]["wall_s"] for d in designs) for r in rs),
+                     "cpu_s_min": min(sum(r["times"][d]["cpu_s"] for d in designs) for r in rs)}
+    res["speedup_vs_baseline"] = res["baseline"]["wall_s_min"] / res["this_tree"]["wall_s_min"]
+    res["speedup_vs_baseline_cpu_time"] = res["baseline"]["cpu_s_min"] / res["this_tree"]["cpu_s_min"]
+    res["speedup_vs_baseline_by_design"] = {
+        d: res["baseline"]["designs"][d]["wall_s_min"] / res["this_tree"]["designs"][d]["wall_s_min"] for d in designs}
+    diffs = [d for a in runs["baseline"] for b in runs["this_tree"] for d in _differences(a["data"], b["data"])]
+    res["identical"] = not diffs
+    res["differences"] = diffs[:20]
+    return res
 
 
 def _uncertainty(quick: bool):
@@ -70,12 +180,25 @@ def main(argv=None) -> int:
     ap.add_argument("--quick", action="store_true", help="short smoke run")
     ap.add_argument("--workers", type=int, default=None, help="worker processes of the stage (default: every core)")
     ap.add_argument("--stage-only", action="store_true", help="time the stage alone")
+    ap.add_argument("--baseline", default=BASELINE, metavar="REV",
+                    help=f"git revision whose scenario stage to compare with (default {BASELINE}; 'none': skip)")
+    ap.add_argument("--designs", default=None, help=f"comma-separated designs of the comparison "
+                                                    f"(default {','.join(DESIGNS)}; --quick: lqg)")
+    ap.add_argument("--repeats", type=int, default=1, help="alternated runs of baseline and this tree (default 1)")
+    ap.add_argument("--worker", default=None, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
+    designs = (args.designs.split(",") if args.designs else ["lqg"] if args.quick else list(DESIGNS))
+    if args.worker is not None:
+        from flexctl.verification.scenarios import default_workers
+
+        stage_worker(designs, default_workers() if args.workers is None else args.workers, Path(args.worker))
+        return 0
     load0 = os.getloadavg()
 
     from bench_verification import python_control_loop
 
     from flexctl.design import load_design
+    from flexctl.pipeline import ModelCache
     from flexctl.spec import design_outputs
     from flexctl.pipeline import modal_for, reduce_for, synthesize
     from flexctl.plant import full_plant
@@ -85,6 +208,7 @@ def main(argv=None) -> int:
     from flexctl.verification.loop import measurement_noise, run_loop
     from flexctl.verification.scenarios import default_workers, verify_scenarios
 
+    CACHE = ModelCache()                    # the modal models of the arms met here, computed once
     spec = load_design(DESIGN)
     spec = replace(spec, uncertainty=_uncertainty(args.quick))
     red = reduce_for(spec, CACHE)
@@ -95,20 +219,20 @@ def main(argv=None) -> int:
     marks: list[tuple[str, float]] = []
     t0 = time.perf_counter()
     study = verify_scenarios(spec, ctl, reduced=red, progress=lambda m: marks.append((m, time.perf_counter())),
-                             workers=workers)
+                             workers=workers, models=CACHE)
     stage_s = time.perf_counter() - t0
     linear_s = max(t for m, t in marks if m.endswith(" linear")) - t0
-    before_nl = max(t for m, t in marks if not m.endswith(" nonlinear"))
     nl = [t for m, t in marks if m.endswith(" nonlinear")]
-    nonlinear_s = (max(nl) - before_nl) if nl else 0.0
+    nonlinear_s = max(max(nl) - t0 - linear_s, 0.0) if nl else 0.0
     s = study.summary()
     head = {
         "benchmark": "robust", "quick": args.quick, "design": str(DESIGN.relative_to(ROOT)), "workers": workers,
         "linear_scenarios": len(scen), "nonlinear_runs": s["nonlinear_runs"], "map_runs": len(study.map_runs),
         "stage_s": stage_s, "linear_pass_s": linear_s, "nonlinear_pass_s": nonlinear_s,
         "linear_scenarios_per_s": len(scen) / linear_s,
-        "linear_pass_includes": "per scenario: modal analysis, 404-state plant, reduced baseline, structured "
-                                "eigen-analysis of controller + full plant, lifted closed loop, metrics",
+        "linear_pass_includes": "per scenario: modal analysis, 404-state plant, structured eigen-analysis of "
+                                "controller + full plant, lifted closed loop, metrics; one reduced baseline "
+                                "per payload",
     }
     tail = {
         "pass_fraction": s["pass_fraction"], "stable_fraction": s["stable_fraction"],
@@ -117,6 +241,12 @@ def main(argv=None) -> int:
         "target_linear_s": TARGET_LINEAR_S,
         "meets_target": bool(linear_s < TARGET_LINEAR_S) if not args.quick else None,
     }
+    if args.baseline != "none":
+        try:
+            tail["against_baseline"] = against_baseline(args.baseline, designs, workers, max(1, args.repeats))
+        except (OSError, subprocess.CalledProcessError) as exc:    # no git, or not a checkout holding REV
+            tail["against_baseline"] = {"baseline_revision": args.baseline, "error": f"{type(exc).__name__}: {exc}"}
+        tail["load_average_after"] = os.getloadavg()[0]
     if args.stage_only:
         print(json.dumps({**head, **tail}))
         return 0

@@ -143,6 +143,63 @@ class ModelCache:
 
         return self._kept(self._nonlinear, arm, build)
 
+    def kept(self, kind: str, arm: "ArmParams") -> "ModalModel | CorotationalArm | NonlinearArm | None":
+        """The model of ``arm`` this cache holds, without building one.
+
+        Parameters
+        ----------
+        kind : {'modal', 'nonlinear'}
+            :meth:`modal` or :meth:`nonlinear`.
+        arm : ArmParams
+
+        Returns
+        -------
+        ModalModel, CorotationalArm, NonlinearArm or None
+            None when it is not held.
+
+        Examples
+        --------
+        >>> from flexctl import load_arm
+        >>> from flexctl.pipeline import ModelCache
+        >>> arm = load_arm("designs/seed_arm.toml").with_(elements_per_link=4)
+        >>> cache = ModelCache()
+        >>> before = cache.kept("modal", arm)
+        >>> model = cache.modal(arm)
+        >>> before is None, cache.kept("modal", arm) is model
+        (True, True)
+        """
+        return self._store(kind).get(arm)
+
+    def keep(self, kind: str, arm: "ArmParams", model: "ModalModel | CorotationalArm | NonlinearArm") -> None:
+        """Hold ``model``, built elsewhere (e.g. in a worker process forked from this one), as the
+        :meth:`modal` model or the :meth:`nonlinear` plant of ``arm``.
+
+        Parameters
+        ----------
+        kind : {'modal', 'nonlinear'}
+        arm : ArmParams
+        model : ModalModel, CorotationalArm or NonlinearArm
+            What :meth:`modal` or :meth:`nonlinear` builds for ``arm``.
+
+        Examples
+        --------
+        >>> from flexctl import load_arm
+        >>> from flexctl.pipeline import ModelCache
+        >>> arm = load_arm("designs/seed_arm.toml").with_(elements_per_link=4)
+        >>> built, cache = ModelCache().modal(arm), ModelCache()
+        >>> cache.keep("modal", arm, built)
+        >>> cache.modal(arm) is built
+        True
+        """
+        self._put(self._store(kind), arm, model)
+
+    def _store(self, kind: str) -> "OrderedDict":
+        if kind == "modal":
+            return self._modal
+        if kind == "nonlinear":
+            return self._nonlinear
+        raise ValueError(f"kind={kind!r}: must be 'modal' or 'nonlinear'")
+
     def _kept(self, store: "OrderedDict[ArmParams, _T]", arm: "ArmParams", build: "Callable[[], _T]") -> "_T":
         """``store[arm]``, built by ``build()`` on a miss; the least recently used entry beyond
         :attr:`maxsize` is dropped."""
@@ -151,10 +208,16 @@ class ModelCache:
             store.move_to_end(arm)
             return found
         value = build()
+        self._put(store, arm, value)
+        return value
+
+    def _put(self, store: "OrderedDict[ArmParams, _T]", arm: "ArmParams", value: "_T") -> None:
+        """``store[arm] = value`` as the most recently used entry; the least recently used one
+        beyond :attr:`maxsize` is dropped."""
         store[arm] = value
+        store.move_to_end(arm)
         if len(store) > self.maxsize:
             store.popitem(last=False)
-        return value
 
     @classmethod
     def or_new(cls, cache: "ModelCache | None") -> "ModelCache":

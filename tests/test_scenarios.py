@@ -298,13 +298,20 @@ def _run_data(r):
             {p: [v.t, v.tip, v.tau, v.tip_deflection] for p, v in r.series.items()}]
 
 
-def test_the_parallel_study_is_the_serial_one(lqg):
+def test_the_parallel_study_is_the_serial_one(lqg, monkeypatch):
     """The default LQG on a coarse (10-element) arm, payload known and link 1's E varying (4 vertices and
     2 interior points, the worst one also on the nonlinear plant, a 2 x 2 heat map): two worker processes
     give exactly the serial study (records, spectral radii, modes, kept time series, heat map, summary);
-    every progress note comes from this process, one per run."""
+    every progress note comes from this process, one per run.  Given an empty model cache, the workers'
+    models are kept in it: the modal model of every scenario and heat-map arm (equal to one built here)
+    and the nonlinear plant of each arm run on the nonlinear plant, nothing else; on that cache, with
+    building a model made to fail, the workers build none and give the same study again."""
     import os
 
+    import flexctl.plant
+    import flexctl.verification.harness
+    from flexctl.plant import build_fe_model, modal_analysis
+    from flexctl.uncertainty import scenario_arm
     from flexctl.verification.scenarios import verify_scenarios
 
     spec, _, _ = lqg
@@ -319,8 +326,9 @@ def test_the_parallel_study_is_the_serial_one(lqg):
     def note(workers):
         return lambda msg: notes[workers].append((os.getpid(), msg))
 
+    models = ModelCache()
     serial = verify_scenarios(spec, K, reduced=red, workers=1, progress=note(1))
-    parallel = verify_scenarios(spec, K, reduced=red, workers=2, progress=note(2))
+    parallel = verify_scenarios(spec, K, reduced=red, workers=2, progress=note(2), models=models)
     assert len(serial.runs) == 6 and len(serial.map_runs) == 4
     assert sum("nonlinear" in r.records for r in serial.runs) == 5
     _identical([_run_data(r) for r in serial.runs], [_run_data(r) for r in parallel.runs])
@@ -329,6 +337,51 @@ def test_the_parallel_study_is_the_serial_one(lqg):
     assert serial.commands == parallel.commands
     assert {pid for pid, _ in notes[2]} == {os.getpid()}
     assert sorted(m for _, m in notes[2]) == sorted(m for _, m in notes[1]) and len(notes[1]) == 6 + 4 + 5
+
+    arms = [scenario_arm(spec.arm, r.scenario) for r in serial.runs + serial.map_runs]
+    nonlinear = {scenario_arm(spec.arm, r.scenario) for r in serial.runs if "nonlinear" in r.records}
+    # the heat map's 2 x 2 points are the 4 vertices' arms: 6 arms in all
+    assert len(set(arms)) == 6 and len(models) == 6 and all(models.kept("modal", a) is not None for a in arms)
+    assert {a for a in arms if models.kept("nonlinear", a) is not None} == nonlinear
+    assert np.array_equal(models.kept("modal", arms[-1]).Phi, modal_analysis(build_fe_model(arms[-1])).Phi)
+
+    def no_build(*_args, **_kw):
+        raise AssertionError("a model was built")
+
+    monkeypatch.setattr(flexctl.plant, "modal_analysis", no_build)
+    monkeypatch.setattr(flexctl.verification.harness, "build_nonlinear_plant", no_build)
+    again = verify_scenarios(spec, K, reduced=red, workers=2, models=models)
+    _identical([_run_data(r) for r in serial.runs + serial.map_runs],
+               [_run_data(r) for r in again.runs + again.map_runs])
+
+
+def _record_task(context, task):
+    """A pool task: note ``task`` in ``context`` (a list), return it."""
+    context.append(task)
+    return task
+
+
+def test_the_pool_runs_the_least_priority_first_and_the_tasks_a_result_makes_ready():
+    """run_all: the least priority first, equal ones in the order given, a task that a result makes
+    ready among the waiting ones by its priority; done() sees every result, in this process, on two
+    workers too."""
+    import os
+
+    from flexctl.verification.scenarios import _ScenarioPool
+
+    entries = [(2, "a", "a"), (1, "b", "b"), (1, "d", "d"), (3, "e", "e")]
+    for workers in (1, 2):
+        ran, seen = [], {}
+
+        def done(key, res):
+            seen[key] = (res, os.getpid())
+            return [(0, "c", "c")] if key == "b" else []
+
+        with _ScenarioPool(ran, workers, run=_record_task) as pool:
+            pool.run_all(entries, done)
+        assert seen == {k: (k, os.getpid()) for k in "abcde"}
+        if workers == 1:
+            assert ran == ["b", "c", "d", "a", "e"]
 
 
 def test_workers_must_be_a_whole_number_at_least_one(lqg):

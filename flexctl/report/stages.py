@@ -39,10 +39,12 @@ class StoredModels(ModelCache):
         The run's on-disk cache (stage ``modal``, keyed by the arm and the code of
         :meth:`ModelCache.modal <flexctl.pipeline.ModelCache.modal>`).
     maxsize : int
-        Arms kept in memory.
+        Arms kept in memory: a report meets the nominal arm of each design and every scenario arm
+        of its uncertainty set (49 for the shipped designs' set, below 0.4 MB of modal model and
+        0.8 MB of nonlinear plant each for the seed arm), which the designs on one arm share.
     """
 
-    def __init__(self, store: Cache, maxsize: int = 64):
+    def __init__(self, store: Cache, maxsize: int = 256):
         super().__init__(maxsize)
         self.store = store
 

@@ -15,23 +15,35 @@ spectral radius < 1 (:func:`~flexctl.verification.closed_loop_modes`, which also
 plant mode of every unstable eigenvalue), the same eigen-analysis as the nominal verification.
 
 :func:`verify_scenarios` runs every scenario on the full linear plant (an LTI controller
-through the lifted loop), then on the nonlinear plant every vertex of the box and the
-``nonlinear_worst`` interior scenarios with the least requirement margin on the linear
-plant, and the payload x stiffness grid of the heat maps on the linear plant.  The scenarios are
-independent: ``workers`` processes run them (forked from this one on Linux, so the design, the
-controller and the design model are not sent; one BLAS thread each; Ctrl-C stops them all), the
-results are put back in scenario order and are the serial run's (``workers=1``, in this process).
+through the lifted loop), on the nonlinear plant every vertex of the box and the
+``nonlinear_worst`` interior scenarios with the least requirement margin on the linear plant,
+and the payload x stiffness grid of the heat maps on the linear plant.  The reference and the
+reduced-model baseline depend on a scenario only through its feed-forward arm
+(:func:`scenario_baseline`): they are computed once for each distinct one.  A vertex starts on
+the nonlinear plant as soon as its linear run gave the loop's eigen-analysis, the worst interior
+scenarios as soon as every interior one has its linear margin.  Given a model cache
+(``models``, a :class:`flexctl.pipeline.ModelCache`), the scenario arms' modal models and
+nonlinear plants come from it and the ones built are kept in it, so that the designs sharing an
+arm and an uncertainty set (the report's) build them once.
+
+The runs are independent: ``workers`` processes run them (forked from this one on Linux, so the
+design, the controller, the design model and the model cache are not sent; one BLAS thread each;
+Ctrl-C stops them all): the linear runs, then the nonlinear ones (the longest), the heat map's
+short runs last, so that neither process waits for the other at the end; the results are put back
+in scenario order and are the serial run's (``workers=1``, in this process).
 """
 from __future__ import annotations
 
+import heapq
+import itertools
 import math
 import multiprocessing
 import os
 import signal
 import sys
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass, field, replace
-from typing import TYPE_CHECKING, Any, Callable, Sequence
+from typing import TYPE_CHECKING, Any, Callable, Iterable, Sequence
 
 import numpy as np
 
@@ -43,9 +55,11 @@ if TYPE_CHECKING:
     from ..reduction import ReductionResult
     from ..spec import DesignSpec, Requirements
     from ..synthesis.controller import Controller
+    from .harness import VerificationResult
     from .modes import ClosedLoopModes
+    from .reference import Reference
 
-__all__ = ["ScenarioRun", "ScenarioStudy", "verify_scenario", "verify_scenarios", "check_margin",
+__all__ = ["ScenarioRun", "ScenarioStudy", "scenario_baseline", "verify_scenario", "verify_scenarios", "check_margin",
            "rerun_command", "default_workers", "ROBUST_CHECKS"]
 
 #: the requirement keys judged on the scenario study, not on one run
@@ -108,16 +122,28 @@ class ScenarioRun:
                    default=math.inf)
 
 
-def _scenario_spec(spec: DesignSpec, scenario: Scenario) -> tuple[DesignSpec, DesignSpec]:
-    """(the scenario's design spec, the spec whose arm the feed-forward is computed on)."""
-    sspec = replace(spec, arm=scenario_arm(spec.arm, scenario))
-    return sspec, replace(spec, arm=feedforward_arm(spec.arm, spec.uncertainty, scenario))
+def scenario_baseline(spec: DesignSpec, controller: Controller, ff_arm: ArmParams, *, reduced: ReductionResult,
+                      reduced_modes: ClosedLoopModes | None = None) -> tuple[Reference, VerificationResult]:
+    """The reference of the scenarios whose feed-forward is computed on ``ff_arm``
+    (:func:`~flexctl.uncertainty.feedforward_arm`) and the nominal design model driven by it: the
+    reduced-model baseline of their spillover metric.  Both depend on a scenario only through its
+    feed-forward arm, so that the scenarios with equal values of the ``known`` parameters share them.
+
+    ``reduced_modes``: the loop's eigen-analysis with the design model, when already computed.
+    """
+    from .harness import verify
+    from .reference import build_reference
+
+    ref = build_reference(replace(spec, arm=ff_arm))
+    return ref, verify(spec, controller, "reduced", reduced=reduced, reference=ref, modes=reduced_modes)
 
 
 def verify_scenario(spec: DesignSpec, controller: Controller, scenario: Scenario,
                     plants: Sequence[str] = ("linear",), *, reduced: ReductionResult, keep_series: bool = True,
                     modes: ClosedLoopModes | None = None, reduced_modes: ClosedLoopModes | None = None,
-                    modal_of: Callable[[ArmParams], ModalModel] | None = None) -> ScenarioRun:
+                    modal_of: Callable[[ArmParams], ModalModel] | None = None,
+                    nonlinear_of: Callable[[ArmParams], Any] | None = None,
+                    baseline: tuple[Reference, VerificationResult] | None = None) -> ScenarioRun:
     """Verify the nominal ``controller`` of ``spec`` on one scenario (module docstring).
 
     Parameters
@@ -136,17 +162,24 @@ def verify_scenario(spec: DesignSpec, controller: Controller, scenario: Scenario
     modal_of : callable, optional
         ``modal_of(arm)``: the complete modal model of an arm (a cache's, e.g.
         :meth:`flexctl.pipeline.ModelCache.modal`); computed from the arm when omitted.
+    nonlinear_of : callable, optional
+        ``nonlinear_of(arm)``: the full nonlinear plant of an arm
+        (:func:`~flexctl.verification.harness.build_nonlinear_plant`, e.g. a cache's
+        :meth:`flexctl.pipeline.ModelCache.nonlinear`); built for the run when omitted.
+    baseline : (Reference, VerificationResult), optional
+        :func:`scenario_baseline` of the scenario's feed-forward arm, when already computed.
     """
     from ..plant import build_fe_model, modal_analysis
     from ..plant.modal import full_plant
     from .harness import linear_form, verified_outputs, verify
     from .linear import LinearPlant
     from .modes import closed_loop_modes
-    from .reference import build_reference
 
-    sspec, ffspec = _scenario_spec(spec, scenario)
-    ref = build_reference(ffspec)
-    base = verify(spec, controller, "reduced", reduced=reduced, reference=ref, modes=reduced_modes)
+    sspec = replace(spec, arm=scenario_arm(spec.arm, scenario))
+    if baseline is None:
+        baseline = scenario_baseline(spec, controller, feedforward_arm(spec.arm, spec.uncertainty, scenario),
+                                     reduced=reduced, reduced_modes=reduced_modes)
+    ref, base = baseline
     lin = linear_form(controller)
     find_modes = modes is None and lin is not None and any(p != "reduced" for p in plants)
     plant = None
@@ -158,9 +191,10 @@ def verify_scenario(spec: DesignSpec, controller: Controller, scenario: Scenario
         plant = LinearPlant(G, ref.dt, outputs)
         if find_modes:
             modes = closed_loop_modes(lin, G, zoh=plant.model if ref.dt == lin.dt else None)
+    models = {"linear": plant, "nonlinear": None if nonlinear_of is None or "nonlinear" not in plants
+              else nonlinear_of(sspec.arm)}
     results = {p: base if p == "reduced" else verify(sspec, controller, p, reduced=reduced, baseline=base,
-                                                      modes=modes, reference=ref,
-                                                      model=plant if p == "linear" else None)
+                                                      modes=modes, reference=ref, model=models[p])
                for p in plants}
     return ScenarioRun(scenario=scenario, records={p: r.summary() for p, r in results.items()},
                        spectral_radius=None if modes is None else modes.spectral_radius,
@@ -346,17 +380,28 @@ def _start_worker(run: Callable[[Any, Any], Any], context: Any, pids: Any) -> No
     _hold_single_threaded_blas()
 
 
-def _run_task(context: tuple, task: tuple) -> ScenarioRun:
-    """One :func:`verify_scenario` of the study: ``task = (scenario, plants, keep_series, modes,
-    keep_modes)``, one BLAS thread (the serial run and the workers compute the same numbers)."""
+def _run_task(context: tuple, task: tuple) -> Any:
+    """One task of :func:`verify_scenarios`, with one BLAS thread (the serial run and the workers
+    compute the same numbers):
+
+    * ``("baseline", ff_arm)``: :func:`scenario_baseline` of that feed-forward arm;
+    * ``("scenario", scenario, plants, keep_series, modes, keep_modes, baseline, send)``:
+      :func:`verify_scenario`, and the models of the scenario's arm named in ``send`` (``modal``,
+      ``nonlinear``: the ones the parent process's cache lacks), ``(run, {kind: model})``.
+    """
     from .._blas import single_threaded_blas
 
-    spec, controller, reduced, red_modes = context
-    scenario, plants, keep_series, modes, keep_modes = task
+    spec, controller, reduced, red_modes, models = context
     with single_threaded_blas():
+        if task[0] == "baseline":
+            return scenario_baseline(spec, controller, task[1], reduced=reduced, reduced_modes=red_modes)
+        _, scenario, plants, keep_series, modes, keep_modes, baseline, send = task
         run = verify_scenario(spec, controller, scenario, plants, reduced=reduced, keep_series=keep_series,
-                              modes=modes, reduced_modes=red_modes)
-    return run if keep_modes else replace(run, modes=None)
+                              modes=modes, reduced_modes=red_modes, baseline=baseline,
+                              modal_of=None if models is None else models.modal,
+                              nonlinear_of=None if models is None else models.nonlinear)
+    built = {kind: models.kept(kind, scenario_arm(spec.arm, scenario)) for kind in send}
+    return (run if keep_modes else replace(run, modes=None)), built
 
 
 def _worker_task(task: Any) -> Any:
@@ -388,19 +433,48 @@ class _ScenarioPool:
 
     def map(self, tasks: Sequence[Any], done: Callable[[int, Any], None]) -> list:
         """``[run(context, t) for t in tasks]``; ``done(i, result)`` in this process as task ``i`` finishes."""
-        if self._pool is None:
-            out = []
-            for i, t in enumerate(tasks):
-                out.append(self.run(self.context, t))
-                done(i, out[-1])
-            return out
-        futures = {self._pool.submit(_worker_task, t): i for i, t in enumerate(tasks)}
         res: list = [None] * len(tasks)
-        for f in as_completed(futures):
-            i = futures[f]
-            res[i] = f.result()
-            done(i, res[i])
+
+        def finished(i: int, r: Any) -> tuple:
+            res[i] = r
+            done(i, r)
+            return ()
+
+        self.run_all([(0, i, t) for i, t in enumerate(tasks)], finished)
         return res
+
+    def run_all(self, entries: Iterable[tuple[Any, Any, Any]],
+                done: Callable[[Any, Any], Iterable[tuple[Any, Any, Any]]]) -> None:
+        """Run every ``(priority, key, task)`` entry, the least ``priority`` first (equal ones in the
+        order given): ``done(key, run(context, task))`` is called in this process as each finishes
+        and returns the entries that may run from then on (tasks that needed its result).
+
+        The workers are given one task each and one more queued, the rest are held here, so that a
+        task made ready later still runs before the queued ones of a greater priority."""
+        heap: list = []
+        order = itertools.count()
+
+        def push(new: Iterable[tuple[Any, Any, Any]]) -> None:
+            for priority, key, task in new:
+                heapq.heappush(heap, (priority, next(order), key, task))
+
+        push(entries)
+        if self._pool is None:
+            from .._blas import single_threaded_blas
+
+            with single_threaded_blas():        # held over every task, as a worker holds one (free in the tasks)
+                while heap:
+                    _, _, key, task = heapq.heappop(heap)
+                    push(done(key, self.run(self.context, task)))
+            return
+        running: dict = {}
+        while heap or running:
+            while heap and len(running) <= self.workers:
+                _, _, key, task = heapq.heappop(heap)
+                running[self._pool.submit(_worker_task, task)] = key
+            finished, _ = wait(running, return_when=FIRST_COMPLETED)
+            for f in finished:
+                push(done(running.pop(f), f.result()))
 
     def close(self, stop: bool = False) -> None:
         """Shut the workers down; ``stop``: at once, their running tasks abandoned (an interruption
@@ -426,12 +500,16 @@ class _ScenarioPool:
 
 
 def verify_scenarios(spec: DesignSpec, controller: Controller, *, reduced: ReductionResult,
-                     progress: Callable[[str], None] | None = None, workers: int | None = None) -> ScenarioStudy:
+                     progress: Callable[[str], None] | None = None, workers: int | None = None,
+                     models: Any = None) -> ScenarioStudy:
     """Verify ``controller`` on every scenario of ``spec.uncertainty`` (module docstring).
 
     ``workers``: processes running the scenarios (default :func:`default_workers`; 1: one after
     the other in this process).  ``progress(message)`` is called in this process as each
-    scenario finishes.
+    scenario finishes.  ``models``: where the scenario arms' modal models and nonlinear plants
+    are kept (a :class:`flexctl.pipeline.ModelCache`; the models the workers build are kept in
+    it too), so that the designs sharing an arm and an uncertainty set build them once; without
+    one each run builds its own.
     """
     from .harness import linear_form
     from .modes import closed_loop_modes
@@ -449,22 +527,70 @@ def verify_scenarios(spec: DesignSpec, controller: Controller, *, reduced: Reduc
     payloads, pct, grid = map_scenarios(unc, spec.arm)
     lin = linear_form(controller)
     red_modes = None if lin is None else closed_loop_modes(lin, reduced.system, reduced.kept_modes)
-
     n_tasks = len(scen) + len(grid)
-    with _ScenarioPool((spec, controller, reduced, red_modes), min(workers, max(n_tasks, 1))) as pool:
-        # every scenario on the linear plant, then the heat-map grid (its runs queued after them)
-        notes = [f"scenario {sc.index} linear" for sc in scen] + ["heat map"] * len(grid)
-        out = pool.map([(sc, ("linear",), True, None, True) for sc in scen]
-                       + [(sc, ("linear",), False, None, False) for sc in grid], lambda i, _run: note(notes[i]))
-        runs, map_runs = out[:len(scen)], out[len(scen):]
-        interior = sorted((r.margin("linear"), i) for i, r in enumerate(runs) if r.scenario.kind != "vertex")
-        nonlinear = [i for i, r in enumerate(runs) if r.scenario.kind == "vertex"]
-        nonlinear = sorted(nonlinear + [i for _, i in interior[:unc.nonlinear_worst]])
-        nl_runs = pool.map([(runs[i].scenario, ("nonlinear",), True, runs[i].modes, True) for i in nonlinear],
-                           lambda k, _run: note(f"scenario {runs[nonlinear[k]].scenario.index} nonlinear"))
-    for i, nl in zip(nonlinear, nl_runs):
+    workers = min(workers, max(n_tasks, 1))
+
+    # the tasks, least priority first: the baselines (every run needs one), every scenario on the
+    # linear plant, the nonlinear runs (a vertex's once its linear run gave the loop's eigen-analysis,
+    # the worst interior scenarios once every interior one has its linear margin), the heat map
+    items = [(i, sc) for i, sc in enumerate(scen)] + [(len(scen) + j, sc) for j, sc in enumerate(grid)]
+    scenario_of = dict(items)
+    ff_of = {i: feedforward_arm(spec.arm, unc, sc) for i, sc in items}
+    waiting: dict = {}                          # feed-forward arm -> the runs waiting for its baseline
+    for i, _sc in items:
+        waiting.setdefault(ff_of[i], []).append(i)
+    interior = [i for i, sc in enumerate(scen) if sc.kind != "vertex"]
+    baselines: dict = {}
+    out: dict[int, ScenarioRun] = {}
+    nl_runs: dict[int, ScenarioRun] = {}
+    in_pool = workers > 1
+
+    def task(i: int, plant: str, modes: ClosedLoopModes | None = None) -> tuple[int, tuple, tuple]:
+        """The entry of scenario ``i`` (a heat-map point from ``len(scen)`` on) on ``plant``."""
+        sc = scenario_of[i]
+        kind = "modal" if plant == "linear" else "nonlinear"
+        # the models of the scenario's arm a worker builds that this process's cache lacks
+        send = (kind,) if in_pool and models is not None and models.kept(kind, scenario_arm(spec.arm, sc)) is None \
+            else ()
+        heat_map = i >= len(scen)
+        priority = 3 if heat_map else 1 if plant == "linear" else 2
+        return (priority, (plant, i), ("scenario", sc, (plant,), not heat_map, modes,
+                                       not heat_map and plant == "linear", baselines[ff_of[i]], send))
+
+    def done(key: tuple, result: Any) -> list:
+        if key[0] == "baseline":
+            baselines[key[1]] = result
+            return [task(i, "linear") for i in waiting.pop(key[1])]
+        plant, i = key
+        run, built = result
+        for kind, model in built.items():
+            if model is not None:
+                models.keep(kind, scenario_arm(spec.arm, scenario_of[i]), model)
+        if plant == "nonlinear":
+            nl_runs[i] = run
+            note(f"scenario {run.scenario.index} nonlinear")
+            return []
+        out[i] = run
+        if i >= len(scen):
+            note("heat map")
+            return []
+        note(f"scenario {run.scenario.index} linear")
+        if run.scenario.kind == "vertex":
+            return [task(i, "nonlinear", run.modes)]
+        if all(k in out for k in interior):
+            ranked = sorted((out[k].margin("linear"), k) for k in interior)
+            return [task(k, "nonlinear", out[k].modes) for _, k in ranked[:unc.nonlinear_worst]]
+        return []
+
+    # the baselines of the scenarios before those of the heat map's points only
+    ff_arms = sorted(waiting, key=lambda arm: min(waiting[arm]) >= len(scen))
+    with _ScenarioPool((spec, controller, reduced, red_modes, models), workers) as pool:
+        pool.run_all([(0, ("baseline", arm), ("baseline", arm)) for arm in ff_arms], done)
+    runs = [out[i] for i in range(len(scen))]
+    for i, nl in nl_runs.items():
         runs[i] = replace(runs[i], records={**runs[i].records, **nl.records},
                           series={**runs[i].series, **nl.series})
+    map_runs = [out[len(scen) + j] for j in range(len(grid))]
     study = ScenarioStudy(unc, tuple(runs), payloads, pct, tuple(map_runs),
                           tuple(rerun_command(spec, r.scenario) for r in runs))
     # only the worst run on each plant keeps its time series (the nominal vs worst-case figure)

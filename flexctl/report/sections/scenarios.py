@@ -28,7 +28,8 @@ TITLE = "Robustness: verification on the uncertainty scenarios"
 
 
 def run_scenarios(ctx: Any) -> tuple[Any, list[Section]]:
-    """The stage: every scenario of ``ctx.spec.uncertainty`` (a short section without one)."""
+    """The stage: every scenario of ``ctx.spec.uncertainty`` (a short section without one); the
+    scenario arms' models are the run's (``ctx.models``), shared by the designs on one arm."""
     spec = ctx.spec
     if spec.uncertainty is None:
         return None, [Section("scenarios", TITLE, "ok", (Paragraph(
@@ -52,7 +53,8 @@ def run_scenarios(ctx: Any) -> tuple[Any, list[Section]]:
 
     from ...pipeline import synthesize
 
-    study = ctx.cached("scenarios", ctx.spec_key(), lambda: verify_scenarios(spec, ctrl, reduced=red, progress=note),
+    study = ctx.cached("scenarios", ctx.spec_key(),
+                       lambda: verify_scenarios(spec, ctrl, reduced=red, progress=note, models=ctx.models),
                        (verify_scenarios, synthesize))
     nominal = ctx.results.get("verification")
     return study, [section_scenarios(study, spec, nominal)]
