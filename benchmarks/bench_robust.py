@@ -31,7 +31,8 @@ Timed:
    folder) and this tree run it each in its own process, alternated ``--repeats`` times: the
    least wall and CPU time (this process and its workers) of each design and of all, their
    ratio, and whether every scenario's records, spectral radius, unstable modes, eigenvalues,
-   kept time series and heat map are identical (``identical``, with the first differences).
+   kept time series and heat map are identical (``identical``, with the first differences; the
+   keys that time the machine, such as the MPC's solve times, left out as tests/golden does).
 
 Target: the 50 linear scenarios of the stage in under 5 s on the 2-core machine
 (``meets_target``).  BLAS runs with one thread (set before numpy loads: the machine is shared).
@@ -113,12 +114,20 @@ def stage_worker(designs: list[str], workers: int, out: Path) -> None:
     out.write_bytes(pickle.dumps({"times": times, "data": data}))
 
 
+def _is_timing(key) -> bool:
+    """A key that times the machine (a solver's or a run's wall time), as tests/golden leaves out."""
+    return isinstance(key, str) and ("wall" in key or key in ("solver_s", "elapsed_s")
+                                     or key.startswith(("solve_time", "synthesis_time", "sdp_")))
+
+
 def _differences(a, b, path: str = "") -> list[str]:
-    """Where ``a`` and ``b`` differ (nothing: identical, NaN equal to NaN)."""
+    """Where ``a`` and ``b`` differ (nothing: identical, NaN equal to NaN), the keys that time the
+    machine left out."""
     if isinstance(a, dict) and isinstance(b, dict):
-        if list(a) != list(b):
-            return [f"{path}: keys {list(a)} != {list(b)}"]
-        return [d for k in a for d in _differences(a[k], b[k], f"{path}.{k}")]
+        ka, kb = [k for k in a if not _is_timing(k)], [k for k in b if not _is_timing(k)]
+        if ka != kb:
+            return [f"{path}: keys {ka} != {kb}"]
+        return [d for k in ka for d in _differences(a[k], b[k], f"{path}.{k}")]
     if isinstance(a, (list, tuple)) and isinstance(b, (list, tuple)):
         if len(a) != len(b):
             return [f"{path}: length {len(a)} != {len(b)}"]

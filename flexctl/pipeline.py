@@ -17,9 +17,9 @@ Data flows one way: the numerical packages (:mod:`flexctl.plant`, :mod:`flexctl.
 import this module or the loader; this module hands each step the output of the one before.
 
 The models a run reuses live in a :class:`ModelCache` that the caller creates and passes to
-each function (the report shares one between its stages and its export bundle, ``flexctl
-verify`` and each tuning worker have their own).  Without one (``cache=None``) a function
-computes what it needs for that call alone.
+each function (the report shares one between its stages, its designs' scenario sets and its
+export bundle, ``flexctl verify`` and each tuning worker have their own).  Without one
+(``cache=None``) a function computes what it needs for that call alone.
 
 The modal analysis, the reduction and the synthesis run with one BLAS thread
 (:func:`~flexctl._blas.single_threaded_blas`): a multi-threaded BLAS splits its sums by thread
