@@ -77,7 +77,7 @@ def test_animation_has_every_frame_deterministic_and_each_is_the_full_draw_of_th
 
 
 def test_gif_writer_stores_up_to_256_colours_exactly():
-    white, black, red, grey = (255, 255, 255), (0, 0, 0), (200, 30, 30), (128, 128, 128)
+    black, red, grey = (0, 0, 0), (200, 30, 30), (128, 128, 128)
     last = np.full((8, 10, 3), 255, np.uint8)
     last[2:4, :] = black
     last[5, 3:7] = red
