@@ -37,24 +37,36 @@ from ..exceptions import FlexctlNumericalError
 __all__ = ["hinf_norm", "sigma_max"]
 
 _EPS = np.finfo(float).eps
+#: a system whose state matrix has a connected block larger than this is evaluated through its
+#: border (:class:`_Bordered`) when one exists
+_BORDER_MIN_BLOCK = 64
+#: least damping ratio of a 2x2 block that the border route eliminates
+_BLOCK_DAMPING = 1e-4
 
 
-def _block_eig(A: np.ndarray) -> tuple[np.ndarray, np.ndarray, list[np.ndarray]]:
-    """Eigen-decomposition of ``A`` block by block: ``(lam, V, blocks)`` with ``A V = V diag(lam)``.
-
-    ``blocks`` are the index sets of the connected components of the sparsity pattern of
-    ``A`` (one 2x2 block per mode in a modal realization), so ``V`` is block diagonal and
-    the decomposition costs the sum of the blocks' cubes instead of the cube of ``n``.
-    """
+def _components(A: np.ndarray) -> list[np.ndarray]:
+    """Index sets of the connected components of the sparsity pattern of ``A`` (one 2x2 block per
+    mode of a modal realization): ``A`` is block diagonal on them."""
     from scipy.sparse import csr_matrix
     from scipy.sparse.csgraph import connected_components
 
+    k, label = connected_components(csr_matrix(A != 0), directed=True, connection="weak")
+    order = np.argsort(label, kind="stable")
+    return np.split(order, np.cumsum(np.bincount(label, minlength=k))[:-1])
+
+
+def _block_eig(A: np.ndarray, blocks: list[np.ndarray] | None = None
+               ) -> tuple[np.ndarray, np.ndarray, list[np.ndarray]]:
+    """Eigen-decomposition of ``A`` block by block: ``(lam, V, blocks)`` with ``A V = V diag(lam)``.
+
+    ``blocks`` are the index sets of the connected components of the sparsity pattern of
+    ``A`` (:func:`_components`, or as given), so ``V`` is block diagonal and the decomposition costs
+    the sum of the blocks' cubes instead of the cube of ``n``.
+    """
     n = A.shape[0]
     if n == 0:
         return np.zeros(0, complex), np.zeros((0, 0), complex), []
-    k, label = connected_components(csr_matrix(A != 0), directed=True, connection="weak")
-    order = np.argsort(label, kind="stable")
-    blocks = np.split(order, np.cumsum(np.bincount(label, minlength=k))[:-1])
+    blocks = _components(A) if blocks is None else blocks
     lam = np.empty(n, complex)
     V = np.zeros((n, n), complex)
     for b in blocks:
@@ -64,13 +76,151 @@ def _block_eig(A: np.ndarray) -> tuple[np.ndarray, np.ndarray, list[np.ndarray]]
     return lam, V, blocks
 
 
+def _border_split(A: np.ndarray, max_border: int) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """States of ``A`` split into independent 2x2 and 1x1 blocks and a small coupling border.
+
+    A state is moved to the border greedily (most couplings to the states not yet in the border
+    first, the lowest index on a tie) until every other state is coupled to at most one other
+    non-border state: the non-border states then form pairs and singles that are coupled to each
+    other only through the border (e.g. a modal plant closed with a controller and weights, the
+    controller's and the weights' states the border).
+
+    Returns
+    -------
+    (pairs, singles, border) or None
+        Index arrays of shapes ``(k2, 2)``, ``(k1,)``, ``(n2,)``; ``None`` when the border would
+        need more than ``max_border`` states.
+    """
+    n = A.shape[0]
+    S = A != 0
+    np.fill_diagonal(S, False)
+    S = S | S.T
+    alive = np.ones(n, bool)
+    deg = S.sum(axis=1)
+    border = []
+    while n and deg.max() > 1:
+        if len(border) >= max_border:
+            return None
+        i = int(np.argmax(deg))
+        border.append(i)
+        alive[i] = False
+        deg = deg - (S[i] & alive)
+        deg[i] = -1
+    loc = np.flatnonzero(alive)
+    partner = np.full(n, -1)
+    r, c = np.nonzero(S[np.ix_(loc, loc)])
+    partner[loc[r]] = loc[c]
+    pairs = np.array([(i, partner[i]) for i in loc if i < partner[i]], dtype=int).reshape(-1, 2)
+    singles = loc[partner[loc] < 0]
+    # a block is eliminated only when (jw I - A_k) is well conditioned at every frequency: its poles
+    # damped (damping ratio at least _BLOCK_DAMPING); the others (rigid-body modes, unstable or
+    # undamped ones) join the border, where the border's solve treats them with the coupling
+    i, j = pairs[:, 0], pairs[:, 1]
+    tr, det = A[i, i] + A[j, j], A[i, i] * A[j, j] - A[i, j] * A[j, i]
+    lam = 0.5 * tr[:, None] + np.array([1.0, -1.0]) * np.sqrt(0.25 * tr.astype(complex)[:, None] ** 2 - det[:, None])
+    ok2 = np.all(-lam.real >= _BLOCK_DAMPING * np.abs(lam), axis=1) & (det != 0)
+    a1 = A[singles, singles]
+    ok1 = a1 < 0
+    border = np.concatenate([np.array(border, dtype=int), pairs[~ok2].ravel(), singles[~ok1]])
+    if border.size > max_border:
+        return None
+    return pairs[ok2], singles[ok1], np.sort(border)
+
+
+def _low_rank(M: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``M = U V`` with ``U`` of full column rank (the SVD, singular values below ``n eps`` of the
+    largest dropped): shapes ``(r, c)`` -> ``(r, k)``, ``(k, c)``."""
+    if not M.size or not np.any(M):
+        return np.zeros((M.shape[0], 0)), np.zeros((0, M.shape[1]))
+    U, sv, Vt = np.linalg.svd(M, full_matrices=False)
+    k = int(np.sum(sv > max(M.shape) * _EPS * sv[0]))
+    return U[:, :k] * sv[:k], Vt[:k]
+
+
+@dataclass(frozen=True, eq=False)
+class _Bordered:
+    """``G(jw)`` of a system whose states are independent 2x2 / 1x1 blocks coupled through a small border.
+
+    With the states ordered ``[x1; x2]`` (``x1`` the blocks, ``A11`` block diagonal; ``x2`` the
+    border, :func:`_border_split`) and the couplings factored ``A12 = U12 V12``, ``A21 = U21 W21``
+    (:func:`_low_rank`), the blocks' transfer matrix ``H(s) = [C1; W21] (sI - A11)^-1 [B1, U12]``
+    costs ``O(n1)`` per frequency (each 2x2 block's inverse in closed form) and eliminating ``x1``
+    leaves the border's ``n2 x n2`` system::
+
+        (sI - A22 - U21 H_vu V12) x2 = (B2 + U21 H_vb) w,   G = D + H_cb + (H_cu V12 + C2) x2 / w
+
+    (``H_cb, H_cu, H_vb, H_vu``: the blocks of ``H`` by rows ``C1 | W21`` and columns ``B1 | U12``).
+    This is the linear fractional transformation of the blocks' system and the border's, e.g. of
+    a modal plant's frequency response and a small controller's, evaluated at many frequencies at
+    once.
+    """
+
+    pa: np.ndarray                # (k2,) entries a, b, c, d of each 2x2 block
+    pb: np.ndarray
+    pc: np.ndarray
+    pd: np.ndarray
+    sa: np.ndarray                # (k1,) the 1x1 blocks
+    outer: np.ndarray             # (4 k2 + k1, q t): products of the rows and columns of each block
+    q: int                        # rows of H: p + rank(A21)
+    t: int                        # columns of H: m + rank(A12)
+    A22: np.ndarray
+    B2: np.ndarray
+    C2: np.ndarray
+    D: np.ndarray
+    U21: np.ndarray
+    V12: np.ndarray
+    nb: int                       # border states
+
+    @classmethod
+    def build(cls, A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray,
+              split: tuple[np.ndarray, np.ndarray, np.ndarray]) -> "_Bordered":
+        pairs, singles, border = split
+        loc = np.concatenate([pairs.ravel(), singles])
+        U12, V12 = _low_rank(A[np.ix_(loc, border)])
+        U21, W21 = _low_rank(A[np.ix_(border, loc)])
+        rows = np.vstack([C[:, loc], W21])                     # (q, n1)
+        cols = np.hstack([B[loc], U12])                         # (n1, t)
+        k2 = pairs.shape[0]
+        r0, r1 = rows[:, 0:2 * k2:2], rows[:, 1:2 * k2:2]
+        c0, c1 = cols[0:2 * k2:2], cols[1:2 * k2:2]
+        q, t = rows.shape[0], cols.shape[1]
+
+        def prod(r, c):
+            return np.einsum("qk,kt->kqt", r, c).reshape(-1, q * t)
+        outer = np.vstack([prod(r0, c0), prod(r0, c1), prod(r1, c0), prod(r1, c1),
+                           prod(rows[:, 2 * k2:], cols[2 * k2:])]).astype(complex)
+        i, j = pairs[:, 0], pairs[:, 1]
+        return cls(A[i, i], A[i, j], A[j, i], A[j, j], A[singles, singles], outer, q, t,
+                   A[np.ix_(border, border)], B[border], C[:, border], D, U21, V12, border.size)
+
+    def response(self, w: np.ndarray) -> np.ndarray:
+        """G(jw), shape (len(w), p, m)."""
+        s = 1j * np.atleast_1d(np.asarray(w, float))[:, None]
+        za, zd = s - self.pa, s - self.pd
+        r = 1.0 / (za * zd - self.pb * self.pc)                # 1 / det(sI - A_k)
+        # (sI - A_k)^-1 = [[s - d, b], [c, s - a]] / det: four outer products per block
+        coef = np.hstack([zd * r, self.pb * r, self.pc * r, za * r, 1.0 / (s - self.sa)])
+        H = (coef @ self.outer).reshape(s.shape[0], self.q, self.t)
+        p, m = self.D.shape
+        Hcb, Hcu, Hvb, Hvu = H[:, :p, :m], H[:, :p, m:], H[:, p:, :m], H[:, p:, m:]
+        if self.nb == 0:
+            return Hcb + self.D[None]
+        Sx = s[:, :, None] * np.eye(self.nb)[None] - self.A22[None] - self.U21 @ Hvu @ self.V12
+        X = np.linalg.solve(Sx, self.B2[None] + self.U21 @ Hvb)
+        return self.D[None] + Hcb + (Hcu @ self.V12 + self.C2[None]) @ X
+
+
 @dataclass(frozen=True)
 class _Evaluator:
     """Largest singular value of ``G(jw) = C (jwI - A)^-1 B + D`` at many frequencies.
 
-    By the eigen-decomposition of ``A`` (block by block, :func:`_block_eig`) when its eigenvectors
-    are well conditioned (``cond(V) < 1e8``); otherwise (a defective or nearly defective ``A``, e.g.
-    a weight's repeated poles) in the complex Schur form ``A = Z T Z^H``: one triangular solve of
+    When a connected block of ``A`` has more than :data:`_BORDER_MIN_BLOCK` states and its states
+    split into damped 2x2 / 1x1 blocks coupled through a border of at most ``n / 4`` states (a
+    modal plant in a loop with a controller and weights: :func:`_border_split`), through that
+    border (:class:`_Bordered`: ``O(n)`` per frequency plus the border's solve).  Otherwise by the
+    eigen-decomposition of ``A`` (block by block, :func:`_block_eig`) when its eigenvectors are well
+    conditioned (``cond(V) < 1e8``), or (a defective or nearly defective ``A``, e.g. a weight's
+    repeated poles) in the complex Schur form ``A = Z T Z^H``: one triangular solve of
     ``(jw I - T)`` per frequency, ``O(n^2)`` instead of a dense ``O(n^3)`` factorization, backward
     stable (``Z`` is unitary).  ``exact=True`` evaluates by a dense LU solve with ``A`` itself.
     """
@@ -80,16 +230,24 @@ class _Evaluator:
     C: np.ndarray
     D: np.ndarray
     poles: np.ndarray             # eigenvalues of A
-    lam: np.ndarray | None        # eigenvalues (diagonal route) or None (Schur route)
+    lam: np.ndarray | None        # eigenvalues (diagonal route) or None (Schur or border route)
     Bv: np.ndarray | None         # V^-1 B (diagonal route) or Z^H B (Schur route)
     Cv: np.ndarray | None         # C V or C Z
     T: np.ndarray | None = None   # upper-triangular Schur factor (Schur route)
+    bd: _Bordered | None = None   # the border route
 
     @classmethod
     def build(cls, A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray) -> "_Evaluator":
-        lam, V, blocks = _block_eig(A)
-        if A.shape[0] == 0:
-            return cls(A, B, C, D, lam, None, None, None)
+        n = A.shape[0]
+        if n == 0:
+            return cls(A, B, C, D, np.zeros(0, complex), None, None, None)
+        blocks = _components(A)
+        if max(b.size for b in blocks) > _BORDER_MIN_BLOCK:
+            split = _border_split(A, n // 4)
+            if split is not None:
+                poles = np.concatenate([la.eigvals(A[np.ix_(b, b)]) for b in blocks])
+                return cls(A, B, C, D, poles, None, None, None, bd=_Bordered.build(A, B, C, D, split))
+        lam, V, blocks = _block_eig(A, blocks)
         sv = np.concatenate([np.linalg.svd(V[np.ix_(b, b)], compute_uv=False) for b in blocks])
         if sv.min() > 0 and sv.max() / sv.min() < 1e8:
             Bv = np.zeros(B.shape, complex)
@@ -102,6 +260,8 @@ class _Evaluator:
     def response(self, w: np.ndarray, exact: bool = False) -> np.ndarray:
         """G(jw), shape (len(w), p, m)."""
         w = np.atleast_1d(np.asarray(w, float))
+        if self.bd is not None and not exact:
+            return self.bd.response(w)
         if self.lam is not None and not exact:
             R = 1.0 / (1j * w[:, None] - self.lam[None, :])
             return np.einsum("pn,fn,nm->fpm", self.Cv, R, self.Bv) + self.D[None]
@@ -164,15 +324,48 @@ def _hamiltonian(A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray, g: 
                      [g * C.T @ la.solve(S, C), -A.T + C.T @ D @ RiBt]])
 
 
+def _axis_frequencies(A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray, g: float) -> np.ndarray:
+    """The frequencies ``w >= 0`` (sorted) where ``jw`` is an eigenvalue of ``H(g)``: where ``g`` is a
+    singular value of ``G(jw)``.
+
+    ``H(g)`` is balanced first (a diagonal similarity, the same eigenvalues) and an eigenvalue counts
+    as imaginary when its real part is within ``1e-8 |lambda| + 1e3 eps ||H||_1`` of the axis, the
+    norm that of the balanced matrix: the eigensolver's error is relative to it, while the unbalanced
+    norm (entries of ``B B^T`` and ``C^T C`` in a realization with widely spread state scales) can be
+    so large that every eigenvalue would pass the test and the certificate would certify nothing.
+    """
+    H, _ = la.matrix_balance(_hamiltonian(A, B, C, D, g), permute=False)
+    lam = la.eigvals(H)
+    hn = np.abs(H).sum(axis=0).max()
+    on_axis = np.abs(lam.real) <= 1e-8 * np.abs(lam) + 1e3 * _EPS * hn
+    return np.unique(np.abs(lam.imag[on_axis]))
+
+
 def _refine(ev: _Evaluator, lo: float, hi: float, w0: float, s0: float) -> tuple[float, float]:
-    """Bounded scalar maximization of sigma_max on [lo, hi]; never returns less than (w0, s0)."""
+    """Bounded scalar maximization of sigma_max on [lo, hi]; never returns less than (w0, s0).
+
+    The search runs in the bracket's own coordinate ``u`` (``w = c + h u``, ``|u| <= 1``): Brent's
+    bounded method stops at ``sqrt(eps) |u| + xatol / 3``, so the resolution is ``sqrt(eps) h``
+    instead of ``sqrt(eps) |w|`` (which, on a sharp resonance, leaves the gain up to ~1e-11 below
+    its peak).  When that is still coarser than ``1e-10 |w|``, a second search in a bracket of
+    ``10 sqrt(eps) h`` around the first maximum brings the frequency to it.
+    """
     if not (np.isfinite(lo) and np.isfinite(hi)) or hi - lo <= 1e-14 * max(abs(hi), 1.0):
         return w0, s0
-    res = minimize_scalar(lambda w: -ev.sigma(np.array([w]))[0], bounds=(lo, hi), method="bounded",
-                          options={"xatol": 1e-10 * max(abs(hi), 1e-12), "maxiter": 100})
-    if -res.fun > s0:
-        return float(res.x), float(-res.fun)
-    return w0, s0
+    xatol = 1e-10 * max(abs(hi), 1e-12)
+    best = (w0, s0)
+    for _ in range(2):
+        c, h = 0.5 * (lo + hi), 0.5 * (hi - lo)
+        res = minimize_scalar(lambda u: -ev.sigma(np.array([c + h * u]))[0], bounds=(-1.0, 1.0), method="bounded",
+                              options={"xatol": xatol / h, "maxiter": 100})
+        if -res.fun > best[1]:
+            best = (float(c + h * res.x), float(-res.fun))
+        r = 10.0 * np.sqrt(_EPS) * h
+        if r <= xatol:
+            break
+        x = c + h * float(res.x)
+        lo, hi = max(lo, x - r), min(hi, x + r)
+    return best
 
 
 def hinf_norm(sys: control.StateSpace, *, rtol: float = 1e-6, return_frequency: bool = True,
@@ -212,10 +405,12 @@ def hinf_norm(sys: control.StateSpace, *, rtol: float = 1e-6, return_frequency: 
     Notes
     -----
     Cost: one dense eigenvalue problem of size ``2n`` per iteration, plus cheap
-    gain evaluations by the eigen-decomposition of ``A`` (triangular solves in its
-    complex Schur form when its eigenvectors are ill-conditioned); the value at the
-    peak is evaluated again by a dense solve (and returned, after Schur-form gains).  ``A`` is first balanced by a diagonal
-    similarity (``scipy.linalg.matrix_balance``) which does not change ``G``.
+    gain evaluations: through the border of a modal plant's loop (``O(n)`` per frequency,
+    :class:`_Bordered`), by the eigen-decomposition of ``A``, or by triangular solves in its
+    complex Schur form when its eigenvectors are ill-conditioned; the value at the
+    peak is evaluated again by a dense solve (and returned, after Schur-form gains).  ``A`` is
+    first balanced by a diagonal similarity (``scipy.linalg.matrix_balance``) which does not
+    change ``G``.
     """
     if not (0.0 < rtol < 0.1):
         raise ValueError(f"hinf_norm: rtol={rtol}: must lie in (0, 0.1)")
@@ -263,11 +458,7 @@ def hinf_norm(sys: control.StateSpace, *, rtol: float = 1e-6, return_frequency: 
     # 2. Hamiltonian iteration at the level (1 + rtol) gamma_lb: the certificate is the tolerance
     for _ in range(max_iter):
         g = (1.0 + rtol) * g_lb
-        H = _hamiltonian(A, B, C, D, g)
-        lam = la.eigvals(H)
-        hn = np.abs(H).sum(axis=0).max()
-        on_axis = np.abs(lam.real) <= 1e-8 * np.abs(lam) + 1e3 * _EPS * hn
-        w_x = np.unique(np.abs(lam.imag[on_axis]))
+        w_x = _axis_frequencies(A, B, C, D, g)
         w_x = w_x[(w_x > lo) & (w_x < hi)]
         if w_x.size == 0:
             break                                  # certified: no gain above g in the band
