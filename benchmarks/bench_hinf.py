@@ -21,7 +21,11 @@ the closed-loop norms and the margins; each run is a fresh process of a tree's f
 included, the modal model and the design model made before the clock starts).  With
 ``--baseline DIR`` (a checkout of another commit, e.g. ``git worktree add /tmp/base <commit>``)
 that tree's stage is run alternately with this one (``--repeat`` times each) and the ratios are
-added.  Target: the whole stage under 15 s on a quiet machine.  Prints one JSON object.
+added, with the relative differences of the closed-loop norms and the certificate between the
+trees.  Each closed-loop norm's own time and value is listed, and (with slycot, unless
+``--no-peer``) the full-plant loop's norm is computed once more by SLICOT AB13DD
+(``control.linfnorm``) outside the timed stage, for its value and its time.  Target: the whole
+stage under 15 s on a quiet machine.  Prints one JSON object.
 """
 from __future__ import annotations
 
@@ -141,6 +145,15 @@ timed(hinf, "hinfsyn_lmi", "lmi_s")
 timed(hinf, "robust_stability_index", "certificate_s")
 timed(rob, "closed_loop_norm", "closed_loop_norms_s")
 timed(rob, "loop_margins", "margins_s")
+norms = []
+_cln = rob.closed_loop_norm
+def cln(P, K, *a, **k):
+    t0 = time.perf_counter()
+    r = _cln(P, K, *a, **k)
+    norms.append({"states": r.closed_loop_states, "gamma": r.gamma, "peak_hz": r.peak_hz,
+                  "s": time.perf_counter() - t0})
+    return r
+rob.closed_loop_norm = cln
 spec = load_design(sys.argv[1])
 with single_threaded_blas():
     modal = modal_for(spec.arm)
@@ -151,9 +164,22 @@ with single_threaded_blas():
     t1 = time.perf_counter()
     rc = rob.compare_robustness(spec, ctrl, red, modal)
     t2 = time.perf_counter()
+    peer = {}
+    if sys.argv[2:] == ["peer"]:
+        # the full-plant loop's norm by SLICOT AB13DD (control.linfnorm), outside the timed stage
+        import control
+        from flexctl.lti.loops import lower_lft
+        gp = rob.hinf_generalized_plants(ctrl, modal)
+        cl = lower_lft(gp["P_full"], gp["K_scaled"], gp["nmeas"], gp["ncon"])
+        t3 = time.perf_counter()
+        g_ref, w_ref = control.linfnorm(cl, tol=1e-10)
+        peer = {"slicot_norm_full": float(g_ref), "slicot_peak_hz": float(w_ref) / (2 * 3.141592653589793),
+                "slicot_norm_full_s": time.perf_counter() - t3}
 print(json.dumps({"stage_s": t2 - t0, "synthesis_s": t1 - t0, "robustness_s": t2 - t1, **parts,
                   "gamma": float(ctrl.info["gamma"]), "w3T_hinf": ctrl.info.get("w3T_hinf"),
                   "norm_full": rc.norm_full.gamma if rc.norm_full else None,
+                  "norm_reduced": rc.norm_reduced.gamma if rc.norm_reduced else None,
+                  "closed_loop_norms": norms, **peer,
                   "mimo_margin_full": rc.full.mimo_margin, "load_before": load0,
                   "load_after": os.getloadavg()[0]}))
 """
@@ -162,26 +188,27 @@ print(json.dumps({"stage_s": t2 - t0, "synthesis_s": t1 - t0, "robustness_s": t2
 TARGET_STAGE_S = 15.0
 
 
-def _stage_run(tree: Path, design: str) -> dict:
+def _stage_run(tree: Path, design: str, peer: bool = False) -> dict:
     env = dict(os.environ, PYTHONPATH=str(tree))
-    p = subprocess.run([sys.executable, "-c", _STAGE_CHILD, str(ROOT / "designs" / design)], cwd=tree, env=env,
-                       capture_output=True, text=True)
+    cmd = [sys.executable, "-c", _STAGE_CHILD, str(ROOT / "designs" / design)] + (["peer"] if peer else [])
+    p = subprocess.run(cmd, cwd=tree, env=env, capture_output=True, text=True)
     if p.returncode:
         return {"error": (p.stderr.strip().splitlines() or [""])[-1][:300]}
     return json.loads(p.stdout.strip().splitlines()[-1])
 
 
-def stage_benchmark(baseline: str | None, repeat: int) -> dict:
-    """The report's H-infinity stage per design, this tree and (alternately) ``baseline``."""
+def stage_benchmark(baseline: str | None, repeat: int, peer: bool = True) -> dict:
+    """The report's H-infinity stage per design, this tree and (alternately) ``baseline``; with
+    ``peer``, the first run of this tree also computes the full-plant loop's norm by SLICOT AB13DD."""
     from flexctl.cli.bench import machine_description
 
     trees = {"this_tree": ROOT} | ({"baseline": Path(baseline).resolve()} if baseline else {})
     cases = []
     for design in ("hinf.toml", "hinf_additive.toml"):
         runs: dict[str, list[dict]] = {k: [] for k in trees}
-        for _ in range(max(1, repeat)):
+        for i in range(max(1, repeat)):
             for k, tree in trees.items():
-                runs[k].append(_stage_run(tree, design))
+                runs[k].append(_stage_run(tree, design, peer=peer and i == 0 and k == "this_tree"))
         case: dict = {"design": f"designs/{design}"}
         for k, rs in runs.items():
             ok = [r for r in rs if "error" not in r]
@@ -195,6 +222,13 @@ def stage_benchmark(baseline: str | None, repeat: int) -> dict:
             case["speedup"] = {k: base[k] / mine[k] for k in mine
                                if k.endswith("_s") and k in base and mine[k] > 0}
             case["gamma_rel_diff"] = abs(mine["gamma"] - base["gamma"]) / base["gamma"]
+            for k in ("norm_full", "norm_reduced", "w3T_hinf"):
+                if mine.get(k) is not None and base.get(k) is not None:
+                    case[f"{k}_rel_diff"] = abs(mine[k] - base[k]) / base[k]
+        first = case["this_tree"]["runs"][0]
+        if "slicot_norm_full" in first and first.get("norm_full") is not None:
+            ref = first["slicot_norm_full"]
+            case["norm_full_rel_diff_vs_slicot"] = abs(first["norm_full"] - ref) / ref
         cases.append(case)
     return {"benchmark": "hinf_stage", "target_stage_s": TARGET_STAGE_S, "machine": machine_description(),
             "repeat": repeat, "cases": cases}
@@ -208,9 +242,16 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--stage", action="store_true", help="time the report's H-infinity design stage instead")
     ap.add_argument("--baseline", default=None, metavar="DIR",
                     help="with --stage: a checkout of another flexctl commit, run alternately for the ratios")
+    ap.add_argument("--no-peer", action="store_true",
+                    help="with --stage: skip the SLICOT AB13DD norm of the full-plant loop")
     args = ap.parse_args(argv)
     if args.stage:
-        print(json.dumps(stage_benchmark(args.baseline, args.repeat), indent=2, default=str))
+        try:
+            import slycot  # noqa: F401
+            peer = not args.no_peer
+        except ImportError:
+            peer = False
+        print(json.dumps(stage_benchmark(args.baseline, args.repeat, peer), indent=2, default=str))
         return 0
     cases = [case("skogestad_S_KS", *skogestad_plant())]
     if not args.quick:

@@ -125,22 +125,27 @@ def test_against_slicot_ab13dd():
         assert sigma_max(sys, [w])[0] == pytest.approx(g, rel=1e-8)
 
 
+@pytest.mark.parametrize("route", ["dense", "schur"])
 @pytest.mark.parametrize("zeta", [0.1, 0.01, 0.002])
-def test_defective_system_by_the_schur_route(zeta):
+def test_defective_system_by_the_dense_and_schur_routes(zeta, route, monkeypatch):
     """Three equal lightly damped pairs in series (``A`` defective: its eigenvectors are not a basis,
-    as with a weight's repeated poles): the eigenvector route is refused, the gains come from the
-    complex Schur form and equal the closed form ``(wn^2 / (wn^2 - w^2 + 2 j zeta wn w))^3`` to 1e-9
-    of the peak (far inside the ``cond(V) < 1e8`` the eigenvector route is allowed), and the norm, its
-    value from a dense solve at the peak, is ``(1 / (2 zeta sqrt(1 - zeta^2)))^3`` at
-    ``wn sqrt(1 - 2 zeta^2)`` to the norm's tolerance and never above it (1e-12)."""
+    as with a weight's repeated poles): the eigenvector route is refused, the gains come from dense
+    solves (6 states: the default) or, above the dense route's size, from the complex Schur form,
+    and equal the closed form ``(wn^2 / (wn^2 - w^2 + 2 j zeta wn w))^3`` to 1e-9 of the peak (far
+    inside the ``cond(V) < 1e8`` the eigenvector route is allowed), and the norm, its value from a
+    dense solve at the peak, is ``(1 / (2 zeta sqrt(1 - zeta^2)))^3`` at ``wn sqrt(1 - 2 zeta^2)``
+    to the norm's tolerance and never above it (1e-12)."""
+    import flexctl.lti.norms as norms
     from flexctl.lti.norms import _Evaluator
 
+    if route == "schur":
+        monkeypatch.setattr(norms, "_DENSE_MAX_STATES", 0)
     wn = 37.0
     g2 = _second_order(wn, zeta)
     sys = control.ss(control.series(g2, g2, g2))
     A, B, C, D = (np.asarray(M, float) for M in (sys.A, sys.B, sys.C, sys.D))
     ev = _Evaluator.build(A, B, C, D)
-    assert ev.lam is None and ev.T is not None
+    assert ev.lam is None and ev.bd is None and (ev.T is not None) == (route == "schur") and ev.dense == (route == "dense")
     wpk = wn * np.sqrt(1 - 2 * zeta**2)
     w = np.concatenate([np.geomspace(0.1, 1e4, 60), wpk * (1 + zeta * np.linspace(-2, 2, 9))])
     exact = (wn**2 / (wn**2 - w**2 + 2j * zeta * wn * w)) ** 3

@@ -28,7 +28,7 @@ import control
 import numpy as np
 from scipy.optimize import brentq, minimize_scalar
 
-from .norms import hinf_norm
+from .norms import _NotStable, hinf_norm
 
 __all__ = ["LoopMargins", "ClosedLoopNorm", "DiscreteResponse", "lower_lft", "closed_loop_norm",
            "frequency_grid", "feedback_state_matrix", "loop_at_a_time", "refined_minimum", "siso_margins",
@@ -361,7 +361,8 @@ def lower_lft(P: control.StateSpace, K: control.StateSpace, nmeas: int, ncon: in
 
 def closed_loop_norm(P: control.StateSpace, K: control.StateSpace, nmeas: int, ncon: int, *,
                      rtol: float = 1e-6) -> ClosedLoopNorm:
-    """``||F_l(P, K)||_inf`` (continuous time) by :func:`flexctl.lti.norms.hinf_norm`; ``inf`` when unstable.
+    """``||F_l(P, K)||_inf`` (continuous time) by :func:`flexctl.lti.norms.hinf_norm`; ``inf`` when unstable
+    (a closed-loop pole with real part above ``-100 eps ||A||``, the norm's own stability test).
 
     Parameters
     ----------
@@ -375,7 +376,8 @@ def closed_loop_norm(P: control.StateSpace, K: control.StateSpace, nmeas: int, n
     ClosedLoopNorm
     """
     cl = lower_lft(P, K, nmeas, ncon)
-    if np.max(np.linalg.eigvals(np.asarray(cl.A)).real) >= 0:
+    try:
+        g, w = hinf_norm(cl, rtol=rtol)          # its poles decide stability (one eigen-solve)
+    except _NotStable:
         return ClosedLoopNorm(float("inf"), float("nan"), int(cl.nstates), stable=False)
-    g, w = hinf_norm(cl, rtol=rtol)
     return ClosedLoopNorm(float(g), float(w) / (2 * np.pi), int(cl.nstates))

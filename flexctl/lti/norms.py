@@ -37,11 +37,19 @@ from ..exceptions import FlexctlNumericalError
 __all__ = ["hinf_norm", "sigma_max"]
 
 _EPS = np.finfo(float).eps
+
 #: a system whose state matrix has a connected block larger than this is evaluated through its
 #: border (:class:`_Bordered`) when one exists
 _BORDER_MIN_BLOCK = 64
 #: least damping ratio of a 2x2 block that the border route eliminates
 _BLOCK_DAMPING = 1e-4
+#: a system with ill-conditioned eigenvectors and at most this many states (and no border) is
+#: evaluated by dense LU solves, above it in its complex Schur form
+_DENSE_MAX_STATES = 128
+
+
+class _NotStable(ValueError):
+    """:func:`hinf_norm` of a system with a pole on or right of the imaginary axis (infinite norm)."""
 
 
 def _components(A: np.ndarray) -> list[np.ndarray]:
@@ -145,9 +153,9 @@ class _Bordered:
     border, :func:`_border_split`) and the couplings factored ``A12 = U12 V12``, ``A21 = U21 W21``
     (:func:`_low_rank`), the blocks' transfer matrix ``H(s) = [C1; W21] (sI - A11)^-1 [B1, U12]``
     costs ``O(n1)`` per frequency (each 2x2 block's inverse in closed form) and eliminating ``x1``
-    leaves the border's ``n2 x n2`` system::
+    leaves the border's ``n2 x n2`` system for ``x2 = X w``::
 
-        (sI - A22 - U21 H_vu V12) x2 = (B2 + U21 H_vb) w,   G = D + H_cb + (H_cu V12 + C2) x2 / w
+        (sI - A22 - U21 H_vu V12) X = B2 + U21 H_vb,   G = D + H_cb + (H_cu V12 + C2) X
 
     (``H_cb, H_cu, H_vb, H_vu``: the blocks of ``H`` by rows ``C1 | W21`` and columns ``B1 | U12``).
     This is the linear fractional transformation of the blocks' system and the border's, e.g. of
@@ -219,10 +227,14 @@ class _Evaluator:
     modal plant in a loop with a controller and weights: :func:`_border_split`), through that
     border (:class:`_Bordered`: ``O(n)`` per frequency plus the border's solve).  Otherwise by the
     eigen-decomposition of ``A`` (block by block, :func:`_block_eig`) when its eigenvectors are well
-    conditioned (``cond(V) < 1e8``), or (a defective or nearly defective ``A``, e.g. a weight's
-    repeated poles) in the complex Schur form ``A = Z T Z^H``: one triangular solve of
-    ``(jw I - T)`` per frequency, ``O(n^2)`` instead of a dense ``O(n^3)`` factorization, backward
-    stable (``Z`` is unitary).  ``exact=True`` evaluates by a dense LU solve with ``A`` itself.
+    conditioned (``cond(V) < 1e8``).  A defective or nearly defective ``A`` (e.g. a weight's repeated
+    poles) with at most :data:`_DENSE_MAX_STATES` states is evaluated by dense LU solves of
+    ``(jw I - A) X = B`` (the evaluation ``exact=True`` always uses, batched over the
+    frequencies); a larger one in the complex Schur form ``A = Z T Z^H``: one triangular solve of
+    ``(jw I - T)`` per frequency, ``O(n^2)`` instead of ``O(n^3)``.  The Schur route sums the
+    terms of a non-normal ``T`` whose sizes can exceed the result by many orders (on a weighted
+    loop of 48-68 states its gains differ from the dense solve's by up to 6e-6 relative, more than
+    the norm's tolerance), hence dense solves wherever they are affordable.
     """
 
     A: np.ndarray
@@ -235,6 +247,7 @@ class _Evaluator:
     Cv: np.ndarray | None         # C V or C Z
     T: np.ndarray | None = None   # upper-triangular Schur factor (Schur route)
     bd: _Bordered | None = None   # the border route
+    dense: bool = False           # the dense route
 
     @classmethod
     def build(cls, A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray) -> "_Evaluator":
@@ -254,6 +267,8 @@ class _Evaluator:
             for b in blocks:
                 Bv[b] = la.solve(V[np.ix_(b, b)], B[b].astype(complex))
             return cls(A, B, C, D, lam, lam, Bv, C @ V)
+        if n <= _DENSE_MAX_STATES:
+            return cls(A, B, C, D, lam, None, None, None, dense=True)
         T, Z = la.schur(A.astype(complex), output="complex")
         return cls(A, B, C, D, lam, None, Z.conj().T @ B, C @ Z, T)
 
@@ -278,8 +293,12 @@ class _Evaluator:
                 M[diag] = d0 + 1j * wk                    # jw I - T
                 out[k] = self.Cv @ la.solve_triangular(M, self.Bv, check_finite=False) + self.D
             return out
-        for k, wk in enumerate(w):
-            out[k] = self.C @ la.solve(1j * wk * np.eye(n) - self.A, self.B) + self.D
+        eye = np.eye(n)
+        for k in range(0, w.size, 64):                    # batches of 64 frequencies
+            wk = w[k:k + 64]
+            X = np.linalg.solve(1j * wk[:, None, None] * eye - self.A,
+                                np.broadcast_to(self.B, (wk.size,) + self.B.shape))
+            out[k:k + 64] = self.C @ X + self.D
         return out
 
     def sigma(self, w: np.ndarray, exact: bool = False) -> np.ndarray:
@@ -434,7 +453,7 @@ def hinf_norm(sys: control.StateSpace, *, rtol: float = 1e-6, return_frequency: 
     unstable = poles.real >= -100 * _EPS * anorm
     if np.any(unstable):
         worst = poles[unstable][np.argmax(poles[unstable].real)]
-        raise ValueError(f"hinf_norm: the system is not stable (pole at {worst:.6g}); "
+        raise _NotStable(f"hinf_norm: the system is not stable (pole at {worst:.6g}); "
                          "its H-infinity norm is infinite. Split off the unstable part first")
 
     # 1. lower bound: gain at the band edges, at every pole frequency and at infinity
