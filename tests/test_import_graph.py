@@ -23,8 +23,8 @@ PACKAGE = Path(__file__).resolve().parents[1] / "flexctl"
 #: its ``__init__``, whose lazy public names come from every layer (so it is the last).
 LAYERS = (
     # helpers that import no other flexctl module
-    ("flexctl.exceptions", "flexctl._blas", "flexctl._interrupt", "flexctl._json", "flexctl._lazy",
-     "flexctl._progress", "flexctl._versions"),
+    ("flexctl.exceptions", "flexctl._blas", "flexctl._figures", "flexctl._interrupt", "flexctl._json",
+     "flexctl._lazy", "flexctl._progress", "flexctl._versions"),
     # records, validation and the design-file loader
     ("flexctl._validate", "flexctl.params", "flexctl.settings", "flexctl.spec", "flexctl.variation",
      "flexctl.uncertainty", "flexctl.design"),

@@ -8,15 +8,23 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
+from .._figures import save_png  # noqa: E402
 from .convergence import ConvergenceStudy  # noqa: E402
 
 __all__ = ["convergence_figures", "save_figure"]
 
 
+#: resolution of the plant and reduction figures (dots per inch)
+DPI = 110
+
+
 def save_figure(fig, path: Path) -> Path:
-    """Save deterministically (no timestamps or software metadata) and close."""
-    fig.savefig(path, dpi=110, bbox_inches="tight", metadata={"Software": None})
-    plt.close(fig)
+    """Save as a PNG at :data:`DPI`, cropped to what is drawn, deterministic (no timestamps or
+    software metadata; :func:`flexctl._figures.save_png`), and close."""
+    try:
+        save_png(fig, path, dpi=DPI)
+    finally:
+        plt.close(fig)
     return path
 
 

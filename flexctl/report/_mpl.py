@@ -15,6 +15,8 @@ matplotlib.use("Agg", force=True)
 
 import matplotlib.pyplot as plt  # noqa: E402
 
+from .._figures import save_png  # noqa: E402
+
 __all__ = ["STYLE", "figure", "to_png", "legend_outside"]
 
 #: rcParams used for every report figure.
@@ -68,16 +70,12 @@ def to_png(fig: plt.Figure) -> bytes:
     """The figure as PNG bytes, deterministic (no metadata, tight layout; legends placed outside
     the axes are kept inside the image).
 
-    Laid out once (``tight_layout``) and saved cropped to the tight bounding box of everything
-    drawn (legends outside the axes included) padded by :data:`PAD_INCHES`: the image
-    ``savefig(bbox_inches="tight")`` gives.  The box is measured here, on the laid-out figure left
-    without a layout engine, so that ``savefig`` renders the figure once instead of drawing it a
-    further time to lay it out and measure it.
+    Laid out once (``tight_layout``) and saved by :func:`flexctl._figures.save_png` cropped to the
+    tight bounding box of everything drawn (legends outside the axes included) padded by
+    :data:`PAD_INCHES`, rendered once: the image ``savefig(bbox_inches="tight")`` gives.
     """
     buf = io.BytesIO()
     with plt.rc_context(STYLE):
         fig.tight_layout()
-        fig.set_layout_engine(None)         # laid out: nothing for savefig to lay out again
-        box = fig.get_tightbbox(fig.canvas.get_renderer()).padded(PAD_INCHES)
-        fig.savefig(buf, format="png", metadata={"Software": None}, bbox_inches=box)
+        save_png(fig, buf, dpi=STYLE["savefig.dpi"], pad_inches=PAD_INCHES)
     return buf.getvalue()
