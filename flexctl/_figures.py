@@ -3,8 +3,8 @@
 ``savefig(bbox_inches="tight")`` draws a figure twice: once, without rendering, to run its layout
 engine and place its text, then again to render the image cropped to the tight bounding box.
 :func:`save_png` runs the layout engine itself, removes it, measures the tight bounding box at the
-saving dpi and passes that box to ``savefig``, which then renders the figure once: the image (size
-and pixels) ``savefig(bbox_inches="tight")`` gives, for a fraction of the cost.
+saving dpi and passes that box to ``savefig``, which then renders the figure once: the PNG
+``savefig(bbox_inches="tight")`` gives (same size, pixels and bytes) without its first draw.
 
 The PNG holds no software version or timestamp, so the same figure gives the same bytes on every
 run.  Only matplotlib is imported here (the figure's canvas must be an Agg one), so every layer of
