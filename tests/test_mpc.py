@@ -373,3 +373,36 @@ def test_runtime_without_new_feedforward_shifts_the_last_profile(design):
     np.testing.assert_array_equal(rt.tau_ff, np.vstack([profile[:2]] + [profile[1:2]] * 3))
     with pytest.raises(ValueError, match="no rows"):
         rt.set_feedforward(np.zeros((0, 2)))
+
+
+def test_runtimes_of_one_factory_share_its_qp_and_run_as_on_a_qp_built_anew(design):
+    # the factory builds the QP once: each runtime solves a fresh copy (the template's conic, its own
+    # arrays); the second run, after the first, gives to the bit the torques of a run on a QP built
+    # anew from the problem (the runtime's state before any solve is that of a new one)
+    from flexctl.synthesis.mpc import MPCRuntime
+    from flexctl.synthesis.mpc_qp import build_qp
+
+    ctrl = make(design, horizon=20, offset_free=True, tip_deflection_limit=2e-4)
+    f = ctrl.factory
+    n = 80
+    t = np.arange(n + 20) * DT
+    tau_ff = np.column_stack([0.6 * np.sin(2 * np.pi * t), 0.3 * np.cos(3 * np.pi * t)])
+    x0 = np.zeros(design.nstates)
+    x0[1], x0[3] = 1.5, -1.5
+    _, U1, rt1 = simulate(ctrl, design, n, x0=x0, tau_ff=tau_ff)
+    _, U2, rt2 = simulate(ctrl, design, n, x0=x0, tau_ff=tau_ff)
+    assert rt1.qp is not rt2.qp and rt1.qp._conic is rt2.qp._conic is f._template._conic
+    st = rt2.statistics()
+    assert st["failures"] == 0 and st["bound_active_steps"] > 5 and st["max_slack"] > 0
+    anew = MPCRuntime(build_qp(f.problem, f.formulation, f.solver), f.Cm, f.M, f.nd, f.limit, f.dt,
+                      f.warm_start, f.Dm, f.Bf)
+
+    class _Anew:                    # simulate() asks the controller for its runtime
+        def runtime(self):
+            anew.reset()
+            return anew
+
+    _, U3, _ = simulate(_Anew(), design, n, x0=x0, tau_ff=tau_ff)
+    np.testing.assert_array_equal(U2, U3)
+    np.testing.assert_array_equal(U1, U3)
+    assert rt2.statistics() == rt1.statistics() | {"solve_time": rt2.statistics()["solve_time"]}

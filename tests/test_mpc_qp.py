@@ -231,3 +231,43 @@ def test_solvers_that_ignore_an_initial_guess_answer_the_same_from_any():
             args[k] = rng.standard_normal(args[k].shape)
         sol = qp._conic(h=qp._H, a=qp._A, **args)
         np.testing.assert_array_equal(np.asarray(sol["x"], float).ravel()[qp._iu], cold.u)
+
+
+def _closed_loop_plans(p, qps, x0, steps):
+    """Warm-started runs with active bounds, one per QP of ``qps``, advanced one step each in turn (so
+    that they interleave on whatever the QPs share): the plans and statuses of every run."""
+    xs, ups = [x0.copy() for _ in qps], [np.zeros(p.nu) for _ in qps]
+    plans, statuses = [[] for _ in qps], [[] for _ in qps]
+    for _ in range(steps):
+        for i, qp in enumerate(qps):
+            res = qp.solve(xs[i], ups[i], -0.4, 0.4)
+            plans[i].append(res.u.copy())
+            statuses[i].append((res.success, res.status))
+            ups[i] = res.u[0]
+            xs[i] = p.A @ xs[i] + p.B @ ups[i]
+    return np.array(plans), statuses
+
+
+@pytest.mark.parametrize("formulation,solver", COMBOS)
+def test_fresh_copies_share_the_built_qp_and_solve_as_one_built_anew(formulation, solver):
+    # a fresh copy per run instead of a rebuild: the matrices and the conic are the template's, the
+    # solve arrays its own; two copies run interleaved, after the template has solved (and so holds
+    # a warm start), answer to the bit what a QP built anew from the problem answers in the same run
+    p, rng = random_problem(seed=6, N=10, soft=True)
+    x0 = 3.0 * rng.standard_normal(p.nx)
+    template = build_qp(p, formulation, solver)
+    template.solve(-x0, np.zeros(p.nu), -0.4, 0.4)
+    a, b = template.fresh(), template.fresh()
+    assert a._conic is template._conic and a._Gz is template._Gz and a._H is template._H
+    for q in (a, b):
+        for arrays in ("_in", "_out"):
+            for name, arr in getattr(q, arrays).items():
+                assert not np.shares_memory(arr, getattr(template, arrays)[name]), name
+    assert not np.shares_memory(a._in["g"], b._in["g"]) and not np.shares_memory(a._out["x"], b._out["x"])
+    plans, statuses = _closed_loop_plans(p, [a, b], x0, 8)
+    ref_plans, ref_statuses = _closed_loop_plans(p, [build_qp(p, formulation, solver)], x0, 8)
+    assert ref_statuses[0][0][0]                       # the cold first solve succeeds
+    assert np.max(np.abs(ref_plans[0])) > 0.4 - 1e-6                       # a bound is active
+    np.testing.assert_array_equal(plans[0], ref_plans[0])
+    np.testing.assert_array_equal(plans[1], ref_plans[0])
+    assert statuses[0] == statuses[1] == ref_statuses[0]

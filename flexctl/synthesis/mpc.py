@@ -210,7 +210,9 @@ class MPCRuntime:
 
 
 class MPCFactory:
-    """``factory() -> MPCRuntime`` (a fresh QP each call); ``.linear_equivalent`` is the
+    """``factory() -> MPCRuntime``: the QP is built once, with the factory, and every runtime solves a
+    :meth:`~flexctl.synthesis.mpc_qp.ParametricQP.fresh` copy of it (shared matrices and conic, its own
+    solve arrays and warm start); ``.linear_equivalent`` is the
     unconstrained controller as a discrete ``StateSpace`` from ``e = r - y`` to ``u``
     (what the MPC is while no bound or soft constraint is active)."""
 
@@ -225,8 +227,8 @@ class MPCFactory:
         self.linear_equivalent = self._linear_equivalent()
 
     def __call__(self) -> MPCRuntime:
-        qp = build_qp(self.problem, self.formulation, self.solver)
-        return MPCRuntime(qp, self.Cm, self.M, self.nd, self.limit, self.dt, self.warm_start, self.Dm, self.Bf)
+        return MPCRuntime(self._template.fresh(), self.Cm, self.M, self.nd, self.limit, self.dt, self.warm_start,
+                          self.Dm, self.Bf)
 
     def _linear_equivalent(self) -> control.StateSpace:
         p, K, nd = self.problem, self._template.K, self.nd

@@ -65,6 +65,11 @@ INITIAL_GUESS_IGNORED = frozenset({"daqp"})
 #: the vector inputs of the conic that :meth:`ParametricQP._call` passes
 _CALL_INPUTS = ("g", "lba", "uba", "lbx", "ubx", "x0", "lam_x0", "lam_a0")
 
+#: the attributes of a :class:`ParametricQP` that its solves write (:meth:`ParametricQP._bind`,
+#: :meth:`ParametricQP.reset`): everything else is the built QP, which :meth:`ParametricQP.fresh` shares
+_RUN_STATE = frozenset({"_in", "_out", "_buffer", "_evaluate", "_stats", "_h_scale", "_theta", "_g",
+                        "_shift_lb", "_x_prev", "_lam_x_prev", "_lam_a_prev", "_have_prev", "_nz"})
+
 #: the last attempt of a checked solve: the cost scaled by this power of two (exact in binary
 #: floating point, the same minimizer), which shifts the balance of the solver's primal and dual
 #: errors and so its path
@@ -351,8 +356,24 @@ class ParametricQP:
         if solver == "qrqp":
             self._check = (QRQP_CHECK_FACTOR * self._opts["constr_viol_tol"],
                            QRQP_CHECK_FACTOR * self._opts["dual_inf_tol"])
+        self._h = np.asarray(self._H.nonzeros(), float)          # in the order of the conic's sparsity of h
+        self._a = np.asarray(self._A.nonzeros(), float)
         self._bind()
         self.reset()
+
+    def fresh(self) -> ParametricQP:
+        """A QP of the same problem for another run: this one's matrices, options and conic (shared,
+        never written to), its own solve arrays, ``FunctionBuffer`` and warm start (none).
+
+        What a run changes lives only in the arrays :meth:`_bind` allocates, so the fresh QP solves
+        exactly as one built anew from the problem, without the Riccati solutions, the condensing and
+        the conic's construction.
+        """
+        new = object.__new__(type(self))
+        new.__dict__.update({k: v for k, v in self.__dict__.items() if k not in _RUN_STATE})
+        new._bind()
+        new.reset()
+        return new
 
     def data(self) -> QPData:
         """The QP's arrays, sparsity and solver options (:class:`QPData`: the QP's own arrays, not
@@ -498,9 +519,8 @@ class ParametricQP:
         self._in = {name: np.zeros(f.nnz_in(i)) for i, name in enumerate(f.name_in())}
         self._out = {name: np.zeros(f.nnz_out(i)) for i, name in enumerate(f.name_out())}
         self._bind_buffer()
-        self._h = np.asarray(self._H.nonzeros(), float)          # in the order of the conic's sparsity of h
         self._in["h"][:] = self._h
-        self._in["a"][:] = np.asarray(self._A.nonzeros(), float)
+        self._in["a"][:] = self._a
         self._in["lbx"][:] = self._lbx0
         self._in["ubx"][:] = self._ubx0
         self._in["lba"][:] = self._lba0
