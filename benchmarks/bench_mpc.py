@@ -203,12 +203,15 @@ def step_worker(design_file: str, inputs: str, passes: int, out: str) -> None:
     data = np.load(inputs)
     y, r, ff = data["y"], data["r"], data["tau_ff"]
     n = y.shape[0]
-    rt = ctrl.runtime()
     wall = np.empty(passes * n)
     cpu = np.empty(passes * n)
     u = np.empty((n, 2))
     clock, cpu_clock = time.perf_counter_ns, time.thread_time_ns
     with threadpool_limits(1):
+        # the runtime made with one BLAS thread, as the verification harness makes it: a tree whose
+        # runtime builds its QP then builds it with the same arithmetic in both trees (the products of
+        # the condensing round differently with two threads)
+        rt = ctrl.runtime()
         for rep in range(passes):
             rt.reset()
             for k in range(n):

@@ -101,6 +101,7 @@ class MPCRuntime:
         p = qp.problem
         self.Dm = np.zeros((Cm.shape[0], p.nu)) if Dm is None else np.asarray(Dm, float)
         self.Bf = None if Bf is None or not np.any(Bf) else np.asarray(Bf, float)
+        self._BfT = None if self.Bf is None else self.Bf.T
         self.qp, self.dt, self.warm_start = qp, float(dt), bool(warm_start)
         self.N, self.nx, self.nu, self.nd = p.N, p.nx, p.nu, int(nd)
         self.limit = np.asarray(limit, float).reshape(self.nu)
@@ -138,7 +139,7 @@ class MPCRuntime:
         Call before :meth:`step`; ``k < N`` rows are padded with the last row, rows beyond
         ``N`` are ignored.  Without it the feed-forward is taken as zero.
         """
-        f = np.reshape(tau_ff_future, (-1, self.nu))
+        f = np.asarray(tau_ff_future).reshape(-1, self.nu)
         k = f.shape[0]
         if k == 0:
             raise ValueError("tau_ff_future has no rows")
@@ -160,7 +161,7 @@ class MPCRuntime:
         lb += d
         np.subtract(self.limit, ff, out=ub)
         ub += d
-        w = None if self.Bf is None else ff @ self.Bf.T                     # (N, nx) feed-forward excitation
+        w = None if self.Bf is None else ff @ self._BfT                     # (N, nx) feed-forward excitation
         res = self.qp.solve(x, self.u_prev + d, lb, ub, warm_start=self.warm_start, w=w)
         self.steps += 1
         self.solve_times.append(res.solve_time)

@@ -31,6 +31,7 @@ Riccati-based interior point).
 """
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field
 
@@ -68,7 +69,7 @@ _CALL_INPUTS = ("g", "lba", "uba", "lbx", "ubx", "x0", "lam_x0", "lam_a0")
 #: the attributes of a :class:`ParametricQP` that its solves write (:meth:`ParametricQP._bind`,
 #: :meth:`ParametricQP.reset`): everything else is the built QP, which :meth:`ParametricQP.fresh` shares
 _RUN_STATE = frozenset({"_in", "_out", "_buffer", "_evaluate", "_stats", "_h_scale", "_theta", "_g",
-                        "_shift_lb", "_x_prev", "_lam_x_prev", "_lam_a_prev", "_have_prev", "_nz"})
+                        "_shift_lb", "_x_prev", "_lam_x_prev", "_lam_a_prev", "_have_prev", "_nx", "_nz"})
 
 #: the last attempt of a checked solve: the cost scaled by this power of two (exact in binary
 #: floating point, the same minimizer), which shifts the balance of the solver's primal and dual
@@ -192,10 +193,11 @@ def terminal_cost(p: MPCProblem) -> np.ndarray:
     return 0.5 * (P + P.T)
 
 
-def lqr_gain(p: MPCProblem) -> np.ndarray:
-    """Infinite-horizon LQR gain ``K`` (nu x nz): ``u = -K [x; u_prev]``."""
+def lqr_gain(p: MPCProblem, P: np.ndarray | None = None) -> np.ndarray:
+    """Infinite-horizon LQR gain ``K`` (nu x nz): ``u = -K [x; u_prev]`` (``P``: the problem's
+    :func:`terminal_cost` when already solved)."""
     Az, Bz, Qz, Rz, Nz = augmented_model(p)
-    P = terminal_cost(p)
+    P = terminal_cost(p) if P is None else P
     return np.linalg.solve(Rz + Bz.T @ P @ Bz, Bz.T @ P @ Az + Nz.T)
 
 
@@ -344,7 +346,7 @@ class ParametricQP:
         self.formulation = formulation
         self.solver = solver
         self.P = terminal_cost(problem)
-        self.K = lqr_gain(problem)
+        self.K = lqr_gain(problem, self.P)
         build = self._build_condensed if formulation == "condensed" else self._build_sparse
         H, A, self._g0, self._Gz, self._lba0, self._uba0, self._Az_lb, self._lbx0, self._ubx0 = build()
         self._H, self._A = _dm(H), _dm(A)
@@ -532,7 +534,7 @@ class ParametricQP:
         self._x_prev = np.zeros(self.n_var)                       # the last accepted solution
         self._lam_x_prev = np.zeros(self.n_var)
         self._lam_a_prev = np.zeros(self.n_con)
-        self._nz = p.nx + p.nu
+        self._nx, self._nz = p.nx, p.nx + p.nu
 
     def _bind_buffer(self) -> None:
         """The conic's ``FunctionBuffer`` on the arrays ``self._in`` / ``self._out`` (or its ordinary
@@ -581,12 +583,11 @@ class ParametricQP:
             Known additive terms of the prediction, ``x_{k+1} = A x_k + B u_k + w_k``
             (e.g. the feed-forward's excitation of the flexible modes); default zero.
         """
-        p = self.problem
-        nx, nz = p.nx, self._nz
+        nx, nz = self._nx, self._nz
         th, g, inp = self._theta, self._g, self._in
         th[:nx] = x0
         th[nx:nz] = u_prev
-        th[nz:] = 0.0 if w is None else np.reshape(w, p.N * nx)
+        th[nz:] = 0.0 if w is None else np.asarray(w).reshape(-1)     # (N, nx) row-major: w_0 .. w_{N-1}
         np.matmul(self._Gz, th, out=g)
         np.add(self._g0, g, out=g)
         lbx, ubx = inp["lbx"], inp["ubx"]
@@ -613,7 +614,9 @@ class ParametricQP:
             if scale != 1.0:
                 lam_x /= scale
                 lam_a /= scale
-            ok = bool(st.get("success", False)) and bool(np.isfinite(x).all())
+            # finite answer: the sum is finite exactly when every entry is (or, for entries near the
+            # float range, which no solve within the bounds gives, the sum overflows: not finite either)
+            ok = bool(st.get("success", False)) and math.isfinite(x.sum())
             status = str(st.get("return_status", ""))
             it = st.get("iter_count", -1)
             iterations = None if iterations is None or it is None or int(it) < 0 else iterations + int(it)
