@@ -271,3 +271,24 @@ def test_fresh_copies_share_the_built_qp_and_solve_as_one_built_anew(formulation
     np.testing.assert_array_equal(plans[0], ref_plans[0])
     np.testing.assert_array_equal(plans[1], ref_plans[0])
     assert statuses[0] == statuses[1] == ref_statuses[0]
+
+
+def test_a_pickled_fresh_copy_continues_its_run_on_arrays_of_its_own():
+    # a worker may receive a runtime by pickle: the copy of a fresh QP answers the next solve as the QP
+    # it was copied from, without writing into the template's arrays (daqp, the shipped designs'
+    # solver, keeps nothing between solves but what the QP's arrays hold; a solver with memory of
+    # its own, such as osqp, starts its copy's memory anew)
+    import pickle
+
+    p, rng = random_problem(seed=7, N=8)
+    template = build_qp(p, "condensed", "daqp")
+    qp = template.fresh()
+    x, up = 3.0 * rng.standard_normal(p.nx), np.zeros(p.nu)
+    first = qp.solve(x, up, -0.4, 0.4)
+    x1 = p.A @ x + p.B @ first.u[0]
+    twin = pickle.loads(pickle.dumps(qp))
+    a = twin.solve(x1, first.u[0], -0.3, 0.3)
+    b = qp.solve(x1, first.u[0], -0.3, 0.3)
+    assert a.success and np.max(np.abs(a.u)) > 0.3 - 1e-6                # a bound is active
+    np.testing.assert_array_equal(a.u, b.u)
+    np.testing.assert_array_equal(template._in["lbx"][template._iu], np.zeros((p.N, p.nu)))  # never solved
