@@ -369,7 +369,9 @@ class ParametricQP:
 
         What a run changes lives only in the arrays :meth:`_bind` allocates, so the fresh QP solves
         exactly as one built anew from the problem, without the Riccati solutions, the condensing and
-        the conic's construction.
+        the conic's construction.  Copies may solve in separate processes (forked or unpickled) and,
+        each on its own buffer, in separate threads, except for :data:`CALLED_SOLVERS`, whose solves read
+        the shared conic's statistics of its last call.
         """
         new = object.__new__(type(self))
         new.__dict__.update({k: v for k, v in self.__dict__.items() if k not in _RUN_STATE})
