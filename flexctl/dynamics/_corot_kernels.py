@@ -454,7 +454,9 @@ def alpha_step(q, v, qdd, a, ftau, mass, dofs, fixed, fixed_rate, l0, EA, EI, Cs
     prev = np.inf
     U = 0.0
     k = 0
-    refactor = True
+    # a computed flag, not the literal True: a literal first value makes numba type the calls
+    # below with Literal[bool] as well as bool and compile forces and inertia twice
+    refactor = k == 0
     while True:
         for i in range(n):
             qn[i] = qb[i] + cq * x[i]
