@@ -19,6 +19,10 @@ rho_inf = 0.9 (the verification harness's step).  Reported:
   wall-time budget, the time it reached gives a lower bound of its cost;
 * the maximum tip-deflection difference between the exact and the floating-frame plant in
   the standard maneuver, absolute and relative to the exact plant's peak;
+* the compile cost (``compile``): the first use of the exact plant (both mass models) in a
+  fresh process with an empty numba cache, as after a fresh install, wall and CPU time and per
+  kernel the compilations and their CPU time; then the same in a second process with that
+  cache (it should compile nothing) and the cache's index files;
 * closed loop (full run only): the default LQG design verified on both nonlinear plants
   through the harness, wall times and tip-deflection difference;
 * against a baseline revision of this repository (``--baseline REV``, default
@@ -172,6 +176,64 @@ def _worker(tree: Path, quick: bool, runs: int, out: Path) -> dict:
     return {k: (v if k == "tip_deflection" else v.item()) for k, v in d.items()}
 
 
+def compile_run() -> dict:
+    """The first use of the exact plant in this process: build the seed arm with each mass
+    model and run 0.01 s of the maneuver, wall and CPU time; the kernels numba compiled
+    (``numba:compile`` events: none for a kernel loaded from its cache), per kernel the count
+    and the CPU time including the kernels it calls."""
+    from numba.core import event
+
+    compiled: dict[str, list] = {}
+    stack: list[float] = []
+
+    class _Count(event.Listener):
+        def on_start(self, ev):
+            stack.append(time.process_time())
+
+        def on_end(self, ev):
+            f = ev.data["dispatcher"].py_func
+            cpu = time.process_time() - stack.pop()
+            if f.__module__.startswith("flexctl."):
+                c = compiled.setdefault(f.__name__, [0, 0.0])
+                c[0] += 1
+                c[1] += cpu
+
+    event.register("numba:compile", _Count())
+    w0, c0 = time.perf_counter(), time.process_time()
+    from flexctl.dynamics.corotational import build_corotational_arm, simulate_exact
+    from flexctl.params import load_arm
+
+    params = load_arm(ROOT / "designs" / "seed_arm.toml")
+    ff = _maneuver(params, params.elements_per_link)
+    for mass in ("lumped", "consistent"):
+        arm = build_corotational_arm(params, params.elements_per_link, mass=mass)
+        simulate_exact(arm, arm.configuration(), np.zeros(arm.ndof), ff, 0.01, DT, rho_inf=RHO)
+    return {"wall_s": time.perf_counter() - w0, "cpu_s": time.process_time() - c0,
+            "compiled": {k: {"count": n, "cpu_s": t} for k, (n, t) in sorted(compiled.items())}}
+
+
+def cold_compile() -> dict:
+    """:func:`compile_run` in a fresh process with an empty numba cache (``NUMBA_CACHE_DIR``), as
+    after a fresh install, then in a second process with that cache: the cold and warm cost of
+    the exact plant's first run, the kernels compiled more than once (each should compile for
+    one type signature), and the index files the cache holds."""
+    with tempfile.TemporaryDirectory(prefix="flexctl-numba-") as tmp:
+        runs = {}
+        for name in ("cold", "warm"):
+            out = Path(tmp) / f"{name}.json"
+            env = dict(os.environ, NUMBA_CACHE_DIR=str(Path(tmp) / "cache"), PYTHONPATH=str(ROOT))
+            subprocess.run([sys.executable, str(Path(__file__).resolve()), "--compile-worker", str(out)], env=env,
+                           check=True, cwd=str(ROOT), stdout=subprocess.DEVNULL)
+            runs[name] = json.loads(out.read_text())
+        indexes = sorted(p.name for p in (Path(tmp) / "cache").rglob("*.nbi"))
+    cold, warm = runs["cold"], runs["warm"]
+    return {"problem": "build the seed arm (lumped and consistent mass) and run 0.01 s of the maneuver, first use "
+                       "in a process",
+            "cold": cold, "warm": warm,
+            "compiled_more_than_once": sorted(k for k, v in cold["compiled"].items() if v["count"] > 1),
+            "warm_recompiled": sorted(warm["compiled"]), "cache_index_files": len(indexes)}
+
+
 def against_baseline(rev: str, quick: bool, repeats: int) -> dict:
     """This tree's exact plant against revision ``rev``'s, same problem, alternated processes."""
     with tempfile.TemporaryDirectory(prefix="flexctl-baseline-") as tmp:
@@ -301,19 +363,24 @@ def main(argv: list[str] | None = None) -> int:
                    help=f"git revision whose exact plant to compare with (default {BASELINE}; 'none': skip)")
     p.add_argument("--repeats", type=int, default=3, help="alternated runs of baseline and this tree (default 3)")
     p.add_argument("--worker", metavar="NPZ", help=argparse.SUPPRESS)
+    p.add_argument("--compile-worker", metavar="JSON", help=argparse.SUPPRESS)
     p.add_argument("--runs", type=int, default=1, help=argparse.SUPPRESS)
     args = p.parse_args(argv)
     if args.worker:
         np.savez(args.worker, **exact_run(args.quick, args.runs))
         return 0
+    if args.compile_worker:
+        Path(args.compile_worker).write_text(json.dumps(compile_run()))
+        return 0
     load = os.getloadavg()
+    compile_cost = cold_compile()
     ol = open_loop(args.quick)
     arm, fn, ours = ol.pop("_arm"), ol.pop("_fn"), ol.pop("_ours")
     ivp = radau(arm, fn, ours, 0.002 if args.quick else 0.01, 20.0 if args.quick else 120.0)
     ex_per_s = ol["exact"]["wall_s"] / ol["simulated_s"]
     peer = ivp.get("wall_per_sim_s", ivp.get("wall_per_sim_s_lower_bound"))
     out = {"benchmark": "exact_plant", "quick": args.quick, "load_average_1_5_15": list(load),
-           "open_loop": ol, "solve_ivp": ivp,
+           "compile": compile_cost, "open_loop": ol, "solve_ivp": ivp,
            ("speedup_vs_solve_ivp" if ivp["finished"] else "speedup_vs_solve_ivp_lower_bound"): peer / ex_per_s}
     if args.baseline != "none":
         try:

@@ -25,6 +25,10 @@ def test_exact_plant_benchmark_quick_runs():
     co = ol["exact_consistent_mass"]
     assert co["completed"] and co["dof"] == ol["exact"]["dof"]
     assert 0.0 < co["max_tip_deflection_difference_to_lumped_mm"] < ol["max_tip_deflection_difference_mm"]
+    # the kernels compile once each in a fresh process; the next process loads them all
+    comp = out["compile"]
+    assert comp["cold"]["compiled"] and comp["compiled_more_than_once"] == [] and comp["warm_recompiled"] == []
+    assert comp["cache_index_files"] >= len(comp["cold"]["compiled"])
     ivp = out["solve_ivp"]
     assert ivp["method"] == "Radau" and ivp["dof"] == ol["exact"]["dof"]
     assert ("speedup_vs_solve_ivp" in out) is ivp["finished"]
