@@ -11,21 +11,29 @@ controller's ``step`` every sample (any :class:`PlantRunner`, any controller);
 ``lifted`` (:mod:`flexctl.verification.lifted`) runs an LTI controller on a
 :class:`~flexctl.verification.linear.LinearPlant` a block of samples per matrix product,
 sample by sample only in blocks where a torque saturates.  ``auto`` picks ``lifted``
-when it applies.
+when it applies.  An LTI controller is ``controller.lti``, or an H-infinity controller with
+the quasi-static feed-forward prefilter (:class:`flexctl.synthesis.hinf.HinfFactory`): its
+runtime is the discrete LTI controller acting on ``r + C_ff tau_ff - y``, a static map of the
+feed-forward added to the reference, which the lifted run adds to the reference of every
+sample ahead of the loop (:func:`lifted_form`).
 """
 from __future__ import annotations
 
+import sys
 from dataclasses import dataclass
-from typing import Protocol
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 
-from ..synthesis.controller import Controller
+from ..synthesis.controller import Controller, discretize_controller
 from .lifted import lift_loop, run_lifted
 from .linear import LinearPlant
 from .reference import Reference
 
-__all__ = ["PlantRunner", "LoopRecord", "run_loop", "measurement_noise", "LOOP_METHODS"]
+if TYPE_CHECKING:
+    import control
+
+__all__ = ["PlantRunner", "LoopRecord", "run_loop", "measurement_noise", "lifted_form", "LOOP_METHODS"]
 
 #: valid ``method=`` values of :func:`run_loop`
 LOOP_METHODS = ("auto", "stepwise", "lifted")
@@ -87,6 +95,26 @@ def measurement_noise(std: tuple[float, ...], n: int, seed: int) -> np.ndarray:
     return rng.standard_normal((n, len(std))) * np.asarray(std, float)
 
 
+def lifted_form(controller: Controller) -> tuple[control.StateSpace, np.ndarray | None] | None:
+    """The controller as the lifted loop runs it: ``(Kd, C_ff)`` with its runtime's correction
+    ``u`` the discrete LTI controller ``Kd`` of ``e = r + C_ff tau_ff - y`` (``C_ff`` None: no
+    feed-forward term), or None for a controller that is not LTI (MPC).
+
+    ``controller.lti`` gives ``(controller.discrete(), None)``; an H-infinity controller with the
+    quasi-static prefilter (:class:`flexctl.synthesis.hinf.HinfFactory`) its ``linear_equivalent``
+    discretized as its runtime runs it and its ``C_ff``.
+    """
+    if controller.lti is not None:
+        return controller.discrete(), None
+    # a factory is an HinfFactory only when its module is loaded: not importing it here spares the
+    # other stateful controllers (MPC) the import of the H-infinity synthesis and its LMI solver
+    hinf = sys.modules.get("flexctl.synthesis.hinf")
+    f = controller.factory
+    if hinf is not None and isinstance(f, hinf.HinfFactory):
+        return discretize_controller(f.linear_equivalent, f.dt), f.C_ff
+    return None
+
+
 def run_loop(plant: PlantRunner, controller: Controller, ref: Reference, r_all: np.ndarray, *,
              torque_limit: tuple[float, float], noise: np.ndarray, divergence_tip: float,
              divergence_joint: float, extra=None, method: str = "auto") -> LoopRecord:
@@ -106,9 +134,9 @@ def run_loop(plant: PlantRunner, controller: Controller, ref: Reference, r_all: 
     extra : callable, optional
         ``extra() -> dict of arrays`` recorded each sample (plant-specific signals).
     method : {'auto', 'stepwise', 'lifted'}
-        ``lifted`` needs ``controller.lti`` and a :class:`LinearPlant` without ``extra``;
-        ``auto`` uses it then and ``stepwise`` otherwise (module docstring).  The lifted
-        run does not step ``plant``: it is left at rest.
+        ``lifted`` needs an LTI controller (:func:`lifted_form`) and a :class:`LinearPlant`
+        without ``extra``; ``auto`` uses it then and ``stepwise`` otherwise (module docstring).
+        The lifted run does not step ``plant``: it is left at rest.
 
     Returns
     -------
@@ -116,12 +144,13 @@ def run_loop(plant: PlantRunner, controller: Controller, ref: Reference, r_all: 
     """
     if method not in LOOP_METHODS:
         raise ValueError(f"method={method!r}: must be one of {LOOP_METHODS}")
-    liftable = controller.lti is not None and isinstance(plant, LinearPlant) and extra is None
-    if method == "lifted" and not liftable:
-        raise ValueError("method='lifted' needs an LTI controller (Controller.lti) and a LinearPlant "
-                         "without extra signals")
-    if method != "stepwise" and liftable:
-        return _run_lifted(plant, controller, ref, r_all, torque_limit=torque_limit, noise=noise,
+    form = lifted_form(controller) if method != "stepwise" and isinstance(plant, LinearPlant) and extra is None \
+        else None
+    if method == "lifted" and form is None:
+        raise ValueError("method='lifted' needs an LTI controller (Controller.lti, or an H-infinity controller "
+                         "with its feed-forward prefilter) and a LinearPlant without extra signals")
+    if form is not None:
+        return _run_lifted(plant, controller, form, ref, r_all, torque_limit=torque_limit, noise=noise,
                            divergence_tip=divergence_tip, divergence_joint=divergence_joint)
     names = plant.outputs
     mi = [names.index(o) for o in controller.measurements]
@@ -176,11 +205,12 @@ def run_loop(plant: PlantRunner, controller: Controller, ref: Reference, r_all: 
                       controller_stats=rt.statistics())
 
 
-def _run_lifted(plant: LinearPlant, controller: Controller, ref: Reference, r_all: np.ndarray, *,
+def _run_lifted(plant: LinearPlant, controller: Controller, form: tuple, ref: Reference, r_all: np.ndarray, *,
                 torque_limit: tuple[float, float], noise: np.ndarray, divergence_tip: float,
                 divergence_joint: float) -> LoopRecord:
-    """``run_loop`` by :func:`flexctl.verification.lifted.run_lifted`: the same record, the same
-    stop at the first diverged sample (found block by block, the series cut there)."""
+    """``run_loop`` by :func:`flexctl.verification.lifted.run_lifted` with the controller's
+    :func:`lifted_form` ``form``: the same record, the same stop at the first diverged sample
+    (found block by block, the series cut there)."""
     names = plant.outputs
     mi = [names.index(o) for o in controller.measurements]
     i_def, i_th1, i_al = names.index("tip_deflection"), names.index("theta1"), names.index("alpha")
@@ -206,9 +236,11 @@ def _run_lifted(plant: LinearPlant, controller: Controller, ref: Reference, r_al
             event.update(k=k, k_end=k + 1, reason=f"controller output not finite at t = {ref.t[k]:.4f} s")
         return True
 
+    Kd, C_ff = form
+    r_meas = r_all[:, mi] if C_ff is None else r_all[:, mi] + ff @ np.asarray(C_ff, float).T
     with np.errstate(over="ignore", invalid="ignore"):
-        L = lift_loop(plant, controller.discrete(), tuple(mi))
-        y, u, _ = run_lifted(L, ff, r_all[:, mi] - noise, lim, stop)
+        L = lift_loop(plant, Kd, tuple(mi))
+        y, u, _ = run_lifted(L, ff, r_meas - noise, lim, stop)
     k_end = event.get("k_end", ref.n)
     Y, U = y[:k_end].copy(), u[:k_end].copy()
     tot = ff[:k_end] + U
