@@ -12,11 +12,12 @@ from flexctl.design import load_design
 from flexctl.spec import design_outputs
 from flexctl.pipeline import modal_for, reduce_for, synthesize
 from flexctl.plant import full_plant
-from flexctl.synthesis.controller import Controller
+from flexctl.synthesis.controller import Controller, LTIRuntime
+from flexctl.synthesis.hinf import HinfFactory, quasi_static_compliance
 from flexctl.verification import build_reference
 from flexctl.verification.lifted import _powers, _toeplitz, lift_loop, run_lifted
 from flexctl.verification.linear import LinearPlant
-from flexctl.verification.loop import LOOP_METHODS, measurement_noise, run_loop
+from flexctl.verification.loop import LOOP_METHODS, lifted_form, measurement_noise, run_loop
 from flexctl.pipeline import ModelCache
 
 #: the modal models of the arms this module meets, computed once
@@ -242,3 +243,40 @@ def test_diverging_design_lifted_stops_like_stepwise():
     step, fast = _both(spec, red.system, ctl, ref, outputs, noise)
     assert not step.diverged
     _assert_same(step, fast)
+
+
+def test_hinf_feedforward_prefilter_runs_lifted(lqg):
+    """An H-infinity controller with the quasi-static feed-forward prefilter (a factory whose runtime
+    adds ``C_ff tau_ff`` to the reference) runs lifted and gives the stepwise run of its runtime, on
+    the full and the reduced plant; the prefilter is not ignored (the run differs from the same
+    controller without it by far more than the agreement)."""
+    spec, red, ctl, ref, outputs, noise = lqg
+    C_ff = quasi_static_compliance(modal_for(spec.arm, CACHE), ctl.measurements)
+    assert np.max(np.abs(C_ff)) > 0
+    hinf = Controller("hinf", ctl.dt, ctl.measurements, ctl.design_model, factory=HinfFactory(ctl.lti, ctl.dt, C_ff))
+    Kd, C = lifted_form(hinf)
+    np.testing.assert_array_equal(C, C_ff)
+    np.testing.assert_array_equal(Kd.A, ctl.discrete().A)
+    for system in (full_plant(modal_for(spec.arm, CACHE), outputs), red.system):
+        step, fast = _both(spec, system, hinf, ref, outputs, noise)
+        assert not fast.diverged and fast.y.shape == (ref.n, len(outputs))
+        _assert_same(step, fast)
+        _, plain = _both(spec, system, ctl, ref, outputs, noise)
+        assert np.max(np.abs(plain.u - fast.u)) > 1e-3 * np.max(np.abs(fast.u))
+
+
+def test_other_stateful_controllers_run_stepwise(lqg):
+    """A factory that is not the H-infinity prefilter's (an MPC's) has no lifted form: ``auto`` runs it
+    stepwise (its statistics kept), ``lifted`` is refused."""
+    spec, red, ctl, ref, outputs, noise = lqg
+    Kd = ctl.discrete()
+    other = Controller("mpc", ctl.dt, ctl.measurements, ctl.design_model, factory=lambda: LTIRuntime(Kd))
+    assert lifted_form(other) is None
+    plant = LinearPlant(red.system, ref.dt, outputs)
+    kw = dict(torque_limit=spec.torque_limit, noise=noise, divergence_tip=spec.verification.divergence_tip,
+              divergence_joint=spec.verification.divergence_joint)
+    with pytest.raises(ValueError, match="needs an LTI controller"):
+        run_loop(plant, other, ref, ref.outputs(outputs, "linear"), method="lifted", **kw)
+    auto = run_loop(plant, other, ref, ref.outputs(outputs, "linear"), **kw)
+    step = run_loop(plant, ctl, ref, ref.outputs(outputs, "linear"), method="stepwise", **kw)
+    np.testing.assert_array_equal(auto.y, step.y)

@@ -245,6 +245,10 @@ _STEP_TOL = 4.0 * np.finfo(float).eps
 _NOISE_TOL = 1e-12
 #: relative step that, with the previous one at most 1, leaves an error at rounding (cubic convergence)
 _CUBIC_TOL = 1e-14
+#: the next relative step that cubic convergence predicts from the last two, ``rel (rel / last)^3``,
+#: below which a root counts as converged: eight orders under rounding, so that a root not yet in
+#: the cubic regime (whose steps do not shrink that fast) is not taken
+_PREDICTED_TOL = 1e-24
 #: relative tolerance of the eigenvalues' power sums against the traces of A, A^2, A^3
 _TRACE_TOL = 1e-12
 #: coupling (relative to the largest possible) at which the loop counts as not driving or not reading a mode
@@ -274,7 +278,9 @@ def structured_loop_eig(Phi: np.ndarray, Bp: np.ndarray, Cp: np.ndarray, Ak: np.
 
     The other roots are found at once by the Aberth-Ehrlich iteration from the eigenvalues of the
     loop closed around the plant modes below the Nyquist frequency (the higher modes' static
-    response as a feedthrough) and the higher modes' open-loop poles.  Each eigenvector is the
+    response as a feedthrough) and the higher modes' open-loop poles; a root stops when its step is
+    at rounding, or when the step after it is (cubic convergence: predicted from its last two steps,
+    far under rounding, so that the step it would add is below the root's last digit).  Each eigenvector is the
     null vector of a bordered system that keeps the two plant blocks and the controller mode nearest
     the root as states and the others through their resolvent (:func:`_bordered_vectors`): exact
     for any choice, and no division by ``z - pole`` where a root sits on a plant pole (two equal
@@ -432,6 +438,8 @@ def _structured_loop_eig(Phi, Bp, Cp, Ak, Bk, Ck, Dk, omega, dt, max_iter):
         z[act] = zn
         done = (rel <= _STEP_TOL) | ((rel <= _NOISE_TOL) & (rel >= 0.5 * last[act]))
         done |= rel <= _CUBIC_TOL * np.minimum(1.0, last[act])    # the step after it is at rounding
+        lp = last[act]                                          # (inf at the first step: not taken by this test)
+        done |= (lp < np.inf) & (rel <= 0.1 * lp) & (rel * rel * rel * rel <= _PREDICTED_TOL * lp * lp * lp)
         last[act] = rel
         act = act[~done]
     if act.size:
