@@ -31,8 +31,9 @@ Timed:
    folder) and this tree run it each in its own process, alternated ``--repeats`` times: the
    least wall and CPU time (this process and its workers) of each design and of all, their
    ratio, and whether every scenario's records, spectral radius, unstable modes, eigenvalues,
-   kept time series and heat map are identical (``identical``, with the first differences; the
-   keys that time the machine, such as the MPC's solve times, left out as tests/golden does).
+   kept time series and heat map are identical (``identical``, with the first differences, their
+   count and the largest numeric one relative to the values' scale; the keys that time the machine,
+   such as the MPC's solve times, left out as tests/golden does).
 
 Target: the 50 linear scenarios of the stage in under 5 s on the 2-core machine
 (``meets_target``).  BLAS runs with one thread (set before numpy loads: the machine is shared).
@@ -120,24 +121,50 @@ def _is_timing(key) -> bool:
                                      or key.startswith(("solve_time", "synthesis_time", "sdp_")))
 
 
-def _differences(a, b, path: str = "") -> list[str]:
+def _rel(a, b) -> float:
+    """Largest difference of two finite numeric values or arrays relative to their largest magnitude
+    (NaN equal to NaN); inf where they differ otherwise (a NaN against a number, unequal infinities)."""
+    a, b = np.asarray(a), np.asarray(b)
+    nan = np.isnan(a) | np.isnan(b) if a.dtype.kind in "fc" or b.dtype.kind in "fc" else np.zeros(a.shape, bool)
+    if np.any(np.isnan(a) != np.isnan(b)) or np.any(np.isinf(a[~nan]) != np.isinf(b[~nan])) \
+            or np.any(a[np.isinf(a) & ~nan] != b[np.isinf(a) & ~nan]):
+        return np.inf
+    fin = np.isfinite(a) & np.isfinite(b)
+    scale = max(float(np.max(np.abs(a[fin]), initial=0.0)), float(np.max(np.abs(b[fin]), initial=0.0)), 1e-300)
+    return float(np.max(np.abs(a[fin] - b[fin]), initial=0.0)) / scale
+
+
+def _differences(a, b, path: str = "", sizes: list | None = None) -> list[str]:
     """Where ``a`` and ``b`` differ (nothing: identical, NaN equal to NaN), the keys that time the
-    machine left out."""
+    machine left out; ``sizes`` gets the relative size (:func:`_rel`) of each numeric difference
+    (inf for a difference of shape, type, string or flag)."""
+    sizes = [] if sizes is None else sizes
     if isinstance(a, dict) and isinstance(b, dict):
         ka, kb = [k for k in a if not _is_timing(k)], [k for k in b if not _is_timing(k)]
         if ka != kb:
+            sizes.append(np.inf)
             return [f"{path}: keys {ka} != {kb}"]
-        return [d for k in ka for d in _differences(a[k], b[k], f"{path}.{k}")]
+        return [d for k in ka for d in _differences(a[k], b[k], f"{path}.{k}", sizes)]
     if isinstance(a, (list, tuple)) and isinstance(b, (list, tuple)):
         if len(a) != len(b):
+            sizes.append(np.inf)
             return [f"{path}: length {len(a)} != {len(b)}"]
-        return [d for i, (x, y) in enumerate(zip(a, b)) for d in _differences(x, y, f"{path}[{i}]")]
+        return [d for i, (x, y) in enumerate(zip(a, b)) for d in _differences(x, y, f"{path}[{i}]", sizes)]
     if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
-        same = np.shape(a) == np.shape(b) and np.array_equal(a, b, equal_nan=np.asarray(a).dtype.kind in "fc")
-        return [] if same else [f"{path}: arrays differ"]
+        if np.shape(a) == np.shape(b) and np.array_equal(a, b, equal_nan=np.asarray(a).dtype.kind in "fc"):
+            return []
+        numeric = np.shape(a) == np.shape(b) and np.asarray(a).dtype.kind in "fciu" \
+            and np.asarray(b).dtype.kind in "fciu" and np.asarray(a).dtype.kind != "b"
+        size = _rel(a, b) if numeric else np.inf
+        sizes.append(size)
+        return [f"{path}: arrays differ (largest difference {size:.1e} of the largest value)"]
     if isinstance(a, float) and isinstance(b, float) and np.isnan(a) and np.isnan(b):
         return []
-    return [] if type(a) is type(b) and a == b else [f"{path}: {a!r} != {b!r}"]
+    if type(a) is type(b) and a == b:
+        return []
+    size = _rel(a, b) if isinstance(a, float) and isinstance(b, float) else np.inf
+    sizes.append(size)
+    return [f"{path}: {a!r} != {b!r}" + (f" (relative {size:.1e})" if np.isfinite(size) else "")]
 
 
 def against_baseline(rev: str, designs: list[str], workers: int, repeats: int) -> dict:
@@ -169,8 +196,13 @@ def against_baseline(rev: str, designs: list[str], workers: int, repeats: int) -
     res["speedup_vs_baseline_cpu_time"] = res["baseline"]["cpu_s_min"] / res["this_tree"]["cpu_s_min"]
     res["speedup_vs_baseline_by_design"] = {
         d: res["baseline"]["designs"][d]["wall_s_min"] / res["this_tree"]["designs"][d]["wall_s_min"] for d in designs}
-    diffs = [d for a in runs["baseline"] for b in runs["this_tree"] for d in _differences(a["data"], b["data"])]
+    sizes: list = []
+    diffs = [d for a in runs["baseline"] for b in runs["this_tree"] for d in _differences(a["data"], b["data"], "", sizes)]
     res["identical"] = not diffs
+    res["differences_count"] = len(diffs)
+    # the largest numeric difference relative to the values' scale (inf: a difference of shape, type,
+    # string or flag; None: identical)
+    res["largest_relative_difference"] = max(sizes) if sizes else None
     res["differences"] = diffs[:20]
     return res
 
