@@ -203,6 +203,14 @@ def against_baseline(rev: str, designs: list[str], workers: int, repeats: int) -
     # the largest numeric difference relative to the values' scale (inf: a difference of shape, type,
     # string or flag; None: identical)
     res["largest_relative_difference"] = max(sizes) if sizes else None
+    by_design = {}
+    for d in designs:
+        ds: list = []
+        for a in runs["baseline"]:
+            for b in runs["this_tree"]:
+                _differences(a["data"][d], b["data"][d], "", ds)
+        by_design[d] = {"differences": len(ds), "largest_relative": max(ds) if ds else None}
+    res["differences_by_design"] = by_design
     res["differences"] = diffs[:20]
     return res
 
