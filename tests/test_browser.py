@@ -44,13 +44,15 @@ window.addEventListener('load', function () { setTimeout(function () {
 
 
 def coarse_lqg_design(folder: Path) -> Path:
-    """designs/lqg.toml on the seed arm with 10 elements per link, written in ``folder``."""
+    """designs/lqg.toml on the seed arm with 10 elements per link, without its declared outcome (a
+    different design: its verdict is its own), written in ``folder``."""
     arm = (ROOT / "designs" / "seed_arm.toml").read_text()
     arm = re.sub(r"^elements_per_link = .*$", "elements_per_link = 10", arm, flags=re.M)
     (folder / "coarse_arm.toml").write_text(arm)
     design = (ROOT / "designs" / "lqg.toml").read_text()
     design = re.sub(r'^plant = .*$', 'plant = "coarse_arm.toml"', design, flags=re.M)
     design = re.sub(r'^name = .*$', 'name = "lqg_coarse"', design, count=1, flags=re.M)
+    design = re.sub(r"^(expected|reason) = .*\n", "", design, flags=re.M)     # lqg.toml's own declaration
     p = folder / "lqg_coarse.toml"
     p.write_text(design)
     return p
