@@ -40,12 +40,13 @@ import json
 import os
 import subprocess
 import sys
-import tarfile
 import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
+
+from _baseline import extract_revision  # noqa: E402  (benchmarks/, the script's folder)
 
 from flexctl.pipeline import ModelCache
 
@@ -238,10 +239,7 @@ def against_baseline(rev: str, quick: bool, repeats: int) -> dict:
     """This tree's exact plant against revision ``rev``'s, same problem, alternated processes."""
     with tempfile.TemporaryDirectory(prefix="flexctl-baseline-") as tmp:
         tmp = Path(tmp)
-        tar = tmp / "flexctl.tar"
-        subprocess.run(["git", "archive", "--format=tar", "-o", str(tar), rev, "flexctl"], cwd=str(ROOT), check=True)
-        with tarfile.open(tar) as t:
-            t.extractall(tmp / "tree", filter="data")
+        extract_revision(rev, tmp)
         runs = {"baseline": [], "this_tree": []}
         for _ in range(repeats):
             for name, tree in (("baseline", tmp / "tree"), ("this_tree", ROOT)):

@@ -35,13 +35,14 @@ import json
 import os
 import subprocess
 import sys
-import tarfile
 import tempfile
 import time
 import warnings
 from pathlib import Path
 
 import numpy as np
+
+from _baseline import extract_revision  # noqa: E402  (benchmarks/, the script's folder)
 
 DT = 0.005
 LIMIT = (1.0, 0.5)
@@ -239,12 +240,7 @@ def python_step(design_file: Path, rev: str, repeats: int, passes: int) -> dict:
         np.savez(inputs, **record_inputs(design_file))
         trees = {"this_tree": ROOT}
         if rev != "none":
-            tar = tmp / "baseline.tar"
-            subprocess.run(["git", "archive", "--format=tar", "-o", str(tar), rev, "flexctl"], cwd=str(ROOT),
-                           check=True)
-            with tarfile.open(tar) as t:
-                t.extractall(tmp / "tree", filter="data")
-            trees = {"baseline": tmp / "tree", "this_tree": ROOT}
+            trees = {"baseline": extract_revision(rev, tmp), "this_tree": ROOT}
         runs: dict[str, list] = {k: [] for k in trees}
         for i in range(repeats):
             for name, tree in trees.items():

@@ -55,13 +55,14 @@ import json  # noqa: E402
 import pickle  # noqa: E402
 import subprocess  # noqa: E402
 import sys  # noqa: E402
-import tarfile  # noqa: E402
 import tempfile  # noqa: E402
 import time  # noqa: E402
 from dataclasses import replace  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
+
+from _baseline import extract_revision  # noqa: E402  (benchmarks/, the script's folder)
 
 ROOT = Path(__file__).resolve().parents[1]
 DESIGN = ROOT / "designs" / "lqg.toml"
@@ -171,10 +172,7 @@ def against_baseline(rev: str, designs: list[str], workers: int, repeats: int) -
     """This tree's scenario stages against revision ``rev``'s (module docstring, 4.)."""
     with tempfile.TemporaryDirectory(prefix="flexctl-baseline-") as tmp:
         tmp = Path(tmp)
-        tar = tmp / "flexctl.tar"
-        subprocess.run(["git", "archive", "--format=tar", "-o", str(tar), rev, "flexctl"], cwd=str(ROOT), check=True)
-        with tarfile.open(tar) as t:
-            t.extractall(tmp / "tree", filter="data")
+        extract_revision(rev, tmp)
         runs: dict[str, list] = {"baseline": [], "this_tree": []}
         for _ in range(repeats):
             for name, tree in (("baseline", tmp / "tree"), ("this_tree", ROOT)):
