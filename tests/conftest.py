@@ -45,3 +45,14 @@ def seed_modal(seed_fe):
     from flexctl.plant import modal_analysis
 
     return modal_analysis(seed_fe)
+
+
+@pytest.fixture(scope="session")
+def golden_designs():
+    """The stored verification summaries of every shipped design (``tests/golden/metrics.json``,
+    keyed by design file name, then plant).  ``tests/test_golden.py`` recomputes each entry through
+    the pipeline and compares it at 1e-12, so a test asserting on a stored entry asserts on what the
+    code computes, without running the plant again."""
+    import json
+
+    return json.loads((Path(__file__).resolve().parent / "golden" / "metrics.json").read_text())["designs"]

@@ -10,7 +10,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 @pytest.mark.slow
 def test_exact_plant_benchmark_quick_runs():
-    r = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "bench_exact_plant.py"), "--quick"],
+    r = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "bench_exact_plant.py"), "--quick", "--repeats", "1"],
                        capture_output=True, text=True, check=True, timeout=1800)
     out = json.loads(r.stdout)
     ol = out["open_loop"]

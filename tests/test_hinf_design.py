@@ -136,7 +136,7 @@ def test_default_design_gamma_matches_riccati(default_design):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("plant", ["reduced", "linear", "nonlinear"])
-def test_default_design_on_every_plant(default_design, plant):
+def test_default_design_on_every_plant(default_design, plant, golden_designs):
     """Every requirement on the reduced, full linear and nonlinear plants, except one: on the exact
     nonlinear plant the output-multiplicative design (hinf.toml) leaves 0.494 mm of residual
     vibration against the 0.5 mm limit, a pass by less than the step check's estimated error, and
@@ -148,20 +148,26 @@ def test_default_design_on_every_plant(default_design, plant):
     from flexctl.verification import verify
 
     spec, red, ctrl = default_design
-    res = verify(spec, ctrl, plant, reduced=red, modal=modal_for(spec.arm, CACHE))
+    if plant == "nonlinear":
+        # the exact plant's run (with its step check) is the design's golden entry, recomputed by
+        # tests/test_golden.py: not run a second time here
+        res = golden_designs[Path(spec.file).name]["nonlinear"]
+    else:
+        res = verify(spec, ctrl, plant, reduced=red, modal=modal_for(spec.arm, CACHE)).summary()
+    failed = [c for c in res["checks"] if not c["passed"]]
     if spec.name == "hinf" and plant == "nonlinear":
-        assert [c["name"] for c in res.checks if not c["passed"]] == ["residual_vibration_mm"]
-        check = next(c for c in res.checks if c["name"] == "residual_vibration_mm")
-        assert 0.49e-3 < res.metrics["residual_vibration_m"] < 0.5e-3
+        assert [c["name"] for c in failed] == ["residual_vibration_mm"]
+        check = failed[0]
+        assert 0.49e-3 < res["metrics"]["residual_vibration_m"] < 0.5e-3
         assert 0.5 - check["value"] < check["step_error"] < 0.1 and "not verified" in check["note"]
-        assert res.info["step_check"]["within_step_error"] == ["residual_vibration_mm"]
+        assert res["step_check"]["within_step_error"] == ["residual_vibration_mm"]
         return
-    assert res.passed, [c for c in res.checks if not c["passed"]]
-    assert res.metrics["residual_vibration_m"] < 0.5e-3
+    assert res["passed"] and not failed, failed
+    assert res["metrics"]["residual_vibration_m"] < 0.5e-3
     if plant == "reduced":
         assert spec.reduction.static_correction and red.static_correction is not None
         assert not spec.controller_settings["static_correction"]      # not added twice
-        assert res.metrics["closed_loop"]["stable"]
+        assert res["metrics"]["closed_loop"]["stable"]
 
 
 @pytest.mark.slow

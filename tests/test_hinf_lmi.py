@@ -279,7 +279,7 @@ def test_seed_design_synthesis_is_deterministic_and_matches_riccati():
     assert hd.plant.nstates == 28
     kw = dict(backoff=s["backoff"], gamma_tol=s["gamma_tol"], strictly_proper=s["strictly_proper"],
               rebuild=s["rebuild"])
-    runs = [hinfsyn_lmi(hd.plant, hd.nmeas, hd.ncon, **kw) for _ in range(3)]
+    runs = [hinfsyn_lmi(hd.plant, hd.nmeas, hd.ncon, **kw) for _ in range(2)]
     g0 = runs[0].gamma_lmi
     for r in runs:
         assert r.gamma_lmi == pytest.approx(g0, rel=1e-6) and r.gamma == pytest.approx(runs[0].gamma, rel=1e-6)

@@ -105,11 +105,21 @@ def test_default_mpc_passes_every_requirement_on_the_reduced_and_full_linear_pla
     _check_mpc_on(("reduced", "linear"))
 
 
-@pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="the design, not the plant: on the exact nonlinear plant the rigid "
-                   "feed-forward leaves joint 2 turning after the move (geometric nonlinearity; the linear plant's "
-                   "rigid modes stop), the encoders measure it, but the MPC's slow estimator (process noise 1e-12) "
-                   "hardly answers a joint-angle error on any plant: alpha drifts to 0.247 rad with feedback near "
-                   "1e-4 N m, residual vibration 5.22 mm, final tip error 57.3 mm (docs/theory/corotational.md)")
-def test_default_mpc_passes_every_requirement_on_the_nonlinear_plant():
-    _check_mpc_on(("nonlinear",))
+def test_default_mpc_fails_on_the_nonlinear_plant_as_it_declares(golden_designs):
+    """The design, not the plant: on the exact nonlinear plant the rigid feed-forward leaves joint 2
+    turning after the move (geometric nonlinearity; the linear plant's rigid modes stop), the encoders
+    measure it, but the MPC's slow estimator (process noise 1e-12) hardly answers a joint-angle error
+    on any plant: alpha ends 0.247 rad off with feedback near 1e-4 N m, residual vibration 5.22 mm,
+    final tip error 57.3 mm (docs/theory/corotational.md).  The exact plant's run is the design's
+    golden entry, which tests/test_golden.py recomputes; designs/mpc.toml declares the failure."""
+    from flexctl.design import load_design
+
+    spec = load_design(ROOT / "designs" / "mpc.toml")
+    assert spec.expected == "fail"
+    r = golden_designs["mpc.toml"]["nonlinear"]
+    failed = {c["name"]: c["value"] for c in r["checks"] if not c["passed"]}
+    assert not r["diverged"] and set(failed) == {"residual_vibration_mm", "settling_time", "final_tip_error_mm"}
+    assert failed["final_tip_error_mm"] > 50.0 and failed["residual_vibration_mm"] > 5.0
+    assert abs(r["metrics"]["joint_error_final_rad"][1]) > 0.2
+    stats = r["metrics"]["controller"]
+    assert stats["failures"] == 0 and stats["steps"] == r["metrics"]["samples"]

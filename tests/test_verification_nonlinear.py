@@ -41,7 +41,9 @@ def test_default_design_on_nonlinear_plant():
     filter's slow rigid-mode estimate hardly answers it (docs/theory/corotational.md)."""
     spec = load_design(ROOT / "designs" / "lqg.toml")
     red = reduce_for(spec, CACHE)
-    r = verify(spec, synthesize(spec, red, CACHE), "nonlinear", reduced=red, modal=modal_for(spec.arm, CACHE))
+    # the step check's verdicts are the golden entry's (tests/test_golden.py); this run reads the motion
+    r = verify(spec, synthesize(spec, red, CACHE), "nonlinear", reduced=red, modal=modal_for(spec.arm, CACHE),
+               step_check=False)
     assert not r.diverged and r.t[-1] == pytest.approx(spec.maneuver.t_final)
     checks = {c["name"]: c for c in r.checks}
     assert checks["max_torque_fraction"]["passed"], checks
@@ -111,7 +113,7 @@ def test_cached_nonlinear_plant_runs_as_fresh_builds():
 
     def run(model):
         return verify(spec, ctrl, "nonlinear", reduced=red, modal=modal, baseline=base, modes=modes, reference=ref,
-                      model=model)
+                      model=model, step_check=False)
 
     cached = [run(plant), run(plant)]
     fresh = [run(None), run(None)]
