@@ -40,28 +40,48 @@ def controller_summary(spec, controller) -> dict:
     return out
 
 
-def _print_text(s: dict) -> None:
+def pole_rows(poles, dt: float | None) -> list[str]:
+    """One text row per pole (one per conjugate pair), slowest first: the pole as ``s`` (1/s), its
+    natural frequency (Hz) and damping, and for a discrete pole ``|z|``.
+
+    A discrete pole is shown by its continuous equivalent on the principal branch
+    (:func:`flexctl.report.figures.continuous_equivalent`, as the report's pole table).  A pole
+    at ``z = 0`` (deadbeat: the mode is gone after one sample) has none and is shown as such,
+    after the others.
+    """
     import numpy as np
 
+    from ..report.figures import continuous_equivalent
+
+    z = np.asarray(poles, complex)
+    deadbeat = (z == 0) if dt is not None else np.zeros(z.shape, bool)
+    sc = continuous_equivalent(z, dt)
+    rows = []
+    for i in np.flatnonzero(~deadbeat)[np.argsort(np.abs(sc[~deadbeat]), kind="stable")]:
+        if sc[i].imag < 0:
+            continue
+        mag = abs(sc[i])
+        zeta = -sc[i].real / mag if mag > 0 else 1.0
+        row = f"{sc[i].real:12.4f} {sc[i].imag:+12.4f}j   {mag / (2 * np.pi):9.3f} Hz   zeta {zeta:.4f}"
+        rows.append(row + (f"   |z| {abs(z[i]):.6f}" if dt is not None else ""))
+    rows += ["z = 0 (deadbeat: no continuous equivalent, no frequency)"] * int(deadbeat.sum())
+    return rows
+
+
+def _print_text(s: dict) -> None:
     print(f"{s['name']} ({s['design']}): {s['controller']} controller, order {s['order']}, "
           f"sample time {s['sample_time_s'] * 1e3:.3g} ms, measurements {', '.join(s['measurements'])}")
     print(f"  design model: {s['design_model_states']} states; synthesis {s['synthesis_time_s']:.3f} s")
     for k in ("K_norm", "L_norm", "gamma", "riccati_residual"):
         if k in s and s[k] is not None:
             print(f"  {k}: {float(s[k]):.6g}")
-    z = np.asarray(s["closed_loop_poles"], complex)
-    if z.size:
+    poles = s["closed_loop_poles"]
+    if len(poles):
         discrete = s["closed_loop_poles_domain"].startswith("z")
-        sc = np.log(z) / s["sample_time_s"] if discrete else z
-        order = np.argsort(np.abs(sc))
         print(f"  closed-loop poles on the design model ({s['closed_loop_poles_domain']}), "
-              "as s (1/s), f (Hz), damping:")
-        for i in order:
-            if sc[i].imag < 0:
-                continue
-            mag = abs(sc[i])
-            zeta = -sc[i].real / mag if mag > 0 else 1.0
-            print(f"    {sc[i].real:12.4f} {sc[i].imag:+12.4f}j   {mag / (2 * np.pi):9.3f} Hz   zeta {zeta:.4f}")
+              "as s (1/s), f (Hz), damping" + (", |z|:" if discrete else ":"))
+        for row in pole_rows(poles, s["sample_time_s"] if discrete else None):
+            print(f"    {row}")
 
 
 def check_file(path: str) -> str:
