@@ -447,9 +447,13 @@ class _MPCKeys(_Settings):
     """Give the estimator the static compliance of the modes the reduction discarded (a feedthrough on the held
     torque), unless the model has one.
     """
-    offset_free: bool = _key(True)
+    offset_free: bool = _key(False)
     """Estimate constant disturbances (``disturbance``) and regulate to the steady target that holds the
-    joints at their references against them (no steady offset)."""
+    joints at their references against them (no steady offset).  Off unless asked for: the disturbance
+    estimate's speed (``disturbance_noise``) trades the offset it removes against the spillover into the
+    vibration modes the design model leaves out, and on the seed arm the default ``input`` disturbances
+    at the default ``disturbance_noise`` destabilize the full linear loop; a design that turns it on
+    chooses ``disturbance`` and ``disturbance_noise`` for its arm (``flexctl tune``)."""
     disturbance: str = _key('input', one_of("input", "rigid", "output"))
     """The integrating disturbances of ``offset_free``: ``input`` (on the torques tau1, tau2, through the
     model's input matrix), ``rigid`` (on the torques, acting on the rigid-body states only: the rigid-body
@@ -462,7 +466,7 @@ class _MPCKeys(_Settings):
     """Torque white-noise intensities on tau1, tau2 ((N m)^2 s) of the Kalman filter."""
     disturbance_noise: tuple[float, ...] = _key((0.0001, 0.0001), positive)
     """Random-walk intensities of the disturbances (torques: (N m)^2 / s; outputs: output units^2 / s), one
-    value for all or one per disturbance."""
+    value for all or one per disturbance; used with ``offset_free`` only."""
     feedforward_disturbance: float = _key(0.0, nonnegative)
     """Noise intensity ((N m)^2 s) driving estimated torque disturbances on the flexible states (as
     lqg.feedforward_disturbance): the part of the feed-forward's excitation the preview mispredicts; kept in
