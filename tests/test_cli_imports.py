@@ -24,7 +24,7 @@ with contextlib.redirect_stdout(out):
         main(sys.argv[1:])
     except SystemExit as exc:
         code = exc.code
-print(json.dumps({"code": code, "help": out.getvalue(),
+print(json.dumps({"code": code, "help": out.getvalue(), "modules": sorted(sys.modules),
                   "loaded": sorted(m for m in sys.modules if m.split(".")[0] in {h.split(".")[0] for h in %r})}))
 """ % (HEAVY,)
 
@@ -56,11 +56,7 @@ def test_command_help_loads_no_heavy_library(command):
     assert _heavy(out["loaded"]) == []
 
 
-#: commands whose options are read from a package that loads numpy (the export formats)
-_NUMPY_FOR_OPTIONS = {"export"}
-
-
-@pytest.mark.parametrize("command", sorted(set(COMMANDS) - _NUMPY_FOR_OPTIONS))
+@pytest.mark.parametrize("command", sorted(COMMANDS))
 def test_command_help_loads_no_numpy(command):
     """Not even numpy or scipy: a command's options come from light modules (its constants)."""
     r = subprocess.run([sys.executable, "-c", _PROBE.replace("%r" % (HEAVY,), "('numpy', 'scipy')"), command, "--help"],
@@ -75,3 +71,43 @@ def test_probe_sees_a_heavy_import():
     r = subprocess.run([sys.executable, "-c", "import control\n" + _PROBE, "--help"], capture_output=True,
                        text=True, timeout=300)
     assert "control" in _heavy(json.loads(r.stdout.strip().splitlines()[-1])["loaded"])
+
+
+#: the flexctl modules a ``--help`` may load: the command line, its shared helpers, the lazy-export
+#: helper and the exceptions
+_HELP_MODULES = {"flexctl", "flexctl.cli", "flexctl.cli._common", "flexctl._interrupt", "flexctl._json",
+                 "flexctl._lazy", "flexctl.exceptions"}
+
+#: the modules a command's options are read from, beyond those (constants: choices, defaults)
+_OPTIONS_FROM = {
+    "modes": {"flexctl.params", "flexctl._validate"},          # the boundary conditions and mass models
+    "export": {"flexctl.export", "flexctl.export.formats"},    # the formats, from the export package
+    "verify": {"flexctl.verification"},                         # the plants (the package's lazy exports)
+}
+
+#: standard-library modules only a run needs (package metadata, subprocesses, source inspection)
+_RUN_ONLY_STDLIB = ("importlib.metadata", "subprocess", "inspect", "platform", "email", "csv")
+
+
+@pytest.mark.parametrize("command", sorted(COMMANDS))
+def test_command_help_loads_only_its_options_modules(command):
+    """No orchestrator, loader or numerical package: only the modules its options come from."""
+    out = _help(command, "--help")
+    loaded = {m for m in out["modules"] if m.split(".")[0] == "flexctl"}
+    assert f"flexctl.cli.{command}" in loaded
+    assert sorted(loaded - _HELP_MODULES - {f"flexctl.cli.{command}"} - _OPTIONS_FROM.get(command, set())) == []
+
+
+@pytest.mark.parametrize("command", sorted(set(COMMANDS) - {"modes"}))
+def test_command_help_loads_no_run_only_stdlib(command):
+    """``modes`` reads its choices from the arm-file schema (flexctl.params: dataclasses, inspect)."""
+    out = _help(command, "--help")
+    assert [m for m in _RUN_ONLY_STDLIB if m in out["modules"]] == []
+
+
+def test_export_help_lists_the_formats_without_the_orchestrator():
+    out = _help("export", "--help")
+    from flexctl.export.formats import FORMATS
+
+    assert "{" + ",".join(FORMATS) + "}" in out["help"]
+    assert not {"flexctl.pipeline", "flexctl.spec", "numpy"} & set(out["modules"])

@@ -8,6 +8,9 @@ flexctl module it names; a name imported from a package that exports it lazily
 (:mod:`flexctl._lazy`) resolves to the submodule the package's export table names, and the
 command line's table of subcommand modules counts as imports of them.  Every module of the
 package has a layer, so no edge goes unchecked.
+
+A second reading takes only what runs when a module is imported (its top level, not its functions,
+not ``TYPE_CHECKING``): what a subcommand's ``--help`` loads imports nothing but the standard library.
 """
 from __future__ import annotations
 
@@ -243,3 +246,98 @@ def test_the_report_does_not_import_the_command_line():
 def test_no_module_imports_by_a_string_but_the_listed_ones():
     found = {str(p.relative_to(PACKAGE)): d for p in FILES.values() if (d := dynamic_imports(p))}
     assert sorted(found) == sorted(STRING_IMPORTS), found
+
+
+def _type_checking(node: ast.AST) -> bool:
+    test = getattr(node, "test", None)
+    return isinstance(node, ast.If) and (getattr(test, "id", None) == "TYPE_CHECKING"
+                                         or getattr(test, "attr", None) == "TYPE_CHECKING")
+
+
+def import_time_statements(path: Path, calls: tuple[str, ...] = ()) -> list[ast.stmt]:
+    """The import statements ``path`` runs when it is imported: at its top level, in class bodies and
+    in ``if``/``try``/``with`` blocks there, not in functions and not under ``TYPE_CHECKING``; and those
+    of its top-level functions named in ``calls`` (run too, e.g. a subcommand's ``add_arguments``)."""
+    out, todo = [], list(ast.parse(path.read_text(encoding="utf-8")).body)
+    while todo:
+        node = todo.pop()
+        if isinstance(node, (ast.Import, ast.ImportFrom)):
+            out.append(node)
+        elif isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+            if node.name in calls:
+                calls = tuple(c for c in calls if c != node.name)
+                todo.extend(node.body)
+        elif _type_checking(node):
+            continue
+        else:
+            for field in ("body", "orelse", "finalbody", "handlers"):
+                todo.extend(getattr(node, field, []) or [])
+    return out
+
+
+def _parents(module: str) -> set[str]:
+    parts = module.split(".")
+    return {".".join(parts[:i]) for i in range(1, len(parts))}
+
+
+def import_time_edges(module: str, calls: tuple[str, ...] = ()) -> tuple[set[str], set[str]]:
+    """(flexctl modules, other top-level packages) that importing ``module`` (and calling its functions
+    ``calls``) imports itself; a lazily exported name counts as its submodule, a package's lazy table
+    (loaded on first use) not."""
+    flex, other = set(), set()
+    package = _package_of(FILES[module])
+    for node in import_time_statements(FILES[module], calls):
+        if isinstance(node, ast.Import):
+            names = [a.name for a in node.names]
+        else:
+            target = _relative(package, node.level, node.module) if node.level else node.module or ""
+            names = [target] + [f"{target}.{a.name}" for a in node.names]
+        for n in names:
+            if n == "flexctl" or n.startswith("flexctl."):
+                r = resolve(n)
+                flex |= {r} | _parents(r)
+            elif n and n != "__future__":
+                other.add(n.split(".")[0])
+    return flex - {module}, other
+
+
+def import_time_closure(module: str, calls: tuple[str, ...] = ()) -> set[str]:
+    """Every flexctl module importing ``module`` and calling its functions ``calls`` loads."""
+    seen, todo = {module}, [*_parents(module), *import_time_edges(module, calls)[0]]
+    while todo:
+        m = todo.pop()
+        if m not in seen:
+            seen.add(m)
+            todo.extend(import_time_edges(m)[0])
+    return seen
+
+
+def test_the_import_time_reader_sees_top_level_imports_only():
+    """Known cases: a top-level numpy import, numpy only inside functions, a TYPE_CHECKING import."""
+    import sys
+
+    assert "numpy" in import_time_edges("flexctl.plant.fe")[1]
+    assert "control" in import_time_edges("flexctl.verification.modes")[1]
+    assert "numpy" not in import_time_edges("flexctl.cli.design")[1]            # inside functions
+    assert "flexctl.pipeline" in import_time_closure("flexctl.export.inloop")
+    assert "flexctl.verification.harness" in GRAPH["flexctl.pipeline"]          # under TYPE_CHECKING: not
+    assert "flexctl.verification.harness" not in import_time_closure("flexctl.pipeline")   # run at import
+    assert {"flexctl", "flexctl.cli", "flexctl.cli._common"} <= import_time_closure("flexctl.cli.design")
+    assert "flexctl.export" not in import_time_closure("flexctl.cli.export")       # imported in add_arguments
+    assert "flexctl.export" in import_time_closure("flexctl.cli.export", ("add_arguments",))
+    assert "numpy" not in sys.stdlib_module_names and "tomllib" in sys.stdlib_module_names
+
+
+@pytest.mark.parametrize("command", sorted(command_modules(PACKAGE / "cli" / "__init__.py")))
+def test_a_subcommand_module_imports_only_the_standard_library_when_loaded(command):
+    """What ``flexctl CMD --help`` loads (the subcommand's module and what its ``add_arguments``
+    imports, for its options) runs no import of a third-party package, however indirectly, and not the
+    orchestrator: every heavy import of a command is inside its ``run``."""
+    import sys
+
+    closure = import_time_closure(command, ("add_arguments",))
+    third_party = sorted(f"{m}: {p}" for m in closure
+                         for p in import_time_edges(m, ("add_arguments",) if m == command else ())[1]
+                         if p not in sys.stdlib_module_names)
+    assert third_party == []
+    assert "flexctl.pipeline" not in closure and "flexctl.spec" not in closure

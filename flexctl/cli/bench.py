@@ -5,24 +5,21 @@ stdout.  The collected file holds, per benchmark, that object (or the failure: e
 code and the last line of stderr), its wall time, and a description of the
 machine.  A Markdown table of every ratio (``speedup``, ``*ratio*``, targets) is
 written next to it for the README.
+
+``--help`` needs none of what a run does (the package versions through importlib.metadata, the
+subprocesses, the atomic writes of the report package): each is imported where it is used.
 """
 from __future__ import annotations
 
 import argparse
-import json
 import os
-import platform
-import subprocess
 import sys
 import time
 from pathlib import Path
 from typing import Any
 
 from ..exceptions import DesignError
-from ..report.atomic import atomic_write_text
-from .._versions import versions
-from .._json import to_jsonable
-from ._common import positive_int
+from ._common import dump_json, positive_int
 
 __all__ = ["add_arguments", "run", "machine_description", "parse_output", "ratio_rows", "markdown_table"]
 
@@ -49,7 +46,10 @@ def _read(path: str, key: str) -> str | None:
 def machine_description() -> dict[str, Any]:
     """CPU, cores, memory, OS, the BLAS libraries in use (kernel, threads; threadpoolctl) and the
     software versions of this machine."""
+    import platform
+
     from .._blas import blas_info
+    from .._versions import versions
 
     mem = _read("/proc/meminfo", "memtotal")
     if mem and mem.endswith("kB") and mem[:-2].strip().isdigit():
@@ -72,6 +72,8 @@ def _read_load() -> list[float] | None:
 
 def parse_output(stdout: str) -> Any:
     """The JSON object a benchmark printed (the whole output, else the last object in it)."""
+    import json
+
     text = stdout.strip()
     try:
         return json.loads(text)
@@ -123,6 +125,10 @@ def markdown_table(collected: dict[str, Any]) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
+    import subprocess
+
+    from ..report.atomic import atomic_write_text
+
     folder = Path(args.dir)
     scripts = sorted(folder.glob("bench_*.py"))
     if args.only:
@@ -163,7 +169,7 @@ def run(args: argparse.Namespace) -> int:
               file=sys.stderr, flush=True)
     collected = {"quick": bool(args.quick), "machine": machine_description(), "benchmarks": results}
     out = Path(args.out)
-    atomic_write_text(out, json.dumps(to_jsonable(collected), indent=2) + "\n")
+    atomic_write_text(out, dump_json(collected) + "\n")
     table = markdown_table(collected)
     atomic_write_text(out.with_suffix(".md"), table)
     print(table, end="")

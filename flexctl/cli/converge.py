@@ -3,7 +3,6 @@ from __future__ import annotations
 
 import argparse
 
-from ..params import load_arm
 from ._common import add_design_argument, dump_json, int_list
 
 
@@ -19,6 +18,7 @@ def run(args: argparse.Namespace) -> int:
     from .._blas import single_threaded_blas
     from ..plant.convergence import DEFAULT_ELEMENTS, convergence_study
     from .._progress import Progress
+    from ..params import load_arm
 
     arm = load_arm(args.design)
     elements = args.elements or DEFAULT_ELEMENTS

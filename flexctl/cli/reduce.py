@@ -2,13 +2,10 @@
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
 from typing import Any
 
-from .._validate import load_toml
 from ..exceptions import DesignError
-from .._json import to_jsonable
 from ._common import add_design_argument, dump_json, elements_per_link, whole_number_at_least
 
 METHODS = ("modal", "balanced", "balanced-band")
@@ -73,6 +70,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def _defaults(path: str) -> tuple[Any, dict[str, Any]]:
     """The arm and the reduction defaults of an arm file or a controller design file."""
+    from .._validate import load_toml
     from ..params import load_arm
 
     if "design" not in load_toml(path):         # one reading path: encoding, empty file, kind
@@ -145,7 +143,7 @@ def _run(args: argparse.Namespace) -> int:
             curves = reduction_curves(modal, [res, *compared], output=channel[0], input=channel[1])
             figures = [str(p) for p in reduction_figures(curves, args.out)]
         out["figures"] = figures
-        Path(args.out, "reduction.json").write_text(json.dumps(to_jsonable(out), indent=2) + "\n")
+        Path(args.out, "reduction.json").write_text(dump_json(out) + "\n")
     if args.json:
         print(dump_json(out))
         return 0

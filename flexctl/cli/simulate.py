@@ -11,7 +11,6 @@ import math
 import time
 
 from ..exceptions import DesignError
-from ..params import load_arm
 from ._common import add_design_argument, dump_json, elements_per_link
 
 INPUTS = ("pulse", "maneuver")
@@ -66,6 +65,8 @@ def run(args: argparse.Namespace) -> int:
 
     if not 0.0 <= args.rho_inf <= 1.0:
         raise DesignError("<cli>", "--rho-inf", args.rho_inf, "a number in [0, 1]")
+    from ..params import load_arm
+
     params = load_arm(args.design)
     n_e = args.elements
     duration = 2.0 if args.duration is None else args.duration

@@ -3,8 +3,6 @@ from __future__ import annotations
 
 import argparse
 import importlib
-import inspect
-import json
 import shlex
 from pathlib import Path
 from typing import Any, Callable
@@ -85,6 +83,9 @@ def _probe_scheduler(address: str) -> None:
 
 
 def _check_manifest(out: Path, sweep: Any, args: argparse.Namespace, evaluate: Callable) -> None:
+    import inspect
+    import json
+
     from ..sweep.spec import code_fingerprint
     from ..sweep.store import RESULTS, TIMING
 

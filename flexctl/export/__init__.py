@@ -2,6 +2,10 @@
 
 :func:`export_design` writes one format; :func:`export_files` returns ``{file name: bytes}``
 without writing.  The layout of every file is documented in ``docs/export.md``.
+
+The package's constants (:data:`FORMATS`, the code generator's solver) load nothing numerical, so
+that ``flexctl export --help``, which lists the formats, does not load numpy; the orchestrator is
+imported by the functions that export.
 """
 from __future__ import annotations
 
@@ -9,10 +13,10 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from ..exceptions import DesignError
-from ..pipeline import ModelCache
 from .formats import CODEGEN_FORMULATION, CODEGEN_SOLVER, EXACT_QP_SOLVERS, FORMATS
 
 if TYPE_CHECKING:
+    from ..pipeline import ModelCache
     from ..reduction import ReductionResult
     from ..spec import DesignSpec
     from ..synthesis.controller import Controller
@@ -96,7 +100,7 @@ def export_design(spec: DesignSpec, fmt: str, out: str | Path, controller: Contr
     list of Path
         The files written.
     """
-    from ..pipeline import reduce_for, synthesize
+    from ..pipeline import ModelCache, reduce_for, synthesize
 
     check_exportable(spec, fmt)
     cache = ModelCache.or_new(cache)
