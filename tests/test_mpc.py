@@ -62,8 +62,9 @@ def simulate(ctrl, design, n, x0=None, d=np.zeros(2), tau_ff=None, known_x0=True
     return np.array(Y), np.array(U), rt
 
 
-def test_unconstrained_runtime_equals_its_linear_equivalent(design):
-    ctrl = make(design, horizon=20)
+@pytest.mark.parametrize("offset_free", [False, True])
+def test_unconstrained_runtime_equals_its_linear_equivalent(design, offset_free):
+    ctrl = make(design, horizon=20, offset_free=offset_free)
     K = ctrl.factory.linear_equivalent
     rt = ctrl.runtime()
     rng = np.random.default_rng(0)

@@ -125,6 +125,22 @@ def test_continuous_equivalent_of_discrete_poles():
     assert zeta == pytest.approx([2.0 / abs(s[0]), 1.0])
 
 
+def test_deadbeat_poles_are_named_not_shown_as_a_frequency():
+    """A discrete pole at z = 0 (an MPC's deadbeat modes) has no s = ln(z)/dt: the mode map leaves it
+    out and the pole table names how many there are instead of a row near 1e-300's logarithm."""
+    from flexctl.report.sections.synthesis import _pole_table
+
+    dt = 0.001
+    s = -2.0 + 2 * np.pi * 40j
+    z = np.array([np.exp(s * dt), np.exp(np.conj(s) * dt), 0.0, 0.0, 0.5])
+    (f, zeta), = mode_map_sets({"p": z}, dt).values()
+    assert f == pytest.approx([abs(s) / (2 * np.pi), np.log(2.0) / dt / (2 * np.pi)])
+    table = _pole_table({"closed_loop": z}, dt)
+    assert [r[1] for r in table.rows] == pytest.approx([abs(s) / (2 * np.pi), np.log(2.0) / dt / (2 * np.pi)])
+    assert "not listed: 2 poles at z = 0 (deadbeat" in table.caption
+    assert "deadbeat" not in _pole_table({"closed_loop": z[[0, 1, 4]]}, dt).caption
+
+
 def test_git_commit_from_the_repository_files_when_git_cannot_run(tmp_path, monkeypatch):
     sha = "0123456789abcdef0123456789abcdef01234567"
     git = tmp_path / "clone" / ".git"

@@ -113,10 +113,12 @@ def plot_mode_map(sets: Mapping[str, tuple[np.ndarray, np.ndarray]], title: str,
 
 
 def mode_map_sets(poles: Mapping[str, np.ndarray], dt: float | None) -> dict[str, tuple[np.ndarray, np.ndarray]]:
-    """(natural frequency in Hz, damping) of each pole set, one per conjugate pair."""
+    """(natural frequency in Hz, damping) of each pole set, one per conjugate pair; discrete poles
+    at ``z = 0`` (deadbeat) have no continuous equivalent and are left out."""
     out = {}
     for name, p in poles.items():
-        s = continuous_equivalent(p, dt)
+        p = np.asarray(p, complex)
+        s = continuous_equivalent(p[p != 0] if dt is not None else p, dt)
         s = s[s.imag >= -1e-12 * np.maximum(np.abs(s), 1.0)]
         out[name] = (np.abs(s) / (2 * np.pi), _damping(s))
     return out

@@ -87,8 +87,12 @@ def _pole_table(poles: Mapping[str, np.ndarray], dt: float | None) -> Table:
     """Every pole as natural frequency (Hz) and damping, least damped first, one per conjugate pair."""
     from ..figures import continuous_equivalent
 
-    rows = []
+    rows, deadbeat = [], 0
     for name, p in poles.items():
+        p = np.asarray(p, complex)
+        if dt is not None:              # z = 0: gone after one sample, no continuous equivalent
+            deadbeat += int(np.count_nonzero(p == 0))
+            p = p[p != 0]
         s = continuous_equivalent(p, dt)
         for z, si in zip(p, s):
             if si.imag < -1e-12 * max(abs(si), 1.0):
@@ -101,9 +105,11 @@ def _pole_table(poles: Mapping[str, np.ndarray], dt: float | None) -> Table:
     least = rows[0] if rows else None
     summary = "Poles on the design model as frequency and damping" + (
         f": least damped {least[2]:.3g} at {least[1]:.4g} Hz ({least[0]})" if least else "")
+    beat = (f"; not listed: {deadbeat} pole{'s' if deadbeat > 1 else ''} at z = 0 (deadbeat, no continuous "
+            "equivalent)" if deadbeat else "")
     return Table(("pole set", "natural frequency (Hz)", "damping ratio", last), tuple(rows),
                  "Poles on the design model, least damped first (one per conjugate pair"
-                 + ("; s = ln(z)/dt, principal branch" if dt is not None else "") + ")",
+                 + ("; s = ln(z)/dt, principal branch" if dt is not None else "") + beat + ")",
                  "controller-poles", ".5g", summary=summary)
 
 
