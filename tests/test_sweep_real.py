@@ -60,10 +60,24 @@ high = 10.0
 """
 
 
+def _coarse_lqg(tmp_path: Path) -> Path:
+    """designs/lqg.toml on the seed arm at 4 elements per link with a 0.2 s hold: the sweep's
+    mechanics on the real evaluation (both plants, the exact plant included) at a small cost."""
+    import re
+
+    arm = (ROOT / "designs" / "seed_arm.toml").read_text()
+    (tmp_path / "arm.toml").write_text(re.sub(r"^elements_per_link = .*$", "elements_per_link = 4", arm, flags=re.M))
+    text = LQG.read_text().replace('plant = "seed_arm.toml"', 'plant = "arm.toml"')
+    text = re.sub(r"^hold = .*$", "hold = 0.2", text, flags=re.M)
+    text = re.sub(r"^residual_window = .*$", "residual_window = [0.1, 0.2]", text, flags=re.M)
+    (tmp_path / "lqg.toml").write_text(text)
+    return tmp_path / "lqg.toml"
+
+
 @pytest.mark.slow
 def test_small_real_sweep_report_and_exact_rerun(tmp_path, capsys):
     f = tmp_path / "s.toml"
-    f.write_text(SWEEP.format(design=LQG))
+    f.write_text(SWEEP.format(design=_coarse_lqg(tmp_path)))
     out = tmp_path / "out"
     rc = main(["sweep", str(f), "--workers", "2", "--out", str(out), "--no-progress", "--json"])
     info = json.loads(capsys.readouterr().out)
