@@ -195,6 +195,7 @@ def design_from_mapping(data: Mapping[str, Any], *, file: str = "<input>", base:
                                                  "requirements", "verification")}
     top_spec["design"] = Field("table")
     top_spec["uncertainty"] = Field("table", None)
+    top_spec["stress"] = Field("table", None)
     top_spec["tune"] = Field("table", None)
     for kind in SETTINGS:
         top_spec[kind] = Field("table", {})
@@ -274,6 +275,11 @@ def design_from_mapping(data: Mapping[str, Any], *, file: str = "<input>", base:
         from .uncertainty import uncertainty_from_mapping
 
         uncertainty = uncertainty_from_mapping(top["uncertainty"], arm, file=file)
+    stress = None
+    if top["stress"] is not None:
+        from .uncertainty import uncertainty_from_mapping
+
+        stress = uncertainty_from_mapping(top["stress"], arm, file=file, prefix="stress", heat_map=False)
     tune = None
     if top["tune"] is not None:
         tune = tune_from_mapping(top["tune"], kind, SETTINGS[kind].schema(), settings, file=file)
@@ -285,7 +291,7 @@ def design_from_mapping(data: Mapping[str, Any], *, file: str = "<input>", base:
                       maneuver=maneuver, torque_limit=(torque[0], torque[1]), requirements=requirements,
                       verification=verification, controller_settings=settings,
                       expected=d["expected"], expected_reason=d["reason"].strip(), uncertainty=uncertainty,
-                      tune=tune)
+                      stress=stress, tune=tune)
 
 
 def tune_from_mapping(table: Any, kind: str, schema: Mapping[str, Field], settings: Mapping[str, Any], *,

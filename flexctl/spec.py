@@ -576,6 +576,9 @@ class DesignSpec:
         ``pass``, or ``fail`` for a design kept as a deliberate failure (``expected_reason`` says why).
     uncertainty : UncertaintySpec or None
         The ``[uncertainty]`` table (:mod:`flexctl.uncertainty`): the scenarios the report verifies.
+    stress : UncertaintySpec or None
+        The ``[stress]`` table (:mod:`flexctl.uncertainty`): a harder scenario set the report
+        verifies and states, which no requirement judges.
     tune : TuneSpec or None
         The ``[tune]`` table (:class:`TuneSpec`): the controller keys ``flexctl tune`` may change.
     expected_reason : str
@@ -607,6 +610,7 @@ class DesignSpec:
     expected: str = "pass"
     expected_reason: str = ""
     uncertainty: UncertaintySpec | None = None
+    stress: UncertaintySpec | None = None
     tune: TuneSpec | None = None
 
 

@@ -17,6 +17,21 @@ that a sweep file and a design file describe plant variation the same way::
     [uncertainty.link1_E_pct]
     range = [-15.0, 15.0]    # % of the nominal Young's modulus
 
+A design may declare a second, harder set in a ``[stress]`` table of the same schema (no
+``map``): it is reported, never judged (no requirement reads it), so that a design states how far
+beyond its declared set it still holds.  Its scenarios are the :func:`scenario_set` of the table,
+run by the same scenario verification (:func:`flexctl.verification.scenarios.verify_scenarios`,
+``which="stress"``): every scenario on the full linear plant, the ``nonlinear_worst`` scenarios
+with the least requirement margin there (vertices or not) also on the nonlinear plant, no heat map::
+
+    [stress]                 # payload unknown to the feed-forward
+    samples = 8
+    seed = 1
+
+    [stress.payload_mass]
+    range = [0.0, 0.020]
+    known = false
+
 The scenario set is every vertex of the box (in the order of
 :data:`~flexctl.variation.PARAMETERS`, the first parameter varying slowest), then
 ``samples`` points drawn uniformly inside it from ``numpy.random.default_rng(seed)``: the
@@ -44,11 +59,15 @@ if TYPE_CHECKING:
     from .params import ArmParams
 
 __all__ = ["UncertainParameter", "UncertaintySpec", "Scenario", "UNCERTAINTY_SCHEMA", "UNCERTAIN_PARAMETERS",
+           "SCENARIO_SETS",
            "uncertainty_from_mapping", "scenario_set", "map_scenarios", "scenario_arm", "feedforward_arm",
            "format_value", "STIFFNESS_PARAMETERS"]
 
 #: plant parameters an ``[uncertainty]`` table may vary: the sweep's arm parameters except the mesh
 UNCERTAIN_PARAMETERS = tuple(k for k, v in PARAMETERS.items() if v.target == "arm" and v.kind == "float")
+
+#: the design-file tables that declare a scenario set: the judged one and the reported, harder one
+SCENARIO_SETS = ("uncertainty", "stress")
 
 #: the link stiffness parameters, varied together along the heat map's stiffness axis
 STIFFNESS_PARAMETERS = ("link1_E_pct", "link2_E_pct")
@@ -123,15 +142,20 @@ def format_value(name: str, v: float) -> str:
 
 
 def uncertainty_from_mapping(table: object, arm: ArmParams, *, file: str,
-                             prefix: str = "uncertainty") -> UncertaintySpec:
-    """Validate an ``[uncertainty]`` table (module docstring) for the nominal ``arm``.
+                             prefix: str = "uncertainty", heat_map: bool = True) -> UncertaintySpec:
+    """Validate an ``[uncertainty]`` or ``[stress]`` table (``prefix``, module docstring) for the
+    nominal ``arm``; ``heat_map=False`` for a set that has none (``[stress]``: no ``map`` key).
 
     Raises :class:`DesignError` naming the file, key, value and what is allowed: an unknown
     parameter, a range that is not ``[low, high]`` with ``high > low``, or one that reaches a
-    non-physical arm (negative mass, E <= 0, damping outside [0, 1)).
+    non-physical arm (negative mass, E <= 0, damping outside [0, 1)); a ``map`` when
+    ``heat_map`` is False.
     """
     if not isinstance(table, Mapping):
         raise DesignError(file, prefix, table, "must be a table")
+    if not heat_map and "map" in table:
+        raise DesignError(file, f"{prefix}.map", table["map"],
+                          f"no map key in [{prefix}]: this set has no heat map (only [uncertainty] has one)")
     settings = {k: v for k, v in table.items() if not isinstance(v, Mapping)}
     spec = read_table(settings, UNCERTAINTY_SCHEMA, file=file, prefix=prefix)
     params = []
@@ -153,7 +177,7 @@ def uncertainty_from_mapping(table: object, arm: ArmParams, *, file: str,
         params.append(UncertainParameter(name, lo_hi[0], lo_hi[1], t["known"]))
     if not params:
         raise DesignError(file, prefix, "<no parameter>",
-                          "vary at least one parameter, e.g. [uncertainty.payload_mass]; allowed: "
+                          f"vary at least one parameter, e.g. [{prefix}.payload_mass]; allowed: "
                           + ", ".join(UNCERTAIN_PARAMETERS))
     grid = spec["map"]
     if len(grid) != 2 or any(g != int(g) or g < 2 for g in grid):

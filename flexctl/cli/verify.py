@@ -19,6 +19,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--scenario", metavar="K", type=whole_number_at_least(0), default=None,
                    help="verify scenario K of the design's [uncertainty] set instead of the nominal arm "
                         "(the report lists each scenario's K); --plant all = linear and nonlinear")
+    p.add_argument("--stress-scenario", metavar="K", type=whole_number_at_least(0), default=None,
+                   help="verify scenario K of the design's [stress] set (the harder, reported one) instead "
+                        "of the nominal arm; as --scenario")
 
 
 def _series_csv(r) -> str:
@@ -76,7 +79,12 @@ def run(args: argparse.Namespace) -> int:
     from ..pipeline import ModelCache, reduce_for, synthesize, verify_design
 
     spec = load_design(args.design)
-    scenario = None if args.scenario is None else _scenario(spec, args.scenario)
+    if args.scenario is not None and args.stress_scenario is not None:
+        raise DesignError("<cli>", "--stress-scenario", args.stress_scenario,
+                          "not with --scenario: one scenario of one set")
+    which = "stress" if args.stress_scenario is not None else "uncertainty"
+    k = args.stress_scenario if which == "stress" else args.scenario
+    scenario = None if k is None else _scenario(spec, k, which)
     out_dir = None
     if args.out is not None:
         out_dir = Path(args.out)
@@ -93,16 +101,18 @@ def run(args: argparse.Namespace) -> int:
     if scenario is None:
         results = verify_design(spec, controller, plants, reduced=reduced, cache=models)
     else:
-        from ..verification.scenarios import verify_scenario
+        from ..verification.scenarios import set_spec, verify_scenario
 
         plants = ("linear", "nonlinear") if args.plant == "all" else plants
-        run = verify_scenario(spec, controller, scenario, plants, reduced=reduced, modal_of=models.modal)
+        run = verify_scenario(set_spec(spec, which), controller, scenario, plants, reduced=reduced,
+                              modal_of=models.modal)
         results = run.series
     passed = all(r.passed for r in results.values())
     summary = {"design": spec.file, "name": spec.name, "controller": spec.controller, "passed": passed,
                "plants": {p: r.summary() for p, r in results.items()}}
     if scenario is not None:
-        summary["scenario"] = {"index": scenario.index, "kind": scenario.kind, "values": dict(scenario.values),
+        summary["scenario"] = {"set": which, "index": scenario.index, "kind": scenario.kind,
+                               "values": dict(scenario.values),
                                "spectral_radius": run.spectral_radius, "unstable": run.unstable}
     if out_dir is not None:
         out_dir.mkdir(parents=True, exist_ok=True)
@@ -113,22 +123,25 @@ def run(args: argparse.Namespace) -> int:
         print(dump_json(summary))
     else:
         if scenario is not None:
-            known = [p.name for p in spec.uncertainty.parameters if p.known]
-            print(f"scenario {scenario.index} ({scenario.kind}) of {spec.file}: {scenario.label()}; feed-forward "
+            known = [p.name for p in getattr(spec, which).parameters if p.known]
+            print(f"scenario {scenario.index} ({scenario.kind}) of the [{which}] set of {spec.file}: "
+                  f"{scenario.label()}; feed-forward "
                   f"given {', '.join(known) if known else 'no scenario value'} (nominal controller)")
         _print_text(spec, results)
         print("ALL REQUIREMENTS PASS" if passed else "SOME REQUIREMENTS FAIL")
     return 0 if passed else 1
 
 
-def _scenario(spec, k: int):
-    """Scenario ``k`` of the design's uncertainty set (bad input: a DesignError)."""
-    if spec.uncertainty is None:
-        raise DesignError("<cli>", "--scenario", k, f"needs an [uncertainty] table in {spec.file}")
+def _scenario(spec, k: int, which: str = "uncertainty"):
+    """Scenario ``k`` of the design's set ``which`` (``uncertainty`` or ``stress``; bad input: a DesignError)."""
     from ..uncertainty import scenario_set
+    from ..verification.scenarios import SET_OPTION
 
-    scen = scenario_set(spec.uncertainty)
+    option, unc = SET_OPTION[which], getattr(spec, which)
+    if unc is None:
+        raise DesignError("<cli>", option, k, f"needs {'an' if which == 'uncertainty' else 'a'} [{which}] table in {spec.file}")
+    scen = scenario_set(unc)
     if k >= len(scen):
-        raise DesignError("<cli>", "--scenario", k,
-                          f"a scenario number 0 to {len(scen) - 1} of the [uncertainty] set of {spec.file}")
+        raise DesignError("<cli>", option, k,
+                          f"a scenario number 0 to {len(scen) - 1} of the [{which}] set of {spec.file}")
     return scen[k]

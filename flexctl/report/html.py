@@ -68,7 +68,7 @@ window.addEventListener('load', function () {
 
 #: Order of the sections on a design page (results first); sections not listed come before
 #: the inputs, in the order the pipeline produced them.
-PAGE_ORDER = ("requirements", "verification", "scenarios", "synthesis", "export", "reduction", "plant",
+PAGE_ORDER = ("requirements", "verification", "scenarios", "stress", "synthesis", "export", "reduction", "plant",
               "convergence", "inputs", "versions", "run")
 
 #: Overall status -> the word shown in the verdict block and the index.

@@ -238,10 +238,14 @@ def build_report(inp: ReportInput, cache: Cache, progress: Progress, models: Mod
     scen = next((s for s in sections if s.key == "scenarios"), None)
     if scen is not None and scen.metrics.get("robust"):
         summary["robust"] = {k: scen.metrics["robust"][k] for k in ("pass_fraction", "stable_fraction", "worst")}
+    stress = next((s for s in sections if s.key == "stress"), None)
+    if stress is not None and stress.metrics.get("stress"):
+        summary["stress"] = {k: stress.metrics["stress"][k] for k in ("pass_fraction", "stable_fraction")}
     metrics = {
         "design": inp.name, "file": str(inp.path), "status": status, "verdict": verdict, "summary": summary,
         "expected": getattr(inp.spec, "expected", "pass"), "outcome": outcome, "as_expected": as_expected,
         "robust": summary.get("robust"),
+        "stress": None if stress is None else stress.metrics.get("stress"),
         "sections": {s.key: {"title": s.title, "status": s.status, "metrics": s.metrics,
                              "tables": {t.id: {"columns": list(t.columns), "rows": t.export_rows()}
                                         for t in s.tables if t.id}}

@@ -74,10 +74,17 @@ class Context:
         return self.inp.spec
 
     def spec_key(self) -> dict[str, Any]:
-        """Every field of the design spec that can change a result (the file name is only a label)."""
+        """Every field of the design spec that can change a result of the stages before the harder
+        scenario set's: the file name is only a label, and the ``[stress]`` set is read by its own
+        stage only (:meth:`stress_key`), so that changing it recomputes that stage alone."""
         from dataclasses import fields
 
-        return {f.name: getattr(self.spec, f.name) for f in fields(self.spec) if f.name != "file"}
+        return {f.name: getattr(self.spec, f.name) for f in fields(self.spec) if f.name not in ("file", "stress")}
+
+    def stress_key(self) -> tuple[Any, ...]:
+        """What the harder set's study is computed from: :meth:`spec_key` (the controller, the
+        arm, the verification) and the ``[stress]`` set."""
+        return (self.spec_key(), self.spec.stress)
 
     def reduction_key(self) -> tuple[Any, ...]:
         """What the design model is computed from: the arm, the ``[reduction]`` table and the
@@ -203,6 +210,18 @@ def _scenarios(ctx: Context) -> tuple[Any, list[Section]]:
     return run_scenarios(ctx)
 
 
+def _stress(ctx: Context) -> tuple[Any, list[Section]]:
+    from .sections.scenarios import run_stress
+
+    return run_stress(ctx)
+
+
+def _stress_reads(ctx: Context) -> tuple[Any, ...]:
+    """The output of the harder set's stage (result and section) is computed from: what any
+    design stage's is (:func:`stage_inputs`), the ``[stress]`` set included."""
+    return (str(ctx.inp.path), ctx.inp.name, ctx.inp.arm, ctx.stress_key(), ctx.spec.file)
+
+
 def _export(ctx: Context) -> tuple[Any, list[Section]]:
     from .sections.export import run_export
 
@@ -220,6 +239,7 @@ STAGES: tuple[Stage, ...] = (
     Stage("synthesis", "Controller", _synthesis, ("reduction",), True),
     Stage("verification", "Verification", _verification, (), True, steps=3),
     Stage("scenarios", "Robustness: uncertainty scenarios", _scenarios, ("synthesis",), True),
+    Stage("stress", "Robustness: harder set (reported)", _stress, ("synthesis",), True, reads=_stress_reads),
     Stage("export", "Export bundle", _export, ("synthesis",), True),
 )
 

@@ -51,6 +51,10 @@ SUMMARY_COLUMNS = (
     ("robust.pass_fraction", "robust: fraction of scenarios meeting every requirement (least over plants)", ".3g"),
     ("robust.stable_fraction", "robust: fraction of scenarios with a stable full linear loop", ".3g"),
     ("robust.worst", "robust: worst scenario per requirement (scenario K, value)", ""),
+    ("stress.pass_fraction", "harder [stress] set, reported: fraction of scenarios meeting every requirement "
+     "(least over plants; nonlinear: its worst scenarios)", ".3g"),
+    ("stress.stable_fraction", "harder [stress] set, reported: fraction of scenarios with a stable full linear loop",
+     ".3g"),
     ("run_date", "run (UTC)", ""),
     ("commit", "flexctl commit", ""),
 )
@@ -83,6 +87,9 @@ def collect_summary(out_dir: str | Path) -> list[dict[str, Any]]:
         row["robust.pass_fraction"] = robust.get("pass_fraction")
         row["robust.stable_fraction"] = robust.get("stable_fraction")
         row["robust.worst"] = worst_text(robust.get("worst"))
+        stress = row.get("stress") or {}
+        row["stress.pass_fraction"] = stress.get("pass_fraction")
+        row["stress.stable_fraction"] = stress.get("stable_fraction")
         row.update(name=m.get("design", p.parent.name), status=m.get("status"), folder=p.parent.name,
                    verdict=m.get("verdict"),
                    run_date=m.get("sections", {}).get("run", {}).get("metrics", {}).get("date_utc"),

@@ -17,7 +17,10 @@ plant mode of every unstable eigenvalue), the same eigen-analysis as the nominal
 :func:`verify_scenarios` runs every scenario on the full linear plant (an LTI controller
 through the lifted loop), on the nonlinear plant every vertex of the box and the
 ``nonlinear_worst`` interior scenarios with the least requirement margin on the linear plant,
-and the payload x stiffness grid of the heat maps on the linear plant.  The nonlinear runs take
+and the payload x stiffness grid of the heat maps on the linear plant.  On the design's harder,
+reported set (``which="stress"``, the ``[stress]`` table) it runs every scenario on the full
+linear plant and only the ``nonlinear_worst`` scenarios with the least margin there (vertices
+or not) on the nonlinear plant, and no heat map: the same runs, fewer of them.  The nonlinear runs take
 the design's integrator step (``verification.max_step``) without the nominal run's step check.  The reference and the
 reduced-model baseline depend on a scenario only through its feed-forward arm
 (:func:`scenario_baseline`): they are computed once for each distinct one.  A vertex starts on
@@ -61,10 +64,24 @@ if TYPE_CHECKING:
     from .reference import Reference
 
 __all__ = ["ScenarioRun", "ScenarioStudy", "scenario_baseline", "verify_scenario", "verify_scenarios", "check_margin",
-           "rerun_command", "default_workers", "ROBUST_CHECKS"]
+           "rerun_command", "default_workers", "set_spec", "ROBUST_CHECKS", "SET_OPTION"]
 
 #: the requirement keys judged on the scenario study, not on one run
 ROBUST_CHECKS = ("robust_pass_fraction", "robust_stable")
+
+#: the ``flexctl verify`` option that re-runs one scenario of each set (:data:`~flexctl.uncertainty.SCENARIO_SETS`)
+SET_OPTION = {"uncertainty": "--scenario", "stress": "--stress-scenario"}
+
+
+def set_spec(spec: DesignSpec, which: str = "uncertainty") -> DesignSpec:
+    """``spec`` whose ``uncertainty`` is its scenario set ``which`` (``uncertainty`` or ``stress``,
+    the design-file table): what :func:`verify_scenario` reads the ``known`` parameters from."""
+    if which not in SET_OPTION:
+        raise ValueError(f"which={which!r}: one of {', '.join(SET_OPTION)}")
+    unc = getattr(spec, which)
+    if unc is None:
+        raise ValueError(f"{spec.file}: the design has no [{which}] table")
+    return spec if which == "uncertainty" else replace(spec, uncertainty=unc)
 
 
 def check_margin(name: str, value: float | None, limit: float, passed: bool) -> float:
@@ -204,9 +221,9 @@ def verify_scenario(spec: DesignSpec, controller: Controller, scenario: Scenario
                        series=dict(results) if keep_series else {}, modes=modes)
 
 
-def rerun_command(spec: DesignSpec, scenario: Scenario) -> str:
-    """The command that re-runs one scenario of ``spec`` alone."""
-    return f"flexctl verify {spec.file} --scenario {scenario.index}"
+def rerun_command(spec: DesignSpec, scenario: Scenario, which: str = "uncertainty") -> str:
+    """The command that re-runs one scenario of ``spec``'s set ``which`` alone."""
+    return f"flexctl verify {spec.file} {SET_OPTION[which]} {scenario.index}"
 
 
 @dataclass(frozen=True, eq=False)
@@ -216,15 +233,18 @@ class ScenarioStudy:
     Attributes
     ----------
     uncertainty : UncertaintySpec
+        The set (the design's ``[uncertainty]`` or ``[stress]`` table, ``which``).
     runs : tuple of ScenarioRun
         The scenario set in order: every run has ``linear``; vertices and the worst interior
-        scenarios also ``nonlinear``.
+        scenarios also ``nonlinear`` (of the ``stress`` set: the worst scenarios only).
     map_payloads, map_stiffness_pct : tuple of float
         Heat-map axes: payload (kg) and the common change of the links' E (%).
     map_runs : tuple of ScenarioRun
         The grid on the full linear plant, stiffness outer, payload inner.
     command : tuple of str
         Re-run command of each scenario (same order as ``runs``).
+    which : str
+        ``uncertainty`` (the judged set) or ``stress`` (the harder, reported one).
     """
 
     uncertainty: UncertaintySpec
@@ -233,6 +253,7 @@ class ScenarioStudy:
     map_stiffness_pct: tuple
     map_runs: tuple
     commands: tuple
+    which: str = "uncertainty"
 
     def plants(self) -> tuple[str, ...]:
         return tuple(p for p in ("linear", "nonlinear") if any(p in r.records for r in self.runs))
@@ -281,6 +302,22 @@ class ScenarioStudy:
         """Index of the run with the least margin over every check on ``plant``."""
         cand = [(r.margin(plant), i) for i, r in enumerate(self.runs) if plant in r.records]
         return min(cand)[1] if cand else None
+
+    def binding(self, plant: str) -> dict | None:
+        """The worst scenario on ``plant`` (:meth:`worst_overall`) and the check that binds there (its
+        least margin): ``{scenario, kind, values, stable, passed, requirement, value, limit, unit,
+        margin, command}``; None when no scenario ran on ``plant``."""
+        i = self.worst_overall(plant)
+        if i is None:
+            return None
+        r = self.runs[i]
+        cs = r.checks(plant)
+        c = min(cs, key=lambda c: check_margin(c["name"], c["value"], float(c["limit"]), c["passed"]),
+                default=None)
+        return {"scenario": r.scenario.index, "kind": r.scenario.kind, "values": dict(r.scenario.values),
+                "stable": r.stable, "passed": r.passed(plant), "requirement": None if c is None else c["name"],
+                "value": None if c is None else c["value"], "limit": None if c is None else c["limit"],
+                "unit": None if c is None else c["unit"], "margin": r.margin(plant), "command": self.commands[i]}
 
     def robust_checks(self, requirements: Requirements) -> list[dict]:
         """The ``robust_*`` requirements the design lists, judged on this study."""
@@ -503,8 +540,9 @@ class _ScenarioPool:
 
 def verify_scenarios(spec: DesignSpec, controller: Controller, *, reduced: ReductionResult,
                      progress: Callable[[str], None] | None = None, workers: int | None = None,
-                     models: Any = None) -> ScenarioStudy:
-    """Verify ``controller`` on every scenario of ``spec.uncertainty`` (module docstring).
+                     models: Any = None, which: str = "uncertainty") -> ScenarioStudy:
+    """Verify ``controller`` on every scenario of ``spec.uncertainty`` (module docstring), or of
+    ``spec.stress`` with ``which="stress"`` (nonlinear plant on the worst scenarios only, no heat map).
 
     ``workers``: processes running the scenarios (default :func:`default_workers`; 1: one after
     the other in this process).  ``progress(message)`` is called in this process as each
@@ -516,9 +554,9 @@ def verify_scenarios(spec: DesignSpec, controller: Controller, *, reduced: Reduc
     from .harness import linear_form
     from .modes import closed_loop_modes
 
+    spec = set_spec(spec, which)
     unc = spec.uncertainty
-    if unc is None:
-        raise ValueError(f"{spec.file}: the design has no [uncertainty] table")
+    judged = which == "uncertainty"             # the judged set: every vertex on the nonlinear plant, a heat map
     workers = default_workers() if workers is None else workers
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
         raise ValueError(f"workers={workers!r}: must be a whole number >= 1")
@@ -526,7 +564,7 @@ def verify_scenarios(spec: DesignSpec, controller: Controller, *, reduced: Reduc
         workers = 1                             # a daemonic process may not start processes
     note = progress or (lambda _msg: None)
     scen = scenario_set(unc)
-    payloads, pct, grid = map_scenarios(unc, spec.arm)
+    payloads, pct, grid = map_scenarios(unc, spec.arm) if judged else ((), (), ())
     lin = linear_form(controller)
     red_modes = None if lin is None else closed_loop_modes(lin, reduced.system, reduced.kept_modes)
     n_tasks = len(scen) + len(grid)
@@ -541,7 +579,8 @@ def verify_scenarios(spec: DesignSpec, controller: Controller, *, reduced: Reduc
     waiting: dict = {}                          # feed-forward arm -> the runs waiting for its baseline
     for i, _sc in items:
         waiting.setdefault(ff_of[i], []).append(i)
-    interior = [i for i, sc in enumerate(scen) if sc.kind != "vertex"]
+    # the scenarios whose worst ``nonlinear_worst`` (on the linear plant) also run on the nonlinear plant
+    ranked_pool = [i for i, sc in enumerate(scen) if sc.kind != "vertex" or not judged]
     baselines: dict = {}
     out: dict[int, ScenarioRun] = {}
     nl_runs: dict[int, ScenarioRun] = {}
@@ -577,10 +616,10 @@ def verify_scenarios(spec: DesignSpec, controller: Controller, *, reduced: Reduc
             note("heat map")
             return []
         note(f"scenario {run.scenario.index} linear")
-        if run.scenario.kind == "vertex":
+        if run.scenario.kind == "vertex" and judged:
             return [task(i, "nonlinear", run.modes)]
-        if all(k in out for k in interior):
-            ranked = sorted((out[k].margin("linear"), k) for k in interior)
+        if all(k in out for k in ranked_pool):
+            ranked = sorted((out[k].margin("linear"), k) for k in ranked_pool)
             return [task(k, "nonlinear", out[k].modes) for _, k in ranked[:unc.nonlinear_worst]]
         return []
 
@@ -594,7 +633,7 @@ def verify_scenarios(spec: DesignSpec, controller: Controller, *, reduced: Reduc
                           series={**runs[i].series, **nl.series})
     map_runs = [out[len(scen) + j] for j in range(len(grid))]
     study = ScenarioStudy(unc, tuple(runs), payloads, pct, tuple(map_runs),
-                          tuple(rerun_command(spec, r.scenario) for r in runs))
+                          tuple(rerun_command(spec, r.scenario, which) for r in runs), which)
     # only the worst run on each plant keeps its time series (the nominal vs worst-case figure)
     keep = {(study.worst_overall(p), p) for p in study.plants()}
     for i, r in enumerate(study.runs):

@@ -6,6 +6,11 @@ only reads the :class:`~flexctl.verification.scenarios.ScenarioStudy`: pass frac
 requirement and overall, the worst scenario per requirement with the command that re-runs it,
 a table per plant with every scenario's values, payload x stiffness heat maps of the residual
 vibration and of the closed-loop spectral radius, and the nominal vs worst-case tip response.
+
+:func:`run_stress` and :func:`section_stress` are the same for the design's harder ``[stress]``
+set, which the report states and no requirement judges (its section is never a failure): the
+stable fraction, the pass fraction on each plant, the worst scenario and the requirement that
+binds there, each requirement's pass fraction, every scenario; no heat map, no figure.
 """
 from __future__ import annotations
 
@@ -22,9 +27,10 @@ if TYPE_CHECKING:
     from ...verification.scenarios import ScenarioStudy
 
 __all__ = ["run_scenarios", "section_scenarios", "robust_summary", "plot_heat_map", "plot_worst_response",
-           "TITLE"]
+           "run_stress", "section_stress", "stress_summary", "TITLE", "STRESS_TITLE"]
 
 TITLE = "Robustness: verification on the uncertainty scenarios"
+STRESS_TITLE = "Robustness beyond the requirements: the harder [stress] set (reported, not judged)"
 
 
 def run_scenarios(ctx: Any) -> tuple[Any, list[Section]]:
@@ -58,6 +64,100 @@ def run_scenarios(ctx: Any) -> tuple[Any, list[Section]]:
                        (verify_scenarios, synthesize))
     nominal = ctx.results.get("verification")
     return study, [section_scenarios(study, spec, nominal)]
+
+
+def run_stress(ctx: Any) -> tuple[Any, list[Section]]:
+    """The stage of the harder set: every scenario of ``ctx.spec.stress`` through the scenario
+    verification (``which="stress"``), keyed by :meth:`~flexctl.report.stages.Context.stress_key`
+    (a short section without a ``[stress]`` table)."""
+    spec = ctx.spec
+    if spec.stress is None:
+        return None, [Section("stress", STRESS_TITLE, "ok", (Paragraph(
+            "The design file has no [stress] table: no harder scenario set is reported."),), {"stress": None})]
+    from ...verification.scenarios import verify_scenarios
+
+    ctrl = ctx.results["synthesis"]
+    red = ctx.design_model()
+    bar = ctx.bar
+    unc = spec.stress
+    if bar is not None:
+        bar.total = unc.n_vertices + unc.samples + min(unc.nonlinear_worst, unc.n_vertices + unc.samples)
+
+    def note(msg: str) -> None:
+        if bar is not None:
+            bar.advance(note=msg)
+
+    from ...pipeline import synthesize
+
+    study = ctx.cached("stress", ctx.stress_key(),
+                       lambda: verify_scenarios(spec, ctrl, reduced=red, progress=note, models=ctx.models,
+                                                which="stress"),
+                       (verify_scenarios, synthesize))
+    return study, [section_stress(study, spec)]
+
+
+def stress_summary(study: ScenarioStudy) -> dict:
+    """The ``stress`` block of metrics.json: stable fraction, pass fraction (least over the plants and
+    per plant, each over the scenarios run there), scenarios run per plant, the worst scenario on each
+    plant with the requirement that binds there, the worst scenario per requirement."""
+    s = study.summary()
+    return {"stable_fraction": s["stable_fraction"], "pass_fraction": s["pass_fraction"],
+            "pass_fraction_by_plant": s["pass_fraction_by_plant"], "scenarios": s["scenarios"],
+            "runs_by_plant": {p: sum(p in r.records for r in study.runs) for p in study.plants()},
+            "binding": {p: study.binding(p) for p in study.plants()}, "worst": s["worst"]}
+
+
+def section_stress(study: ScenarioStudy, spec: DesignSpec) -> Section:
+    """The harder set's section (module docstring): status ``ok`` whatever it finds."""
+    unc = study.uncertainty
+    s = study.summary()
+    summ = stress_summary(study)
+    known = [p.name for p in unc.parameters if p.known]
+    unknown = [p.name for p in unc.parameters if not p.known]
+    n, n_nl = s["scenarios"], s["nonlinear_runs"]
+    blocks: list[Any] = [Paragraph(
+        f"A harder scenario set than the [uncertainty] one, reported only: no requirement judges it and the "
+        f"design's verdict does not depend on it. {n} scenarios: the {s['vertices']} vertices of the [stress] box "
+        f"and {s['interior']} interior points drawn uniformly with seed {unc.seed}, numbered from 0 (re-run one "
+        f"alone with `flexctl verify {spec.file} --stress-scenario K`). The controller is the nominal one; the "
+        f"rigid feed-forward is computed with the scenario's {', '.join(known) if known else 'nothing'} and the "
+        f"nominal value of {', '.join(unknown) if unknown else 'nothing else'} (unknown to it). What ran on which "
+        f"plant: every scenario on its full linear plant ({n} runs); on the full nonlinear plant only the "
+        f"{unc.nonlinear_worst} scenarios with the least requirement margin on the linear plant ({n_nl} runs), so "
+        f"the nonlinear pass fraction is over those worst scenarios, not over the set; no heat map.")]
+    blocks.append(Table(("parameter", "unit", "low", "high", "known to the feed-forward"),
+                        tuple((p.name, p.unit, p.low, p.high, "yes" if p.known else "no") for p in unc.parameters),
+                        "The [stress] set", "stress-set", ".6g"))
+    by = s["pass_fraction_by_plant"]
+    stable = s["stable_fraction"]
+    radii = [r.spectral_radius for r in study.runs if r.spectral_radius is not None]
+    parts = []
+    if stable is not None:
+        parts.append(f"stable fraction {stable:.3g} (full linear loop stable in "
+                     f"{sum(bool(r.stable) for r in study.runs)} of {len(radii)} scenarios, largest spectral "
+                     f"radius {max(radii):.6f})")
+    for p in study.plants():
+        if by.get(p) is not None:
+            k = summ["runs_by_plant"][p]
+            parts.append(f"pass fraction on the {PLANT_LABEL[p]} {by[p]:.3g} (every requirement met in "
+                         f"{sum(bool(r.passed(p)) for r in study.runs if p in r.records)} of {k} "
+                         f"{'scenarios' if p == 'linear' else 'worst scenarios'})")
+    blocks.append(Paragraph("On the [stress] set: " + "; ".join(parts) + "."))
+    rows = []
+    for p, b in summ["binding"].items():
+        if b is not None:
+            rows.append((PLANT_LABEL[p], b["scenario"], b["kind"], study.runs[b["scenario"]].scenario.label(), b["stable"],
+                         b["requirement"], b["value"], b["limit"], b["unit"], bool(b["passed"]), b["command"]))
+    blocks.append(Table(("plant", "worst scenario", "kind", "values", "stable", "binding requirement", "value",
+                         "limit", "unit", "every requirement", "re-run it alone"), tuple(rows),
+                        "Worst scenario of the [stress] set on each plant (least requirement margin) and the "
+                        "requirement that binds there", "stress-binding", ".4g"))
+    blocks.append(_requirement_table(study, "Pass fraction and worst scenario of each requirement on the [stress] "
+                                     "set", "stress-robustness"))
+    blocks += _scenario_tables(study, "Every scenario of the [stress] set on the {plant}", "stress-scenarios-")
+    metrics = {"stress": summ, "requirements": s["requirements"], "set": _set_metrics(unc),
+               "scenarios": _scenario_metrics(study)}
+    return Section("stress", STRESS_TITLE, "ok", tuple(blocks), metrics)
 
 
 def robust_summary(study: ScenarioStudy) -> dict:
@@ -160,6 +260,67 @@ def _frac(v: float | None) -> float | None:
     return None if v is None else float(v)
 
 
+def _requirement_table(study: ScenarioStudy, caption: str, table_id: str) -> Table:
+    """Each requirement's pass fraction per plant and worst scenario (with its re-run command), then
+    every requirement together."""
+    s = study.summary()
+    by = s["pass_fraction_by_plant"]
+    rows = []
+    for name in study.check_names():
+        w = s["worst"].get(name)
+        fr = s["requirements"].get(name, {})
+        rows.append((name, w["limit"] if w else None, *[_frac(fr.get(p)) for p in ("linear", "nonlinear")],
+                     w["scenario"] if w else None, w["plant"] if w else None, w["value"] if w else None,
+                     w["unit"] if w else "", w["command"] if w else ""))
+    rows.append(("every requirement", None, *[_frac(by.get(p)) for p in ("linear", "nonlinear")],
+                 None, None, None, "", ""))
+    return Table(("requirement", "limit", "pass fraction, full linear plant", "pass fraction, full nonlinear plant",
+                  "worst scenario", "worst on", "worst value", "unit", "re-run it alone"), tuple(rows),
+                 caption, table_id, ".4g")
+
+
+def _scenario_tables(study: ScenarioStudy, caption: str, id_prefix: str) -> list[Table]:
+    """One table per plant: every scenario run there, its values, (linear) its spectral radius, each
+    check's value and whether it meets every requirement; ``caption`` names the ``{plant}``."""
+    names = study.check_names()
+    pnames = [p.name for p in study.uncertainty.parameters]
+    tables = []
+    for p in study.plants():
+        trows = []
+        for r in study.runs:
+            if p not in r.records:
+                continue
+            vals = {c["name"]: c["value"] for c in r.checks(p)}
+            extra = ((r.spectral_radius, r.stable, r.unstable[0]["origin"] if r.unstable else "")
+                     if p == "linear" else ())
+            trows.append((r.scenario.index, r.scenario.kind, *[r.scenario.values[k] for k in pnames], *extra,
+                          *[vals.get(c) for c in names], bool(r.passed(p))))
+        head = ("K", "kind", *[f"{k} ({study.uncertainty.parameter(k).unit})" for k in pnames])
+        if p == "linear":
+            head += ("spectral radius", "stable", "unstable mode")
+        tables.append(Table(head + tuple(names) + ("every requirement",), tuple(trows),
+                            caption.format(plant=PLANT_LABEL[p]), f"{id_prefix}{p}", ".4g"))
+    return tables
+
+
+def _set_metrics(unc: Any) -> dict:
+    """The set's table as metrics.json states it."""
+    return {"parameters": [{"name": p.name, "unit": p.unit, "low": p.low, "high": p.high, "known": p.known}
+                           for p in unc.parameters],
+            "samples": unc.samples, "seed": unc.seed, "nonlinear_worst": unc.nonlinear_worst}
+
+
+def _scenario_metrics(study: ScenarioStudy) -> list[dict]:
+    """Every scenario of the study as metrics.json states it: values, stability, each plant's checks."""
+    return [{"index": r.scenario.index, "kind": r.scenario.kind, "values": dict(r.scenario.values),
+             "spectral_radius": r.spectral_radius, "stable": r.stable,
+             "unstable_modes": [u["origin"] for u in r.unstable], "command": cmd,
+             "plants": {pl: {"passed": rec["passed"],
+                             "checks": {c["name"]: {"value": c["value"], "passed": c["passed"]}
+                                        for c in rec["checks"]}} for pl, rec in r.records.items()}}
+            for r, cmd in zip(study.runs, study.commands)]
+
+
 def section_scenarios(study: ScenarioStudy, spec: DesignSpec, nominal: Mapping[str, Any] | None = None) -> Section:
     """The robustness section of one design (module docstring)."""
     unc = study.uncertainty
@@ -196,18 +357,7 @@ def section_scenarios(study: ScenarioStudy, spec: DesignSpec, nominal: Mapping[s
         blocks.append(Paragraph("Unstable scenarios: " + "; ".join(
             f"{r.scenario.index} ({r.unstable[0]['origin']}, |z| = {r.unstable[0]['abs_z']:.6f})"
             for r in unstable if r.unstable) + "."))
-    rows = []
-    for name in study.check_names():
-        w = s["worst"].get(name)
-        fr = s["requirements"].get(name, {})
-        rows.append((name, w["limit"] if w else None, *[_frac(fr.get(p)) for p in ("linear", "nonlinear")],
-                     w["scenario"] if w else None, w["plant"] if w else None, w["value"] if w else None,
-                     w["unit"] if w else "", w["command"] if w else ""))
-    rows.append(("every requirement", None, *[_frac(by.get(p)) for p in ("linear", "nonlinear")],
-                 None, None, None, "", ""))
-    blocks.append(Table(("requirement", "limit", "pass fraction, full linear plant", "pass fraction, full nonlinear plant",
-                         "worst scenario", "worst on", "worst value", "unit", "re-run it alone"), tuple(rows),
-                        "Pass fraction and worst scenario of each requirement", "robustness", ".4g"))
+    blocks.append(_requirement_table(study, "Pass fraction and worst scenario of each requirement", "robustness"))
     robust = study.robust_checks(spec.requirements)
     if robust:
         blocks.append(Table(("requirement", "value", "limit", "result"),
@@ -233,37 +383,13 @@ def section_scenarios(study: ScenarioStudy, spec: DesignSpec, nominal: Mapping[s
         blocks.append(Figure("tip-nominal-vs-worst", fig,
                              "Tip tracking error and tip deflection (mm): nominal arm and the scenario with the "
                              "least requirement margin on each plant"))
-    names = study.check_names()
-    pnames = [p.name for p in unc.parameters]
-    for p in plants:
-        trows = []
-        for r in study.runs:
-            if p not in r.records:
-                continue
-            vals = {c["name"]: c["value"] for c in r.checks(p)}
-            extra = ((r.spectral_radius, r.stable, r.unstable[0]["origin"] if r.unstable else "")
-                     if p == "linear" else ())
-            trows.append((r.scenario.index, r.scenario.kind, *[r.scenario.values[k] for k in pnames], *extra,
-                          *[vals.get(c) for c in names], bool(r.passed(p))))
-        head = ("K", "kind", *[f"{k} ({study.uncertainty.parameter(k).unit})" for k in pnames])
-        if p == "linear":
-            head += ("spectral radius", "stable", "unstable mode")
-        blocks.append(Table(head + tuple(names) + ("every requirement",), tuple(trows),
-                            f"Every scenario on the {PLANT_LABEL[p]}", f"scenarios-{p}", ".4g"))
+    blocks += _scenario_tables(study, "Every scenario on the {plant}", "scenarios-")
     metrics = {
         "robust": robust_summary(study),
         "robust_checks": robust,
         "requirements": s["requirements"],
-        "uncertainty": {"parameters": [{"name": p.name, "unit": p.unit, "low": p.low, "high": p.high,
-                                        "known": p.known} for p in unc.parameters],
-                        "samples": unc.samples, "seed": unc.seed, "nonlinear_worst": unc.nonlinear_worst},
-        "scenarios": [{"index": r.scenario.index, "kind": r.scenario.kind, "values": dict(r.scenario.values),
-                       "spectral_radius": r.spectral_radius, "stable": r.stable,
-                       "unstable_modes": [u["origin"] for u in r.unstable], "command": cmd,
-                       "plants": {pl: {"passed": rec["passed"],
-                                       "checks": {c["name"]: {"value": c["value"], "passed": c["passed"]}
-                                                  for c in rec["checks"]}} for pl, rec in r.records.items()}}
-                      for r, cmd in zip(study.runs, study.commands)],
+        "uncertainty": _set_metrics(unc),
+        "scenarios": _scenario_metrics(study),
         "map": {"payload_kg": list(study.map_payloads), "stiffness_pct": list(study.map_stiffness_pct),
                 "residual_vibration_mm": _map_grid(study, "residual_vibration_m").tolist() if study.map_runs else [],
                 "spectral_radius": _map_grid(study, "spectral_radius").tolist() if study.map_runs else []},
