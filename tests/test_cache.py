@@ -233,7 +233,7 @@ def test_a_weight_change_invalidates_only_that_designs_synthesis_onward(tmp_path
     edited = _stage_keys(d / "lqg.toml")
     # the controller and every stage that reads it; the plant, mesh study and design model are kept
     assert {k for k in base if base[k] != edited[k]} == {"synthesis", "stage-synthesis", "stage-verification",
-                                                          "stage-scenarios", "stage-export"}
+                                                          "stage-scenarios", "stage-stress", "stage-export"}
     assert _stage_keys(d / "hinf_payload.toml") == other          # another design: nothing
 
 
