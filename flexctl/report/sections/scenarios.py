@@ -119,12 +119,16 @@ def section_stress(study: ScenarioStudy, spec: DesignSpec) -> Section:
         f"A harder scenario set than the [uncertainty] one, reported only: no requirement judges it and the "
         f"design's verdict does not depend on it. {n} scenarios: the {s['vertices']} vertices of the [stress] box "
         f"and {s['interior']} interior points drawn uniformly with seed {unc.seed}, numbered from 0 (re-run one "
-        f"alone with `flexctl verify {spec.file} --stress-scenario K`). The controller is the nominal one; the "
-        f"rigid feed-forward is computed with the scenario's {', '.join(known) if known else 'nothing'} and the "
-        f"nominal value of {', '.join(unknown) if unknown else 'nothing else'} (unknown to it). What ran on which "
+        f"alone with `flexctl verify {spec.file} --stress-scenario K`). The controller is the nominal one; "
+        + (f"the rigid feed-forward is computed with the scenario's {', '.join(known)} and the nominal value of "
+           f"the other parameters ({', '.join(unknown) if unknown else 'none'}, unknown to it). " if known else
+           "the rigid feed-forward is computed on the nominal arm in every scenario (no parameter of the set is "
+           "known to it). ")
+        + f"What ran on which "
         f"plant: every scenario on its full linear plant ({n} runs); on the full nonlinear plant only the "
-        f"{unc.nonlinear_worst} scenarios with the least requirement margin on the linear plant ({n_nl} runs), so "
-        f"the nonlinear pass fraction is over those worst scenarios, not over the set; no heat map.")]
+        f"{unc.nonlinear_worst} scenarios with the least requirement margin on the linear plant ({n_nl} runs; "
+        f"equal margins, e.g. of runs that stopped or never settled, in scenario order), so the nonlinear pass "
+        f"fraction is over those worst scenarios, not over the set; no heat map.")]
     blocks.append(Table(("parameter", "unit", "low", "high", "known to the feed-forward"),
                         tuple((p.name, p.unit, p.low, p.high, "yes" if p.known else "no") for p in unc.parameters),
                         "The [stress] set", "stress-set", ".6g"))
