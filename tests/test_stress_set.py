@@ -293,7 +293,7 @@ def test_report_metrics_and_verdict_with_and_without_the_harder_set(tmp_path, mo
     for extra in ("", light, light.replace("samples = 2", "samples = 3")):
         p = _design(tmp_path, extra, base="lqg_robust.toml", arm=_coarse_arm())
         run_report([p], out, cache_dir=tmp_path / "cache", quiet=True)
-        docs.append(json.loads((out / "d" / "metrics.json").read_text()))
+        docs.append(json.loads((out / "lqg_robust" / "metrics.json").read_text()))     # [design] name
     none, first, changed = docs
     assert none["stress"] is None and none["sections"]["stress"]["status"] == "ok"
     for d in (first, changed):
