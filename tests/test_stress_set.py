@@ -244,8 +244,15 @@ def test_the_section_never_fails_and_no_verdict_depends_on_it(coarse):
     failing = replace(study, runs=tuple(replace(r, records={p: {**rec, "passed": False}
                                                              for p, rec in r.records.items()})
                                         for r in study.runs))
+    # and scenario 2 made unstable: named with its mode, the stable fraction one less
+    failing = replace(failing, runs=tuple(replace(r, spectral_radius=1.01, unstable=[{"origin": "plant mode 5",
+                                                                                      "abs_z": 1.01}])
+                                          if i == 2 else r for i, r in enumerate(failing.runs)))
     sec = section_stress(failing, spec)
     assert sec.status == "ok" and sec.metrics["stress"]["pass_fraction"] == 0.0
+    assert sec.metrics["stress"]["stable_fraction"] == study.stable_fraction() - 1 / 6
+    text = " ".join(b.text for b in sec.blocks if hasattr(b, "text"))
+    assert "Unstable scenarios: 2 (plant mode 5, |z| = 1.010000)." in text
     assert section_stress(study, spec).status == "ok"
     inp = ReportInput(Path(spec.file), "d", spec.arm, spec)
     for status in ("pass", "fail"):

@@ -147,6 +147,11 @@ def section_stress(study: ScenarioStudy, spec: DesignSpec) -> Section:
                          f"{sum(bool(r.passed(p)) for r in study.runs if p in r.records)} of {k} "
                          f"{'scenarios' if p == 'linear' else 'worst scenarios'})")
     blocks.append(Paragraph("On the [stress] set: " + "; ".join(parts) + "."))
+    unstable = [r for r in study.runs if r.stable is False and r.unstable]
+    if unstable:
+        blocks.append(Paragraph("Unstable scenarios: " + "; ".join(
+            f"{r.scenario.index} ({r.unstable[0]['origin']}, |z| = {r.unstable[0]['abs_z']:.6f})" for r in unstable)
+            + "."))
     rows = []
     for p, b in summ["binding"].items():
         if b is not None:
