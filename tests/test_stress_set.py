@@ -210,6 +210,48 @@ def test_the_binding_requirement_is_the_least_margin_of_the_worst_scenario(coars
         assert all(study.runs[i].margin(plant) <= r.margin(plant) for r in study.runs if plant in r.records)
 
 
+def _run(k, kind, lin, nl=None, rho=0.99):
+    """A ScenarioRun with given per-plant checks: lin/nl = {check: (value, limit, passed)}."""
+    from flexctl.uncertainty import Scenario
+    from flexctl.verification.scenarios import ScenarioRun
+
+    def rec(checks):
+        cs = [{"name": n, "value": v, "limit": lim, "unit": "mm", "passed": ok} for n, (v, lim, ok) in checks.items()]
+        return {"passed": all(c["passed"] for c in cs), "checks": cs, "metrics": {}}
+    records = {"linear": rec(lin), **({"nonlinear": rec(nl)} if nl is not None else {})}
+    return ScenarioRun(Scenario(k, kind, {"payload_mass": 0.005 * k, "link1_E_pct": 5.0 * k}), records, rho,
+                       [] if rho < 1 else [{"origin": "plant mode 5", "abs_z": rho}])
+
+
+def test_the_stress_summary_of_a_known_study(coarse):
+    """Four scenarios, the two worst also on the nonlinear plant: stable 3 of 4, every requirement met
+    in 3 of 4 on the linear plant and 1 of the 2 nonlinear runs; the binding requirement on both
+    plants is scenario 1's residual vibration (margin 1 - value / limit)."""
+    from flexctl.report.sections.scenarios import section_stress, stress_summary
+    from flexctl.verification.scenarios import ScenarioStudy
+
+    spec = coarse[0]
+    R, S = "residual_vibration_mm", "settling_time"
+    runs = (_run(0, "vertex", {R: (0.2, 0.5, True), S: (1.0, 1.5, True)}),
+            _run(1, "vertex", {R: (0.6, 0.5, False), S: (1.4, 1.5, True)}, {R: (0.9, 0.5, False), S: (1.4, 1.5, True)}),
+            _run(2, "interior", {R: (0.45, 0.5, True), S: (1.45, 1.5, True)}, {R: (0.4, 0.5, True), S: (1.2, 1.5, True)},
+                 rho=1.01),
+            _run(3, "interior", {R: (0.1, 0.5, True), S: (0.9, 1.5, True)}))
+    study = ScenarioStudy(STRESS_SPEC, runs, (), (), (), tuple(f"cmd {i}" for i in range(4)), "stress")
+    s = stress_summary(study)
+    assert s["stable_fraction"] == 0.75 and s["pass_fraction_by_plant"] == {"linear": 0.75, "nonlinear": 0.5}
+    assert s["pass_fraction"] == 0.5 and s["scenarios"] == 4 and s["runs_by_plant"] == {"linear": 4, "nonlinear": 2}
+    for plant, value in (("linear", 0.6), ("nonlinear", 0.9)):
+        b = s["binding"][plant]
+        assert (b["scenario"], b["requirement"], b["value"], b["passed"], b["command"]) == (1, R, value, False, "cmd 1")
+        assert b["margin"] == pytest.approx(1 - value / 0.5, rel=1e-15)
+    sec = section_stress(study, spec)
+    assert sec.status == "ok" and sec.metrics["stress"] == s
+    text = " ".join(b.text for b in sec.blocks if hasattr(b, "text"))
+    assert "every requirement met in 3 of 4 scenarios" in text and "1 of 2 worst scenarios" in text
+    assert "stable in 3 of 4 scenarios" in text and "Unstable scenarios: 2 (plant mode 5" in text
+
+
 def test_the_feedforward_knows_the_stress_sets_parameters_not_the_uncertainty_sets(tmp_path, capsys):
     """Vertex 3 of both sets has payload > 0; [uncertainty] declares it known, [stress] unknown:
     ``--stress-scenario 3`` drives the design model with the nominal arm's feed-forward (that of the
