@@ -59,15 +59,11 @@ if TYPE_CHECKING:
     from .params import ArmParams
 
 __all__ = ["UncertainParameter", "UncertaintySpec", "Scenario", "UNCERTAINTY_SCHEMA", "UNCERTAIN_PARAMETERS",
-           "SCENARIO_SETS",
            "uncertainty_from_mapping", "scenario_set", "map_scenarios", "scenario_arm", "feedforward_arm",
            "format_value", "STIFFNESS_PARAMETERS"]
 
 #: plant parameters an ``[uncertainty]`` table may vary: the sweep's arm parameters except the mesh
 UNCERTAIN_PARAMETERS = tuple(k for k, v in PARAMETERS.items() if v.target == "arm" and v.kind == "float")
-
-#: the design-file tables that declare a scenario set: the judged one and the reported, harder one
-SCENARIO_SETS = ("uncertainty", "stress")
 
 #: the link stiffness parameters, varied together along the heat map's stiffness axis
 STIFFNESS_PARAMETERS = ("link1_E_pct", "link2_E_pct")

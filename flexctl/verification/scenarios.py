@@ -69,7 +69,8 @@ __all__ = ["ScenarioRun", "ScenarioStudy", "scenario_baseline", "verify_scenario
 #: the requirement keys judged on the scenario study, not on one run
 ROBUST_CHECKS = ("robust_pass_fraction", "robust_stable")
 
-#: the ``flexctl verify`` option that re-runs one scenario of each set (:data:`~flexctl.uncertainty.SCENARIO_SETS`)
+#: the design-file tables that declare a scenario set (the judged one, the harder reported one) and the
+#: ``flexctl verify`` option that re-runs one scenario of each
 SET_OPTION = {"uncertainty": "--scenario", "stress": "--stress-scenario"}
 
 
