@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import csv
 import json
+import math
 import re
 from dataclasses import replace
 from pathlib import Path
@@ -359,3 +360,20 @@ def test_report_metrics_and_verdict_with_and_without_the_harder_set(tmp_path, mo
     row = json.loads((out / "summary.json").read_text())["designs"][0]
     assert row["stress.pass_fraction"] == changed["stress"]["pass_fraction"]
     assert row["stress.stable_fraction"] == changed["stress"]["stable_fraction"]
+
+
+def test_among_runs_that_never_settle_the_unstable_one_is_the_worst(coarse):
+    """Three runs whose settling time was never reached (margin -inf): the worst is the one whose loop
+    with the full linear plant has the largest spectral radius (the unstable one), not the first in
+    scenario order; a run with a finite margin ranks after all of them."""
+    from flexctl.verification.scenarios import ScenarioStudy
+
+    S = "settling_time"
+    runs = (_run(0, "given", {S: (1.0, 1.5, True)}),
+            _run(1, "vertex", {S: (None, 1.5, False)}, rho=0.995),
+            _run(2, "vertex", {S: (None, 1.5, False)}, rho=1.002),
+            _run(3, "interior", {S: (None, 1.5, False)}, rho=0.999))
+    study = ScenarioStudy(STRESS_SPEC, runs, (), (), (), tuple(f"cmd {i}" for i in range(4)), "stress")
+    assert [r.margin("linear") for r in runs] == [pytest.approx(1 / 3), -math.inf, -math.inf, -math.inf]
+    assert study.worst_overall("linear") == 2
+    assert sorted(range(4), key=lambda i: runs[i].severity("linear")) == [2, 3, 1, 0]

@@ -20,7 +20,9 @@ through the lifted loop), on the nonlinear plant every vertex of the box and the
 and the payload x stiffness grid of the heat maps on the linear plant.  On the design's harder,
 reported set (``which="stress"``, the ``[stress]`` table) it runs every scenario on the full
 linear plant and only the ``nonlinear_worst`` scenarios with the least margin there (vertices
-or not) on the nonlinear plant, and no heat map: the same runs, fewer of them.  The nonlinear runs take
+or not) on the nonlinear plant, and no heat map: the same runs, fewer of them.  "Least margin"
+ranks with :meth:`ScenarioRun.severity`: among runs of equal margin (those that stop or never
+settle) the one whose loop has the larger spectral radius, an unstable one first, is the worse.  The nonlinear runs take
 the design's integrator step (``verification.max_step``) without the nominal run's step check.  The reference and the
 reduced-model baseline depend on a scenario only through its feed-forward arm
 (:func:`scenario_baseline`): they are computed once for each distinct one.  A vertex starts on
@@ -139,6 +141,12 @@ class ScenarioRun:
         cs = self.checks(plant)
         return min((check_margin(c["name"], c["value"], float(c["limit"]), c["passed"]) for c in cs),
                    default=math.inf)
+
+    def severity(self, plant: str = "linear") -> tuple[float, float]:
+        """Sort key, worst first: the least margin on ``plant``, then, among runs of equal margin
+        (typically ``-inf``: runs that stop or never settle), the larger spectral radius of the
+        loop with the full linear plant first, so that an unstable scenario ranks before a stable one."""
+        return self.margin(plant), -(self.spectral_radius if self.spectral_radius is not None else 0.0)
 
 
 def scenario_baseline(spec: DesignSpec, controller: Controller, ff_arm: ArmParams, *, reduced: ReductionResult,
@@ -301,7 +309,7 @@ class ScenarioStudy:
 
     def worst_overall(self, plant: str) -> int | None:
         """Index of the run with the least margin over every check on ``plant``."""
-        cand = [(r.margin(plant), i) for i, r in enumerate(self.runs) if plant in r.records]
+        cand = [(r.severity(plant), i) for i, r in enumerate(self.runs) if plant in r.records]
         return min(cand)[1] if cand else None
 
     def binding(self, plant: str) -> dict | None:
@@ -620,7 +628,7 @@ def verify_scenarios(spec: DesignSpec, controller: Controller, *, reduced: Reduc
         if run.scenario.kind == "vertex" and judged:
             return [task(i, "nonlinear", run.modes)]
         if all(k in out for k in ranked_pool):
-            ranked = sorted((out[k].margin("linear"), k) for k in ranked_pool)
+            ranked = sorted((out[k].severity("linear"), k) for k in ranked_pool)
             return [task(k, "nonlinear", out[k].modes) for _, k in ranked[:unc.nonlinear_worst]]
         return []
 

@@ -127,7 +127,8 @@ def section_stress(study: ScenarioStudy, spec: DesignSpec) -> Section:
         + f"What ran on which "
         f"plant: every scenario on its full linear plant ({n} runs); on the full nonlinear plant only the "
         f"{unc.nonlinear_worst} scenarios with the least requirement margin on the linear plant ({n_nl} runs; "
-        f"equal margins, e.g. of runs that stopped or never settled, in scenario order), so the nonlinear pass "
+        f"among equal margins, e.g. of runs that stopped or never settled, the larger spectral radius first, "
+        f"an unstable loop before a stable one), so the nonlinear pass "
         f"fraction is over those worst scenarios, not over the set; no heat map.")]
     blocks.append(Table(("parameter", "unit", "low", "high", "known to the feed-forward"),
                         tuple((p.name, p.unit, p.low, p.high, "yes" if p.known else "no") for p in unc.parameters),
