@@ -312,6 +312,42 @@ def test_the_binding_check_is_the_worst_and_a_stopped_run_before_a_capped_value(
     assert worst_check([stop, settle])[1] is stop                 # the first of equal rank
     assert worst_check([stable]) == ((-math.inf, False), None)
 
+def test_unstable_objective_counts_scenarios_then_radius():
+    from flexctl.tune.problem import FAILED, RATIO_CAP, UNSTABLE, unstable_objective
+
+    assert unstable_objective(1, 25, 1.0) == UNSTABLE
+    assert unstable_objective(3, 25, 1.0004) == pytest.approx(100.0 * (1.0 + 2.0002 / 25.0), rel=1e-14)
+    assert unstable_objective(25, 25, 1e6) == pytest.approx(100.0 * (1.0 + 24.5 / 25.0), rel=1e-14)
+    # fewer unstable scenarios rank first whatever the radius; at equal count the smaller radius
+    assert unstable_objective(1, 25, 1.9) < unstable_objective(2, 25, 1.0) < unstable_objective(2, 25, 1.01)
+    # above every stable infeasible value (at most 1 + RATIO_CAP + RATIO_CAP / RATIO_CAP^2), below FAILED
+    assert 1.0 + RATIO_CAP + 1.0 / RATIO_CAP < unstable_objective(1, 25, 1.0)
+    assert unstable_objective(25, 25, 1e6) < 2 * UNSTABLE < FAILED
+
+
+def test_an_unstable_candidate_counts_every_unstable_scenario(small):
+    """After its first unstable scenario the evaluation computes only the other loops' spectral
+    radii: the count and the largest radius equal those of the full scenario runs."""
+    from flexctl.pipeline import reduce_for, synthesize
+    from flexctl.tune.problem import candidate_spec, evaluate_candidate, unstable_objective
+    from flexctl.verification.scenarios import verify_scenario
+
+    _, problem = small
+    u = problem.tune.start(problem.spec.controller_settings)
+    ev = evaluate_candidate(problem, u)
+    spec = candidate_spec(problem.spec, {q.name: q.setting(ev.values[q.name]) for q in problem.tune.parameters})
+    red = reduce_for(spec, CACHE)
+    ctrl = synthesize(spec, red, CACHE)
+    rho = [verify_scenario(spec, ctrl, sc, ("linear",), reduced=red, keep_series=False).spectral_radius
+           for sc in problem.scenarios]
+    # the start's 34 Hz spillover: unstable on the nominal arm and on both payload vertices
+    assert [r >= 1.0 for r in rho] == [True, True, True]
+    assert ev.status == "unstable" and ev.unstable_count == 3
+    assert [p[2] for p in ev.per_scenario] == pytest.approx(rho, rel=1e-12)
+    assert [p[1] is None for p in ev.per_scenario] == [False, True, True]
+    assert ev.objective == pytest.approx(unstable_objective(3, 3, max(rho)), rel=1e-12)
+
+
 def test_output_sets_keys_in_their_table_only():
     from flexctl.tune.output import _set_keys
 

@@ -56,12 +56,17 @@ def binding_line(res) -> str:
     b = res.best.binding
     if res.best.status == "failed":
         return f"every candidate's synthesis failed: {res.best.reason}"
-    what = "unstable loop" if res.best.status == "unstable" else "binding requirement"
-    rho = f"; spectral radius {res.best.rho_max:.6f}" if res.best.status == "unstable" else ""
+    if res.best.status == "unstable":
+        ev = res.best
+        first = next(i for i, _, r in ev.per_scenario if r is not None and r >= 1.0)
+        label = next(s.label() or "nominal arm" for s in res.problem.scenarios if s.index == first)
+        return (f"unstable loop on {ev.unstable_count} of {len(ev.per_scenario)} scenarios (full linear plants), "
+                f"the first on {_where(first, label)}; spectral radius up to {ev.rho_max:.6f}")
+    what = "binding requirement"
     if b is None:
-        return f"{what}{rho}"
+        return what
     note = f" ({b['note']})" if b.get("note") and (b.get("value") is None or b["check"] == "no_divergence") else ""
-    return f"{what} {_fmt_value(b)} on {_where(b['scenario'], b['label'])}{note}{rho}"
+    return f"{what} {_fmt_value(b)} on {_where(b['scenario'], b['label'])}{note}"
 
 
 def _where(index: int, label: str) -> str:

@@ -21,8 +21,12 @@ among checks at the same ``r``, typically :data:`RATIO_CAP`, one that could not 
 stopped run before a measured value).
 
 * a loop unstable on some scenario (spectral radius of controller + full linear plant
-  >= 1; a hard constraint): ``UNSTABLE + (rho_max - 1) * UNSTABLE``, rho_max over the
-  scenarios evaluated (the evaluation stops at the first unstable scenario);
+  >= 1; a hard constraint): ``UNSTABLE (1 + (k - 1 + min(rho_max - 1, 1) / 2) / n)``, ``k`` the
+  number of the ``n`` scenarios (the nominal arm included) on which the loop is unstable, rho_max
+  the largest spectral radius: fewer unstable scenarios rank first, then the smaller radius, and
+  the value stays in ``[UNSTABLE, 2 UNSTABLE)``.  After the first unstable scenario the others are
+  not simulated, only their loop's eigenvalues computed (the verdict is settled; the count and the
+  radius still tell the optimizer which unstable candidate is nearer to a stable one);
 * a synthesis that fails (no stabilizing Riccati solution, ...): :data:`FAILED`;
 * stable everywhere, some requirement missed (``w > 1``): ``1 + w + m / RATIO_CAP^2``, ``m`` the
   mean over the scenarios of each scenario's worst normalized value: among candidates whose worst
@@ -51,7 +55,7 @@ if TYPE_CHECKING:
     from ..reduction import ReductionResult
     from ..synthesis.controller import Controller
 
-__all__ = ["TuneProblem", "Evaluation", "build_problem", "candidate_spec", "evaluate_candidate",
+__all__ = ["TuneProblem", "Evaluation", "build_problem", "candidate_spec", "evaluate_candidate", "unstable_objective",
            "confirm_scenario", "map_scenario", "normalized_value", "worst_check", "RATIO_CAP", "UNSTABLE", "FAILED"]
 
 #: normalized value of a check whose value could not be measured
@@ -132,7 +136,8 @@ class Evaluation:
 
     ``worst`` is the largest normalized value, ``binding`` the check and scenario where it
     occurs (``{"check", "scenario", "value", "limit", "unit", "label"}``); ``per_scenario``
-    each evaluated scenario's ``(index, worst r, spectral radius)``.
+    each scenario's ``(index, worst r, spectral radius)`` (worst r None for a scenario after the
+    first unstable one: not simulated); ``unstable_count`` the scenarios with spectral radius >= 1.
     """
 
     u: tuple
@@ -146,6 +151,7 @@ class Evaluation:
     per_scenario: tuple
     seconds: float
     reason: str = ""
+    unstable_count: int = 0
 
     @property
     def feasible(self) -> bool:
@@ -154,7 +160,7 @@ class Evaluation:
     def as_dict(self) -> dict:
         return {"u": list(self.u), "values": self.values, "objective": self.objective, "status": self.status,
                 "worst": self.worst if math.isfinite(self.worst) else None, "binding": self.binding,
-                "rho_max": self.rho_max, "performance": self.performance,
+                "rho_max": self.rho_max, "unstable_count": self.unstable_count, "performance": self.performance,
                 "per_scenario": [list(p) for p in self.per_scenario], "seconds": self.seconds,
                 "reason": self.reason}
 
@@ -195,6 +201,13 @@ def worst_check(checks: Sequence[Mapping[str, Any]]) -> tuple[tuple[float, bool]
     return rank, bind
 
 
+def unstable_objective(count: int, n: int, rho_max: float) -> float:
+    """Objective of a candidate unstable on ``count >= 1`` of ``n`` scenarios, largest spectral radius
+    ``rho_max >= 1`` (module docstring): in ``[UNSTABLE, 2 UNSTABLE)``, increasing in ``count``, then in
+    ``rho_max`` (up to ``rho_max = 2``)."""
+    return UNSTABLE * (1.0 + (count - 1 + min(rho_max - 1.0, 1.0) / 2.0) / n)
+
+
 def evaluate_candidate(problem: TuneProblem, u: Sequence[float]) -> Evaluation:
     """Evaluate the candidate ``u`` on every scenario's full linear plant (module docstring)."""
     from .._blas import single_threaded_blas
@@ -213,8 +226,14 @@ def evaluate_candidate(problem: TuneProblem, u: Sequence[float]) -> Evaluation:
         worst, binding, rho_max = -math.inf, None, 0.0
         rank = (-math.inf, False)
         per = []
-        unstable = False
+        unstable = 0
         for sc in problem.scenarios:
+            if unstable:
+                rho = _spectral_radius(problem, spec, ctrl, sc)
+                rho_max = max(rho_max, rho if rho is not None else 0.0)
+                unstable += rho is not None and rho >= 1.0
+                per.append((sc.index, None, rho))
+                continue
             run = verify_scenario(spec, ctrl, sc, ("linear",), reduced=_reduced(problem), keep_series=False,
                                   modal_of=problem.models.modal)
             rho = run.spectral_radius
@@ -229,10 +248,9 @@ def evaluate_candidate(problem: TuneProblem, u: Sequence[float]) -> Evaluation:
                     "limit": s_bind["limit"], "unit": s_bind.get("unit", ""),
                     "label": sc.label() or "nominal arm", "plant": "linear", "note": s_bind.get("note", "")}
             if rho is not None and rho >= 1.0:
-                unstable = True
-                break
+                unstable = 1
     if unstable:
-        objective, status, perf = UNSTABLE * (1.0 + (rho_max - 1.0)), "unstable", None
+        objective, status, perf = unstable_objective(unstable, len(problem.scenarios), rho_max), "unstable", None
     elif worst > 1.0:
         mean = float(np.mean([max(w, 0.0) for _, w, _ in per]))
         objective, status, perf = 1.0 + worst + mean / RATIO_CAP ** 2, "infeasible", None
@@ -240,7 +258,23 @@ def evaluate_candidate(problem: TuneProblem, u: Sequence[float]) -> Evaluation:
         perf = float(np.mean([max(w, 0.0) for _, w, _ in per]))
         objective, status = perf, "feasible"
     return Evaluation(u, values, float(objective), status, worst, binding, rho_max, perf, tuple(per),
-                      time.perf_counter() - t0)
+                      time.perf_counter() - t0, unstable_count=unstable)
+
+
+def _spectral_radius(problem: TuneProblem, spec: DesignSpec, ctrl: Controller, sc: Any) -> float | None:
+    """Spectral radius of ``ctrl`` in the sampled loop with scenario ``sc``'s full linear plant, as
+    :func:`~flexctl.verification.scenarios.verify_scenario` computes it, without the simulation;
+    None for a controller without a linear form."""
+    from ..plant.modal import full_plant
+    from ..uncertainty import scenario_arm
+    from ..verification.harness import linear_form, verified_outputs
+    from ..verification.modes import closed_loop_modes
+
+    lin = linear_form(ctrl)
+    if lin is None:
+        return None
+    G = full_plant(problem.models.modal(scenario_arm(spec.arm, sc)), verified_outputs(ctrl))
+    return closed_loop_modes(lin, G).spectral_radius
 
 
 def confirm_scenario(problem: TuneProblem, u: Sequence[float], index: int, plants: Sequence[str]) -> dict:

@@ -35,7 +35,7 @@ def tune_summary(res: Any) -> dict:
         "seconds": res.seconds, "evaluations_per_second": res.evaluations_per_second,
         "first_feasible_s": res.first_feasible_s, "first_feasible_evaluation": res.first_feasible_eval,
         "confirm_seconds": res.confirm_seconds,
-        "objective_definition": "unstable: 100 (1 + rho_max - 1); infeasible: 1 + worst normalized value "
+        "objective_definition": "unstable on k of n scenarios: 100 (1 + (k - 1 + min(rho_max - 1, 1) / 2) / n); infeasible: 1 + worst normalized value "
                                 "+ mean of the scenarios' worst / 100; "
                                 "feasible: mean over scenarios of each scenario's worst normalized value",
         "start": res.start.as_dict(), "best": res.best.as_dict(), "confirmed": res.confirmed,
@@ -101,7 +101,7 @@ def write_tune_report(res: Any, folder: str | Path, executor: Any, *, out_file: 
             + f". Differential evolution (scipy), seed {tune.seed}, {len(res.history)} evaluations of "
               f"{len(res.problem.scenarios)} scenarios (the nominal arm, every vertex, the interior points) on "
               f"their full linear plants, {res.workers} worker(s), {res.seconds:.1f} s."),
-        Paragraph("Objective: a loop unstable on some scenario scores 100 (1 + rho_max - 1); a stable one "
+        Paragraph("Objective: a loop unstable on k of the n scenarios scores 100 (1 + (k - 1 + min(rho_max - 1, 1) / 2) / n); a stable one "
                   "missing some requirement 1 + its worst normalized value (value / limit; 2 - value / limit "
                   "for min_damping) + the mean of the scenarios' worst values / 100; one meeting every "
                   "requirement on every scenario the mean over the scenarios of each scenario's worst "
