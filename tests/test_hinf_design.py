@@ -179,6 +179,35 @@ def test_default_design_without_the_prefilter_fights_the_feedforward(default_des
 
 
 @pytest.mark.slow
+def test_additive_certificate_of_an_unstable_controller():
+    """designs/hinf_robust.toml's controller has an unstable pole pair near its first flexible mode
+    (~8.2 Hz) and stabilizes the design model: ``K S = K (I + G K)^-1`` is stable, and its certificate
+    ``||W3 K S||`` is computed (a realization of K in series with S would carry K's unstable poles and
+    have no H-infinity norm); cross-checked on a dense grid of the frequency response of K times S."""
+    from flexctl.pipeline import synthesize
+    from flexctl.synthesis.weights import frequency_response
+
+    spec = load_design(ROOT / "designs" / "hinf_robust.toml")
+    red = reduce_for(spec, CACHE)
+    ctrl = synthesize(spec, red, CACHE)
+    K = ctrl.factory.linear_equivalent
+    pk = np.linalg.eigvals(np.asarray(K.A))
+    unstable = pk[pk.real > 0]
+    assert unstable.size == 2 and np.abs(unstable.imag / (2 * np.pi)) == pytest.approx([8.2, 8.2], abs=0.1)
+    info = ctrl.info
+    assert info["certificate"] == "||W3 K S||" and info["w3T_hinf"] is not None
+    hd = design_generalized_plant(red.system, spec.measurements.outputs, spec.controller_settings,
+                                  modal=modal_for(spec.arm, CACHE), kept=red.kept_modes)
+    Ks = control.ss(K.A, np.asarray(K.B) * hd.output_scale[None, :], K.C, np.asarray(K.D) * hd.output_scale[None, :])
+    S = control.feedback(control.ss([], [], [], np.eye(3)), hd.design_model * Ks)
+    w = np.geomspace(2 * np.pi * hd.w3_fit.w[0] / (2 * np.pi), hd.w3_fit.w[-1], 4000)
+    Mw = np.moveaxis(frequency_response(Ks * S, w), -1, 0)
+    grid = np.max(np.abs(frequency_response(hd.w3_fit.system, w))[0, 0] * np.linalg.svd(Mw, compute_uv=False)[:, 0])
+    assert grid <= info["w3T_hinf"] * (1 + 1e-6) and grid >= 0.95 * info["w3T_hinf"]
+    assert info["w3T_hinf"] < 1.0 and info["robust_stability_certified"] is True
+
+
+@pytest.mark.slow
 def test_default_design_certifies_robust_stability_with_the_measured_w3(default_design):
     """W3 = the measured error bound is imposed and the small-gain certificate holds: ||W3 T||_inf < 1
     for the output multiplicative error Delta (hinf.toml, W3 on the three outputs), ||W3 K S||_inf < 1

@@ -377,7 +377,9 @@ def robust_stability_index(hd: HinfDesign, Ks: control.StateSpace, *, modal: Mod
     T = control.feedback(L, np.eye(G.noutputs))
     additive = hd.uncertainty == "additive"
     if additive:
-        M = Ks * control.feedback(control.ss([], [], [], np.eye(G.noutputs)), L)     # K S
+        # K S = K (I + G K)^-1 as the feedback of K with G: its states are the loop's, so its poles are the
+        # closed-loop poles even when K itself is unstable (K in series with S would carry K's own poles)
+        M = control.feedback(Ks, G)
     else:
         M = T
     W = diag_weight([hd.w3_fit.system] * M.noutputs)
