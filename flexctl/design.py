@@ -15,6 +15,7 @@ allowed.  Angles are degrees in the file and radians in :class:`DesignSpec`.
 from __future__ import annotations
 
 import math
+import re
 from pathlib import Path
 from typing import Any, Mapping
 
@@ -310,6 +311,12 @@ def tune_from_mapping(table: Any, kind: str, schema: Mapping[str, Field], settin
     settings : mapping
         The design's validated controller settings (the sizes of list-valued keys).
 
+    A subtable names a key (``[tune.q_joint]``: every element of a list-valued key takes the
+    candidate's one value) or one element of a list-valued key as a quoted key with a 0-based
+    index (``[tune."output_scale[1]"]``; the other elements keep the design's values).  Naming
+    both a key and one of its elements, an index on a scalar key, an index out of range or a
+    malformed name is refused.
+
     Raises
     ------
     DesignError
@@ -320,13 +327,29 @@ def tune_from_mapping(table: Any, kind: str, schema: Mapping[str, Field], settin
     top = read_table({k: v for k, v in table.items() if not isinstance(v, Mapping)}, TUNE_SCHEMA,
                      file=file, prefix=prefix)
     numeric = [k for k, f in schema.items() if f.kind in ("float", "int", "list[float]")]
+    lists = [k for k, f in schema.items() if f.kind == "list[float]"]
     params = []
-    for name, sub in table.items():
+    tuned: dict[str, list[int | None]] = {}          # controller key -> tuned elements (None: the whole key)
+    for written, sub in table.items():
         if not isinstance(sub, Mapping):
             continue
-        key = f"{prefix}.{name}"
+        name, index, key = _tune_target(written, file=file, prefix=prefix, kind=kind, numeric=numeric, lists=lists)
         if name not in schema or schema[name].kind not in ("float", "int", "list[float]"):
             raise DesignError(file, key, "<table>", f"a numeric key of the [{kind}] table: " + ", ".join(numeric))
+        if index is not None:
+            if schema[name].kind != "list[float]":
+                raise DesignError(file, key, index, f"{kind}.{name} is a number, not a list: tune it as "
+                                  f"[{prefix}.{name}] without an index; an index is allowed on the list-valued "
+                                  f"keys of [{kind}]: " + ", ".join(lists))
+            n = len(settings[name])
+            if index >= n:
+                raise DesignError(file, key, index, f"an index 0 to {n - 1}: {kind}.{name} has {n} element"
+                                  + ("s" if n != 1 else " (write one value per element to tune one of them)"))
+        earlier = tuned.setdefault(name, [])
+        if earlier and (index is None or None in earlier):
+            raise DesignError(file, key, "<table>", f"either [{prefix}.{name}] (every element of {kind}.{name} "
+                              f'takes one value) or [{prefix}."{name}[i]"] tables (one element each), not both')
+        earlier.append(index)
         t = read_table(sub, TUNE_PARAMETER_SCHEMA, file=file, prefix=key)
         lo_hi = t["range"]
         if len(lo_hi) != 2 or not lo_hi[1] > lo_hi[0]:
@@ -341,12 +364,32 @@ def tune_from_mapping(table: Any, kind: str, schema: Mapping[str, Field], settin
             if msg is not None:
                 raise DesignError(file, f"{key}.range", list(sub["range"]), f"{kind}.{name} {msg}")
         size = len(settings[name]) if field.kind == "list[float]" else 1
-        params.append(TuneParameter(name, float(lo_hi[0]), float(lo_hi[1]), t["scale"], field.kind, size))
+        params.append(TuneParameter(name if index is None else f"{name}[{index}]", float(lo_hi[0]),
+                                    float(lo_hi[1]), t["scale"], field.kind, size, index))
     if not params:
         raise DesignError(file, prefix, "<no key>", f"name at least one key to tune, e.g. [{prefix}.r]; "
                           f"numeric keys of [{kind}]: " + ", ".join(numeric))
     return TuneSpec(parameters=tuple(params), budget=top["budget"], seed=top["seed"], popsize=top["popsize"],
                     confirm_worst=top["confirm_worst"])
+
+
+#: ``key[i]`` of a ``[tune]`` subtable: one element (0-based, no leading zeros) of a list-valued key
+_ELEMENT = re.compile(r"([A-Za-z_][A-Za-z0-9_]*)\[(0|[1-9][0-9]*)\]")
+
+
+def _tune_target(written: str, *, file: str, prefix: str, kind: str, numeric: list[str],
+                 lists: list[str]) -> tuple[str, int | None, str]:
+    """``(controller key, element index or None, the subtable's key for messages)`` of a ``[tune]``
+    subtable named ``written`` (``q_tip`` or ``output_scale[1]``)."""
+    if "[" not in written and "]" not in written:
+        return written, None, f"{prefix}.{written}"
+    key = f'{prefix}."{written}"'
+    m = _ELEMENT.fullmatch(written)
+    if m is None:
+        raise DesignError(file, key, "<table>", f'a numeric key of the [{kind}] table, or one element of a '
+                          f'list-valued one as a quoted key with a 0-based whole-number index, e.g. '
+                          f'[{prefix}."{(lists or ["key"])[0]}[0]"]; list-valued keys: ' + ", ".join(lists))
+    return m.group(1), int(m.group(2)), key
 
 
 def load_design(path: str | Path) -> DesignSpec:

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any, Mapping
+from typing import TYPE_CHECKING, Any, Mapping, Sequence
 
 import numpy as np
 
@@ -314,12 +314,14 @@ class VerificationSettings:
 
 @dataclass(frozen=True)
 class TuneParameter:
-    """One tuned key of the controller's table: ``[low, high]`` searched on ``scale``.
+    """One tuned key of the controller's table, or one element of a list-valued key: ``[low, high]``
+    searched on ``scale``.
 
     Attributes
     ----------
     name : str
-        The key of the controller's table (``q_tip``, ``r``, ``horizon``, ...).
+        The tuned parameter as the ``[tune]`` table names it: a key of the controller's table
+        (``q_tip``, ``r``, ``horizon``, ...) or one element of a list-valued key (``output_scale[1]``).
     low, high : float
         The search range, in the key's unit.
     scale : str
@@ -328,6 +330,9 @@ class TuneParameter:
         The key's schema kind: ``float``, ``int`` or ``list[float]``.
     size : int
         Number of elements a list-valued key has in the design (1 for scalars).
+    index : int or None
+        The tuned element (0-based) of a list-valued key; None when every element takes the
+        candidate's value (and for scalar keys).  ``name`` is then ``key[index]``.
 
     Examples
     --------
@@ -335,6 +340,8 @@ class TuneParameter:
     >>> q = TuneParameter("q_tip", 1e3, 1e7, "log", "float")
     >>> q.value(0.5), q.unit(1e5)                      # the geometric mean is mid-box
     (100000.0, 0.5)
+    >>> TuneParameter("output_scale[1]", 1e-3, 1e-1, "log", "list[float]", size=3, index=1).key
+    'output_scale'
     """
 
     name: str
@@ -343,6 +350,19 @@ class TuneParameter:
     scale: str
     kind: str
     size: int = 1
+    index: int | None = None
+
+    def __post_init__(self):
+        if self.index is not None and not (self.kind == "list[float]" and 0 <= self.index < self.size
+                                           and self.name.endswith(f"[{self.index}]")):
+            raise ValueError(f"TuneParameter {self.name!r}: index {self.index} needs a list[float] key of more "
+                             f"than {self.index} elements (size {self.size}) named key[{self.index}]")
+
+    @property
+    def key(self) -> str:
+        """The key of the controller's table that holds the tuned number (``output_scale`` of
+        ``output_scale[1]``)."""
+        return self.name if self.index is None else self.name[:-len(f"[{self.index}]")]
 
     def value(self, u: float) -> float:
         """The key's value at ``u`` in [0, 1] of the search box, rounded to :data:`SIGNIFICANT_DIGITS`.
@@ -398,27 +418,44 @@ class TuneParameter:
             return (math.log(v) - math.log(self.low)) / (math.log(self.high) - math.log(self.low))
         return (v - self.low) / (self.high - self.low)
 
-    def setting(self, value: float) -> int | float | tuple[float, ...]:
-        """The value as the controller's table holds it: an int, a float, or ``size`` floats.
+    def setting(self, value: float, current: Sequence[float] | None = None) -> int | float | tuple[float, ...]:
+        """The value of :attr:`key` as the controller's table holds it: an int, a float, or ``size`` floats.
 
         Parameters
         ----------
         value : float
             From :meth:`value`.
+        current : sequence of float, optional
+            The list the key holds now; required for one element (``index`` set), whose other
+            elements keep their values.
 
         Returns
         -------
         int, float or tuple of float
-            By ``kind``; a list-valued key gets ``value`` in each of its ``size`` elements.
+            By ``kind``; a whole list-valued key gets ``value`` in each of its ``size`` elements, one
+            element ``value`` at ``index`` and ``current`` elsewhere.
+
+        Raises
+        ------
+        ValueError
+            For one element (``index`` set) without ``current`` of ``size`` elements.
 
         Examples
         --------
         >>> from flexctl.spec import TuneParameter
         >>> TuneParameter("r", 1.0, 1e3, "log", "list[float]", size=2).setting(10.0)
         (10.0, 10.0)
+        >>> TuneParameter("r[1]", 1.0, 1e3, "log", "list[float]", size=2, index=1).setting(10.0, (5.0, 5.0))
+        (5.0, 10.0)
         """
         if self.kind == "int":
             return int(value)
+        if self.index is not None:
+            if current is None or len(current) != self.size:
+                raise ValueError(f"{self.name}: the key's current {self.size} elements are needed, got {current!r}")
+            out = [float(x) for x in current]
+            out[self.index] = float(value)
+            return tuple(out)
         if self.kind == "list[float]":
             return (float(value),) * self.size
         return float(value)
@@ -441,7 +478,10 @@ class TuneSpec:
         scale = "log"             # log | linear
 
     A list-valued key (``r = [100.0, 100.0]``) is tuned as one number: every element takes the
-    candidate's value.  Integer keys (``horizon``) are rounded to the nearest whole number.
+    candidate's value.  One element of it is tuned by a quoted key with a 0-based index,
+    ``[tune."output_scale[1]"]``; the other elements keep the design's values (two elements of
+    one key may both be tuned, the whole key and one of its elements not).  Integer keys
+    (``horizon``) are rounded to the nearest whole number.
     Every candidate value is rounded to :data:`SIGNIFICANT_DIGITS` significant digits before it
     is evaluated, so that the tuned design file holds exactly the settings the tuner measured.
 
@@ -465,6 +505,9 @@ class TuneSpec:
     ...                  TuneParameter("r", 1.0, 1e3, "log", "list[float]", size=2)))
     >>> tune.names, tune.settings([0.5, 0.0])
     (('q_tip', 'r'), {'q_tip': 100000.0, 'r': (1.0, 1.0)})
+    >>> one = TuneSpec((TuneParameter("r[1]", 1.0, 1e3, "log", "list[float]", size=2, index=1),))
+    >>> one.names, one.settings([1.0], {"r": (100.0, 100.0)})
+    (('r[1]',), {'r': (100.0, 1000.0)})
     """
 
     parameters: tuple[TuneParameter, ...]
@@ -475,21 +518,29 @@ class TuneSpec:
 
     @property
     def names(self) -> tuple[str, ...]:
-        """The tuned keys, in the order of the search's coordinates."""
+        """The tuned parameters as the ``[tune]`` table names them, in the order of the search's coordinates."""
         return tuple(p.name for p in self.parameters)
 
-    def settings(self, u: np.ndarray) -> dict[str, Any]:
+    def settings(self, u: np.ndarray, base: Mapping[str, Any] | None = None) -> dict[str, Any]:
         """Controller-table values of the point ``u``.
 
         Parameters
         ----------
         u : array_like, shape (len(parameters),)
-            One coordinate in [0, 1] per tuned key.
+            One coordinate in [0, 1] per tuned parameter.
+        base : mapping, optional
+            The design's controller table (``DesignSpec.controller_settings``); required when an
+            element of a list-valued key is tuned (the other elements come from it).
 
         Returns
         -------
         dict
-            Key -> value as the controller's table holds it (:meth:`TuneParameter.setting`).
+            Key -> value as the controller's table holds it (:meth:`settings_of`).
+
+        Raises
+        ------
+        ValueError
+            When an element is tuned and ``base`` is None.
 
         Examples
         --------
@@ -497,20 +548,61 @@ class TuneSpec:
         >>> TuneSpec((TuneParameter("horizon", 10, 50, "linear", "int"),)).settings([1.0])
         {'horizon': 50}
         """
-        return {p.name: p.setting(p.value(x)) for p, x in zip(self.parameters, np.asarray(u, float))}
+        return self.settings_of(self.values(u), base)
 
-    def values(self, u: np.ndarray) -> dict[str, float]:
-        """The tuned numbers of the point ``u`` (one per key).
+    def settings_of(self, values: Mapping[str, float], base: Mapping[str, Any] | None = None) -> dict[str, Any]:
+        """Controller-table values of the tuned numbers ``values`` (:meth:`values`).
 
         Parameters
         ----------
-        u : array_like, shape (len(parameters),)
-            One coordinate in [0, 1] per tuned key.
+        values : mapping
+            Tuned parameter name -> its number.
+        base : mapping, optional
+            The design's controller table; required when an element of a list-valued key is
+            tuned: the key's other elements keep their values there.
 
         Returns
         -------
         dict
-            Key -> :meth:`TuneParameter.value` (a list-valued key's one number).
+            Controller key -> value as the table holds it (:meth:`TuneParameter.setting`); two tuned
+            elements of one key are both set in its one list.
+
+        Raises
+        ------
+        ValueError
+            When an element is tuned and ``base`` is None.
+
+        Examples
+        --------
+        >>> from flexctl.spec import TuneParameter, TuneSpec
+        >>> tune = TuneSpec((TuneParameter("s[0]", 1e-3, 1.0, "log", "list[float]", size=3, index=0),
+        ...                  TuneParameter("s[2]", 1e-3, 1.0, "log", "list[float]", size=3, index=2)))
+        >>> tune.settings_of({"s[0]": 0.01, "s[2]": 0.5}, {"s": (1.0, 2.0, 3.0)})
+        {'s': (0.01, 2.0, 0.5)}
+        """
+        out: dict[str, Any] = {}
+        for p in self.parameters:
+            if p.index is None:
+                out[p.key] = p.setting(values[p.name])
+                continue
+            if base is None:
+                raise ValueError(f"{p.name}: the design's controller settings are needed to set one element")
+            out[p.key] = p.setting(values[p.name], out.get(p.key, base[p.key]))
+        return out
+
+    def values(self, u: np.ndarray) -> dict[str, float]:
+        """The tuned numbers of the point ``u`` (one per tuned parameter).
+
+        Parameters
+        ----------
+        u : array_like, shape (len(parameters),)
+            One coordinate in [0, 1] per tuned parameter.
+
+        Returns
+        -------
+        dict
+            Tuned parameter name (``q_tip``, ``output_scale[1]``) -> :meth:`TuneParameter.value` (a
+            whole list-valued key's one number).
 
         Examples
         --------
@@ -521,7 +613,8 @@ class TuneSpec:
         return {p.name: p.value(x) for p, x in zip(self.parameters, np.asarray(u, float))}
 
     def start(self, settings: Mapping[str, Any]) -> np.ndarray:
-        """The point of the design's own settings (the first element of a list-valued key).
+        """The point of the design's own settings (the first element of a whole list-valued key, the
+        named element of ``key[i]``).
 
         Parameters
         ----------
@@ -543,8 +636,8 @@ class TuneSpec:
         """
         out = []
         for p in self.parameters:
-            v = settings[p.name]
-            out.append(p.unit(v[0] if isinstance(v, (tuple, list)) else v))
+            v = settings[p.key]
+            out.append(p.unit(v[p.index or 0] if isinstance(v, (tuple, list)) else v))
         return np.array(out, float)
 
 

@@ -36,6 +36,9 @@ ARBITRARY = {
     "Controller.info": "a JSON-ready summary whose keys depend on the synthesis (gamma, horizon, poles, ...)",
     "TuneSpec.settings: return": "controller-table values: floats, ints or lists of floats, by the key's kind",
     "TuneSpec.start: settings": "a controller table: per-key values of any schema kind",
+    "TuneSpec.settings: base": "a controller table: per-key values of any schema kind",
+    "TuneSpec.settings_of: base": "a controller table: per-key values of any schema kind",
+    "TuneSpec.settings_of: return": "controller-table values: floats, ints or lists of floats, by the key's kind",
 }
 
 

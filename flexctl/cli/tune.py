@@ -104,7 +104,7 @@ def run(args: argparse.Namespace) -> int:
         res = run_tune(problem, executor=ex, budget=budget, progress=progress)
         command = f"flexctl tune {args.design} --out {out}" + (f" --budget {budget}" if args.budget else "")
         failure = None if res.confirmed else binding_line(res)
-        settings = {p.name: p.setting(res.best.values[p.name]) for p in spec.tune.parameters}
+        settings = spec.tune.settings_of(res.best.values, spec.controller_settings)
         write_tuned_design(spec, settings, out, command=command,
                            failure=None if failure is None else f"tuned: {failure}")
         report_dir = Path(args.report) if args.report else Path("reports") / f"tune-{out.stem}"

@@ -18,7 +18,8 @@ if TYPE_CHECKING:
 
 __all__ = ["tuned_design_text", "write_tuned_design"]
 
-_HEADER = re.compile(r"^\s*\[([^\[\]]+)\]\s*(#.*)?$")
+#: a table header; a quoted key in it may hold brackets (``[tune."output_scale[1]"]``)
+_HEADER = re.compile(r"""^\s*\[((?:[^\[\]"']|"[^"]*"|'[^']*')+)\]\s*(#.*)?$""")
 _KEY = re.compile(r"^(\s*)([A-Za-z0-9_\-]+)(\s*=\s*)([^#]*?)(\s*#.*)?$")
 
 

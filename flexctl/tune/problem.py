@@ -178,9 +178,7 @@ def _reduced(problem: TuneProblem) -> ReductionResult:
 
 
 def _controller(problem: TuneProblem, values: Mapping[str, float]) -> tuple[DesignSpec, Controller]:
-    tune = problem.tune
-    settings = {p.name: p.setting(values[p.name]) for p in tune.parameters}
-    spec = candidate_spec(problem.spec, settings)
+    spec = candidate_spec(problem.spec, problem.tune.settings_of(values, problem.spec.controller_settings))
     return spec, synthesize(spec, _reduced(problem), problem.models)
 
 

@@ -29,7 +29,8 @@ def tune_summary(res: Any) -> dict:
     tune = res.problem.tune
     return {
         "design": res.problem.spec.file,
-        "parameters": [{"name": p.name, "range": [p.low, p.high], "scale": p.scale} for p in tune.parameters],
+        "parameters": [{"name": p.name, "key": p.key, "index": p.index, "range": [p.low, p.high], "scale": p.scale}
+                       for p in tune.parameters],
         "seed": tune.seed, "budget": tune.budget, "evaluations": len(res.history),
         "scenarios": len(res.problem.scenarios), "workers": res.workers,
         "seconds": res.seconds, "evaluations_per_second": res.evaluations_per_second,
@@ -96,7 +97,7 @@ def write_tune_report(res: Any, folder: str | Path, executor: Any, *, out_file: 
     cols = ("candidate", "status", "worst normalized value", "max spectral radius", "binding requirement",
             "value", "limit", "scenario", "scenario values", "settings")
     blocks: list = [
-        Paragraph(f"Tuned keys of [{spec.controller}]: " + ", ".join(
+        Paragraph(f"Tuned parameters of [{spec.controller}]: " + ", ".join(
             f"{p.name} in [{p.low:g}, {p.high:g}] ({p.scale})" for p in tune.parameters)
             + f". Differential evolution (scipy), seed {tune.seed}, {len(res.history)} evaluations of "
               f"{len(res.problem.scenarios)} scenarios (the nominal arm, every vertex, the interior points) on "
