@@ -255,3 +255,30 @@ def test_element_zero_of_a_one_value_list_is_the_whole_key_search(tmp_path):
     assert [p["name"] for p in on_disk["parameters"]] == ["q_tip", "measurement_noise[0]"]
     html = (tmp_path / "report" / "index.html").read_text()
     assert "measurement_noise[0] in [0.01, 10] (log)" in html
+
+
+def test_cli_names_the_element_and_writes_the_list(tmp_path):
+    """``flexctl tune`` end to end with an element tuned (requirements no candidate meets, so no
+    nonlinear confirmation runs): exit 1, the printed summary and ``tune.json`` name ``r[1]``, and the
+    written file holds r with the best candidate's element 1 and the start's element 0 to the bit."""
+    from flexctl.cli import main
+    from flexctl.design import load_design
+
+    design = _design(tmp_path, '[tune.q_tip]\nrange = [1e3, 1e7]\n[tune."r[1]"]\nrange = [1.0, 1e4]\n',
+                     {"r = [100.0, 100.0]": "r = [100.00000000000003, 100.0]",
+                      "residual_vibration_mm = 0.6": "residual_vibration_mm = 0.001"})
+    out = tmp_path / "small_tuned.toml"
+    buf, err = io.StringIO(), io.StringIO()
+    with redirect_stderr(err), redirect_stdout(buf):
+        rc = main(["tune", str(design), "--out", str(out), "--budget", "2", "--workers", "1",
+                   "--report", str(tmp_path / "report")])
+    assert rc == 1 and "infeasible within 2 evaluations" in err.getvalue()
+    summary = json.loads((tmp_path / "report" / "tune.json").read_text())
+    best = summary["best"]["values"]
+    assert [p["name"] for p in summary["parameters"]] == ["q_tip", "r[1]"] and set(best) == {"q_tip", "r[1]"}
+    assert f"q_tip = {best['q_tip']:g}, r[1] = {best['r[1]']:g}" in buf.getvalue()
+    spec = load_design(out)
+    assert spec.expected == "fail"
+    assert spec.controller_settings["r"][0].hex() == (100.00000000000003).hex()
+    assert spec.controller_settings["r"][1] == best["r[1]"] and spec.controller_settings["q_tip"] == best["q_tip"]
+    assert spec.tune.names == ("q_tip", "r[1]")
