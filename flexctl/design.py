@@ -333,7 +333,7 @@ def tune_from_mapping(table: Any, kind: str, schema: Mapping[str, Field], settin
     for written, sub in table.items():
         if not isinstance(sub, Mapping):
             continue
-        name, index, key = _tune_target(written, file=file, prefix=prefix, kind=kind, numeric=numeric, lists=lists)
+        name, index, key = _tune_target(written, file=file, prefix=prefix, kind=kind, lists=lists)
         if name not in schema or schema[name].kind not in ("float", "int", "list[float]"):
             raise DesignError(file, key, "<table>", f"a numeric key of the [{kind}] table: " + ", ".join(numeric))
         if index is not None:
@@ -377,7 +377,7 @@ def tune_from_mapping(table: Any, kind: str, schema: Mapping[str, Field], settin
 _ELEMENT = re.compile(r"([A-Za-z_][A-Za-z0-9_]*)\[(0|[1-9][0-9]*)\]")
 
 
-def _tune_target(written: str, *, file: str, prefix: str, kind: str, numeric: list[str],
+def _tune_target(written: str, *, file: str, prefix: str, kind: str,
                  lists: list[str]) -> tuple[str, int | None, str]:
     """``(controller key, element index or None, the subtable's key for messages)`` of a ``[tune]``
     subtable named ``written`` (``q_tip`` or ``output_scale[1]``)."""

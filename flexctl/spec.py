@@ -332,7 +332,7 @@ class TuneParameter:
         Number of elements a list-valued key has in the design (1 for scalars).
     index : int or None
         The tuned element (0-based) of a list-valued key; None when every element takes the
-        candidate's value (and for scalar keys).  ``name`` is then ``key[index]``.
+        candidate's value (and for scalar keys).  With an index, ``name`` is ``key[index]``.
 
     Examples
     --------
