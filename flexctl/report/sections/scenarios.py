@@ -24,6 +24,7 @@ from .requirements import PLANT_LABEL
 
 if TYPE_CHECKING:
     from ...spec import DesignSpec
+    from ...uncertainty import UncertaintySpec
     from ...verification.scenarios import ScenarioStudy
 
 __all__ = ["run_scenarios", "section_scenarios", "robust_summary", "plot_heat_map", "plot_worst_response",
@@ -96,6 +97,13 @@ def run_stress(ctx: Any) -> tuple[Any, list[Section]]:
     return study, [section_stress(study, spec)]
 
 
+def _set_table(unc: UncertaintySpec, caption: str, table_id: str) -> Table:
+    """The varied parameters of a scenario set: range, unit, whether the feed-forward knows them."""
+    return Table(("parameter", "unit", "low", "high", "known to the feed-forward"),
+                 tuple((p.name, p.unit, p.low, p.high, "yes" if p.known else "no") for p in unc.parameters),
+                 caption, table_id, ".6g")
+
+
 def stress_summary(study: ScenarioStudy) -> dict:
     """The ``stress`` block of metrics.json: stable fraction, pass fraction (least over the plants and
     per plant, each over the scenarios run there), scenarios run per plant, the worst scenario on each
@@ -130,9 +138,7 @@ def section_stress(study: ScenarioStudy, spec: DesignSpec) -> Section:
         f"among equal margins, e.g. of runs that stopped or never settled, the larger spectral radius first, "
         f"an unstable loop before a stable one), so the nonlinear pass "
         f"fraction is over those worst scenarios, not over the set; no heat map.")]
-    blocks.append(Table(("parameter", "unit", "low", "high", "known to the feed-forward"),
-                        tuple((p.name, p.unit, p.low, p.high, "yes" if p.known else "no") for p in unc.parameters),
-                        "The [stress] set", "stress-set", ".6g"))
+    blocks.append(_set_table(unc, "The [stress] set", "stress-set"))
     by = s["pass_fraction_by_plant"]
     stable = s["stable_fraction"]
     radii = [r.spectral_radius for r in study.runs if r.spectral_radius is not None]
@@ -348,9 +354,7 @@ def section_scenarios(study: ScenarioStudy, spec: DesignSpec, nominal: Mapping[s
         f"the {unc.nonlinear_worst} interior scenarios with the least requirement margin on the linear plant "
         f"({s['nonlinear_runs']} runs). Stable: spectral radius < 1 of the sampled loop of the controller "
         f"with the scenario's full linear plant.")]
-    blocks.append(Table(("parameter", "unit", "low", "high", "known to the feed-forward"),
-                        tuple((p.name, p.unit, p.low, p.high, "yes" if p.known else "no") for p in unc.parameters),
-                        "Uncertainty set", "uncertainty-set", ".6g"))
+    blocks.append(_set_table(unc, "Uncertainty set", "uncertainty-set"))
     by = s["pass_fraction_by_plant"]
     stable = s["stable_fraction"]
     radii = [r.spectral_radius for r in study.runs if r.spectral_radius is not None]
