@@ -43,3 +43,9 @@ def test_bench_collects_results_and_failures(tmp_path, capsys):
     assert set(json.loads(out.read_text())["benchmarks"]) == {"good"}
     assert main(["bench", "--dir", str(d), "--only", "nope"]) == 2
     assert "--only" in capsys.readouterr().err
+    # a folder without benchmarks names the folder, not an empty list of --only choices
+    empty = tmp_path / "none"
+    empty.mkdir()
+    assert main(["bench", "--dir", str(empty), "--only", "sweep"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "'--dir'" in err and str(empty) in err and "bench_*.py" in err and len(err.splitlines()) == 1

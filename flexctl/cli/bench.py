@@ -131,14 +131,14 @@ def run(args: argparse.Namespace) -> int:
 
     folder = Path(args.dir)
     scripts = sorted(folder.glob("bench_*.py"))
+    if not scripts:                     # before --only: its list of choices would be empty
+        raise DesignError("<cli>", "--dir", str(folder), "a folder holding benchmarks/bench_*.py scripts")
     if args.only:
         wanted = {f"bench_{n.removeprefix('bench_').removesuffix('.py')}.py" for n in args.only}
         unknown = sorted(wanted - {s.name for s in scripts})
         if unknown:
             raise DesignError("<cli>", "--only", unknown[0], "one of " + ", ".join(s.stem[6:] for s in scripts))
         scripts = [s for s in scripts if s.name in wanted]
-    if not scripts:
-        raise DesignError("<cli>", "--dir", str(folder), "a folder holding benchmarks/bench_*.py scripts")
     results: dict[str, Any] = {}
     failed = 0
     for s in scripts:
