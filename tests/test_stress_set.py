@@ -30,15 +30,7 @@ ROOT = Path(__file__).resolve().parents[1]
 #: the modal models of the arms this module meets, computed once
 CACHE = ModelCache()
 
-UNC = """
-[uncertainty]
-samples = 2
-[uncertainty.payload_mass]
-range = [0.0, 0.05]
-known = true
-[uncertainty.link1_E_pct]
-range = [-15.0, 15.0]
-"""
+from test_scenarios_input import UNC  # noqa: E402  (the [uncertainty] table those tests use)
 
 STRESS = """
 [stress]

@@ -97,6 +97,12 @@ def run_stress(ctx: Any) -> tuple[Any, list[Section]]:
     return study, [section_stress(study, spec)]
 
 
+def _stability(study: ScenarioStudy) -> tuple[int, int, float]:
+    """Scenarios whose full linear loop is stable, scenarios with one, the largest spectral radius."""
+    radii = [r.spectral_radius for r in study.runs if r.spectral_radius is not None]
+    return sum(bool(r.stable) for r in study.runs), len(radii), max(radii)
+
+
 def _set_table(unc: UncertaintySpec, caption: str, table_id: str) -> Table:
     """The varied parameters of a scenario set: range, unit, whether the feed-forward knows them."""
     return Table(("parameter", "unit", "low", "high", "known to the feed-forward"),
@@ -141,12 +147,11 @@ def section_stress(study: ScenarioStudy, spec: DesignSpec) -> Section:
     blocks.append(_set_table(unc, "The [stress] set", "stress-set"))
     by = s["pass_fraction_by_plant"]
     stable = s["stable_fraction"]
-    radii = [r.spectral_radius for r in study.runs if r.spectral_radius is not None]
     parts = []
     if stable is not None:
-        parts.append(f"stable fraction {stable:.3g} (full linear loop stable in "
-                     f"{sum(bool(r.stable) for r in study.runs)} of {len(radii)} scenarios, largest spectral "
-                     f"radius {max(radii):.6f})")
+        k, n_loops, rho = _stability(study)
+        parts.append(f"stable fraction {stable:.3g} (full linear loop stable in {k} of {n_loops} scenarios, "
+                     f"largest spectral radius {rho:.6f})")
     for p in study.plants():
         if by.get(p) is not None:
             k = summ["runs_by_plant"][p]
@@ -357,13 +362,12 @@ def section_scenarios(study: ScenarioStudy, spec: DesignSpec, nominal: Mapping[s
     blocks.append(_set_table(unc, "Uncertainty set", "uncertainty-set"))
     by = s["pass_fraction_by_plant"]
     stable = s["stable_fraction"]
-    radii = [r.spectral_radius for r in study.runs if r.spectral_radius is not None]
     text = "; ".join(f"{PLANT_LABEL[p]}: every requirement met in {sum(bool(r.passed(p)) for r in study.runs if p in r.records)} "
                      f"of {sum(p in r.records for r in study.runs)} scenarios ({100 * by[p]:.0f} %)"
                      for p in plants if by.get(p) is not None)
     if stable is not None:
-        text += (f"; full linear loop stable in {sum(bool(r.stable) for r in study.runs)} of {len(radii)} "
-                 f"scenarios (largest spectral radius {max(radii):.6f})")
+        k, n_loops, rho = _stability(study)
+        text += f"; full linear loop stable in {k} of {n_loops} scenarios (largest spectral radius {rho:.6f})"
     blocks.append(Paragraph(f"Pass fraction (least over the plants): "
                             f"{'n/a' if s['pass_fraction'] is None else format(s['pass_fraction'], '.3g')}. {text}."))
     unstable = [r for r in study.runs if r.stable is False]
