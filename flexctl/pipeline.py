@@ -420,7 +420,10 @@ def synthesize(spec: DesignSpec, reduced: "ReductionResult | None" = None,
     reduced : ReductionResult, optional
         The design model (default :func:`reduce_for` of ``spec``).
     cache : ModelCache, optional
-        Where the arm's modal model is kept; without one it is computed once for this call.
+        Where the arm's modal model is kept; without one it is computed once for this call.  An
+        H-infinity design reads the scenario arms' modal models from it too (``[hinf] w3_plants =
+        "uncertainty"``: its W3 bounds the error envelope over them), so the report, which shares
+        one cache with the scenario verification, builds each arm once.
 
     Returns
     -------
@@ -447,6 +450,8 @@ def synthesize(spec: DesignSpec, reduced: "ReductionResult | None" = None,
     run = synthesizer(spec.controller)      # imported first: the block then limits the solvers' BLAS too
     modal = modal_for(spec.arm, cache)
     with single_threaded_blas():
+        if spec.controller == "hinf":
+            return run(spec, reduced, modal, modal_of=cache.modal)
         return run(spec, reduced, modal)
 
 

@@ -29,7 +29,7 @@ from typing import Any, ClassVar, TypeVar
 from ._validate import Check, Field, in_range, int_at_least, nonnegative, one_of, positive, read_table
 
 __all__ = ["LQGSettings", "HinfSettings", "MPCSettings", "SETTINGS", "LQG_SCHEMA", "HINF_SCHEMA", "MPC_SCHEMA",
-           "SDP_SOLVERS", "HINF_METHODS", "HINF_REBUILDS", "W3_SHAPES", "UNCERTAINTIES", "QP_SOLVERS",
+           "SDP_SOLVERS", "HINF_METHODS", "HINF_REBUILDS", "W3_SHAPES", "UNCERTAINTIES", "W3_PLANTS", "QP_SOLVERS",
            "MPC_FORMULATIONS"]
 
 S = TypeVar("S", bound="_Settings")
@@ -44,6 +44,8 @@ HINF_REBUILDS = ("if_needed", "always")
 W3_SHAPES = ("rising", "plateau")
 #: what the measured W3 bounds (``hinf.uncertainty``)
 UNCERTAINTIES = ("output", "additive")
+#: the full plants whose error against the design model the measured W3 bounds (``hinf.w3_plants``)
+W3_PLANTS = ("nominal", "uncertainty")
 #: QP solvers of ``casadi.conic`` the MPC runs (``mpc.solver``; the tests check each is reachable)
 QP_SOLVERS = ("daqp", "qpoases", "osqp", "hpipm", "proxqp", "qrqp")
 #: MPC problem forms (``mpc.formulation``)
@@ -358,6 +360,12 @@ class HinfSettings(_Settings):
     """W3 over the measured error (factor)."""
     w3_scale: float = _key(1.0, positive)
     """Factor on W3 in the design (1 = the bound itself)."""
+    w3_plants: str = _key('nominal', one_of(*W3_PLANTS))
+    """Full plants whose error against the nominal design model the measured W3 bounds: the nominal arm's
+    (nominal) or the envelope, the largest error at each frequency, over the nominal arm and every scenario plant
+    of [uncertainty] (uncertainty; with uncertainty = 'additive' only for a set that varies link1_E_pct,
+    link2_E_pct and zeta alone, which leave the rigid-body inertia unchanged).
+    """
     disturbance_gain: tuple[float, ...] = _key((1.0,), nonnegative)
     """Input-disturbance weight per torque (N m); 0 removes the channel."""
     disturbance_feedthrough: bool = _key(True)

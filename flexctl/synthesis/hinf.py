@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, replace
-from typing import TYPE_CHECKING, Any, Mapping, Sequence
+from typing import TYPE_CHECKING, Any, Callable, Mapping, Sequence
 
 import control
 import numpy as np
@@ -38,12 +38,14 @@ from .weights import (JOINT_OUTPUTS, MixedSensitivityWeights, UncertaintyWeight,
                       multiplicative_error, tf_weight)
 
 if TYPE_CHECKING:
+    from ..params import ArmParams
     from ..plant.modal import ModalModel
     from ..reduction import ReductionResult
     from ..spec import DesignSpec
 
 __all__ = ["SCHEMA", "synthesize", "hinf_design_controller", "HinfDesign", "design_generalized_plant", "measured_w3",
-           "OUTPUT_SCALE_DEFAULT", "HinfRuntime", "HinfFactory", "quasi_static_compliance"]
+           "OUTPUT_SCALE_DEFAULT", "HinfRuntime", "HinfFactory", "quasi_static_compliance", "error_envelope",
+           "envelope_small_gain", "uncertainty_plants", "RIGID_INVARIANT_PARAMETERS"]
 
 #: default scale of one unit of each measured error (rad -> mrad, m -> mm, strain -> 1e-6)
 OUTPUT_SCALE_DEFAULT = {"theta1": 1e-3, "theta2": 1e-3, "alpha": 1e-3, "tip": 1e-3,
@@ -120,15 +122,73 @@ def _gain_weight(s: Mapping[str, Any], name: str, n: int, file: str) -> control.
     return W * s[f"{name}_gain"]
 
 
+#: parameters of an ``[uncertainty]`` set that leave the arm's mass matrix, hence its rigid-body modes,
+#: unchanged (stiffness and damping): the only ones whose scenario plants have a bounded, stable additive
+#: error against the nominal design model
+RIGID_INVARIANT_PARAMETERS = ("link1_E_pct", "link2_E_pct", "zeta")
+
+
+def error_envelope(plants: Sequence[ModalModel], outputs: Sequence[str], scale: np.ndarray, fhz: np.ndarray,
+                   Gr: np.ndarray, kind: str) -> tuple[np.ndarray, np.ndarray]:
+    """The largest error of the full ``plants`` against the reduced response ``Gr`` at each frequency.
+
+    Parameters
+    ----------
+    plants : sequence of ModalModel
+        Complete modal models (each full plant is its modal sum, all modes).
+    outputs : sequence of str
+    scale : ndarray, shape (p,)
+        Output scaling (errors in scaled units, ``y_s = y / scale``).
+    fhz : ndarray, shape (nf,)
+        Frequencies (Hz).
+    Gr : ndarray, complex, shape (p, m, nf)
+        The reduced model's response at ``fhz``, scaled.
+    kind : {'output', 'additive'}
+        :func:`~flexctl.synthesis.weights.multiplicative_error` or
+        :func:`~flexctl.synthesis.weights.additive_error`.
+
+    Returns
+    -------
+    envelope : ndarray, shape (nf,)
+        ``max_i sigma_max(error_i(j 2 pi fhz))`` over the plants.
+    which : ndarray of int, shape (nf,)
+        The index in ``plants`` of the plant attaining it (the first on a tie).
+    """
+    from ..plant import frequency_response as modal_response
+
+    if kind not in UNCERTAINTIES:
+        raise ValueError(f"kind={kind!r}: must be one of {UNCERTAINTIES}")
+    S = np.diag(1.0 / scale)
+    errs = []
+    for modal in plants:
+        Gf = np.einsum("ij,jkf->ikf", S, modal_response(modal, fhz, tuple(outputs)))
+        errs.append(multiplicative_error(Gf, Gr) if kind == "output" else additive_error(Gf, Gr))
+    errs = np.asarray(errs)
+    which = np.argmax(errs, axis=0)
+    return errs[which, np.arange(errs.shape[1])], which
+
+
 def measured_w3(modal: ModalModel, design: control.StateSpace, outputs: Sequence[str], scale: np.ndarray, *,
                 from_hz: float, to_hz: float, order: int = 2, margin: float = 1.1, n_freq: int = 3000,
-                shape: str = "rising", band_hz: float | None = None, kind: str = "output") -> UncertaintyWeight:
-    """Fit ``w3`` to the output multiplicative (or additive) error between the full plant and ``design``.
+                shape: str = "rising", band_hz: float | None = None, kind: str = "output",
+                plants: Sequence[ModalModel] = ()) -> UncertaintyWeight:
+    """Fit ``w3`` to the output multiplicative (or additive) error between the full plant and ``design``
+    (with ``plants``: to the envelope of the errors of the full plant and of each of ``plants``).
 
     The grid is ``n_freq`` log-spaced points plus the natural frequency of every
-    vibration mode of the full plant in the band: the truncated modes are damped
+    vibration mode of the full plant (and of each of ``plants``) in the band: the truncated modes are damped
     by ``zeta = 0.002`` only, so the error peaks there are a fraction of a percent
     wide, and a grid point on each peak keeps the bound from missing it.
+
+    Which error means what with a parameter set (``plants`` the scenario plants of an ``[uncertainty]``
+    set, ``design`` the nominal design model): a change of a mass or inertia (payload, joint-2 motor,
+    densities) changes the rigid-body modes, so ``G_full - G_red`` keeps the difference of the rigid
+    terms ``(R_i - R_0) / s^2``: the additive error has a double pole at ``s = 0``, grows as
+    ``1 / f^2`` towards DC, is no stable perturbation and no stable proper W3 bounds it.  The output
+    multiplicative error ``(G_full - G_red) G_red^+`` tends to the finite ``(R_i - R_0) R_0^+`` there.
+    With stiffness and damping changes only (:data:`RIGID_INVARIANT_PARAMETERS`) the rigid terms are
+    equal and both errors are finite.  :func:`synthesize` refuses the additive kind with any other
+    varied parameter.
 
     Parameters
     ----------
@@ -150,24 +210,27 @@ def measured_w3(modal: ModalModel, design: control.StateSpace, outputs: Sequence
         on average (default the whole grid).
     kind : {'output', 'additive'}
         ``sigma_max((G_full - G_red) G_red^+)`` or ``sigma_max(G_full - G_red)`` (scaled units).
+    plants : sequence of ModalModel
+        Further complete modal models (e.g. the scenario plants of an uncertainty set): the weight then
+        bounds ``max_i sigma_max(error_i)`` over ``modal`` and these at every grid frequency
+        (:func:`error_envelope`).  Empty: ``modal``'s error alone.
 
     Returns
     -------
     UncertaintyWeight
-        ``w`` in rad/s; ``error`` and ``bound`` on that grid.
+        ``w`` in rad/s; ``error`` (the envelope with ``plants``) and ``bound`` on that grid.
     """
-    from ..plant import frequency_response as modal_response
-
     if shape not in W3_SHAPES:
         raise ValueError(f"shape={shape!r}: must be one of {W3_SHAPES}")
-    fm = np.asarray(modal.frequencies_hz, float)
-    fhz = np.union1d(np.geomspace(from_hz, to_hz, n_freq), fm[(fm > from_hz) & (fm < to_hz)])
-    S = np.diag(1.0 / scale)
-    Gf = np.einsum("ij,jkf->ikf", S, modal_response(modal, fhz, tuple(outputs)))
-    Gr = np.einsum("ij,jkf->ikf", S, frequency_response(design, 2 * np.pi * fhz))
     if kind not in UNCERTAINTIES:
         raise ValueError(f"kind={kind!r}: must be one of {UNCERTAINTIES}")
-    err = multiplicative_error(Gf, Gr) if kind == "output" else additive_error(Gf, Gr)
+    fhz = np.geomspace(from_hz, to_hz, n_freq)
+    for m in (modal, *plants):
+        fm = np.asarray(m.frequencies_hz, float)
+        fhz = np.union1d(fhz, fm[(fm > from_hz) & (fm < to_hz)])
+    S = np.diag(1.0 / scale)
+    Gr = np.einsum("ij,jkf->ikf", S, frequency_response(design, 2 * np.pi * fhz))
+    err, _ = error_envelope((modal, *plants), outputs, scale, fhz, Gr, kind)
     if shape == "plateau":
         band = None if band_hz is None else 2 * np.pi * band_hz
         return fit_uncertainty_weight(2 * np.pi * fhz, err, order=order, margin=margin, fit_wp=True, band=band)
@@ -190,7 +253,7 @@ def static_residual(modal: ModalModel, outputs: Sequence[str], kept: Sequence[in
 
 def design_generalized_plant(design: control.StateSpace, measurements: Sequence[str], settings: Mapping[str, Any],
                              *, modal: ModalModel | None = None, file: str = "<input>",
-                             kept: Sequence[int] | None = None) -> HinfDesign:
+                             kept: Sequence[int] | None = None, plants: Sequence[ModalModel] = ()) -> HinfDesign:
     """Build the scaled design model, the weights and the generalized plant from ``[hinf]`` settings.
 
     Parameters
@@ -204,6 +267,9 @@ def design_generalized_plant(design: control.StateSpace, measurements: Sequence[
         Needed for ``w3 = "measured"`` and ``static_correction``.
     kept : sequence of int, optional
         Modes kept in ``design`` (default the first ``nstates / 2``: modal truncation).
+    plants : sequence of ModalModel
+        Further full plants whose error the measured W3 bounds with ``modal``'s (the envelope,
+        :func:`measured_w3`): the scenario plants with ``w3_plants = "uncertainty"``.
     """
     if kept is None:
         kept = range(design.nstates // 2)
@@ -237,7 +303,7 @@ def design_generalized_plant(design: control.StateSpace, measurements: Sequence[
     if modal is not None:      # the measured bound, for the design (w3 = 'measured') and the report
         fit = measured_w3(modal, Gsi, measurements, scale, from_hz=s["w3_from_hz"], to_hz=s["w3_to_hz"],
                           order=s["w3_order"], margin=s["w3_margin"], shape=s["w3_shape"],
-                          band_hz=s["w3_band_hz"], kind=s["uncertainty"])
+                          band_hz=s["w3_band_hz"], kind=s["uncertainty"], plants=plants)
     n3 = p if s["uncertainty"] == "output" else m
     if s["w3"] == "none":
         W3 = None
@@ -345,7 +411,8 @@ def _loop_summary(G: control.StateSpace, K: control.StateSpace) -> dict[str, Any
 
 
 def robust_stability_index(hd: HinfDesign, Ks: control.StateSpace, *, modal: ModalModel | None = None,
-                           outputs: Sequence[str] | None = None, n_freq: int = 400) -> dict[str, Any]:
+                           outputs: Sequence[str] | None = None, n_freq: int = 400,
+                           plants: Sequence[ModalModel] = ()) -> dict[str, Any]:
     """``||w3 T||_inf`` (or ``||w3 K S||_inf``) with the *measured* bound ``w3`` (whatever W3 the design used).
 
     ``T = G K (I + G K)^-1`` is the output complementary sensitivity on the
@@ -361,7 +428,9 @@ def robust_stability_index(hd: HinfDesign, Ks: control.StateSpace, *, modal: Mod
     log grid from 0.01 Hz to the band and from the band to 1.2 x the highest modal
     frequency, plus every modal frequency there (``error_T_outside``; below 1: the
     small-gain condition holds there too, and the certificate covers the whole
-    frequency axis the full plant has modes on).
+    frequency axis the full plant has modes on).  With ``plants`` (the further full plants the
+    measured bound was fitted to, :func:`measured_w3`) that check is on the envelope of the errors
+    of ``modal`` and every one of ``plants``, and the grid holds their modal frequencies too.
 
     Returns
     -------
@@ -392,17 +461,13 @@ def robust_stability_index(hd: HinfDesign, Ks: control.StateSpace, *, modal: Mod
                            "uncertainty": hd.uncertainty, "certificate": "||W3 K S||" if additive else "||W3 T||"}
     ok = val < 1.0
     if modal is not None and outputs is not None:
-        from ..plant import frequency_response as modal_response
-
         lo, hi = band[0] / (2 * np.pi), band[1] / (2 * np.pi)
-        fm = np.asarray(modal.frequencies_hz, float)
+        fm = np.concatenate([np.asarray(m.frequencies_hz, float) for m in (modal, *plants)])
         top = 1.2 * max(float(fm.max()), hi)
         fhz = np.concatenate([np.geomspace(0.01, lo, n_freq, endpoint=False),
                               np.geomspace(hi, top, n_freq)[1:], fm[(fm > 0) & ((fm < lo) | (fm > hi))]])
-        S = np.diag(1.0 / hd.output_scale)
-        Gf = np.einsum("ij,jkf->ikf", S, modal_response(modal, fhz, tuple(outputs)))
         Gr = frequency_response(G, 2 * np.pi * fhz)
-        err = additive_error(Gf, Gr) if additive else multiplicative_error(Gf, Gr)
+        err, _ = error_envelope((modal, *plants), outputs, hd.output_scale, fhz, Gr, hd.uncertainty)
         Tf = np.moveaxis(frequency_response(M, 2 * np.pi * fhz), -1, 0)
         prod = err * np.linalg.svd(Tf, compute_uv=False)[:, 0]
         i = int(np.argmax(prod))
@@ -412,25 +477,102 @@ def robust_stability_index(hd: HinfDesign, Ks: control.StateSpace, *, modal: Mod
     return out
 
 
-def synthesize(spec: "DesignSpec", reduced: "ReductionResult", modal: "ModalModel") -> Controller:
+def envelope_small_gain(controller: Controller, plants: Sequence[ModalModel], *, kind: str | None = None,
+                        n_freq: int = 400) -> dict[str, Any]:
+    """``max_f sigma(envelope(f)) sigma(T(f))`` (or ``sigma(K S(f))``) of an H-infinity ``controller``
+    over the full ``plants``: the small-gain condition measured directly, without a fitted weight.
+
+    ``envelope`` is the largest error of the ``plants`` against the controller's scaled design model at
+    each frequency (:func:`error_envelope`), ``T`` and ``K S`` are the continuous loop's on that model
+    (as :func:`robust_stability_index`).  The grid: ``n_freq`` log-spaced points from 0.01 Hz to 1.2 x
+    the highest modal frequency of the plants, plus every modal frequency of every plant.  Below 1 the
+    condition ``sigma(Delta_i) sigma(T) < 1`` holds at every grid point for each plant ``i``; the
+    plants have the design model's rigid-body poles and no unstable one, so ``det(I + G_i K) =
+    det(I + G K) det(I + Delta_i T)`` then winds as the nominal loop's and the continuous loop with each
+    of them is stable, as far as the grid resolves it.  Above 1 it proves nothing (the condition is
+    sufficient only).
+
+    Parameters
+    ----------
+    controller : Controller
+        ``kind="hinf"`` (its ``hinf_design`` and continuous ``e -> u`` controller are read).
+    plants : sequence of ModalModel
+        Complete modal models (e.g. the nominal arm's and every scenario arm's).
+    kind : {'output', 'additive'}, optional
+        The error measured: output multiplicative with ``T``, or additive with ``K S`` (default the
+        design's ``uncertainty``).
+    n_freq : int
+
+    Returns
+    -------
+    dict
+        ``kind``, ``map`` (``"T"`` or ``"K S"``), ``value``, ``peak_hz``, ``plant`` (index in ``plants``
+        of the plant attaining the envelope there), ``error`` and ``gain`` (``sigma(envelope)`` and
+        ``sigma(T)`` or ``sigma(K S)`` there), ``envelope_max`` and ``envelope_max_hz``, ``n_plants``,
+        ``grid_hz`` ``[low, high]`` and ``n_grid``.
+    """
+    hd = controller.hinf_design
+    if hd is None:
+        raise ValueError("the controller carries no H-infinity design (controller.hinf_design is None)")
+    kind = hd.uncertainty if kind is None else kind
+    if kind not in UNCERTAINTIES:
+        raise ValueError(f"kind={kind!r}: must be one of {UNCERTAINTIES}")
+    K = controller.lti if controller.lti is not None else controller.factory.linear_equivalent
+    sc = hd.output_scale
+    Ks = control.ss(K.A, np.asarray(K.B) * sc[None, :], K.C, np.asarray(K.D) * sc[None, :])
+    # the model run (rigid poles unshifted), scaled: as the certificate of hinf_design_controller
+    G = control.ss(np.asarray(controller.design_model.A, float), hd.design_model.B, hd.design_model.C,
+                   hd.design_model.D)
+    M = control.feedback(Ks, G) if kind == "additive" else control.feedback(G * Ks, np.eye(G.noutputs))
+    fm = np.concatenate([np.asarray(m.frequencies_hz, float) for m in plants])
+    top = 1.2 * float(fm.max())
+    fhz = np.union1d(np.geomspace(0.01, top, n_freq), fm[fm > 0])
+    Gr = frequency_response(G, 2 * np.pi * fhz)
+    env, which = error_envelope(plants, controller.measurements, sc, fhz, Gr, kind)
+    gain = np.linalg.svd(np.moveaxis(frequency_response(M, 2 * np.pi * fhz), -1, 0), compute_uv=False)[:, 0]
+    prod = env * gain
+    i, j = int(np.argmax(prod)), int(np.argmax(env))
+    return {"kind": kind, "map": "K S" if kind == "additive" else "T", "value": float(prod[i]),
+            "peak_hz": float(fhz[i]), "plant": int(which[i]), "error": float(env[i]), "gain": float(gain[i]),
+            "envelope_max": float(env[j]), "envelope_max_hz": float(fhz[j]), "n_plants": len(plants),
+            "grid_hz": [float(fhz[0]), float(fhz[-1])], "n_grid": int(fhz.size)}
+
+
+def synthesize(spec: "DesignSpec", reduced: "ReductionResult", modal: "ModalModel", *,
+               modal_of: Callable[["ArmParams"], "ModalModel"] | None = None) -> Controller:
     """H-infinity controller for ``spec`` on ``reduced`` (:func:`flexctl.pipeline.synthesize` calls it).
 
     Parameters
     ----------
     spec : DesignSpec
         Uses ``spec.controller_settings`` (validated by :data:`SCHEMA`),
-        ``spec.measurements.outputs`` and ``spec.sample_time`` (s).
+        ``spec.measurements.outputs`` and ``spec.sample_time`` (s); with ``w3_plants = "uncertainty"``
+        also ``spec.uncertainty`` (its :func:`~flexctl.uncertainty.scenario_set`, vertices and interior
+        points, not the heat-map grid).
     reduced : ReductionResult
         The design model (``reduced.system``; ``kept_modes`` of a modal truncation).
     modal : ModalModel
         The arm's complete modal model (the measured W3, the static correction).
+    modal_of : callable, optional
+        ``modal_of(arm)``: the complete modal model of a scenario arm (a cache's, e.g.
+        :meth:`flexctl.pipeline.ModelCache.modal`), read with ``w3_plants = "uncertainty"`` only;
+        computed from the arm when omitted.
 
     Returns
     -------
     Controller
         As :func:`hinf_design_controller`.
+
+    Raises
+    ------
+    DesignError
+        ``w3_plants = "uncertainty"`` without an ``[uncertainty]`` table, or with
+        ``uncertainty = "additive"`` and a set varying a parameter outside
+        :data:`RIGID_INVARIANT_PARAMETERS` (its scenario plants' additive error is unbounded towards
+        DC, :func:`measured_w3`); settings inconsistent with the design model.
     """
     s = HinfSettings.from_mapping(spec.controller_settings, file=spec.file)
+    plants = uncertainty_plants(spec, s, modal_of)
     kept = reduced.kept_modes
     if kept is None and s["static_correction"] and reduced.method != "modal":
         raise DesignError(spec.file, "hinf.static_correction", True,
@@ -440,12 +582,48 @@ def synthesize(spec: "DesignSpec", reduced: "ReductionResult", modal: "ModalMode
                           "false when [reduction] static_correction = true (the design model already "
                           "carries the truncated modes' static compliance)")
     return hinf_design_controller(reduced.system, spec.measurements.outputs, s,
-                                  float(spec.sample_time), modal, kept_modes=kept, file=spec.file)
+                                  float(spec.sample_time), modal, kept_modes=kept, file=spec.file, plants=plants)
+
+
+def uncertainty_plants(spec: "DesignSpec", settings: Mapping[str, Any],
+                       modal_of: Callable[["ArmParams"], "ModalModel"] | None = None) -> tuple["ModalModel", ...]:
+    """The scenario plants the measured W3 of ``spec`` bounds besides the nominal arm's: the complete
+    modal model of every scenario of ``spec.uncertainty`` (``w3_plants = "uncertainty"``), none with
+    ``w3_plants = "nominal"``.
+
+    Raises
+    ------
+    DesignError
+        As :func:`synthesize`, checked before any model is built.
+    """
+    from ..uncertainty import scenario_arm, scenario_set
+
+    if settings["w3_plants"] == "nominal":
+        return ()
+    unc = spec.uncertainty
+    if unc is None:
+        raise DesignError(spec.file, "hinf.w3_plants", settings["w3_plants"],
+                          "'nominal' for a design without an [uncertainty] table ('uncertainty' bounds the "
+                          "error envelope over its scenario plants)")
+    inertia = [p.name for p in unc.parameters if p.name not in RIGID_INVARIANT_PARAMETERS]
+    if settings["uncertainty"] == "additive" and inertia:
+        raise DesignError(spec.file, "hinf.uncertainty", "additive",
+                          f"'output' with w3_plants = 'uncertainty' and [uncertainty] varying {', '.join(inertia)}: "
+                          f"it changes the rigid-body inertia, so the additive error of those plants has a double "
+                          f"pole at s = 0 (unbounded towards DC, not a stable perturbation); 'additive' only for a "
+                          f"set varying {', '.join(RIGID_INVARIANT_PARAMETERS)} alone")
+    if modal_of is None:
+        from ..plant import build_fe_model, modal_analysis
+
+        def modal_of(arm: "ArmParams") -> "ModalModel":
+            return modal_analysis(build_fe_model(arm))
+
+    return tuple(modal_of(scenario_arm(spec.arm, sc)) for sc in scenario_set(unc))
 
 
 def hinf_design_controller(design: control.StateSpace, measurements: Sequence[str], settings: Mapping[str, Any],
                            dt: float, modal: ModalModel, *, kept_modes: Sequence[int] | None = None,
-                           file: str = "<input>") -> Controller:
+                           file: str = "<input>", plants: Sequence[ModalModel] = ()) -> Controller:
     """The H-infinity controller on the continuous design model ``design``.
 
     Parameters
@@ -465,6 +643,10 @@ def hinf_design_controller(design: control.StateSpace, measurements: Sequence[st
         Modes of ``modal`` kept in ``design`` (default the first ``nstates / 2``).
     file : str
         Named in error messages.
+    plants : sequence of ModalModel
+        Further full plants (the scenario plants of ``w3_plants = "uncertainty"``): the measured W3
+        and the certificate's check outside its band bound the envelope of their errors and the
+        nominal one (:func:`measured_w3`, :func:`robust_stability_index`).
 
     Returns
     -------
@@ -478,7 +660,7 @@ def hinf_design_controller(design: control.StateSpace, measurements: Sequence[st
     s = settings
     meas = tuple(measurements)
     kept = kept_modes
-    hd = design_generalized_plant(design, meas, s, modal=modal, file=file, kept=kept)
+    hd = design_generalized_plant(design, meas, s, modal=modal, file=file, kept=kept, plants=plants)
     res = hinfsyn_lmi(hd.plant, hd.nmeas, hd.ncon, gamma_tol=s["gamma_tol"], backoff=s["backoff"],
                       solver=s["solver"], method=s["method"], strictly_proper=s["strictly_proper"],
                       rebuild=s["rebuild"])
@@ -504,7 +686,8 @@ def hinf_design_controller(design: control.StateSpace, measurements: Sequence[st
                             "closed_loop_poles": loop["poles"], "min_damping_design": loop["min_damping"],
                             "pole_domain": "s (1/s), continuous controller on the design model"}
     if hd.w3_fit is not None:
-        info.update(robust_stability_index(hd_run, Ks, modal=modal, outputs=meas))
+        info.update(robust_stability_index(hd_run, Ks, modal=modal, outputs=meas, plants=plants))
+        info.update(w3_plants=s["w3_plants"], w3_plant_count=1 + len(plants))
         f = hd.w3_fit
         k = max(1, len(f.w) // 300)
         info["w3_curve"] = {"freq_hz": f.w[::k] / (2 * np.pi), "error": f.error[::k], "bound": f.bound[::k],

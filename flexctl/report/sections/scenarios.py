@@ -6,6 +6,8 @@ only reads the :class:`~flexctl.verification.scenarios.ScenarioStudy`: pass frac
 requirement and overall, the worst scenario per requirement with the command that re-runs it,
 a table per plant with every scenario's values, payload x stiffness heat maps of the residual
 vibration and of the closed-loop spectral radius, and the nominal vs worst-case tip response.
+For an H-infinity design also its small-gain certificate and which W3 it is computed with, and the
+small-gain number measured on the same scenario plants (:func:`hinf_scenario_robustness`).
 
 :func:`run_stress` and :func:`section_stress` are the same for the design's harder ``[stress]``
 set, which the report states and no requirement judges (its section is never a failure): the
@@ -14,7 +16,7 @@ binds there, each requirement's pass fraction, every scenario; no heat map, no f
 """
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any, Mapping
+from typing import TYPE_CHECKING, Any, Callable, Mapping
 
 import numpy as np
 
@@ -28,7 +30,7 @@ if TYPE_CHECKING:
     from ...verification.scenarios import ScenarioStudy
 
 __all__ = ["run_scenarios", "section_scenarios", "robust_summary", "plot_heat_map", "plot_worst_response",
-           "run_stress", "section_stress", "stress_summary", "TITLE", "STRESS_TITLE"]
+           "run_stress", "section_stress", "stress_summary", "hinf_scenario_robustness", "TITLE", "STRESS_TITLE"]
 
 TITLE = "Robustness: verification on the uncertainty scenarios"
 STRESS_TITLE = "Robustness beyond the requirements: the harder [stress] set (reported, not judged)"
@@ -64,7 +66,121 @@ def run_scenarios(ctx: Any) -> tuple[Any, list[Section]]:
                        lambda: verify_scenarios(spec, ctrl, reduced=red, progress=note, models=ctx.models),
                        (verify_scenarios, synthesize))
     nominal = ctx.results.get("verification")
-    return study, [section_scenarios(study, spec, nominal)]
+    hinf = None
+    if ctrl.kind == "hinf" and ctrl.hinf_design is not None and ctrl.hinf_design.w3_fit is not None:
+        hinf = ctx.cached("scenarios-small-gain", ctx.spec_key(),
+                          lambda: hinf_scenario_robustness(spec, ctrl, ctx.models.modal),
+                          (hinf_scenario_robustness, synthesize))
+    return study, [section_scenarios(study, spec, nominal, hinf)]
+
+
+def hinf_scenario_robustness(spec: DesignSpec, controller: Any, modal_of: Callable[[Any], Any]) -> dict:
+    """The H-infinity design's robustness figures next to its scenario results: the synthesis
+    certificate as computed (``controller.info``: which norm, its value and peak frequency, the check
+    outside the fitted band, which W3) and the small-gain number measured on the nominal arm and every
+    scenario plant of ``spec.uncertainty``
+    (:func:`~flexctl.synthesis.hinf.envelope_small_gain`, the design's error kind; with the additive
+    kind and a set that changes the rigid-body inertia also the output multiplicative one, the form
+    that stays finite at DC).
+
+    Parameters
+    ----------
+    spec : DesignSpec
+        With an ``[uncertainty]`` table.
+    controller : Controller
+        ``kind="hinf"``, with its ``hinf_design`` and measured W3.
+    modal_of : callable
+        ``modal_of(arm)``: the complete modal model of an arm (the run's
+        :meth:`~flexctl.pipeline.ModelCache.modal`, shared with the scenario verification).
+
+    Returns
+    -------
+    dict
+        ``certificate`` (``norm``, ``value``, ``peak_hz``, ``outside_band``, ``outside_band_hz``,
+        ``certified``, ``uncertainty``, ``w3``, ``w3_plants``, ``w3_plant_count``, ``w3_scale``,
+        ``w3_margin``, ``band_hz``), ``small_gain`` (one :func:`envelope_small_gain` dict per kind
+        measured, the design's first), ``inertia_parameters`` (the set's parameters outside
+        :data:`~flexctl.synthesis.hinf.RIGID_INVARIANT_PARAMETERS`) and ``scenarios`` (the plants:
+        ``-1`` the nominal arm, then the scenario numbers).
+    """
+    from ...synthesis.hinf import RIGID_INVARIANT_PARAMETERS, envelope_small_gain
+    from ...uncertainty import scenario_arm, scenario_set
+
+    info, st = controller.info, controller.settings
+    scen = scenario_set(spec.uncertainty)
+    plants = (modal_of(spec.arm), *[modal_of(scenario_arm(spec.arm, sc)) for sc in scen])
+    inertia = [p.name for p in spec.uncertainty.parameters if p.name not in RIGID_INVARIANT_PARAMETERS]
+    kinds = [st["uncertainty"]] + (["output"] if st["uncertainty"] == "additive" and inertia else [])
+    cert = {"norm": info.get("certificate"), "value": info.get("w3T_hinf"), "peak_hz": info.get("w3T_peak_hz"),
+            "outside_band": info.get("error_T_outside"), "outside_band_hz": info.get("error_T_outside_hz"),
+            "certified": info.get("robust_stability_certified"), "uncertainty": st["uncertainty"], "w3": st["w3"],
+            "w3_plants": st["w3_plants"], "w3_plant_count": info.get("w3_plant_count", 1),
+            "w3_scale": st["w3_scale"], "w3_margin": st["w3_margin"], "band_hz": [st["w3_from_hz"], st["w3_to_hz"]]}
+    return {"certificate": cert, "small_gain": [envelope_small_gain(controller, plants, kind=k) for k in kinds],
+            "inertia_parameters": inertia, "scenarios": [-1] + [sc.index for sc in scen]}
+
+
+_ERROR_NAME = {"output": "output multiplicative error Delta = (G_full - G_red) G_red^+",
+               "additive": "additive error E = G_full - G_red"}
+
+
+def _hinf_blocks(hinf: Mapping[str, Any], spec: DesignSpec) -> list[Paragraph]:
+    """The H-infinity certificate and the measured small-gain numbers as the section states them."""
+    c = hinf["certificate"]
+    n_scen = len(hinf["scenarios"]) - 1
+    lo, hi = c["band_hz"]
+    norm = f"{c['norm']}_inf" if c["norm"] else "the certificate norm"
+    if c["value"] is None:
+        head = f"H-infinity certificate of the synthesis: {norm} could not be computed."
+    else:
+        head = (f"H-infinity certificate of the synthesis (continuous loop on the nominal design model): {norm} = "
+                f"{c['value']:.4g} at {c['peak_hz']:.4g} Hz over the band W3 was fitted on ({lo:g} to {hi:g} Hz)")
+        if c["outside_band"] is not None:
+            m = "sigma(Delta) sigma(T)" if c["uncertainty"] == "output" else "sigma(E) sigma(K S)"
+            head += (f"; outside that band, from 0.01 Hz to 1.2 x the highest modal frequency, max {m} = "
+                     f"{c['outside_band']:.4g} at {c['outside_band_hz']:.4g} Hz")
+        head += f"; certified (both below 1): {'yes' if c['certified'] else 'no'}."
+    err = _ERROR_NAME[c["uncertainty"]]
+    if c["w3_plants"] == "uncertainty":
+        which = (f"W3 in it is the fitted bound (x {c['w3_margin']:g}) of the envelope, the largest value at each "
+                 f"frequency, of the measured {err} of {c['w3_plant_count']} full linear plants against the nominal "
+                 f"design model: the nominal arm and the {c['w3_plant_count'] - 1} scenarios of this set "
+                 f"(w3_plants = \"uncertainty\"). Certified, it covers the continuous loop with each of these plants "
+                 f"(those plants only, not the ones between them).")
+    else:
+        which = (f"W3 in it is the fitted bound (x {c['w3_margin']:g}) of the measured {err} of the nominal arm's "
+                 f"full linear plant alone (w3_plants = \"nominal\"): it covers the truncated modes of the nominal arm, "
+                 f"not the scenario plants.")
+    if c["w3"] == "measured":
+        which += (f" The synthesis imposed that bound times w3_scale = {c['w3_scale']:.4g}; the certificate uses the "
+                  f"bound itself.")
+    else:
+        which += f" The synthesis did not impose it (w3 = \"{c['w3']}\"); the certificate is computed with it."
+    blocks = [Paragraph(head + " " + which)]
+    inertia = hinf["inertia_parameters"]
+    for g in hinf["small_gain"]:
+        k = hinf["scenarios"][g["plant"]]
+        where = "the nominal arm" if k < 0 else f"scenario {k}"
+        text = (f"Measured small-gain number over the nominal arm and the {n_scen} scenario plants, without a fitted "
+                f"weight: max over f of sigma(envelope of the {_ERROR_NAME[g['kind']]}) x sigma({g['map']}) = "
+                f"{g['value']:.4g} at {g['peak_hz']:.4g} Hz (error {g['error']:.4g} from {where}'s plant, "
+                f"sigma({g['map']}) = {g['gain']:.4g}); the envelope peaks at {g['envelope_max']:.4g} at "
+                f"{g['envelope_max_hz']:.4g} Hz. Grid: {g['n_grid']} frequencies, log-spaced from "
+                f"{g['grid_hz'][0]:g} to {g['grid_hz'][1]:.4g} Hz plus every modal frequency of every plant. ")
+        if g["kind"] == "additive" and inertia:
+            text += (f"The set varies {', '.join(inertia)}, which change the rigid-body inertia: the additive error of "
+                     f"those plants has a double pole at s = 0 (it grows as 1/f^2 towards DC and is not a stable "
+                     f"perturbation), so this number is not the small-gain condition the certificate rests on; the "
+                     f"output multiplicative form, finite at DC, follows.")
+        else:
+            text += ("Below 1 it shows the small-gain condition at every grid frequency for each of these plants "
+                     "(they share the design model's rigid-body poles and have no unstable one), hence a stable "
+                     "continuous loop with each of them. It bounds nothing between the grid points or for plants "
+                     "between the scenarios, and says nothing of the sampled loop, the nonlinear plant or "
+                     "performance; above 1 it proves nothing (the condition is sufficient only). The spectral radius "
+                     "of each scenario's sampled loop, above, is the direct test.")
+        blocks.append(Paragraph(text))
+    return blocks
 
 
 def run_stress(ctx: Any) -> tuple[Any, list[Section]]:
@@ -342,8 +458,10 @@ def _scenario_metrics(study: ScenarioStudy) -> list[dict]:
             for r, cmd in zip(study.runs, study.commands)]
 
 
-def section_scenarios(study: ScenarioStudy, spec: DesignSpec, nominal: Mapping[str, Any] | None = None) -> Section:
-    """The robustness section of one design (module docstring)."""
+def section_scenarios(study: ScenarioStudy, spec: DesignSpec, nominal: Mapping[str, Any] | None = None,
+                      hinf: Mapping[str, Any] | None = None) -> Section:
+    """The robustness section of one design (module docstring); ``hinf``: :func:`hinf_scenario_robustness`
+    of an H-infinity design."""
     unc = study.uncertainty
     s = study.summary()
     plants = study.plants()
@@ -375,6 +493,8 @@ def section_scenarios(study: ScenarioStudy, spec: DesignSpec, nominal: Mapping[s
         blocks.append(Paragraph("Unstable scenarios: " + "; ".join(
             f"{r.scenario.index} ({r.unstable[0]['origin']}, |z| = {r.unstable[0]['abs_z']:.6f})"
             for r in unstable if r.unstable) + "."))
+    if hinf is not None:
+        blocks += _hinf_blocks(hinf, spec)
     blocks.append(_requirement_table(study, "Pass fraction and worst scenario of each requirement", "robustness"))
     robust = study.robust_checks(spec.requirements)
     if robust:
@@ -412,4 +532,6 @@ def section_scenarios(study: ScenarioStudy, spec: DesignSpec, nominal: Mapping[s
                 "residual_vibration_mm": _map_grid(study, "residual_vibration_m").tolist() if study.map_runs else [],
                 "spectral_radius": _map_grid(study, "spectral_radius").tolist() if study.map_runs else []},
     }
+    if hinf is not None:
+        metrics["hinf"] = dict(hinf)
     return Section("scenarios", TITLE, status, tuple(blocks), metrics)
