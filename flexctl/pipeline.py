@@ -385,7 +385,8 @@ def synthesizer(kind: str) -> Callable[[DesignSpec, "ReductionResult", "ModalMod
     -------
     callable
         ``synthesize(spec, reduced, modal) -> Controller`` of :mod:`flexctl.synthesis.lqg`,
-        :mod:`~flexctl.synthesis.hinf` or :mod:`~flexctl.synthesis.mpc` (imported on first use).
+        :mod:`~flexctl.synthesis.hinf` or :mod:`~flexctl.synthesis.mpc` (imported on first use);
+        the H-infinity one also takes ``modal_of`` (the scenario arms' modal models, :func:`synthesize`).
 
     Raises
     ------

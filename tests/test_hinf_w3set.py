@@ -264,6 +264,7 @@ def test_the_scenario_section_states_the_certificate_and_the_measured_number(des
             "full linear plants against the nominal design model: the nominal arm and the 2 scenarios") in text
     g = hinf["small_gain"][0]
     assert f"x sigma(K S) = {g['value']:.4g} at {g['peak_hz']:.4g} Hz" in text
+    assert ("; below 1. " if g["value"] < 1 else "; not below 1. ") in text
     assert "above 1 it proves nothing" in text
     assert sec.metrics["hinf"]["certificate"]["w3_plants"] == "uncertainty"
     assert sec.metrics["hinf"]["small_gain"][0]["value"] == g["value"]

@@ -3,7 +3,9 @@
 :func:`design_generalized_plant` builds the scaled design model ``G`` (measured outputs,
 optionally with the truncated modes' static compliance as a feedthrough and shifted rigid
 poles), the weights ``W1`` (errors), ``W2`` (torques) and ``W3`` (by default fitted to the
-measured error between the full plant and ``G``, :func:`measured_w3`), the input-disturbance
+measured error between the full plant and ``G``, :func:`measured_w3`; with ``w3_plants =
+"uncertainty"`` to the envelope of the errors of the nominal arm and every scenario plant of the
+design's ``[uncertainty]`` set, :func:`uncertainty_plants`), the input-disturbance
 channel and the performance outputs, as one
 :class:`~flexctl.synthesis.weights.MixedSensitivityWeights`, and the generalized plant
 :func:`~flexctl.synthesis.weights.generalized_plant` of those weights around ``G``.
@@ -12,7 +14,8 @@ channel and the performance outputs, as one
 (``e = r - y -> u``, N m, run Tustin-discretized at the sample time), checks it on the design
 model, computes the robust-stability certificate (:func:`robust_stability_index`) and wraps it
 with the quasi-static feed-forward prefilter (:class:`HinfFactory`) unless
-``feedforward_prefilter = "none"``.
+``feedforward_prefilter = "none"``.  :func:`envelope_small_gain` measures the small-gain condition
+on given full plants directly (the report's scenario section).
 
 Why each weight and option is there, and what the certificate proves, is in
 ``docs/theory/hinf_design.md``; the LMIs in ``docs/theory/hinf_lmi.md``.

@@ -145,8 +145,8 @@ def _hinf_blocks(hinf: Mapping[str, Any], spec: DesignSpec) -> list[Paragraph]:
         which = (f"W3 in it is the fitted bound (x {c['w3_margin']:g}) of the envelope, the largest value at each "
                  f"frequency, of the measured {err} of {c['w3_plant_count']} full linear plants against the nominal "
                  f"design model: the nominal arm and the {c['w3_plant_count'] - 1} scenarios of this set "
-                 f"(w3_plants = \"uncertainty\"). Certified, it covers the continuous loop with each of these plants "
-                 f"(those plants only, not the ones between them).")
+                 f"(w3_plants = \"uncertainty\"). When certified, it covers the continuous loop with each of these "
+                 f"plants (those plants only, not the ones between them).")
     else:
         which = (f"W3 in it is the fitted bound (x {c['w3_margin']:g}) of the measured {err} of the nominal arm's "
                  f"full linear plant alone (w3_plants = \"nominal\"): it covers the truncated modes of the nominal arm, "
@@ -166,7 +166,8 @@ def _hinf_blocks(hinf: Mapping[str, Any], spec: DesignSpec) -> list[Paragraph]:
                 f"{g['value']:.4g} at {g['peak_hz']:.4g} Hz (error {g['error']:.4g} from {where}'s plant, "
                 f"sigma({g['map']}) = {g['gain']:.4g}); the envelope peaks at {g['envelope_max']:.4g} at "
                 f"{g['envelope_max_hz']:.4g} Hz. Grid: {g['n_grid']} frequencies, log-spaced from "
-                f"{g['grid_hz'][0]:g} to {g['grid_hz'][1]:.4g} Hz plus every modal frequency of every plant. ")
+                f"{g['grid_hz'][0]:g} to {g['grid_hz'][1]:.4g} Hz plus every modal frequency of every plant; "
+                f"{'below' if g['value'] < 1 else 'not below'} 1. ")
         if g["kind"] == "additive" and inertia:
             text += (f"The set varies {', '.join(inertia)}, which change the rigid-body inertia: the additive error of "
                      f"those plants has a double pole at s = 0 (it grows as 1/f^2 towards DC and is not a stable "
