@@ -235,6 +235,11 @@ def test_the_certificate_covers_the_scenario_plants(designed):
     again = robust_stability_index(ctrl.hinf_design, Ks, modal=CACHE.modal(spec.arm), outputs=OUTS, plants=plants)
     assert again["w3T_hinf"] == pytest.approx(info["w3T_hinf"], rel=1e-6)
     assert again["error_T_outside"] == pytest.approx(info["error_T_outside"], rel=1e-6)
+    # the nominal arm once more among the plants changes neither number
+    alone = robust_stability_index(ctrl.hinf_design, Ks, modal=CACHE.modal(spec.arm), outputs=OUTS)
+    twice = robust_stability_index(ctrl.hinf_design, Ks, modal=CACHE.modal(spec.arm), outputs=OUTS,
+                                   plants=(CACHE.modal(spec.arm.with_()),))
+    assert (alone["w3T_hinf"], alone["error_T_outside"]) == (twice["w3T_hinf"], twice["error_T_outside"])
     # the measured small-gain number: sigma(E) sigma(K S) recomputed at its peak frequency
     g = hinf["small_gain"][0]
     assert g["kind"] == "additive" and g["map"] == "K S" and g["n_plants"] == 3 and len(hinf["small_gain"]) == 1
