@@ -385,7 +385,8 @@ def synthesizer(kind: str) -> Callable[[DesignSpec, "ReductionResult", "ModalMod
     -------
     callable
         ``synthesize(spec, reduced, modal) -> Controller`` of :mod:`flexctl.synthesis.lqg`,
-        :mod:`~flexctl.synthesis.hinf` or :mod:`~flexctl.synthesis.mpc` (imported on first use).
+        :mod:`~flexctl.synthesis.hinf` or :mod:`~flexctl.synthesis.mpc` (imported on first use);
+        the H-infinity one also takes ``modal_of`` (the scenario arms' modal models, :func:`synthesize`).
 
     Raises
     ------
@@ -420,7 +421,10 @@ def synthesize(spec: DesignSpec, reduced: "ReductionResult | None" = None,
     reduced : ReductionResult, optional
         The design model (default :func:`reduce_for` of ``spec``).
     cache : ModelCache, optional
-        Where the arm's modal model is kept; without one it is computed once for this call.
+        Where the arm's modal model is kept; without one it is computed once for this call.  An
+        H-infinity design reads the scenario arms' modal models from it too (``[hinf] w3_plants =
+        "uncertainty"``: its W3 bounds the error envelope over them), so the report, which shares
+        one cache with the scenario verification, builds each arm once.
 
     Returns
     -------
@@ -447,6 +451,8 @@ def synthesize(spec: DesignSpec, reduced: "ReductionResult | None" = None,
     run = synthesizer(spec.controller)      # imported first: the block then limits the solvers' BLAS too
     modal = modal_for(spec.arm, cache)
     with single_threaded_blas():
+        if spec.controller == "hinf":
+            return run(spec, reduced, modal, modal_of=cache.modal)
         return run(spec, reduced, modal)
 
 
