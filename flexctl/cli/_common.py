@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 from .._json import dump_json  # noqa: F401  (the commands' JSON output)
 from ..exceptions import DesignError
@@ -55,3 +56,67 @@ def int_list(text: str) -> list[int]:
         raise argparse.ArgumentTypeError(f"{text!r}: must be a comma-separated list of whole numbers >= 1")
     return vals
 
+
+
+def check_out_folder(path: str | Path, option: str = "--out") -> Path:
+    """An output folder named on the command line, checked before any work and creating nothing.
+
+    It must be a folder, or a path whose nearest existing ancestor is a folder a file can be
+    created in (the run makes the missing levels when it writes).  Anything else is a
+    :class:`~flexctl.exceptions.DesignError` naming ``option``, the value and why.
+    """
+    p = Path(path)
+    if p.exists() and not p.is_dir():
+        raise DesignError("<cli>", option, str(path), "a writable folder (this is a file)")
+    _check_writable_base(p, option, str(path), "a writable folder")
+    return p
+
+
+def check_out_file(path: str | Path, option: str = "--out") -> Path:
+    """An output file named on the command line: not a folder, and in a folder it can be written
+    in (or one that can be created); checked before any work, creating nothing."""
+    p = Path(path)
+    if p.is_dir():
+        raise DesignError("<cli>", option, str(path), "a file to write (this is a folder)")
+    if p.exists() and not p.is_file():
+        raise DesignError("<cli>", option, str(path), "a regular file to write (not a device, pipe or socket)")
+    _check_writable_base(p.parent, option, str(path), "a file in a writable folder")
+    return p
+
+
+def _check_writable_base(folder: Path, option: str, value: str, allowed: str) -> None:
+    import tempfile
+
+    base = folder
+    while not base.exists() and base != base.parent:
+        base = base.parent
+    if not base.is_dir():
+        raise DesignError("<cli>", option, value, f"{allowed} ({base} is a file)")
+    try:
+        with tempfile.TemporaryFile(dir=base):
+            pass
+    except OSError as exc:
+        raise DesignError("<cli>", option, value, f"{allowed} (no file can be created in {base}: {exc.strerror or exc})") from None
+
+
+def probe_scheduler(address: str) -> None:
+    """A ``tcp://`` / ``tls://`` Dask scheduler address (``--scheduler``) must accept a connection:
+    checked before anything is synthesized or written (other schemes are left to Dask)."""
+    import socket
+    from urllib.parse import urlsplit
+
+    u = urlsplit(address if "://" in address else f"tcp://{address}")
+    if u.scheme not in ("tcp", "tls"):
+        return
+    allowed = "a reachable Dask scheduler address such as tcp://host:8786"
+    try:
+        host, port = u.hostname, u.port
+    except ValueError:
+        host = port = None
+    if not host or port is None:
+        raise DesignError("<cli>", "--scheduler", address, allowed)
+    try:
+        socket.create_connection((host, port), timeout=5).close()
+    except OSError as exc:
+        raise DesignError("<cli>", "--scheduler", address,
+                          f"{allowed} (nothing accepts connections at {host}:{port}: {exc.strerror or exc})") from None

@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from ..exceptions import DesignError
-from ._common import dump_json, positive_int
+from ._common import check_out_file, dump_json, positive_int
 
 __all__ = ["add_arguments", "run", "machine_description", "parse_output", "ratio_rows", "markdown_table"]
 
@@ -139,6 +139,8 @@ def run(args: argparse.Namespace) -> int:
         if unknown:
             raise DesignError("<cli>", "--only", unknown[0], "one of " + ", ".join(s.stem[6:] for s in scripts))
         scripts = [s for s in scripts if s.name in wanted]
+    out = check_out_file(args.out)      # before the benchmarks run, not after
+    check_out_file(out.with_suffix(".md"), "--out")
     results: dict[str, Any] = {}
     failed = 0
     for s in scripts:
@@ -168,7 +170,6 @@ def run(args: argparse.Namespace) -> int:
         print(f"bench {name}: {'ok' if entry['ok'] else 'FAILED: ' + entry['error']} ({wall:.1f} s)",
               file=sys.stderr, flush=True)
     collected = {"quick": bool(args.quick), "machine": machine_description(), "benchmarks": results}
-    out = Path(args.out)
     atomic_write_text(out, dump_json(collected) + "\n")
     table = markdown_table(collected)
     atomic_write_text(out.with_suffix(".md"), table)

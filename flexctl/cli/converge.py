@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import argparse
 
-from ._common import add_design_argument, dump_json, int_list
+from ._common import add_design_argument, check_out_folder, dump_json, int_list
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -21,6 +21,8 @@ def run(args: argparse.Namespace) -> int:
     from ..params import load_arm
 
     arm = load_arm(args.design)
+    if args.out:
+        check_out_folder(args.out)
     elements = args.elements or DEFAULT_ELEMENTS
     progress = Progress()               # a bar on stderr when it is a terminal
     with single_threaded_blas():        # many small dense eigenproblems: threads only contend

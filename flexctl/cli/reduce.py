@@ -6,7 +6,7 @@ from pathlib import Path
 from typing import Any
 
 from ..exceptions import DesignError
-from ._common import add_design_argument, dump_json, elements_per_link, whole_number_at_least
+from ._common import add_design_argument, check_out_folder, dump_json, elements_per_link, whole_number_at_least
 
 METHODS = ("modal", "balanced", "balanced-band")
 #: reduce_model keyword -> the option that sets it
@@ -109,6 +109,8 @@ def _run(args: argparse.Namespace) -> int:
         raise DesignError("<cli>", "--modes", args.modes, "only with --method modal (use --order or --tol)")
     if method != "modal" and args.ranking is not None:
         raise DesignError("<cli>", "--ranking", args.ranking, "only with --method modal")
+    if args.out:
+        check_out_folder(args.out)
     band = args.band_hz or dflt.get("band_hz", (0.0, 50.0))
     outputs = args.outputs or dflt.get("outputs", ("theta1", "theta2", "tip"))
     with progress.stage("reduce: modal analysis"):

@@ -11,7 +11,7 @@ import math
 import time
 
 from ..exceptions import DesignError
-from ._common import add_design_argument, dump_json, elements_per_link
+from ._common import add_design_argument, check_out_folder, dump_json, elements_per_link
 
 INPUTS = ("pulse", "maneuver")
 PLANTS = ("linear", "nonlinear", "both")
@@ -68,6 +68,8 @@ def run(args: argparse.Namespace) -> int:
     from ..params import load_arm
 
     params = load_arm(args.design)
+    if args.out:
+        check_out_folder(args.out)
     n_e = args.elements
     duration = 2.0 if args.duration is None else args.duration
     dt = args.dt

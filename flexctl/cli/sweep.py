@@ -8,7 +8,7 @@ from pathlib import Path
 from typing import Any, Callable
 
 from ..exceptions import DesignError
-from ._common import dump_json, whole_number_at_least
+from ._common import check_out_folder, dump_json, probe_scheduler, whole_number_at_least
 
 DEFAULT_EVALUATE = "flexctl.sweep.evaluate:evaluate_verification"
 MANIFEST = "sweep.json"
@@ -57,29 +57,6 @@ def _context(args: argparse.Namespace, sweep: Any, make_context: Callable | None
 
         return build_contexts(sweep.designs, sweep.plants, sweep.feedforward)
     return make_context(sweep) if make_context is not None else sweep
-
-
-def _probe_scheduler(address: str) -> None:
-    """A ``tcp://`` / ``tls://`` scheduler address must accept a connection: checked before
-    anything is synthesized or written (other schemes are left to Dask)."""
-    import socket
-    from urllib.parse import urlsplit
-
-    u = urlsplit(address if "://" in address else f"tcp://{address}")
-    if u.scheme not in ("tcp", "tls"):
-        return
-    allowed = "a reachable Dask scheduler address such as tcp://host:8786"
-    try:
-        host, port = u.hostname, u.port
-    except ValueError:
-        host = port = None
-    if not host or port is None:
-        raise DesignError("<cli>", "--scheduler", address, allowed)
-    try:
-        socket.create_connection((host, port), timeout=5).close()
-    except OSError as exc:
-        raise DesignError("<cli>", "--scheduler", address,
-                          f"{allowed} (nothing accepts connections at {host}:{port}: {exc.strerror or exc})") from None
 
 
 def _check_manifest(out: Path, sweep: Any, args: argparse.Namespace, evaluate: Callable) -> None:
@@ -144,12 +121,12 @@ def run(args: argparse.Namespace) -> int:
     from ..sweep.summary import summarize
 
     sweep = load_sweep(args.sweep)
-    out = Path(args.out) if args.out else Path("sweeps") / sweep.name
+    out = check_out_folder(Path(args.out) if args.out else Path("sweeps") / sweep.name)
     samples = draw_samples(sweep)
     evaluate, make_context = _load_evaluate(args.evaluate)
 
     if args.scheduler is not None and not args.report_only:
-        _probe_scheduler(args.scheduler)
+        probe_scheduler(args.scheduler)
     if args.only is not None:
         match = [s for s in samples if s.id == args.only]
         if not match:

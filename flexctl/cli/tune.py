@@ -12,7 +12,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from ._common import add_design_argument, positive_int
+from ._common import add_design_argument, check_out_file, check_out_folder, positive_int, probe_scheduler
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -97,6 +97,11 @@ def run(args: argparse.Namespace) -> int:
         raise DesignError("<cli>", "--out", str(out), "a file other than the start design")
     if not out.parent.is_dir():
         raise DesignError("<cli>", "--out", str(out), "a file in an existing folder")
+    check_out_file(out)
+    report_dir = check_out_folder(Path(args.report) if args.report else Path("reports") / f"tune-{out.stem}",
+                                  "--report")
+    if args.scheduler is not None:
+        probe_scheduler(args.scheduler)
     problem = build_problem(spec, models)
     budget = args.budget if args.budget is not None else spec.tune.budget
     progress = sys.stderr.isatty() and not args.json
@@ -107,7 +112,6 @@ def run(args: argparse.Namespace) -> int:
         settings = spec.tune.settings_of(res.best.values, spec.controller_settings)
         write_tuned_design(spec, settings, out, command=command,
                            failure=None if failure is None else f"tuned: {failure}")
-        report_dir = Path(args.report) if args.report else Path("reports") / f"tune-{out.stem}"
         summary = write_tune_report(res, report_dir, ex, out_file=out)
     summary["design"] = str(out)
     if args.json:

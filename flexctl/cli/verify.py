@@ -3,11 +3,10 @@ from __future__ import annotations
 
 import argparse
 import sys
-from pathlib import Path
 
 from ..exceptions import DesignError, SynthesisError
 from ..verification import PLANTS
-from ._common import add_design_argument, dump_json, whole_number_at_least
+from ._common import add_design_argument, check_out_folder, dump_json, whole_number_at_least
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -85,11 +84,7 @@ def run(args: argparse.Namespace) -> int:
     which = "stress" if args.stress_scenario is not None else "uncertainty"
     k = args.stress_scenario if which == "stress" else args.scenario
     scenario = None if k is None else _scenario(spec, k, which)
-    out_dir = None
-    if args.out is not None:
-        out_dir = Path(args.out)
-        if out_dir.exists() and not out_dir.is_dir():
-            raise DesignError("<cli>", "--out", args.out, "a directory (or a path to create)")
+    out_dir = None if args.out is None else check_out_folder(args.out)
     try:
         models = ModelCache()
         reduced = reduce_for(spec, models)

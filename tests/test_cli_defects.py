@@ -1,0 +1,147 @@
+"""Bad command-line input found before any work: one line, exit 2, nothing written.
+
+Each case runs ``flexctl.cli.main`` in this process.  An output location that cannot be
+written (a file where a folder is wanted, a folder under a file, a folder where a file is
+wanted) and an unreachable ``--scheduler`` are refused before the command computes or writes
+anything, and the refusal leaves no file or folder behind.
+"""
+from __future__ import annotations
+
+import socket
+import sys
+from pathlib import Path
+
+import pytest
+
+from flexctl.cli import main
+
+ROOT = Path(__file__).resolve().parents[1]
+SEED = str(ROOT / "designs" / "seed_arm.toml")
+LQG = str(ROOT / "designs" / "lqg.toml")
+TUNE_START = str(ROOT / "designs" / "lqg_robust_start.toml")
+SWEEP = str(ROOT / "designs" / "sweep_payload.toml")
+
+
+def _one_line_error(capsys, argv: list[str], *fragments: str) -> str:
+    try:
+        code = main(argv)
+    except SystemExit as exc:                   # argparse's own errors exit 2 with one line
+        code = exc.code
+    err = capsys.readouterr().err
+    assert code == 2, err
+    assert err.endswith("\n") and err.count("\n") == 1, err
+    assert "Traceback" not in err
+    for f in fragments:
+        assert f in err, (f, err)
+    return err
+
+
+@pytest.fixture()
+def blocker(tmp_path, monkeypatch):
+    """A plain file ``blocker`` in an otherwise empty working folder."""
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "blocker").write_text("not a folder\n")
+    return tmp_path / "blocker"
+
+
+def _left(folder: Path) -> list[str]:
+    return sorted(p.name for p in folder.iterdir())
+
+
+#: commands with a ``--out DIR`` folder, each as cheap as it gets
+_FOLDER_COMMANDS = {
+    "converge": ["converge", SEED, "--elements", "2,3"],
+    "reduce": ["reduce", SEED, "--elements", "4", "--method", "modal", "--modes", "3"],
+    "simulate": ["simulate", SEED, "--input", "pulse", "--plant", "linear", "--elements", "4",
+                 "--duration", "0.01"],
+    "verify": ["verify", LQG, "--plant", "reduced"],
+    "sweep": ["sweep", SWEEP, "--workers", "0"],
+}
+
+
+@pytest.mark.parametrize("command", sorted(_FOLDER_COMMANDS))
+def test_out_folder_that_is_a_file(command, blocker, capsys):
+    _one_line_error(capsys, [*_FOLDER_COMMANDS[command], "--out", "blocker"],
+                    f"flexctl {command}: error:", "'--out'", "'blocker'", "a writable folder (this is a file)")
+    assert _left(blocker.parent) == ["blocker"]
+
+
+@pytest.mark.parametrize("command", sorted(_FOLDER_COMMANDS))
+def test_out_folder_under_a_file(command, blocker, capsys):
+    _one_line_error(capsys, [*_FOLDER_COMMANDS[command], "--out", "blocker/figs"],
+                    "'--out'", "'blocker/figs'", "a writable folder (blocker is a file)")
+    assert _left(blocker.parent) == ["blocker"]
+
+
+def _bench_dir(tmp_path: Path) -> Path:
+    """A benchmarks folder whose one script leaves a marker file when it runs."""
+    folder = tmp_path / "benchmarks"
+    folder.mkdir()
+    (folder / "bench_marker.py").write_text(
+        "from pathlib import Path\n"
+        "Path(__file__).with_name('ran').write_text('1')\n"
+        "print('{\"ratio\": 1.0}')\n")
+    return folder
+
+
+def test_bench_out_folder_is_refused_before_any_benchmark(blocker, capsys):
+    folder = _bench_dir(blocker.parent)
+    (blocker.parent / "results").mkdir()
+    _one_line_error(capsys, ["bench", "--dir", str(folder), "--out", "results"],
+                    "'--out'", "'results'", "a file to write (this is a folder)")
+    assert not (folder / "ran").exists()
+    assert _left(blocker.parent / "results") == []
+
+
+def test_bench_out_under_a_file_is_refused_before_any_benchmark(blocker, capsys):
+    folder = _bench_dir(blocker.parent)
+    _one_line_error(capsys, ["bench", "--dir", str(folder), "--out", "blocker/bench.json"],
+                    "'--out'", "a file in a writable folder (blocker is a file)")
+    assert not (folder / "ran").exists()
+
+
+def test_bench_out_in_a_new_folder_is_written(blocker, capsys):
+    """The check refuses only what cannot be written: a missing folder is made by the run."""
+    folder = _bench_dir(blocker.parent)
+    assert main(["bench", "--dir", str(folder), "--out", "new/bench.json"]) == 0
+    assert (folder / "ran").exists()
+    assert (blocker.parent / "new" / "bench.json").is_file()
+    assert (blocker.parent / "new" / "bench.md").is_file()
+
+
+def test_tune_out_that_is_a_folder(blocker, capsys):
+    (blocker.parent / "tuned").mkdir()
+    _one_line_error(capsys, ["tune", TUNE_START, "--out", "tuned", "--budget", "1", "--workers", "1"],
+                    "flexctl tune: error:", "'--out'", "'tuned'", "a file to write (this is a folder)")
+    assert _left(blocker.parent) == ["blocker", "tuned"]
+    assert _left(blocker.parent / "tuned") == []
+
+
+@pytest.mark.parametrize("report, allowed", [
+    ("blocker", "a writable folder (this is a file)"),
+    ("blocker/tune", "a writable folder (blocker is a file)"),
+])
+def test_tune_report_folder_that_cannot_be_written(report, allowed, blocker, capsys):
+    _one_line_error(capsys, ["tune", TUNE_START, "--out", "t.toml", "--report", report, "--budget", "1",
+                             "--workers", "1"], "'--report'", f"'{report}'", allowed)
+    assert _left(blocker.parent) == ["blocker"]          # no tuned design written either
+
+
+def _closed_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def test_tune_unreachable_scheduler(blocker, capsys):
+    address = f"tcp://127.0.0.1:{_closed_port()}"
+    _one_line_error(capsys, ["tune", TUNE_START, "--out", "t.toml", "--scheduler", address, "--budget", "1"],
+                    "'--scheduler'", f"'{address}'", "a reachable Dask scheduler address",
+                    "nothing accepts connections")
+    assert _left(blocker.parent) == ["blocker"]
+
+
+@pytest.mark.skipif(sys.platform != "linux", reason="/proc refuses new files only on Linux")
+def test_out_folder_where_no_file_can_be_created(blocker, capsys):
+    _one_line_error(capsys, [*_FOLDER_COMMANDS["converge"], "--out", "/proc/flexctl-figures"],
+                    "'--out'", "'/proc/flexctl-figures'", "a writable folder (no file can be created in /proc")
