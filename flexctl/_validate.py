@@ -192,6 +192,16 @@ def _coerce(kind: str, value: Any, file: str, key: str) -> Any:
     raise AssertionError(f"unknown field kind {kind}")  # programming error
 
 
+def _shown(value: Any) -> Any:
+    """A value as an error message shows it: a table (a misspelt ``[section]`` holds a whole
+    section) as ``<table>``, an array of tables as ``<array of tables>``, anything else as is."""
+    if isinstance(value, Mapping):
+        return "<table>"
+    if isinstance(value, list) and value and all(isinstance(v, Mapping) for v in value):
+        return "<array of tables>"
+    return value
+
+
 def read_table(data: Any, spec: Mapping[str, Field], *, file: str, prefix: str) -> dict[str, Any]:
     """Validate ``data`` (a TOML table) against ``spec``.
 
@@ -207,7 +217,7 @@ def read_table(data: Any, spec: Mapping[str, Field], *, file: str, prefix: str) 
     unknown = sorted(set(data) - set(spec))
     if unknown:
         k = unknown[0]
-        raise DesignError(file, f"{prefix}.{k}" if prefix else k, data[k],
+        raise DesignError(file, f"{prefix}.{k}" if prefix else k, _shown(data[k]),
                           "unknown key; allowed keys here: " + ", ".join(sorted(spec)))
     out: dict[str, Any] = {}
     for name, field in spec.items():

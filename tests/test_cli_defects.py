@@ -145,3 +145,23 @@ def test_tune_unreachable_scheduler(blocker, capsys):
 def test_out_folder_where_no_file_can_be_created(blocker, capsys):
     _one_line_error(capsys, [*_FOLDER_COMMANDS["converge"], "--out", "/proc/flexctl-figures"],
                     "'--out'", "'/proc/flexctl-figures'", "a writable folder (no file can be created in /proc")
+
+
+@pytest.mark.parametrize("source, old, new, key, allowed", [
+    ("lqg.toml", "[lqg]", "[lqgg]", "'lqgg'", "allowed keys here: design, hinf, limits, lqg,"),
+    ("lqg.toml", "[maneuver]", "[maneuver]\n[maneuver.x]", "'maneuver.x'", "allowed keys here: duration, hold,"),
+    ("seed_arm.toml", "[link2]", "[link3]", "'link3'", "allowed keys here: arm, link1, link2, masses"),
+    ("lqg.toml", "[lqg]", "[[lqgg]]", "'lqgg'", "allowed keys here:"),
+])
+def test_misspelt_table_is_named_not_dumped(source, old, new, key, allowed, tmp_path, capsys):
+    """A misspelt [section] is an unknown key holding a whole table: the line shows it as a table,
+    not the section's every key and value."""
+    text = (ROOT / "designs" / source).read_text()
+    assert text.count(old) == 1
+    (tmp_path / "seed_arm.toml").write_text((ROOT / "designs" / "seed_arm.toml").read_text())
+    path = tmp_path / "typo.toml"
+    path.write_text(text.replace(old, new))
+    shown = "'<array of tables>'" if new.startswith("[[") else "'<table>'"
+    err = _one_line_error(capsys, ["design", "--check", str(path)], f"{path}: key {key}: value {shown}: unknown key",
+                          allowed)
+    assert "{" not in err and len(err) < 300, err
