@@ -3,21 +3,31 @@
 Every loader in flexctl (arm, controller designs, sweeps) goes through
 :func:`read_table`, so that every user error names the file, the dotted key,
 the value and what is allowed, as one :class:`~flexctl.exceptions.DesignError`.
+
+Importing the module loads only ``math`` and ``typing`` (the file readers' modules are
+imported by :func:`load_toml`): the command line's ``--help`` reads its constants.
 """
 from __future__ import annotations
 
 import math
-import tomllib
-from dataclasses import dataclass
-from pathlib import Path
-from typing import Any, Callable, Mapping
+from typing import TYPE_CHECKING, Any, Callable, Mapping, NamedTuple
+
+if TYPE_CHECKING:
+    from pathlib import Path
 
 from .exceptions import DesignError
 
 __all__ = ["Field", "REQUIRED", "read_table", "load_toml", "positive", "nonnegative",
            "one_of", "in_range", "bounded", "all_of", "int_at_most", "int_at_least", "int_in_range", "name_check", "file_kind", "expect_kind",
            "check_budget", "format_bytes", "MEMORY_BUDGET", "FLOP_BUDGET", "SAMPLE_BUDGET", "STEP_BUDGET",
-           "RUN_BUDGET", "MAX_FILE_BYTES", "NUMERIC_LIMIT", "NAME_MAX_CHARS", "FILE_KINDS"]
+           "RUN_BUDGET", "MAX_FILE_BYTES", "NUMERIC_LIMIT", "NAME_MAX_CHARS", "FILE_KINDS", "MASS_MODELS",
+           "BOUNDARY_CONDITIONS"]
+
+#: Mass models of the FE model (an arm file's ``mass``; ``flexctl modes --mass``).
+MASS_MODELS = ("lumped", "consistent")
+#: Boundary conditions of the FE model (``flexctl modes --bc``; :mod:`flexctl.plant.fe`): the free
+#: manipulator, both links clamped-clamped, link 2 clamped-free.
+BOUNDARY_CONDITIONS = ("free", "ccc", "ccf")
 
 #: Resource budgets every estimate is checked against before the allocation or run it
 #: stands for (one array, one dense factorization, one simulated run).
@@ -45,9 +55,8 @@ REQUIRED = _Required()
 Check = Callable[[Any], str | None]
 
 
-@dataclass(frozen=True)
-class Field:
-    """One key of a table: its type, default (or ``REQUIRED``), optional check.
+class Field(NamedTuple):
+    """One key of a table: its type, default (or ``REQUIRED``), optional check (immutable).
 
     ``kind`` is one of ``float``, ``int``, ``str``, ``bool``, ``list[float]``,
     ``list[str]``, ``table`` (a nested mapping, returned as-is).
@@ -332,6 +341,9 @@ def load_toml(path: str | Path, kind: str | None = None) -> dict[str, Any]:
     is not UTF-8 text, an empty file, broken TOML and (with ``kind``, see :data:`FILE_KINDS`) a
     design file of another kind are each a :class:`DesignError` naming the file.
     """
+    import tomllib
+    from pathlib import Path
+
     p = Path(path)
     file = str(path)
     try:

@@ -8,18 +8,12 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Mapping
 
-from ._validate import (Check, Field, all_of, bounded, check_budget, in_range, int_at_least, int_at_most, load_toml,
-                        name_check, one_of, positive, read_table)
+from ._validate import (BOUNDARY_CONDITIONS, MASS_MODELS, Check, Field, all_of, bounded, check_budget, in_range,
+                        int_at_least, int_at_most, load_toml, name_check, one_of, positive, read_table)
 from .exceptions import DesignError
 
 __all__ = ["LinkParams", "ArmParams", "load_arm", "arm_from_mapping", "ARM_SCHEMA", "LINK_SCHEMA",
            "MASSES_SCHEMA", "fe_coordinates", "check_fe_size", "MASS_MODELS", "BOUNDARY_CONDITIONS"]
-
-#: Mass models of the FE model (an arm file's ``mass``; ``flexctl modes --mass``).
-MASS_MODELS = ("lumped", "consistent")
-#: Boundary conditions of the FE model (``flexctl modes --bc``; :mod:`flexctl.plant.fe`): the free
-#: manipulator, both links clamped-clamped, link 2 clamped-free.
-BOUNDARY_CONDITIONS = ("free", "ccc", "ccf")
 
 
 @dataclass(frozen=True)

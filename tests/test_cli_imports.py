@@ -80,7 +80,7 @@ _HELP_MODULES = {"flexctl", "flexctl.cli", "flexctl.cli._common", "flexctl._inte
 
 #: the modules a command's options are read from, beyond those (constants: choices, defaults)
 _OPTIONS_FROM = {
-    "modes": {"flexctl.params", "flexctl._validate"},          # the boundary conditions and mass models
+    "modes": {"flexctl._validate"},                             # the boundary conditions and mass models
     "export": {"flexctl.export", "flexctl.export.formats"},    # the formats, from the export package
     "verify": {"flexctl.verification"},                         # the plants (the package's lazy exports)
 }
@@ -98,11 +98,22 @@ def test_command_help_loads_only_its_options_modules(command):
     assert sorted(loaded - _HELP_MODULES - {f"flexctl.cli.{command}"} - _OPTIONS_FROM.get(command, set())) == []
 
 
-@pytest.mark.parametrize("command", sorted(set(COMMANDS) - {"modes"}))
+@pytest.mark.parametrize("command", sorted(COMMANDS))
 def test_command_help_loads_no_run_only_stdlib(command):
-    """``modes`` reads its choices from the arm-file schema (flexctl.params: dataclasses, inspect)."""
     out = _help(command, "--help")
     assert [m for m in _RUN_ONLY_STDLIB if m in out["modules"]] == []
+
+
+def test_modes_help_lists_the_fe_kinds_without_the_arm_loader():
+    """``modes`` reads its choices from the validation constants the arm-file schema checks
+    against, not from flexctl.params (the arm loader: dataclasses, inspect, tomllib)."""
+    out = _help("modes", "--help")
+    from flexctl.params import ARM_SCHEMA, MASS_MODELS
+    from flexctl.plant.fe import BOUNDARY_CONDITIONS
+
+    assert "{" + ",".join(MASS_MODELS) + "}" in out["help"] and "{" + ",".join(BOUNDARY_CONDITIONS) + "}" in out["help"]
+    assert [m for m in MASS_MODELS + ("rigid",) if ARM_SCHEMA["mass"].check(m) is None] == list(MASS_MODELS)
+    assert not {"flexctl.params", "dataclasses", "inspect", "tomllib"} & set(out["modules"])
 
 
 def test_export_help_lists_the_formats_without_the_orchestrator():

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import argparse
 
-from ..params import BOUNDARY_CONDITIONS, MASS_MODELS, load_arm
+from .._validate import BOUNDARY_CONDITIONS, MASS_MODELS
 from ._common import add_design_argument, dump_json, elements_per_link
 
 
@@ -16,6 +16,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from ..params import load_arm
     from ..plant.fe import build_fe_model
     from ..plant.modal import modal_analysis
 
