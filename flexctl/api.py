@@ -28,6 +28,7 @@ if TYPE_CHECKING:
     import control
 
     from .spec import DesignSpec, ManeuverSpec, Requirements, VerificationSettings
+    from ._validate import Field
     from .params import ArmParams
     from .plant.fe import FEModel
     from .plant.modal import ModalModel
@@ -99,6 +100,8 @@ def build_fe_model(arm: "ArmParams", n_elements: int | None = None, *, mass: str
 
     Raises
     ------
+    TypeError
+        When ``arm`` is not an ``ArmParams``.
     ValueError
         For ``n_elements < 1`` or an unknown ``mass`` or ``bc``.
 
@@ -109,8 +112,10 @@ def build_fe_model(arm: "ArmParams", n_elements: int | None = None, *, mass: str
     >>> fe.dof
     42
     """
+    from .params import ArmParams
     from .plant.fe import build_fe_model as _build
 
+    _expect("build_fe_model", "arm", arm, ArmParams, "flexctl.load_arm(path)")
     return _build(arm, n_elements, mass=mass, bc=bc)
 
 
@@ -135,6 +140,8 @@ def modal_analysis(fe: "FEModel", n_modes: int | None = None, *, zeta: float | N
 
     Raises
     ------
+    TypeError
+        When ``fe`` is not an ``FEModel``.
     ValueError
         For ``n_modes`` out of range.
 
@@ -146,8 +153,10 @@ def modal_analysis(fe: "FEModel", n_modes: int | None = None, *, zeta: float | N
     >>> len(modal.frequencies_hz)                     # every mode of the 202-coordinate model
     202
     """
+    from .plant.fe import FEModel
     from .plant.modal import modal_analysis as _modal
 
+    _expect("modal_analysis", "fe", fe, FEModel, "flexctl.build_fe_model(arm)")
     return _modal(fe, n_modes, zeta=zeta)
 
 
@@ -170,8 +179,12 @@ def full_plant(modal: "ModalModel", outputs: Sequence[str] = DESIGN_OUTPUTS) -> 
 
     Raises
     ------
+    TypeError
+        When ``modal`` is not a ``ModalModel``.
     ValueError
         For an unknown output name.
+    DesignError
+        For one string as ``outputs`` instead of a sequence of names.
 
     Examples
     --------
@@ -180,9 +193,10 @@ def full_plant(modal: "ModalModel", outputs: Sequence[str] = DESIGN_OUTPUTS) -> 
     >>> flexctl.full_plant(modal).nstates
     404
     """
-    from .plant.modal import full_plant as _full
+    from .plant.modal import ModalModel, full_plant as _full
 
-    return _full(modal, tuple(outputs))
+    _expect("full_plant", "modal", modal, ModalModel, "flexctl.modal_analysis(fe)")
+    return _full(modal, _names("outputs", outputs))
 
 
 def reduce_model(modal: "ModalModel", method: str = "modal", *, n_modes: int = 6, order: int | None = None,
@@ -221,8 +235,10 @@ def reduce_model(modal: "ModalModel", method: str = "modal", *, n_modes: int = 6
 
     Raises
     ------
+    TypeError
+        When ``modal`` is not a ``ModalModel``.
     DesignError
-        For an unknown method or ranking, or an order out of range.
+        For an unknown method or ranking, an order out of range, or one string as ``outputs``.
 
     Examples
     --------
@@ -232,10 +248,18 @@ def reduce_model(modal: "ModalModel", method: str = "modal", *, n_modes: int = 6
     >>> red.system.nstates, red.kept_modes
     (12, (0, 1, 2, 3, 4, 5))
     """
+    from .plant.modal import ModalModel
     from .reduction import reduce_model as _reduce
 
-    return _reduce(modal, method, n_modes=n_modes, order=order, outputs=tuple(outputs), ranking=ranking,
+    _expect("reduce_model", "modal", modal, ModalModel, "flexctl.modal_analysis(fe)")
+    return _reduce(modal, method, n_modes=n_modes, order=order, outputs=_names("outputs", outputs), ranking=ranking,
                    band_hz=tuple(band_hz), static_correction=static_correction, measure=measure)
+
+
+def _expect(function: str, arg: str, value: object, kind: type, source: str) -> None:
+    """A ``TypeError`` naming the function, the argument, the type it takes and where one comes from."""
+    if not isinstance(value, kind):
+        raise TypeError(f"{function}: {arg} must be {kind.__name__} ({source}), not {type(value).__name__}")
 
 
 def _check_types(plant: object, settings: object, settings_type: type, function: str) -> None:
@@ -248,12 +272,67 @@ def _check_types(plant: object, settings: object, settings_type: type, function:
         raise TypeError(f"{function}: settings must be {settings_type.__name__}, not {type(settings).__name__}")
 
 
+def _argument(name: str, value: object, field: "Field") -> object:
+    """``value`` of the argument ``name`` checked as the design file's key of schema ``field``
+    (a :class:`DesignError` naming the argument otherwise); numpy numbers and sequences are taken
+    as the Python numbers and lists they hold."""
+    import numbers
+
+    from ._validate import read_table
+
+    def plain(v: object) -> object:
+        return float(v) if isinstance(v, numbers.Real) and not isinstance(v, (bool, int)) else v
+
+    if field.kind.startswith("list[") and not isinstance(value, (str, bytes)) and hasattr(value, "__iter__"):
+        value = [plain(v) for v in value]           # type: ignore[union-attr]
+    else:
+        value = plain(value)
+    return read_table({name: value}, {name: field}, file="<input>", prefix="")[name]
+
+
+def _names(name: str, value: object) -> tuple:
+    """A sequence argument (``measurements``, ``designs``) as a tuple; one string is refused, not
+    read letter by letter."""
+    from .exceptions import DesignError
+
+    if isinstance(value, (str, bytes, Path)):
+        what = "design files" if name == "designs" else "output names"
+        raise DesignError("<input>", name, str(value) if isinstance(value, Path) else value,
+                          f"a sequence (tuple or list) of {what}, not one {'path' if isinstance(value, Path) else 'string'}: "
+                          f"({str(value)!r},)")
+    return tuple(value)                 # type: ignore[arg-type]
+
+
+def _sample_time(dt: object) -> float:
+    """The sample time argument ``dt`` (s), with the design file's ``[design] sample_time`` checks."""
+    from .design import DESIGN_SCHEMA
+
+    return _argument("dt", dt, DESIGN_SCHEMA["sample_time"])
+
+
+def _torque_limit(torque_limit: object) -> tuple[float, float]:
+    """The ``torque_limit`` argument: one limit (N m) per joint, with ``[limits] torque``'s checks."""
+    from .design import LIMITS_SCHEMA
+    from .exceptions import DesignError
+
+    limit = _argument("torque_limit", torque_limit, LIMITS_SCHEMA["torque"])
+    if len(limit) != 2:
+        raise DesignError("<input>", "torque_limit", list(limit), "two values (tau1, tau2), one per joint (N m)")
+    return limit
+
+
 def _noise(noise_std: Sequence[float] | None, measurements: Sequence[str]) -> tuple[float, ...]:
+    """The ``noise_std`` argument: one standard deviation per measurement, with ``[measurements]
+    noise_std``'s checks (default 0)."""
+    from .design import MEASUREMENTS_SCHEMA
+    from .exceptions import DesignError
+
     if noise_std is None:
         return (0.0,) * len(measurements)
-    std = tuple(float(v) for v in noise_std)
+    std = _argument("noise_std", noise_std, MEASUREMENTS_SCHEMA["noise_std"])
     if len(std) != len(measurements):
-        raise ValueError(f"noise_std has {len(std)} values for {len(measurements)} measurements")
+        raise DesignError("<input>", "noise_std", list(std),
+                          f"{len(measurements)} values, one per measurement ({', '.join(measurements)})")
     return std
 
 
@@ -290,7 +369,9 @@ def lqg(plant: "control.StateSpace", measurements: Sequence[str], settings: "LQG
     SynthesisError
         When a Riccati equation has no stabilizing solution or the loop is unstable.
     DesignError
-        For settings inconsistent with the model (e.g. per-channel lengths).
+        For settings inconsistent with the model (e.g. per-channel lengths), a sample time
+        outside the design file's ``sample_time`` range, one string as ``measurements``, or
+        ``noise_std`` not one value in [0, 1] per measurement.
 
     Examples
     --------
@@ -306,8 +387,8 @@ def lqg(plant: "control.StateSpace", measurements: Sequence[str], settings: "LQG
     from .synthesis.lqg import lqg_controller
 
     _check_types(plant, settings, LQGSettings, "lqg")
-    meas = tuple(measurements)
-    return lqg_controller(plant, meas, settings, float(dt), _noise(noise_std, meas))
+    meas = _names("measurements", measurements)
+    return lqg_controller(plant, meas, settings, _sample_time(dt), _noise(noise_std, meas))
 
 
 def hinf(plant: "control.StateSpace", measurements: Sequence[str], settings: "HinfSettings", dt: float, *,
@@ -342,12 +423,12 @@ def hinf(plant: "control.StateSpace", measurements: Sequence[str], settings: "Hi
     ------
     TypeError
         When ``plant`` is not a ``StateSpace`` or ``settings`` not an ``HinfSettings``.
-    ValueError
-        When ``settings.static_correction`` is set and ``plant`` already has a feedthrough.
     SynthesisError
         When the LMIs are infeasible or the controller does not stabilize ``plant``.
     DesignError
-        For settings inconsistent with the model.
+        For settings inconsistent with the model (``settings.static_correction`` with a ``plant``
+        that already has a feedthrough), a sample time outside the design file's ``sample_time``
+        range, or one string as ``measurements``.
 
     Examples
     --------
@@ -364,11 +445,15 @@ def hinf(plant: "control.StateSpace", measurements: Sequence[str], settings: "Hi
     from .settings import HinfSettings
     from .synthesis.hinf import hinf_design_controller
 
+    from .exceptions import DesignError
+
     _check_types(plant, settings, HinfSettings, "hinf")
+    meas = _names("measurements", measurements)
     if settings.static_correction and np.any(np.asarray(plant.D)):
-        raise ValueError("hinf: settings.static_correction adds the truncated modes' static compliance, and plant "
-                         "already has a feedthrough D (a statically corrected reduction): set it to False")
-    return hinf_design_controller(plant, tuple(measurements), settings, float(dt), modal,
+        raise DesignError("<settings>", "hinf.static_correction", True,
+                          "false when plant already has a feedthrough D (a statically corrected reduction): the "
+                          "setting adds the truncated modes' static compliance a second time")
+    return hinf_design_controller(plant, meas, settings, _sample_time(dt), modal,
                                   kept_modes=None if kept_modes is None else tuple(kept_modes))
 
 
@@ -407,12 +492,12 @@ def mpc(plant: "control.StateSpace", measurements: Sequence[str], settings: "MPC
     ------
     TypeError
         When ``plant`` is not a ``StateSpace`` or ``settings`` not an ``MPCSettings``.
-    ValueError
-        For a ``torque_limit`` without one value per joint, or ``noise_std`` of the wrong length.
     SynthesisError
         When the unconstrained loop on ``plant`` is not stable.
     DesignError
-        For a solver that does not support the formulation, or inconsistent settings.
+        For a solver that does not support the formulation, inconsistent settings, a
+        ``torque_limit`` that is not one limit > 0 per joint, ``noise_std`` of the wrong length or
+        range, a sample time outside the design file's range, or one string as ``measurements``.
 
     Examples
     --------
@@ -430,15 +515,13 @@ def mpc(plant: "control.StateSpace", measurements: Sequence[str], settings: "MPC
     from .synthesis.mpc import mpc_controller, with_static_correction
 
     _check_types(plant, settings, MPCSettings, "mpc")
-    meas = tuple(measurements)
+    meas = _names("measurements", measurements)
     design = plant
     if settings.static_correction and not np.any(np.asarray(plant.D)) and modal is not None \
             and kept_modes is not None:
         design = with_static_correction(plant, modal, tuple(kept_modes))
-    limit = tuple(float(v) for v in torque_limit)
-    if len(limit) != 2:
-        raise ValueError(f"torque_limit has {len(limit)} values; one per joint (2)")
-    return mpc_controller(design, meas, settings, float(dt), limit, _noise(noise_std, meas))
+    return mpc_controller(design, meas, settings, _sample_time(dt), _torque_limit(torque_limit),
+                          _noise(noise_std, meas))
 
 
 def reference(arm: "ArmParams", maneuver: "ManeuverSpec", dt: float) -> "Reference":
@@ -463,8 +546,12 @@ def reference(arm: "ArmParams", maneuver: "ManeuverSpec", dt: float) -> "Referen
 
     Raises
     ------
+    TypeError
+        When ``arm`` is not an ``ArmParams`` or ``maneuver`` not a ``ManeuverSpec``.
     ValueError
         For a maneuver the trajectory generator rejects (e.g. times not increasing).
+    DesignError
+        For a sample time outside the design file's ``sample_time`` range (a ``ValueError`` too).
 
     Examples
     --------
@@ -476,9 +563,13 @@ def reference(arm: "ArmParams", maneuver: "ManeuverSpec", dt: float) -> "Referen
     >>> ref.n, ref.tau_ff.shape
     (2001, (2001, 2))
     """
+    from .params import ArmParams
+    from .spec import ManeuverSpec
     from .verification.reference import reference_for
 
-    return reference_for(arm, maneuver, float(dt))
+    _expect("reference", "arm", arm, ArmParams, "flexctl.load_arm(path)")
+    _expect("reference", "maneuver", maneuver, ManeuverSpec, "flexctl.ManeuverSpec(...) or a design's .maneuver")
+    return reference_for(arm, maneuver, _sample_time(dt))
 
 
 def verify(controller: "Controller", plant: "control.StateSpace | ArmParams", reference: "Reference",
@@ -533,9 +624,11 @@ def verify(controller: "Controller", plant: "control.StateSpace | ArmParams", re
     Raises
     ------
     TypeError
-        For a ``plant`` that is neither a ``StateSpace`` nor an ``ArmParams``.
-    ValueError
-        When ``reference`` is not at ``controller.dt``, or for noise of the wrong length.
+        For a ``plant`` that is neither a ``StateSpace`` nor an ``ArmParams``, or a
+        ``controller``, ``reference``, ``requirements`` or ``settings`` of another type.
+    DesignError
+        When ``reference`` is not at ``controller.dt``, for a ``torque_limit`` that is not one
+        limit > 0 per joint, or for ``noise_std`` of the wrong length or range.
 
     Examples
     --------
@@ -560,12 +653,24 @@ def verify(controller: "Controller", plant: "control.StateSpace | ArmParams", re
     from .verification.harness import linear_form, run_verification
     from .verification.modes import closed_loop_modes
     from .plant.modal import full_plant as _full
+    from .exceptions import DesignError
     from .spec import Requirements, VerificationSettings
+    from .synthesis.controller import Controller
+    from .verification.reference import Reference
 
+    for arg, value, kind, source in (("controller", controller, Controller, "flexctl.lqg, hinf or mpc"),
+                                     ("reference", reference, Reference, "flexctl.reference"),
+                                     ("requirements", requirements, Requirements, "flexctl.Requirements(...)"),
+                                     ("settings", settings, VerificationSettings, "flexctl.VerificationSettings(...)")):
+        if value is not None and not isinstance(value, kind):
+            raise TypeError(f"verify: {arg} must be {kind.__name__} ({source}), not {type(value).__name__}")
     if not isinstance(plant, (control.StateSpace, ArmParams)):
         raise TypeError(f"verify: plant must be a control.StateSpace or an ArmParams, not {type(plant).__name__}")
     if not np.isclose(reference.dt, controller.dt, rtol=1e-12, atol=0.0):
-        raise ValueError(f"reference sampled at {reference.dt} s; the controller runs at {controller.dt} s")
+        raise DesignError("<input>", "reference.dt", reference.dt,
+                          f"the controller's sample time: the controller runs at {controller.dt:g} s "
+                          f"(flexctl.reference(arm, maneuver, {controller.dt:g}))")
+    limit = _torque_limit(torque_limit)
     meas = tuple(controller.measurements)
     nonlinear = isinstance(plant, ArmParams)
     models = ModelCache.or_new(cache)
@@ -576,7 +681,7 @@ def verify(controller: "Controller", plant: "control.StateSpace | ArmParams", re
         modes = closed_loop_modes(linear, model, None if nonlinear or kept_modes is None else tuple(kept_modes))
     model = models.nonlinear(plant) if nonlinear else plant
     res = run_verification(controller, model, reference, plant=name or ("nonlinear" if nonlinear else "linear"),
-                           torque_limit=tuple(float(v) for v in torque_limit), noise_std=_noise(noise_std, meas),
+                           torque_limit=limit, noise_std=_noise(noise_std, meas),
                            seed=int(seed), requirements=Requirements() if requirements is None else requirements,
                            settings=VerificationSettings() if settings is None else settings, modes=modes,
                            baseline_tip_deflection=None if baseline is None else baseline.series.tip_deflection)
@@ -639,7 +744,8 @@ def run_report(designs: Sequence[str | Path] | None = None, out_dir: str | Path 
     Raises
     ------
     DesignError
-        For bad input (nothing is written).
+        For bad input (nothing is written), one path as ``designs`` instead of a sequence
+        among them.
 
     Examples
     --------
@@ -654,4 +760,4 @@ def run_report(designs: Sequence[str | Path] | None = None, out_dir: str | Path 
     """
     from .report.pipeline import run_report as _run
 
-    return _run(designs, out_dir, cache=cache, quiet=quiet)
+    return _run(None if designs is None else _names("designs", designs), out_dir, cache=cache, quiet=quiet)

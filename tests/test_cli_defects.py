@@ -165,3 +165,130 @@ def test_misspelt_table_is_named_not_dumped(source, old, new, key, allowed, tmp_
     err = _one_line_error(capsys, ["design", "--check", str(path)], f"{path}: key {key}: value {shown}: unknown key",
                           allowed)
     assert "{" not in err and len(err) < 300, err
+
+
+# --------------------------------------------------------------------------- the Python API
+# Wrong arguments to the documented entry points raise the project's DesignError (a ValueError)
+# naming the argument, the value and what is allowed, or a TypeError naming the type wanted,
+# before anything is computed: no numpy error from deep inside, no silent nonsense.
+
+@pytest.fixture(scope="module")
+def coarse():
+    import flexctl
+
+    arm = flexctl.load_arm(SEED).with_(elements_per_link=4)
+    modal = flexctl.modal_analysis(flexctl.build_fe_model(arm))
+    red = flexctl.reduce_model(modal, n_modes=6, measure=False)
+    spec = flexctl.load_design(LQG)
+    K = flexctl.lqg(red.system, spec.measurements.outputs, spec.controller_settings, 1e-3)
+    return arm, modal, red, spec, K
+
+
+def _design_error(call, key: str, *fragments: str) -> str:
+    from flexctl.exceptions import DesignError
+
+    with pytest.raises(DesignError) as info:
+        call()
+    text = str(info.value)
+    assert info.value.key == key and "\n" not in text, text
+    for f in fragments:
+        assert f in text, (f, text)
+    return text
+
+
+@pytest.mark.parametrize("dt, allowed", [
+    (0.0, "must be > 0"), (-1e-3, "must be > 0"), (float("nan"), "finite"), (10.0, "<= 1 s"), ("1e-3", "a number"),
+])
+def test_sample_time_is_checked_as_in_a_design_file(coarse, dt, allowed):
+    import flexctl
+
+    arm, _, red, spec, _ = coarse
+    _design_error(lambda: flexctl.lqg(red.system, ("theta1", "alpha"), spec.controller_settings, dt), "dt", allowed)
+    _design_error(lambda: flexctl.reference(arm, spec.maneuver, dt), "dt", allowed)
+
+
+def test_sample_time_as_a_numpy_number_is_taken(coarse):
+    import numpy as np
+
+    import flexctl
+
+    arm, _, _, spec, K = coarse
+    assert flexctl.reference(arm, spec.maneuver, np.float32(1e-3)).dt == pytest.approx(1e-3, rel=1e-7)
+
+
+@pytest.mark.parametrize("limit, allowed", [
+    ((-1.0, 0.5), "must be > 0"), ((1.0, 0.0), "must be > 0"), (1.0, "non-empty list of numbers"),
+    ((1.0,), "two values (tau1, tau2)"), ((1.0, 0.5, 0.5), "two values (tau1, tau2)"),
+])
+def test_torque_limit_is_one_positive_limit_per_joint(coarse, limit, allowed):
+    import flexctl
+
+    arm, _, red, spec, K = coarse
+    ref = flexctl.reference(arm, spec.maneuver, 1e-3)
+    _design_error(lambda: flexctl.verify(K, red.system, ref, limit), "torque_limit", allowed)
+    _design_error(lambda: flexctl.mpc(red.system, ("theta1", "alpha"), flexctl.MPCSettings(), 5e-3, limit),
+                  "torque_limit", allowed)
+
+
+def test_torque_limit_as_a_numpy_array_is_taken(coarse):
+    import numpy as np
+
+    import flexctl
+
+    arm, _, red, spec, K = coarse
+    ref = flexctl.reference(arm, spec.maneuver, 1e-3)
+    a = flexctl.verify(K, red.system, ref, np.array([1.0, 0.5]), name="reduced")
+    b = flexctl.verify(K, red.system, ref, (1.0, 0.5), name="reduced")
+    assert a.final_tip_error_mm == b.final_tip_error_mm
+
+
+def test_negative_noise_is_refused(coarse):
+    import flexctl
+
+    _, _, red, spec, _ = coarse
+    _design_error(lambda: flexctl.lqg(red.system, ("theta1", "alpha"), spec.controller_settings, 1e-3,
+                                      noise_std=(-1e-5, 1e-5)), "noise_std", "must be >= 0")
+    _design_error(lambda: flexctl.lqg(red.system, ("theta1", "alpha"), spec.controller_settings, 1e-3,
+                                      noise_std=(1e-5,) * 3), "noise_std", "2 values, one per measurement (theta1, alpha)")
+
+
+def test_one_string_is_not_read_letter_by_letter(coarse, tmp_path):
+    import flexctl
+
+    _, modal, red, spec, _ = coarse
+    _design_error(lambda: flexctl.lqg(red.system, "theta1", spec.controller_settings, 1e-3), "measurements",
+                  "not one string: ('theta1',)")
+    _design_error(lambda: flexctl.full_plant(modal, "tip"), "outputs", "not one string")
+    _design_error(lambda: flexctl.run_report(LQG, tmp_path / "r"), "designs",
+                  "a sequence (tuple or list) of design files, not one string")
+    assert _left(tmp_path) == []
+
+
+def test_reference_at_another_rate_names_both_rates(coarse):
+    import flexctl
+
+    arm, _, red, spec, K = coarse
+    text = _design_error(lambda: flexctl.verify(K, red.system, flexctl.reference(arm, spec.maneuver, 2e-3), (1.0, 0.5)),
+                         "reference.dt", "value 0.002", "the controller runs at 0.001 s")
+    assert "flexctl.reference(arm, maneuver, 0.001)" in text
+
+
+@pytest.mark.parametrize("call, fragment", [
+    (lambda flexctl, c: flexctl.build_fe_model(SEED), "build_fe_model: arm must be ArmParams (flexctl.load_arm(path)), not str"),
+    (lambda flexctl, c: flexctl.modal_analysis(c[0]), "modal_analysis: fe must be FEModel"),
+    (lambda flexctl, c: flexctl.full_plant(flexctl.build_fe_model(c[0])), "full_plant: modal must be ModalModel"),
+    (lambda flexctl, c: flexctl.reduce_model(c[0]), "reduce_model: modal must be ModalModel"),
+    (lambda flexctl, c: flexctl.reference(SEED, c[3].maneuver, 1e-3), "reference: arm must be ArmParams"),
+    (lambda flexctl, c: flexctl.reference(c[0], {"kind": "quintic"}, 1e-3), "reference: maneuver must be ManeuverSpec"),
+    (lambda flexctl, c: flexctl.verify(c[4], c[2].system, flexctl.reference(c[0], c[3].maneuver, 1e-3), (1.0, 0.5),
+                                       requirements={"settling_time": 1.0}),
+     "verify: requirements must be Requirements (flexctl.Requirements(...)), not dict"),
+    (lambda flexctl, c: flexctl.verify(c[4].lti, c[2].system, flexctl.reference(c[0], c[3].maneuver, 1e-3), (1.0, 0.5)),
+     "verify: controller must be Controller"),
+])
+def test_an_argument_of_the_wrong_type_is_named(coarse, call, fragment):
+    import flexctl
+
+    with pytest.raises(TypeError) as info:
+        call(flexctl, coarse)
+    assert fragment in str(info.value), str(info.value)
