@@ -167,6 +167,23 @@ def test_misspelt_table_is_named_not_dumped(source, old, new, key, allowed, tmp_
     assert "{" not in err and len(err) < 300, err
 
 
+def test_bench_only_names_the_benchmark_as_written(blocker, capsys):
+    folder = _bench_dir(blocker.parent)
+    _one_line_error(capsys, ["bench", "--dir", str(folder), "--only", "nope", "--out", "b.json"],
+                    "key '--only': value 'nope': one of marker")
+    assert not (folder / "ran").exists()
+
+
+@pytest.mark.parametrize("out", ["never_ran", "empty"])
+def test_sweep_report_only_without_results(out, blocker, capsys):
+    """--report-only on a folder with no results of the sweep reports nothing (it wrote an empty
+    report of 0/0 samples, 'passes up to None', and exit 1)."""
+    (blocker.parent / "empty").mkdir()
+    _one_line_error(capsys, ["sweep", SWEEP, "--report-only", "--out", out],
+                    "key '--report-only'", f"value '{out}'", "results.jsonl has none; run the sweep first")
+    assert _left(blocker.parent) == ["blocker", "empty"] and _left(blocker.parent / "empty") == []
+
+
 # --------------------------------------------------------------------------- the Python API
 # Wrong arguments to the documented entry points raise the project's DesignError (a ValueError)
 # naming the argument, the value and what is allowed, or a TypeError naming the type wanted,

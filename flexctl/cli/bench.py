@@ -134,11 +134,11 @@ def run(args: argparse.Namespace) -> int:
     if not scripts:                     # before --only: its list of choices would be empty
         raise DesignError("<cli>", "--dir", str(folder), "a folder holding benchmarks/bench_*.py scripts")
     if args.only:
-        wanted = {f"bench_{n.removeprefix('bench_').removesuffix('.py')}.py" for n in args.only}
-        unknown = sorted(wanted - {s.name for s in scripts})
-        if unknown:
+        wanted = {n: f"bench_{n.removeprefix('bench_').removesuffix('.py')}.py" for n in args.only}
+        unknown = [n for n, f in wanted.items() if f not in {s.name for s in scripts}]
+        if unknown:                     # named as the user wrote it
             raise DesignError("<cli>", "--only", unknown[0], "one of " + ", ".join(s.stem[6:] for s in scripts))
-        scripts = [s for s in scripts if s.name in wanted]
+        scripts = [s for s in scripts if s.name in wanted.values()]
     out = check_out_file(args.out)      # before the benchmarks run, not after
     check_out_file(out.with_suffix(".md"), "--out")
     results: dict[str, Any] = {}

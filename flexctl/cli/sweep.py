@@ -168,6 +168,11 @@ def run(args: argparse.Namespace) -> int:
                               f"a reachable Dask scheduler address such as tcp://host:8786 ({exc})") from None
         ran, skipped, rate = res.ran, res.skipped, res.samples_per_second
     else:
+        ids = {s.id for s in samples}
+        if not any(r["id"] in ids for r in read_rows(out / RESULTS)):     # nothing to report: write nothing
+            raise DesignError("<cli>", "--report-only", str(out),
+                              f"a results folder holding rows of this sweep ({out / RESULTS} has none; run "
+                              f"the sweep first, without --report-only)")
         ran, skipped, rate = 0, 0, float("nan")
 
     ids = {s.id for s in samples}
