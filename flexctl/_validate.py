@@ -158,7 +158,7 @@ _MAX_LIST = 1000
 
 def _coerce(kind: str, value: Any, file: str, key: str) -> Any:
     def bad(allowed: str) -> DesignError:
-        return DesignError(file, key, value, allowed)
+        return DesignError(file, key, _shown(value), allowed)
 
     if kind == "float":
         if isinstance(value, bool) or not isinstance(value, (int, float)):
@@ -201,13 +201,25 @@ def _coerce(kind: str, value: Any, file: str, key: str) -> Any:
     raise AssertionError(f"unknown field kind {kind}")  # programming error
 
 
+#: longest list and string an error message shows whole
+_SHOWN_ITEMS = 8
+_SHOWN_CHARS = 120
+
+
 def _shown(value: Any) -> Any:
-    """A value as an error message shows it: a table (a misspelt ``[section]`` holds a whole
-    section) as ``<table>``, an array of tables as ``<array of tables>``, anything else as is."""
+    """A value as an error message shows it, so that the message stays one readable line: a table
+    (a misspelt ``[section]`` holds a whole section) as ``<table>``, an array of tables as
+    ``<array of tables>``, a long list by its first elements and its length, a long string by
+    its start and its length; anything else as is."""
     if isinstance(value, Mapping):
         return "<table>"
     if isinstance(value, list) and value and all(isinstance(v, Mapping) for v in value):
         return "<array of tables>"
+    if isinstance(value, list) and len(value) > _SHOWN_ITEMS:
+        head = ", ".join(repr(_shown(v)) for v in value[:_SHOWN_ITEMS // 2])
+        return f"[{head}, ... ({len(value)} values)]"
+    if isinstance(value, str) and len(value) > _SHOWN_CHARS:
+        return f"{value[:_SHOWN_CHARS // 2]}... ({len(value)} characters)"
     return value
 
 
@@ -238,13 +250,14 @@ def read_table(data: Any, spec: Mapping[str, Field], *, file: str, prefix: str) 
             continue
         value = _coerce(field.kind, data[name], file, key)
         vals = value if isinstance(value, tuple) else (value,)
-        for v in vals:
+        for i, v in enumerate(vals):
             msg = field.check(v) if field.check is not None else None
             if msg is None and isinstance(v, (int, float)) and not isinstance(v, bool) and abs(v) > NUMERIC_LIMIT:
                 msg = (f"must be a number of magnitude at most {NUMERIC_LIMIT:g} (beyond it products and "
                        "squares leave double precision)")
-            if msg is not None:
-                raise DesignError(file, key, data[name], msg)
+            if msg is not None:            # a long list: the element at fault, not the list's start
+                shown = _shown(data[name]) if len(vals) <= _SHOWN_ITEMS else f"{data[name][i]!r} at index {i} of {len(vals)}"
+                raise DesignError(file, key, shown, msg)
         out[name] = value
     return out
 

@@ -309,3 +309,22 @@ def test_an_argument_of_the_wrong_type_is_named(coarse, call, fragment):
     with pytest.raises(TypeError) as info:
         call(flexctl, coarse)
     assert fragment in str(info.value), str(info.value)
+
+
+@pytest.mark.parametrize("old, new, key, shown, allowed", [
+    ("r = [100.0, 100.0]", "r = [" + ", ".join(["1.0"] * 1001) + "]", "lqg.r",
+     "'[1.0, 1.0, 1.0, 1.0, ... (1001 values)]'", "must be a list of at most 1000 numbers"),
+    ("r = [100.0, 100.0]", "r = [" + ", ".join(["1.0"] * 20 + ["-1.0"]) + "]", "lqg.r",
+     "'-1.0 at index 20 of 21'", "must be > 0"),
+    ('name = "lqg"', 'name = "' + "a" * 300 + '"', "design.name",
+     "'" + "a" * 60 + "... (300 characters)'", "must be at most 120 characters (this one has 300)"),
+    ("sample_time = 0.001 ", "sample_time = {a = 1} ", "design.sample_time", "'<table>'", "must be a number"),
+], ids=["1001-numbers", "bad-element-21", "name-300-chars", "table-for-number"])
+def test_long_or_nested_values_keep_the_line_short(old, new, key, shown, allowed, tmp_path, capsys):
+    text = (ROOT / "designs" / "lqg.toml").read_text()
+    assert text.count(old) == 1
+    (tmp_path / "seed_arm.toml").write_text((ROOT / "designs" / "seed_arm.toml").read_text())
+    path = tmp_path / "long.toml"
+    path.write_text(text.replace(old, new))
+    err = _one_line_error(capsys, ["design", "--check", str(path)], f"key '{key}': value {shown}: {allowed}")
+    assert len(err) < 300, err
