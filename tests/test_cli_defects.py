@@ -184,6 +184,36 @@ def test_sweep_report_only_without_results(out, blocker, capsys):
     assert _left(blocker.parent) == ["blocker", "empty"] and _left(blocker.parent / "empty") == []
 
 
+def _unsynthesizable(folder: Path) -> Path:
+    """lqg.toml measuring the tip deflection alone: the rigid-body modes are unobservable, so the
+    filter's Riccati equation has no stabilizing solution (a SynthesisError within seconds)."""
+    text = (ROOT / "designs" / "lqg.toml").read_text()
+    for old, new in (('outputs = ["theta1", "alpha", "tip_deflection"]', 'outputs = ["tip_deflection"]'),
+                     ("noise_std = [1e-5, 1e-5, 1e-5]", "noise_std = [1e-5]")):
+        assert text.count(old) == 1
+        text = text.replace(old, new)
+    (folder / "seed_arm.toml").write_text((ROOT / "designs" / "seed_arm.toml").read_text())
+    (folder / "blind.toml").write_text(text)
+    return folder / "blind.toml"
+
+
+def test_export_of_a_design_without_a_controller(blocker, capsys):
+    design = _unsynthesizable(blocker.parent)
+    _one_line_error(capsys, ["export", str(design), "--format", "json", "--out", "exported"],
+                    "flexctl export: error:", "blind.toml: synthesis failed:", "no stabilizing solution")
+    assert not (blocker.parent / "exported").exists()           # no empty output folder either
+
+
+def test_sweep_of_a_design_without_a_controller(blocker, capsys):
+    _unsynthesizable(blocker.parent)
+    (blocker.parent / "sweep.toml").write_text(
+        '[sweep]\nname = "blind"\ndesign = "blind.toml"\nseed = 1\nsamples = 1\nplants = ["linear"]\n'
+        '[parameters.payload_mass]\ndistribution = "uniform"\nlow = 0.0\nhigh = 0.01\n')
+    _one_line_error(capsys, ["sweep", "sweep.toml", "--workers", "0", "--out", "out", "--no-progress"],
+                    "flexctl sweep: error:", "blind.toml: synthesis failed:")
+    assert not (blocker.parent / "out").exists()
+
+
 # --------------------------------------------------------------------------- the Python API
 # Wrong arguments to the documented entry points raise the project's DesignError (a ValueError)
 # naming the argument, the value and what is allowed, or a TypeError naming the type wanted,

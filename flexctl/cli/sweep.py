@@ -4,10 +4,11 @@ from __future__ import annotations
 import argparse
 import importlib
 import shlex
+import sys
 from pathlib import Path
 from typing import Any, Callable
 
-from ..exceptions import DesignError
+from ..exceptions import DesignError, SynthesisError
 from ._common import check_out_folder, dump_json, probe_scheduler, whole_number_at_least
 
 DEFAULT_EVALUATE = "flexctl.sweep.evaluate:evaluate_verification"
@@ -57,6 +58,12 @@ def _context(args: argparse.Namespace, sweep: Any, make_context: Callable | None
 
         return build_contexts(sweep.designs, sweep.plants, sweep.feedforward)
     return make_context(sweep) if make_context is not None else sweep
+
+
+def _synthesis_failed(sweep: Any, exc: SynthesisError) -> int:
+    """A design of the sweep has no controller: one line, exit 2 (as ``flexctl design``)."""
+    print(f"flexctl sweep: error: {', '.join(map(str, sweep.designs))}: synthesis failed: {exc}", file=sys.stderr)
+    return 2
 
 
 def _check_manifest(out: Path, sweep: Any, args: argparse.Namespace, evaluate: Callable) -> None:
@@ -132,7 +139,10 @@ def run(args: argparse.Namespace) -> int:
         if not match:
             raise DesignError("<cli>", "--only", args.only,
                               f"the id of a sample of this sweep (e.g. {samples[0].id}; see {out / RESULTS})")
-        context = _context(args, sweep, make_context)
+        try:
+            context = _context(args, sweep, make_context)
+        except SynthesisError as exc:
+            return _synthesis_failed(sweep, exc)
         if args.workers == 0 and args.scheduler is None:
             row, seconds, _ = evaluate_row(match[0], evaluate, context)
         else:  # on a Dask worker, like the sweep: the same environment (one BLAS thread), the same numbers
@@ -150,10 +160,18 @@ def run(args: argparse.Namespace) -> int:
         return 1 if row["status"] == "failed" or row["passed"] is False else 0
 
     if not args.report_only:
+        created = not out.exists()
         _check_manifest(out, sweep, args, evaluate)
         done = {r["id"] for r in read_rows(out / RESULTS) if not (args.retry_failed and r["status"] == "failed")}
         # the controller is synthesized only when some sample is left to run
-        context = _context(args, sweep, make_context) if any(s.id not in done for s in samples) else None
+        try:
+            context = _context(args, sweep, make_context) if any(s.id not in done for s in samples) else None
+        except SynthesisError as exc:
+            if created:                 # the folder this run made holds only its manifest
+                import shutil
+
+                shutil.rmtree(out, ignore_errors=True)
+            return _synthesis_failed(sweep, exc)
         try:
             if args.workers == 0 and args.scheduler is None:
                 res = run_serial(samples, evaluate, context, out, retry_failed=args.retry_failed,
