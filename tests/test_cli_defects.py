@@ -214,6 +214,17 @@ def test_sweep_of_a_design_without_a_controller(blocker, capsys):
     assert not (blocker.parent / "out").exists()
 
 
+@pytest.mark.parametrize("argv, key, value, need", [
+    (["--plant", "linear", "--dt", "1e-7", "--duration", "0.2"], "--dt", "1e-07", "2e+06 controller samples (budget 1e+06)"),
+    (["--plant", "both", "--duration", "1e6"], "--duration", "1000000.0", "2e+09 nonlinear integrator steps (budget 4e+06)"),
+    (["--plant", "nonlinear", "--dt", "1e-12"], "--dt", "1e-12", "2e+12 nonlinear integrator steps (budget 4e+06)"),
+])
+def test_simulate_beyond_the_step_budget_is_refused_before_it_starts(argv, key, value, need, capsys):
+    """Refused before the time grid and the input are allocated (2e12 steps would be 16 TB)."""
+    _one_line_error(capsys, ["simulate", SEED, "--input", "pulse", "--elements", "4", *argv],
+                    f"key '{key}': value {value}:", need, "a longer --dt or a shorter --duration")
+
+
 # --------------------------------------------------------------------------- the Python API
 # Wrong arguments to the documented entry points raise the project's DesignError (a ValueError)
 # naming the argument, the value and what is allowed, or a TypeError naming the type wanted,

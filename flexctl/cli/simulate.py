@@ -55,6 +55,22 @@ def _summary(t, tip_defl, end_of_input, wall, **extra) -> dict:
             "wall_time_s": float(wall), **extra}
 
 
+def _check_steps(args: argparse.Namespace, duration: float, dt: float, n_steps: int) -> None:
+    """The run's length against the budgets (before any array is allocated): the nonlinear plant's
+    integrator steps, the linear plant's samples.  The message names the option that makes it
+    long: ``--duration`` when it alone, at the default step, would exceed the budget."""
+    from .._validate import SAMPLE_BUDGET, STEP_BUDGET, check_budget
+
+    nonlinear, linear = args.plant in ("nonlinear", "both"), args.plant in ("linear", "both")
+    budget = min(b for b, used in ((STEP_BUDGET, nonlinear), (SAMPLE_BUDGET, linear)) if used)
+    default_dt = 5e-4
+    long_duration = args.duration is not None and duration / default_dt > budget
+    key, value = ("--duration", duration) if long_duration else ("--dt", dt)
+    check_budget("<cli>", key, value, f"{duration:g} s at steps of {dt:g} s",
+                 steps=n_steps if nonlinear else None, samples=n_steps if linear else None,
+                 allowed=f"a longer --dt or a shorter --duration (default {default_dt:g} s and 2 s)")
+
+
 def run(args: argparse.Namespace) -> int:
     import numpy as np
 
@@ -76,6 +92,7 @@ def run(args: argparse.Namespace) -> int:
     if dt >= duration:
         raise DesignError("<cli>", "--dt", dt, f"a step shorter than the duration {duration} s")
     n_steps = int(round(duration / dt))
+    _check_steps(args, duration, dt, n_steps)
     t = np.arange(n_steps + 1) * dt
     if args.input == "pulse":
         torque_fn = pulse_torque((0.01, 0.0), 0.1)
