@@ -225,6 +225,15 @@ def test_simulate_beyond_the_step_budget_is_refused_before_it_starts(argv, key, 
                     f"key '{key}': value {value}:", need, "a longer --dt or a shorter --duration")
 
 
+def test_converge_meshes_are_held_to_the_fe_size_budget_as_modes_is(capsys):
+    """Each mesh of the study is refused as ``modes --elements`` refuses it (the study ran a
+    2000-element dense eigen-analysis, 5e12 operations, before)."""
+    modes = _one_line_error(capsys, ["modes", SEED, "--elements", "2000"], "5.1e+12 floating-point operations")
+    conv = _one_line_error(capsys, ["converge", SEED, "--elements", "2,3,2000"],
+                           "argument --elements: '2,3,2000': 2000 elements per link:")
+    assert modes.split("'2000': ", 1)[1] == conv.split("2000 elements per link: ", 1)[1]
+
+
 # --------------------------------------------------------------------------- the Python API
 # Wrong arguments to the documented entry points raise the project's DesignError (a ValueError)
 # naming the argument, the value and what is allowed, or a TypeError naming the type wanted,

@@ -57,6 +57,20 @@ def int_list(text: str) -> list[int]:
     return vals
 
 
+def elements_list(text: str) -> list[int]:
+    """An argparse type: comma-separated FE element counts per link, each within the FE size
+    budget (as :func:`elements_per_link`)."""
+    from ..params import check_fe_size
+
+    vals = int_list(text)
+    for v in vals:
+        try:
+            check_fe_size(v, file="<cli>", key="--elements")
+        except DesignError as exc:
+            raise argparse.ArgumentTypeError(f"{text!r}: {v} elements per link: {exc.allowed}") from None
+    return vals
+
+
 
 def check_out_folder(path: str | Path, option: str = "--out") -> Path:
     """An output folder named on the command line, checked before any work and creating nothing.
