@@ -234,6 +234,14 @@ def test_converge_meshes_are_held_to_the_fe_size_budget_as_modes_is(capsys):
     assert modes.split("'2000': ", 1)[1] == conv.split("2000 elements per link: ", 1)[1]
 
 
+def test_reduce_of_a_sweep_file_names_both_kinds_it_takes(capsys):
+    """reduce takes an arm file or a controller design: the line says so (it said 'an arm file
+    has [arm], ...' as if only an arm file were taken)."""
+    _one_line_error(capsys, ["reduce", SWEEP], "key '[sweep]'",
+                    "this is a sweep file; flexctl reduce takes an arm file ([arm], [link1], [link2] and [masses]) "
+                    "or a controller design ([design]")
+
+
 # --------------------------------------------------------------------------- the Python API
 # Wrong arguments to the documented entry points raise the project's DesignError (a ValueError)
 # naming the argument, the value and what is allowed, or a TypeError naming the type wanted,

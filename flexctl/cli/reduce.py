@@ -70,10 +70,15 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def _defaults(path: str) -> tuple[Any, dict[str, Any]]:
     """The arm and the reduction defaults of an arm file or a controller design file."""
-    from .._validate import load_toml
+    from .._validate import FILE_KINDS, file_kind, load_toml
     from ..params import load_arm
 
-    if "design" not in load_toml(path):         # one reading path: encoding, empty file, kind
+    kind = file_kind(load_toml(path))           # one reading path: encoding, empty file, kind
+    if kind == "sweep":                         # either of the other two kinds is taken
+        raise DesignError(path, "[sweep]", "<table>",
+                          f"this is a sweep file; flexctl reduce takes {FILE_KINDS['arm'][0]} "
+                          f"({FILE_KINDS['arm'][1]}) or {FILE_KINDS['design'][0]} ({FILE_KINDS['design'][1]})")
+    if kind != "design":
         return load_arm(path), {}
     from ..design import load_design
     from ..pipeline import check_design
