@@ -3,21 +3,31 @@
 Every loader in flexctl (arm, controller designs, sweeps) goes through
 :func:`read_table`, so that every user error names the file, the dotted key,
 the value and what is allowed, as one :class:`~flexctl.exceptions.DesignError`.
+
+Importing the module loads only ``math`` and ``typing`` (the file readers' modules are
+imported by :func:`load_toml`): the command line's ``--help`` reads its constants.
 """
 from __future__ import annotations
 
 import math
-import tomllib
-from dataclasses import dataclass
-from pathlib import Path
-from typing import Any, Callable, Mapping
+from typing import TYPE_CHECKING, Any, Callable, Mapping, NamedTuple
+
+if TYPE_CHECKING:
+    from pathlib import Path
 
 from .exceptions import DesignError
 
 __all__ = ["Field", "REQUIRED", "read_table", "load_toml", "positive", "nonnegative",
            "one_of", "in_range", "bounded", "all_of", "int_at_most", "int_at_least", "int_in_range", "name_check", "file_kind", "expect_kind",
            "check_budget", "format_bytes", "MEMORY_BUDGET", "FLOP_BUDGET", "SAMPLE_BUDGET", "STEP_BUDGET",
-           "RUN_BUDGET", "MAX_FILE_BYTES", "NUMERIC_LIMIT", "NAME_MAX_CHARS", "FILE_KINDS"]
+           "RUN_BUDGET", "MAX_FILE_BYTES", "NUMERIC_LIMIT", "NAME_MAX_CHARS", "FILE_KINDS", "MASS_MODELS",
+           "BOUNDARY_CONDITIONS"]
+
+#: Mass models of the FE model (an arm file's ``mass``; ``flexctl modes --mass``).
+MASS_MODELS = ("lumped", "consistent")
+#: Boundary conditions of the FE model (``flexctl modes --bc``; :mod:`flexctl.plant.fe`): the free
+#: manipulator, both links clamped-clamped, link 2 clamped-free.
+BOUNDARY_CONDITIONS = ("free", "ccc", "ccf")
 
 #: Resource budgets every estimate is checked against before the allocation or run it
 #: stands for (one array, one dense factorization, one simulated run).
@@ -45,9 +55,8 @@ REQUIRED = _Required()
 Check = Callable[[Any], str | None]
 
 
-@dataclass(frozen=True)
-class Field:
-    """One key of a table: its type, default (or ``REQUIRED``), optional check.
+class Field(NamedTuple):
+    """One key of a table: its type, default (or ``REQUIRED``), optional check (immutable).
 
     ``kind`` is one of ``float``, ``int``, ``str``, ``bool``, ``list[float]``,
     ``list[str]``, ``table`` (a nested mapping, returned as-is).
@@ -149,7 +158,7 @@ _MAX_LIST = 1000
 
 def _coerce(kind: str, value: Any, file: str, key: str) -> Any:
     def bad(allowed: str) -> DesignError:
-        return DesignError(file, key, value, allowed)
+        return DesignError(file, key, _shown(value), allowed)
 
     if kind == "float":
         if isinstance(value, bool) or not isinstance(value, (int, float)):
@@ -192,6 +201,28 @@ def _coerce(kind: str, value: Any, file: str, key: str) -> Any:
     raise AssertionError(f"unknown field kind {kind}")  # programming error
 
 
+#: longest list and string an error message shows whole
+_SHOWN_ITEMS = 8
+_SHOWN_CHARS = 120
+
+
+def _shown(value: Any) -> Any:
+    """A value as an error message shows it, so that the message stays one readable line: a table
+    (a misspelt ``[section]`` holds a whole section) as ``<table>``, an array of tables as
+    ``<array of tables>``, a long list by its first elements and its length, a long string by
+    its start and its length; anything else as is."""
+    if isinstance(value, Mapping):
+        return "<table>"
+    if isinstance(value, list) and value and all(isinstance(v, Mapping) for v in value):
+        return "<array of tables>"
+    if isinstance(value, list) and len(value) > _SHOWN_ITEMS:
+        head = ", ".join(repr(_shown(v)) for v in value[:_SHOWN_ITEMS // 2])
+        return f"[{head}, ... ({len(value)} values)]"
+    if isinstance(value, str) and len(value) > _SHOWN_CHARS:
+        return f"{value[:_SHOWN_CHARS // 2]}... ({len(value)} characters)"
+    return value
+
+
 def read_table(data: Any, spec: Mapping[str, Field], *, file: str, prefix: str) -> dict[str, Any]:
     """Validate ``data`` (a TOML table) against ``spec``.
 
@@ -207,7 +238,7 @@ def read_table(data: Any, spec: Mapping[str, Field], *, file: str, prefix: str) 
     unknown = sorted(set(data) - set(spec))
     if unknown:
         k = unknown[0]
-        raise DesignError(file, f"{prefix}.{k}" if prefix else k, data[k],
+        raise DesignError(file, f"{prefix}.{k}" if prefix else k, _shown(data[k]),
                           "unknown key; allowed keys here: " + ", ".join(sorted(spec)))
     out: dict[str, Any] = {}
     for name, field in spec.items():
@@ -219,13 +250,14 @@ def read_table(data: Any, spec: Mapping[str, Field], *, file: str, prefix: str) 
             continue
         value = _coerce(field.kind, data[name], file, key)
         vals = value if isinstance(value, tuple) else (value,)
-        for v in vals:
+        for i, v in enumerate(vals):
             msg = field.check(v) if field.check is not None else None
             if msg is None and isinstance(v, (int, float)) and not isinstance(v, bool) and abs(v) > NUMERIC_LIMIT:
                 msg = (f"must be a number of magnitude at most {NUMERIC_LIMIT:g} (beyond it products and "
                        "squares leave double precision)")
-            if msg is not None:
-                raise DesignError(file, key, data[name], msg)
+            if msg is not None:            # a long list: the element at fault, not the list's start
+                shown = _shown(data[name]) if len(vals) <= _SHOWN_ITEMS else f"{data[name][i]!r} at index {i} of {len(vals)}"
+                raise DesignError(file, key, shown, msg)
         out[name] = value
     return out
 
@@ -322,6 +354,9 @@ def load_toml(path: str | Path, kind: str | None = None) -> dict[str, Any]:
     is not UTF-8 text, an empty file, broken TOML and (with ``kind``, see :data:`FILE_KINDS`) a
     design file of another kind are each a :class:`DesignError` naming the file.
     """
+    import tomllib
+    from pathlib import Path
+
     p = Path(path)
     file = str(path)
     try:

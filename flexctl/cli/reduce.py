@@ -6,7 +6,7 @@ from pathlib import Path
 from typing import Any
 
 from ..exceptions import DesignError
-from ._common import add_design_argument, dump_json, elements_per_link, whole_number_at_least
+from ._common import add_design_argument, check_out_folder, dump_json, elements_per_link, whole_number_at_least
 
 METHODS = ("modal", "balanced", "balanced-band")
 #: reduce_model keyword -> the option that sets it
@@ -70,10 +70,15 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def _defaults(path: str) -> tuple[Any, dict[str, Any]]:
     """The arm and the reduction defaults of an arm file or a controller design file."""
-    from .._validate import load_toml
+    from .._validate import FILE_KINDS, file_kind, load_toml
     from ..params import load_arm
 
-    if "design" not in load_toml(path):         # one reading path: encoding, empty file, kind
+    kind = file_kind(load_toml(path))           # one reading path: encoding, empty file, kind
+    if kind == "sweep":                         # either of the other two kinds is taken
+        raise DesignError(path, "[sweep]", "<table>",
+                          f"this is a sweep file; flexctl reduce takes {FILE_KINDS['arm'][0]} "
+                          f"({FILE_KINDS['arm'][1]}) or {FILE_KINDS['design'][0]} ({FILE_KINDS['design'][1]})")
+    if kind != "design":
         return load_arm(path), {}
     from ..design import load_design
     from ..pipeline import check_design
@@ -109,6 +114,8 @@ def _run(args: argparse.Namespace) -> int:
         raise DesignError("<cli>", "--modes", args.modes, "only with --method modal (use --order or --tol)")
     if method != "modal" and args.ranking is not None:
         raise DesignError("<cli>", "--ranking", args.ranking, "only with --method modal")
+    if args.out:
+        check_out_folder(args.out)
     band = args.band_hz or dflt.get("band_hz", (0.0, 50.0))
     outputs = args.outputs or dflt.get("outputs", ("theta1", "theta2", "tip"))
     with progress.stage("reduce: modal analysis"):

@@ -4,11 +4,12 @@ from __future__ import annotations
 import argparse
 import importlib
 import shlex
+import sys
 from pathlib import Path
 from typing import Any, Callable
 
-from ..exceptions import DesignError
-from ._common import dump_json, whole_number_at_least
+from ..exceptions import DesignError, SynthesisError
+from ._common import check_out_folder, dump_json, probe_scheduler, whole_number_at_least
 
 DEFAULT_EVALUATE = "flexctl.sweep.evaluate:evaluate_verification"
 MANIFEST = "sweep.json"
@@ -59,27 +60,10 @@ def _context(args: argparse.Namespace, sweep: Any, make_context: Callable | None
     return make_context(sweep) if make_context is not None else sweep
 
 
-def _probe_scheduler(address: str) -> None:
-    """A ``tcp://`` / ``tls://`` scheduler address must accept a connection: checked before
-    anything is synthesized or written (other schemes are left to Dask)."""
-    import socket
-    from urllib.parse import urlsplit
-
-    u = urlsplit(address if "://" in address else f"tcp://{address}")
-    if u.scheme not in ("tcp", "tls"):
-        return
-    allowed = "a reachable Dask scheduler address such as tcp://host:8786"
-    try:
-        host, port = u.hostname, u.port
-    except ValueError:
-        host = port = None
-    if not host or port is None:
-        raise DesignError("<cli>", "--scheduler", address, allowed)
-    try:
-        socket.create_connection((host, port), timeout=5).close()
-    except OSError as exc:
-        raise DesignError("<cli>", "--scheduler", address,
-                          f"{allowed} (nothing accepts connections at {host}:{port}: {exc.strerror or exc})") from None
+def _synthesis_failed(sweep: Any, exc: SynthesisError) -> int:
+    """A design of the sweep has no controller: one line, exit 2 (as ``flexctl design``)."""
+    print(f"flexctl sweep: error: {', '.join(map(str, sweep.designs))}: synthesis failed: {exc}", file=sys.stderr)
+    return 2
 
 
 def _check_manifest(out: Path, sweep: Any, args: argparse.Namespace, evaluate: Callable) -> None:
@@ -144,18 +128,21 @@ def run(args: argparse.Namespace) -> int:
     from ..sweep.summary import summarize
 
     sweep = load_sweep(args.sweep)
-    out = Path(args.out) if args.out else Path("sweeps") / sweep.name
+    out = check_out_folder(Path(args.out) if args.out else Path("sweeps") / sweep.name)
     samples = draw_samples(sweep)
     evaluate, make_context = _load_evaluate(args.evaluate)
 
     if args.scheduler is not None and not args.report_only:
-        _probe_scheduler(args.scheduler)
+        probe_scheduler(args.scheduler)
     if args.only is not None:
         match = [s for s in samples if s.id == args.only]
         if not match:
             raise DesignError("<cli>", "--only", args.only,
                               f"the id of a sample of this sweep (e.g. {samples[0].id}; see {out / RESULTS})")
-        context = _context(args, sweep, make_context)
+        try:
+            context = _context(args, sweep, make_context)
+        except SynthesisError as exc:
+            return _synthesis_failed(sweep, exc)
         if args.workers == 0 and args.scheduler is None:
             row, seconds, _ = evaluate_row(match[0], evaluate, context)
         else:  # on a Dask worker, like the sweep: the same environment (one BLAS thread), the same numbers
@@ -173,10 +160,18 @@ def run(args: argparse.Namespace) -> int:
         return 1 if row["status"] == "failed" or row["passed"] is False else 0
 
     if not args.report_only:
+        created = not out.exists()
         _check_manifest(out, sweep, args, evaluate)
         done = {r["id"] for r in read_rows(out / RESULTS) if not (args.retry_failed and r["status"] == "failed")}
         # the controller is synthesized only when some sample is left to run
-        context = _context(args, sweep, make_context) if any(s.id not in done for s in samples) else None
+        try:
+            context = _context(args, sweep, make_context) if any(s.id not in done for s in samples) else None
+        except SynthesisError as exc:
+            if created:                 # the folder this run made holds only its manifest
+                import shutil
+
+                shutil.rmtree(out, ignore_errors=True)
+            return _synthesis_failed(sweep, exc)
         try:
             if args.workers == 0 and args.scheduler is None:
                 res = run_serial(samples, evaluate, context, out, retry_failed=args.retry_failed,
@@ -191,6 +186,11 @@ def run(args: argparse.Namespace) -> int:
                               f"a reachable Dask scheduler address such as tcp://host:8786 ({exc})") from None
         ran, skipped, rate = res.ran, res.skipped, res.samples_per_second
     else:
+        ids = {s.id for s in samples}
+        if not any(r["id"] in ids for r in read_rows(out / RESULTS)):     # nothing to report: write nothing
+            raise DesignError("<cli>", "--report-only", str(out),
+                              f"a results folder holding rows of this sweep ({out / RESULTS} has none; run "
+                              f"the sweep first, without --report-only)")
         ran, skipped, rate = 0, 0, float("nan")
 
     ids = {s.id for s in samples}

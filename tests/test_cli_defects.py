@@ -1,0 +1,388 @@
+"""Bad command-line input found before any work: one line, exit 2, nothing written.
+
+Each case runs ``flexctl.cli.main`` in this process.  An output location that cannot be
+written (a file where a folder is wanted, a folder under a file, a folder where a file is
+wanted) and an unreachable ``--scheduler`` are refused before the command computes or writes
+anything, and the refusal leaves no file or folder behind.
+"""
+from __future__ import annotations
+
+import socket
+import sys
+from pathlib import Path
+
+import pytest
+
+from flexctl.cli import main
+
+ROOT = Path(__file__).resolve().parents[1]
+SEED = str(ROOT / "designs" / "seed_arm.toml")
+LQG = str(ROOT / "designs" / "lqg.toml")
+TUNE_START = str(ROOT / "designs" / "lqg_robust_start.toml")
+SWEEP = str(ROOT / "designs" / "sweep_payload.toml")
+
+
+def _one_line_error(capsys, argv: list[str], *fragments: str) -> str:
+    try:
+        code = main(argv)
+    except SystemExit as exc:                   # argparse's own errors exit 2 with one line
+        code = exc.code
+    err = capsys.readouterr().err
+    assert code == 2, err
+    assert err.endswith("\n") and err.count("\n") == 1, err
+    assert "Traceback" not in err
+    for f in fragments:
+        assert f in err, (f, err)
+    return err
+
+
+@pytest.fixture()
+def blocker(tmp_path, monkeypatch):
+    """A plain file ``blocker`` in an otherwise empty working folder."""
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "blocker").write_text("not a folder\n")
+    return tmp_path / "blocker"
+
+
+def _left(folder: Path) -> list[str]:
+    return sorted(p.name for p in folder.iterdir())
+
+
+#: commands with a ``--out DIR`` folder, each as cheap as it gets
+_FOLDER_COMMANDS = {
+    "converge": ["converge", SEED, "--elements", "2,3"],
+    "reduce": ["reduce", SEED, "--elements", "4", "--method", "modal", "--modes", "3"],
+    "simulate": ["simulate", SEED, "--input", "pulse", "--plant", "linear", "--elements", "4",
+                 "--duration", "0.01"],
+    "verify": ["verify", LQG, "--plant", "reduced"],
+    "sweep": ["sweep", SWEEP, "--workers", "0"],
+}
+
+
+@pytest.mark.parametrize("command", sorted(_FOLDER_COMMANDS))
+def test_out_folder_that_is_a_file(command, blocker, capsys):
+    _one_line_error(capsys, [*_FOLDER_COMMANDS[command], "--out", "blocker"],
+                    f"flexctl {command}: error:", "'--out'", "'blocker'", "a writable folder (this is a file)")
+    assert _left(blocker.parent) == ["blocker"]
+
+
+@pytest.mark.parametrize("command", sorted(_FOLDER_COMMANDS))
+def test_out_folder_under_a_file(command, blocker, capsys):
+    _one_line_error(capsys, [*_FOLDER_COMMANDS[command], "--out", "blocker/figs"],
+                    "'--out'", "'blocker/figs'", "a writable folder (blocker is a file)")
+    assert _left(blocker.parent) == ["blocker"]
+
+
+def _bench_dir(tmp_path: Path) -> Path:
+    """A benchmarks folder whose one script leaves a marker file when it runs."""
+    folder = tmp_path / "benchmarks"
+    folder.mkdir()
+    (folder / "bench_marker.py").write_text(
+        "from pathlib import Path\n"
+        "Path(__file__).with_name('ran').write_text('1')\n"
+        "print('{\"ratio\": 1.0}')\n")
+    return folder
+
+
+def test_bench_out_folder_is_refused_before_any_benchmark(blocker, capsys):
+    folder = _bench_dir(blocker.parent)
+    (blocker.parent / "results").mkdir()
+    _one_line_error(capsys, ["bench", "--dir", str(folder), "--out", "results"],
+                    "'--out'", "'results'", "a file to write (this is a folder)")
+    assert not (folder / "ran").exists()
+    assert _left(blocker.parent / "results") == []
+
+
+def test_bench_out_under_a_file_is_refused_before_any_benchmark(blocker, capsys):
+    folder = _bench_dir(blocker.parent)
+    _one_line_error(capsys, ["bench", "--dir", str(folder), "--out", "blocker/bench.json"],
+                    "'--out'", "a file in a writable folder (blocker is a file)")
+    assert not (folder / "ran").exists()
+
+
+def test_bench_out_in_a_new_folder_is_written(blocker, capsys):
+    """The check refuses only what cannot be written: a missing folder is made by the run."""
+    folder = _bench_dir(blocker.parent)
+    assert main(["bench", "--dir", str(folder), "--out", "new/bench.json"]) == 0
+    assert (folder / "ran").exists()
+    assert (blocker.parent / "new" / "bench.json").is_file()
+    assert (blocker.parent / "new" / "bench.md").is_file()
+
+
+def test_tune_out_that_is_a_folder(blocker, capsys):
+    (blocker.parent / "tuned").mkdir()
+    _one_line_error(capsys, ["tune", TUNE_START, "--out", "tuned", "--budget", "1", "--workers", "1"],
+                    "flexctl tune: error:", "'--out'", "'tuned'", "a file to write (this is a folder)")
+    assert _left(blocker.parent) == ["blocker", "tuned"]
+    assert _left(blocker.parent / "tuned") == []
+
+
+@pytest.mark.parametrize("report, allowed", [
+    ("blocker", "a writable folder (this is a file)"),
+    ("blocker/tune", "a writable folder (blocker is a file)"),
+])
+def test_tune_report_folder_that_cannot_be_written(report, allowed, blocker, capsys):
+    _one_line_error(capsys, ["tune", TUNE_START, "--out", "t.toml", "--report", report, "--budget", "1",
+                             "--workers", "1"], "'--report'", f"'{report}'", allowed)
+    assert _left(blocker.parent) == ["blocker"]          # no tuned design written either
+
+
+def _closed_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def test_tune_unreachable_scheduler(blocker, capsys):
+    address = f"tcp://127.0.0.1:{_closed_port()}"
+    _one_line_error(capsys, ["tune", TUNE_START, "--out", "t.toml", "--scheduler", address, "--budget", "1"],
+                    "'--scheduler'", f"'{address}'", "a reachable Dask scheduler address",
+                    "nothing accepts connections")
+    assert _left(blocker.parent) == ["blocker"]
+
+
+@pytest.mark.skipif(sys.platform != "linux", reason="/proc refuses new files only on Linux")
+def test_out_folder_where_no_file_can_be_created(blocker, capsys):
+    _one_line_error(capsys, [*_FOLDER_COMMANDS["converge"], "--out", "/proc/flexctl-figures"],
+                    "'--out'", "'/proc/flexctl-figures'", "a writable folder (no file can be created in /proc")
+
+
+@pytest.mark.parametrize("source, old, new, key, allowed", [
+    ("lqg.toml", "[lqg]", "[lqgg]", "'lqgg'", "allowed keys here: design, hinf, limits, lqg,"),
+    ("lqg.toml", "[maneuver]", "[maneuver]\n[maneuver.x]", "'maneuver.x'", "allowed keys here: duration, hold,"),
+    ("seed_arm.toml", "[link2]", "[link3]", "'link3'", "allowed keys here: arm, link1, link2, masses"),
+    ("lqg.toml", "[lqg]", "[[lqgg]]", "'lqgg'", "allowed keys here:"),
+])
+def test_misspelt_table_is_named_not_dumped(source, old, new, key, allowed, tmp_path, capsys):
+    """A misspelt [section] is an unknown key holding a whole table: the line shows it as a table,
+    not the section's every key and value."""
+    text = (ROOT / "designs" / source).read_text()
+    assert text.count(old) == 1
+    (tmp_path / "seed_arm.toml").write_text((ROOT / "designs" / "seed_arm.toml").read_text())
+    path = tmp_path / "typo.toml"
+    path.write_text(text.replace(old, new))
+    shown = "'<array of tables>'" if new.startswith("[[") else "'<table>'"
+    err = _one_line_error(capsys, ["design", "--check", str(path)], f"{path}: key {key}: value {shown}: unknown key",
+                          allowed)
+    assert "{" not in err and len(err) < 300, err
+
+
+def test_bench_only_names_the_benchmark_as_written(blocker, capsys):
+    folder = _bench_dir(blocker.parent)
+    _one_line_error(capsys, ["bench", "--dir", str(folder), "--only", "nope", "--out", "b.json"],
+                    "key '--only': value 'nope': one of marker")
+    assert not (folder / "ran").exists()
+
+
+@pytest.mark.parametrize("out", ["never_ran", "empty"])
+def test_sweep_report_only_without_results(out, blocker, capsys):
+    """--report-only on a folder with no results of the sweep reports nothing (it wrote an empty
+    report of 0/0 samples, 'passes up to None', and exit 1)."""
+    (blocker.parent / "empty").mkdir()
+    _one_line_error(capsys, ["sweep", SWEEP, "--report-only", "--out", out],
+                    "key '--report-only'", f"value '{out}'", "results.jsonl has none; run the sweep first")
+    assert _left(blocker.parent) == ["blocker", "empty"] and _left(blocker.parent / "empty") == []
+
+
+def _unsynthesizable(folder: Path) -> Path:
+    """lqg.toml measuring the tip deflection alone: the rigid-body modes are unobservable, so the
+    filter's Riccati equation has no stabilizing solution (a SynthesisError within seconds)."""
+    text = (ROOT / "designs" / "lqg.toml").read_text()
+    for old, new in (('outputs = ["theta1", "alpha", "tip_deflection"]', 'outputs = ["tip_deflection"]'),
+                     ("noise_std = [1e-5, 1e-5, 1e-5]", "noise_std = [1e-5]")):
+        assert text.count(old) == 1
+        text = text.replace(old, new)
+    (folder / "seed_arm.toml").write_text((ROOT / "designs" / "seed_arm.toml").read_text())
+    (folder / "blind.toml").write_text(text)
+    return folder / "blind.toml"
+
+
+def test_export_of_a_design_without_a_controller(blocker, capsys):
+    design = _unsynthesizable(blocker.parent)
+    _one_line_error(capsys, ["export", str(design), "--format", "json", "--out", "exported"],
+                    "flexctl export: error:", "blind.toml: synthesis failed:", "no stabilizing solution")
+    assert not (blocker.parent / "exported").exists()           # no empty output folder either
+
+
+def test_sweep_of_a_design_without_a_controller(blocker, capsys):
+    _unsynthesizable(blocker.parent)
+    (blocker.parent / "sweep.toml").write_text(
+        '[sweep]\nname = "blind"\ndesign = "blind.toml"\nseed = 1\nsamples = 1\nplants = ["linear"]\n'
+        '[parameters.payload_mass]\ndistribution = "uniform"\nlow = 0.0\nhigh = 0.01\n')
+    _one_line_error(capsys, ["sweep", "sweep.toml", "--workers", "0", "--out", "out", "--no-progress"],
+                    "flexctl sweep: error:", "blind.toml: synthesis failed:")
+    assert not (blocker.parent / "out").exists()
+
+
+@pytest.mark.parametrize("argv, key, value, need", [
+    (["--plant", "linear", "--dt", "1e-7", "--duration", "0.2"], "--dt", "1e-07", "2e+06 controller samples (budget 1e+06)"),
+    (["--plant", "both", "--duration", "1e6"], "--duration", "1000000.0", "2e+09 nonlinear integrator steps (budget 4e+06)"),
+    (["--plant", "nonlinear", "--dt", "1e-12"], "--dt", "1e-12", "2e+12 nonlinear integrator steps (budget 4e+06)"),
+])
+def test_simulate_beyond_the_step_budget_is_refused_before_it_starts(argv, key, value, need, capsys):
+    """Refused before the time grid and the input are allocated (2e12 steps would be 16 TB)."""
+    _one_line_error(capsys, ["simulate", SEED, "--input", "pulse", "--elements", "4", *argv],
+                    f"key '{key}': value {value}:", need, "a longer --dt or a shorter --duration")
+
+
+def test_converge_meshes_are_held_to_the_fe_size_budget_as_modes_is(capsys):
+    """Each mesh of the study is refused as ``modes --elements`` refuses it (the study ran a
+    2000-element dense eigen-analysis, 5e12 operations, before)."""
+    modes = _one_line_error(capsys, ["modes", SEED, "--elements", "2000"], "5.1e+12 floating-point operations")
+    conv = _one_line_error(capsys, ["converge", SEED, "--elements", "2,3,2000"],
+                           "argument --elements: '2,3,2000': 2000 elements per link:")
+    assert modes.split("'2000': ", 1)[1] == conv.split("2000 elements per link: ", 1)[1]
+
+
+def test_reduce_of_a_sweep_file_names_both_kinds_it_takes(capsys):
+    """reduce takes an arm file or a controller design: the line says so (it said 'an arm file
+    has [arm], ...' as if only an arm file were taken)."""
+    _one_line_error(capsys, ["reduce", SWEEP], "key '[sweep]'",
+                    "this is a sweep file; flexctl reduce takes an arm file ([arm], [link1], [link2] and [masses]) "
+                    "or a controller design ([design]")
+
+
+# --------------------------------------------------------------------------- the Python API
+# Wrong arguments to the documented entry points raise the project's DesignError (a ValueError)
+# naming the argument, the value and what is allowed, or a TypeError naming the type wanted,
+# before anything is computed: no numpy error from deep inside, no silent nonsense.
+
+@pytest.fixture(scope="module")
+def coarse():
+    import flexctl
+
+    arm = flexctl.load_arm(SEED).with_(elements_per_link=4)
+    modal = flexctl.modal_analysis(flexctl.build_fe_model(arm))
+    red = flexctl.reduce_model(modal, n_modes=6, measure=False)
+    spec = flexctl.load_design(LQG)
+    K = flexctl.lqg(red.system, spec.measurements.outputs, spec.controller_settings, 1e-3)
+    return arm, modal, red, spec, K
+
+
+def _design_error(call, key: str, *fragments: str) -> str:
+    from flexctl.exceptions import DesignError
+
+    with pytest.raises(DesignError) as info:
+        call()
+    text = str(info.value)
+    assert info.value.key == key and "\n" not in text, text
+    for f in fragments:
+        assert f in text, (f, text)
+    return text
+
+
+@pytest.mark.parametrize("dt, allowed", [
+    (0.0, "must be > 0"), (-1e-3, "must be > 0"), (float("nan"), "finite"), (10.0, "<= 1 s"), ("1e-3", "a number"),
+])
+def test_sample_time_is_checked_as_in_a_design_file(coarse, dt, allowed):
+    import flexctl
+
+    arm, _, red, spec, _ = coarse
+    _design_error(lambda: flexctl.lqg(red.system, ("theta1", "alpha"), spec.controller_settings, dt), "dt", allowed)
+    _design_error(lambda: flexctl.reference(arm, spec.maneuver, dt), "dt", allowed)
+
+
+def test_sample_time_as_a_numpy_number_is_taken(coarse):
+    import numpy as np
+
+    import flexctl
+
+    arm, _, _, spec, K = coarse
+    assert flexctl.reference(arm, spec.maneuver, np.float32(1e-3)).dt == pytest.approx(1e-3, rel=1e-7)
+
+
+@pytest.mark.parametrize("limit, allowed", [
+    ((-1.0, 0.5), "must be > 0"), ((1.0, 0.0), "must be > 0"), (1.0, "non-empty list of numbers"),
+    ((1.0,), "two values (tau1, tau2)"), ((1.0, 0.5, 0.5), "two values (tau1, tau2)"),
+])
+def test_torque_limit_is_one_positive_limit_per_joint(coarse, limit, allowed):
+    import flexctl
+
+    arm, _, red, spec, K = coarse
+    ref = flexctl.reference(arm, spec.maneuver, 1e-3)
+    _design_error(lambda: flexctl.verify(K, red.system, ref, limit), "torque_limit", allowed)
+    _design_error(lambda: flexctl.mpc(red.system, ("theta1", "alpha"), flexctl.MPCSettings(), 5e-3, limit),
+                  "torque_limit", allowed)
+
+
+def test_torque_limit_as_a_numpy_array_is_taken(coarse):
+    import numpy as np
+
+    import flexctl
+
+    arm, _, red, spec, K = coarse
+    ref = flexctl.reference(arm, spec.maneuver, 1e-3)
+    a = flexctl.verify(K, red.system, ref, np.array([1.0, 0.5]), name="reduced")
+    b = flexctl.verify(K, red.system, ref, (1.0, 0.5), name="reduced")
+    assert a.final_tip_error_mm == b.final_tip_error_mm
+
+
+def test_negative_noise_is_refused(coarse):
+    import flexctl
+
+    _, _, red, spec, _ = coarse
+    _design_error(lambda: flexctl.lqg(red.system, ("theta1", "alpha"), spec.controller_settings, 1e-3,
+                                      noise_std=(-1e-5, 1e-5)), "noise_std", "must be >= 0")
+    _design_error(lambda: flexctl.lqg(red.system, ("theta1", "alpha"), spec.controller_settings, 1e-3,
+                                      noise_std=(1e-5,) * 3), "noise_std", "2 values, one per measurement (theta1, alpha)")
+
+
+def test_one_string_is_not_read_letter_by_letter(coarse, tmp_path):
+    import flexctl
+
+    _, modal, red, spec, _ = coarse
+    _design_error(lambda: flexctl.lqg(red.system, "theta1", spec.controller_settings, 1e-3), "measurements",
+                  "not one string: ('theta1',)")
+    _design_error(lambda: flexctl.full_plant(modal, "tip"), "outputs", "not one string")
+    _design_error(lambda: flexctl.run_report(LQG, tmp_path / "r"), "designs",
+                  "a sequence (tuple or list) of design files, not one string")
+    assert _left(tmp_path) == []
+
+
+def test_reference_at_another_rate_names_both_rates(coarse):
+    import flexctl
+
+    arm, _, red, spec, K = coarse
+    text = _design_error(lambda: flexctl.verify(K, red.system, flexctl.reference(arm, spec.maneuver, 2e-3), (1.0, 0.5)),
+                         "reference.dt", "value 0.002", "the controller runs at 0.001 s")
+    assert "flexctl.reference(arm, maneuver, 0.001)" in text
+
+
+@pytest.mark.parametrize("call, fragment", [
+    (lambda flexctl, c: flexctl.build_fe_model(SEED), "build_fe_model: arm must be ArmParams (flexctl.load_arm(path)), not str"),
+    (lambda flexctl, c: flexctl.modal_analysis(c[0]), "modal_analysis: fe must be FEModel"),
+    (lambda flexctl, c: flexctl.full_plant(flexctl.build_fe_model(c[0])), "full_plant: modal must be ModalModel"),
+    (lambda flexctl, c: flexctl.reduce_model(c[0]), "reduce_model: modal must be ModalModel"),
+    (lambda flexctl, c: flexctl.reference(SEED, c[3].maneuver, 1e-3), "reference: arm must be ArmParams"),
+    (lambda flexctl, c: flexctl.reference(c[0], {"kind": "quintic"}, 1e-3), "reference: maneuver must be ManeuverSpec"),
+    (lambda flexctl, c: flexctl.verify(c[4], c[2].system, flexctl.reference(c[0], c[3].maneuver, 1e-3), (1.0, 0.5),
+                                       requirements={"settling_time": 1.0}),
+     "verify: requirements must be Requirements (flexctl.Requirements(...)), not dict"),
+    (lambda flexctl, c: flexctl.verify(c[4].lti, c[2].system, flexctl.reference(c[0], c[3].maneuver, 1e-3), (1.0, 0.5)),
+     "verify: controller must be Controller"),
+])
+def test_an_argument_of_the_wrong_type_is_named(coarse, call, fragment):
+    import flexctl
+
+    with pytest.raises(TypeError) as info:
+        call(flexctl, coarse)
+    assert fragment in str(info.value), str(info.value)
+
+
+@pytest.mark.parametrize("old, new, key, shown, allowed", [
+    ("r = [100.0, 100.0]", "r = [" + ", ".join(["1.0"] * 1001) + "]", "lqg.r",
+     "'[1.0, 1.0, 1.0, 1.0, ... (1001 values)]'", "must be a list of at most 1000 numbers"),
+    ("r = [100.0, 100.0]", "r = [" + ", ".join(["1.0"] * 20 + ["-1.0"]) + "]", "lqg.r",
+     "'-1.0 at index 20 of 21'", "must be > 0"),
+    ('name = "lqg"', 'name = "' + "a" * 300 + '"', "design.name",
+     "'" + "a" * 60 + "... (300 characters)'", "must be at most 120 characters (this one has 300)"),
+    ("sample_time = 0.001 ", "sample_time = {a = 1} ", "design.sample_time", "'<table>'", "must be a number"),
+], ids=["1001-numbers", "bad-element-21", "name-300-chars", "table-for-number"])
+def test_long_or_nested_values_keep_the_line_short(old, new, key, shown, allowed, tmp_path, capsys):
+    text = (ROOT / "designs" / "lqg.toml").read_text()
+    assert text.count(old) == 1
+    (tmp_path / "seed_arm.toml").write_text((ROOT / "designs" / "seed_arm.toml").read_text())
+    path = tmp_path / "long.toml"
+    path.write_text(text.replace(old, new))
+    err = _one_line_error(capsys, ["design", "--check", str(path)], f"key '{key}': value {shown}: {allowed}")
+    assert len(err) < 300, err
