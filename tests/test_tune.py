@@ -404,3 +404,23 @@ def test_only_a_confirmed_candidate_is_written_as_passing(tmp_path):
     assert 1 <= len(summary["attempts"]) <= 2     # the best feasible candidates, at most two
     plants = {p for a in summary["attempts"] for r in a["runs"] for p in r["records"]}
     assert plants == {"reduced", "nonlinear"}
+
+
+def test_a_start_whose_synthesis_fails_gets_a_report_without_its_heat_maps(tmp_path):
+    """Measuring the tip deflection alone leaves the LQR without a stabilizing solution: every candidate
+    fails, the run is infeasible (exit 1), and the tuning report is written with one sentence per
+    candidate instead of heat maps it cannot have."""
+    from flexctl.cli import main
+
+    design = _write(tmp_path)
+    text = design.read_text().replace('outputs = ["theta1", "alpha", "tip_deflection"]', 'outputs = ["tip_deflection"]')
+    design.write_text(text.replace("noise_std = [0.0, 0.0, 0.0]", "noise_std = [0.0]"))
+    err = io.StringIO()
+    with redirect_stderr(err), redirect_stdout(io.StringIO()):
+        rc = main(["tune", str(design), "--out", str(tmp_path / "t.toml"), "--budget", "2", "--workers", "1",
+                   "--report", str(tmp_path / "report")])
+    assert rc == 1
+    assert "every candidate's synthesis failed" in err.getvalue()
+    page = (tmp_path / "report" / "index.html").read_text()
+    assert page.count("has no heat map: its synthesis fails (SynthesisError") == 2
+    assert "<img" in page and page.count("<img") == 1        # the objective figure only

@@ -127,11 +127,14 @@ def write_tune_report(res: Any, folder: str | Path, executor: Any, *, out_file: 
                                 "nothing was confirmed on the nonlinear plant."))
     maps = {}
     for name, ev in (("start", res.start), ("tuned", res.best)):
+        if ev.status == "failed":       # no controller to put on the grid
+            blocks.append(Paragraph(f"The {name} candidate has no heat map: its synthesis fails ({ev.reason})."))
+            continue
         recs = map_values(res.problem, ev.u, executor)
         maps[name] = _map_study(res, recs)
     limit = spec.requirements.residual_vibration_mm
     for what in ("residual_vibration", "spectral_radius"):
-        for name in ("start", "tuned"):
+        for name in maps:
             blocks.append(Figure(f"{what}-{name}", plot_heat_map(maps[name], what, limit if what ==
                                                                  "residual_vibration" else None),
                                  f"{name.capitalize()} controller: {what.replace('_', ' ')} over payload x "
