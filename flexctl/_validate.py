@@ -35,7 +35,7 @@ MEMORY_BUDGET = 4 * 2**30          #: bytes of one array or matrix
 FLOP_BUDGET = 2.0e12               #: floating-point operations of one dense factorization
 SAMPLE_BUDGET = 1_000_000          #: controller samples of one simulated run
 STEP_BUDGET = 4_000_000            #: nonlinear integrator steps of one simulated run
-RUN_BUDGET = 100_000               #: samples (plant variations, each a full verification) of one sweep
+RUN_BUDGET = 100_000               #: plant variations (each a full verification) of one sweep or scenario set
 MAX_FILE_BYTES = 1 * 2**20         #: size of a design file
 #: largest magnitude of any design-file number (weights, gains, ...): beyond it products and
 #: squares leave double precision
@@ -303,13 +303,13 @@ def format_bytes(n: float) -> str:
 
 def check_budget(file: str, key: str, value: Any, what: str, *, nbytes: float | None = None,
                  flops: float | None = None, samples: float | None = None, steps: float | None = None,
-                 runs: float | None = None, allowed: str = "") -> None:
+                 runs: float | None = None, runs_name: str = "sweep samples", allowed: str = "") -> None:
     """Raise a :class:`DesignError` when an estimate exceeds its budget.
 
     ``what`` names the computation the estimate stands for ("the dense eigen-analysis of
     402 coordinates"); ``nbytes``, ``flops``, ``samples`` and ``steps`` are estimates checked
     against :data:`MEMORY_BUDGET`, :data:`FLOP_BUDGET`, :data:`SAMPLE_BUDGET` and
-    :data:`STEP_BUDGET`; ``runs`` (sweep samples) against :data:`RUN_BUDGET`.  The message
+    :data:`STEP_BUDGET`; ``runs`` (plant variations: sweep samples, scenarios) against :data:`RUN_BUDGET`.  The message
     names the key, the value, the estimate and the budget.
     """
     over = []
@@ -322,7 +322,7 @@ def check_budget(file: str, key: str, value: Any, what: str, *, nbytes: float | 
     if steps is not None and steps > STEP_BUDGET:
         over.append(f"{steps:.3g} nonlinear integrator steps (budget {STEP_BUDGET:.3g})")
     if runs is not None and runs > RUN_BUDGET:
-        over.append(f"{runs:.3g} sweep samples (budget {RUN_BUDGET:.3g})")
+        over.append(f"{runs:.3g} {runs_name} (budget {RUN_BUDGET:.3g})")
     if over:
         raise DesignError(file, key, value, f"{what} would need " + " and ".join(over)
                           + (f"; {allowed}" if allowed else ""))

@@ -51,7 +51,7 @@ from typing import TYPE_CHECKING, Mapping
 
 import numpy as np
 
-from ._validate import Field, int_at_least, read_table
+from ._validate import Field, check_budget, int_at_least, read_table
 from .exceptions import DesignError
 from .variation import PARAMETERS, apply_to_arm, arm_to_mapping, physical_error
 
@@ -183,6 +183,11 @@ def uncertainty_from_mapping(table: object, arm: ArmParams, *, file: str,
     params.sort(key=lambda p: order[p.name])
     unc = UncertaintySpec(parameters=tuple(params), samples=spec["samples"], seed=spec["seed"],
                           nonlinear_worst=spec["nonlinear_worst"], map_points=(int(grid[0]), int(grid[1])))
+    n_runs = 2 ** len(params) + unc.samples + (unc.map_points[0] * unc.map_points[1] if heat_map else 0)
+    check_budget(file, f"{prefix}.samples", unc.samples,
+                 f"{2 ** len(params)} vertices, {unc.samples} interior points"
+                 + (f" and the {unc.map_points[0]} x {unc.map_points[1]} heat-map grid" if heat_map else ""),
+                 runs=n_runs, runs_name="scenarios", allowed="fewer interior points or heat-map points")
     _check_arms(unc, arm, file, prefix)
     return unc
 

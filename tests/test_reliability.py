@@ -431,3 +431,18 @@ def test_a_recorded_ctrl_c_where_python_cannot_raise_it_is_not_printed(recorded)
                          env={**os.environ, "PYTHONPATH": str(ROOT)}, timeout=60)
     assert res.stdout == "done\n"
     assert ("Exception ignored" in res.stderr) is (not recorded), res.stderr
+
+
+@pytest.mark.parametrize("table, value, fragment", [
+    ("uncertainty", "100000000", "16 vertices, 100000000 interior points and the 5 x 5 heat-map grid would need "
+                                 "1e+08 scenarios (budget 1e+05)"),
+    ("stress", "100000000", "16 vertices, 100000000 interior points would need 1e+08 scenarios (budget 1e+05)"),
+])
+def test_scenario_count_against_its_budget(work, capsys, table, value, fragment):
+    """A scenario set is checked against the same run budget as a sweep before anything is drawn."""
+    text = (ROOT / "designs" / "lqg_robust.toml").read_text().replace('plant = "seed_arm.toml"',
+                                                                       f'plant = "{ROOT / "designs" / "seed_arm.toml"}"')
+    head, tail = text.split(f"[{table}]", 1)
+    tail = tail.replace("samples = 8", f"samples = {value}", 1)
+    (work / "d.toml").write_text(head + f"[{table}]" + tail)
+    _one_line_error(capsys, ["design", "--check", "d.toml"], "d.toml", f"'{table}.samples'", fragment)
