@@ -476,6 +476,12 @@ class _MPCKeys(_Settings):
     """White-noise intensity on every design-model state (state units^2 / s) of the Kalman filter; > 0 speeds
     up the estimation of the lightly damped modes.
     """
+    feedforward_gain_std: float = _key(0.0, nonnegative)
+    """Prior standard deviation (1) of the estimated gain error of the rigid-body feed-forward: the
+    rigid-body torque ``Theta tau_ff`` it misses (an unknown payload: ``Theta = I - J_true J_nom^-1``), a
+    constant 2 x 2 matrix the filter estimates from the measurements while the feed-forward moves the arm
+    and the QP predicts over the horizon from the previewed feed-forward; 0 = off.
+    """
 
 
 @dataclasses.dataclass(frozen=True)

@@ -139,7 +139,8 @@ MPC_KEYS = ("horizon", "solver", "formulation", "warm_start", "q_joint", "q_join
             "q_tip_deflection", "q_tip_rate", "q_tip", "r", "r_rate", "tip_deflection_limit", "soft_penalty",
             "soft_penalty_quadratic", "feedforward_preview", "static_correction", "offset_free", "disturbance",
             "process_noise",
-            "disturbance_noise", "feedforward_disturbance", "state_noise", "feedforward_bandwidth_hz",
+            "disturbance_noise", "feedforward_disturbance", "state_noise", "feedforward_gain_std",
+            "feedforward_bandwidth_hz",
             "measurement_noise", "noise_floor")
 
 

@@ -59,7 +59,7 @@ if TYPE_CHECKING:
     from ..reduction import ReductionResult
     from ..spec import DesignSpec
 
-__all__ = ["SCHEMA", "synthesize", "DisturbanceModel", "disturbance_model", "with_static_correction", "MPCRuntime", "MPCFactory", "mpc_controller", "solve_time_statistics",
+__all__ = ["SCHEMA", "synthesize", "DisturbanceModel", "FeedforwardGain", "disturbance_model", "with_static_correction", "MPCRuntime", "MPCFactory", "mpc_controller", "solve_time_statistics",
            "FALLBACKS"]
 
 #: fallbacks in the order they are tried after a failed solve
@@ -174,6 +174,44 @@ def disturbance_model(kind: str, A: np.ndarray, B: np.ndarray, Cm: np.ndarray, C
     return DisturbanceModel(kind, Bd, Cd, sol[:nx], sol[nx:])
 
 
+@dataclass(frozen=True, eq=False)
+class FeedforwardGain:
+    """The estimated gain error ``Theta`` (nu x nu) of the rigid-body feed-forward (``feedforward_gain_std``).
+
+    The estimator's model gains ``x+ = ... + Br Theta tau_ff`` (``Br``: the input matrix's rigid-body rows,
+    ``Theta`` constant, ``theta = Theta.ravel()``): the rigid-body torque the feed-forward misses, which for
+    an unknown payload scales with the reference acceleration (``Theta = I - J_true J_nom^-1``).  The term
+    is bilinear in ``(theta, tau_ff)``: the filter of ``[x; d; theta]`` is the time-varying Kalman filter of
+    the model with ``tau_ff`` known, its covariance ``P`` propagated every sample from ``P0`` (the steady
+    prior covariance of ``[x; d]``, ``std^2 I`` for ``theta``, uncorrelated).  Without feed-forward the
+    ``theta`` columns decouple and the filter converges back to the steady gain of ``[x; d]`` (the
+    controller's linear equivalent); at ``tau_ff = 0`` with ``P = P0`` it is that gain exactly.
+
+    Attributes
+    ----------
+    Br : ndarray, shape (nx, nu)
+    P0 : ndarray, shape (nx + nd + nu^2, nx + nd + nu^2)
+    W : ndarray, shape (nx + nd, nx + nd)
+        Process-noise covariance of ``[x; d]`` per sample (``theta`` has none).
+    V : ndarray, shape (p, p)
+        Measurement-noise covariance.
+    """
+
+    Br: np.ndarray
+    P0: np.ndarray
+    W: np.ndarray
+    V: np.ndarray
+
+    @property
+    def n(self) -> int:
+        return self.Br.shape[1] ** 2
+
+    def regressor(self, tau: np.ndarray) -> np.ndarray:
+        """``Br kron(I, tau')`` (nx, nu^2): ``Br Theta tau`` as a linear map of ``theta``."""
+        nu = self.Br.shape[1]
+        return self.Br @ np.kron(np.eye(nu), np.asarray(tau, float).reshape(1, nu))
+
+
 class MPCRuntime:
     """The running MPC (a :class:`~flexctl.synthesis.controller.ControllerRuntime`): ``reset()``,
     ``set_feedforward(tau_ff)`` before each ``step(y, r) -> u``, ``statistics()`` of its solves.
@@ -192,11 +230,14 @@ class MPCRuntime:
         |total torque| limits (N m).
     dt : float
         Sample time (s).
+    gain : FeedforwardGain, optional
+        The feed-forward gain error to estimate (its time-varying filter replaces the gain ``M``
+        while the feed-forward moves the arm).
     """
 
     def __init__(self, qp: ParametricQP, Cm: np.ndarray, M: np.ndarray, disturbance: DisturbanceModel,
                  limit: np.ndarray, dt: float, warm_start: bool = True, Dm: np.ndarray | None = None,
-                 Bf: np.ndarray | None = None):
+                 Bf: np.ndarray | None = None, gain: FeedforwardGain | None = None):
         p = qp.problem
         self.disturbance = disturbance
         nd = disturbance.nd
@@ -209,11 +250,21 @@ class MPCRuntime:
         self.limit = np.asarray(limit, float).reshape(self.nu)
         self.Ae, self.Be, self.Ce = _estimator_model(p, Cm, disturbance)
         self.M = np.asarray(M, float)
+        self.gain = gain
+        if gain is not None:
+            ne, ng = self.nx + self.nd, gain.n
+            self._H = np.hstack([self.Ce, np.zeros((self.Ce.shape[0], ng))])
+            self._F = np.block([[self.Ae, np.zeros((ne, ng))], [np.zeros((ng, ne)), np.eye(ng)]])
+            self._Q = np.zeros((ne + ng, ne + ng))
+            self._Q[:ne, :ne] = gain.W
         self.reset()
 
     def reset(self) -> None:
         """Zero the estimate, the previous input, the plan and the statistics."""
         self.xe = np.zeros(self.nx + self.nd)       # prior estimate of [x; d]
+        if self.gain is not None:
+            self.theta = np.zeros(self.gain.n)         # prior estimate of the feed-forward gain error
+            self.P = self.gain.P0.copy()              # prior covariance of [x; d; theta]
         self.u_prev = np.zeros(self.nu)
         self.tau_prev = np.zeros(self.nu)             # total torque held over the last sample
         self.tau_ff = np.zeros((self.N, self.nu))     # the feed-forward over the horizon, written in place
@@ -253,7 +304,10 @@ class MPCRuntime:
         ff = self.tau_ff
         # measured deviation; the model's feedthrough (static correction) acts on the held total torque
         dev = np.asarray(y, float) - np.asarray(r, float) - self.Dm @ self.tau_prev
-        xe = self.xe + self.M @ (dev - self.Ce @ self.xe)
+        if self.gain is None:
+            xe = self.xe + self.M @ (dev - self.Ce @ self.xe)
+        else:
+            xe = self._gain_update(dev)
         x, us = xe[:self.nx], self._us0
         if self.nd:                                  # the deviation from the steady target (x_s, u_s)
             d = xe[self.nx:]
@@ -264,6 +318,9 @@ class MPCRuntime:
         np.subtract(self.limit, ff, out=ub)
         ub -= us
         w = None if self.Bf is None else ff @ self._BfT                     # (N, nx) feed-forward excitation
+        if self.gain is not None:                    # + the rigid-body torque the feed-forward misses
+            wg = ff @ self.theta.reshape(self.nu, self.nu).T @ self.gain.Br.T
+            w = wg if w is None else w + wg
         res = self.qp.solve(x, self.u_prev - us, lb, ub, warm_start=self.warm_start, w=w)
         self.steps += 1
         self.solve_times.append(res.solve_time)
@@ -295,9 +352,33 @@ class MPCRuntime:
         self.xe = self.Ae @ xe + self.Be @ u
         if self.Bf is not None:
             self.xe[:self.nx] += self.Bf @ ff[0]
+        if self.gain is not None:
+            self._gain_predict(ff[0])
         # the horizon moves on: without a new set_feedforward the last profile is shifted
         ff[:-1] = ff[1:]
         return u
+
+    def _gain_update(self, dev: np.ndarray) -> np.ndarray:
+        """Measurement update of ``[x; d; theta]`` (Joseph form); the posterior ``[x; d]``."""
+        P, H = self.P, self._H
+        PH = P @ H.T
+        K = np.linalg.solve(H @ PH + self.gain.V, PH.T).T
+        innovation = dev - self.Ce @ self.xe
+        ne = self.nx + self.nd
+        xe = self.xe + K[:ne] @ innovation
+        self.theta = self.theta + K[ne:] @ innovation
+        IKH = np.eye(P.shape[0]) - K @ H
+        self.P = IKH @ P @ IKH.T + K @ self.gain.V @ K.T
+        return xe
+
+    def _gain_predict(self, tau_ff: np.ndarray) -> None:
+        """Time update of the covariance and of the state's feed-forward gain term (``self.xe`` already holds
+        the rest of the time update)."""
+        G = self.gain.regressor(tau_ff)
+        self.xe[:self.nx] += G @ self.theta
+        F = self._F
+        F[:self.nx, self.nx + self.nd:] = G
+        self.P = F @ self.P @ F.T + self._Q
 
     def statistics(self) -> dict[str, Any]:
         """JSON-ready solver statistics of the run since :meth:`reset`."""
@@ -321,9 +402,9 @@ class MPCFactory:
 
     def __init__(self, problem: MPCProblem, formulation: str, solver: str, Cm: np.ndarray, M: np.ndarray,
                  disturbance: DisturbanceModel, limit: np.ndarray, dt: float, warm_start: bool,
-                 Dm: np.ndarray | None = None, Bf: np.ndarray | None = None):
+                 Dm: np.ndarray | None = None, Bf: np.ndarray | None = None, gain: FeedforwardGain | None = None):
         self.problem, self.formulation, self.solver = problem, formulation, solver
-        self.Bf = Bf
+        self.Bf, self.gain = Bf, gain
         self.Dm = np.zeros((Cm.shape[0], problem.nu)) if Dm is None else np.asarray(Dm, float)
         self.Cm, self.M, self.limit, self.dt, self.warm_start = Cm, M, limit, dt, warm_start
         self.disturbance, self.nd = disturbance, disturbance.nd
@@ -332,7 +413,7 @@ class MPCFactory:
 
     def __call__(self) -> MPCRuntime:
         return MPCRuntime(self._template.fresh(), self.Cm, self.M, self.disturbance, self.limit, self.dt,
-                          self.warm_start, self.Dm, self.Bf)
+                          self.warm_start, self.Dm, self.Bf, self.gain)
 
     def _linear_equivalent(self) -> control.StateSpace:
         p, K, dm = self.problem, self._template.K, self.disturbance
@@ -461,11 +542,19 @@ def mpc_controller(design: control.StateSpace, measurements: Sequence[str], sett
         We[n:, n:] = Wd * dt
     We += 1e-14 * np.trace(We) * np.eye(n + nd)
     Mk, Pk, est_poles = dkalman(Ae, Ce, We, np.diag(std**2))
+    gain = None
+    if s["feedforward_gain_std"] > 0:
+        Br = Bd - Bf                                 # the input matrix's rigid-body rows (d_f rows: zero)
+        ng = m * m
+        P0 = np.zeros((n + nd + ng, n + nd + ng))
+        P0[:n + nd, :n + nd] = Pk
+        P0[n + nd:, n + nd:] = s["feedforward_gain_std"] ** 2 * np.eye(ng)
+        gain = FeedforwardGain(Br, P0, We, np.diag(std**2))
 
     try:
         factory = MPCFactory(problem, s["formulation"], s["solver"], Cm, Mk, dist,
                              np.asarray(torque_limit, float), dt, s["warm_start"], Dm,
-                             Bf if s["feedforward_preview"] else None)
+                             Bf if s["feedforward_preview"] else None, gain)
     except ValueError as exc:       # solver / formulation combination
         raise DesignError(file, "mpc.solver", s["solver"], str(exc)) from None
     K = factory._template.K
@@ -476,7 +565,7 @@ def mpc_controller(design: control.StateSpace, measurements: Sequence[str], sett
         raise SynthesisError("unconstrained MPC closed loop on the design model is not stable (check the weights)")
     info = {
         "order": n + nd + m, "horizon": problem.N, "solver": s["solver"], "formulation": s["formulation"],
-        "offset_free": bool(nd), "disturbance": dist.kind, "qp_variables": factory._template.n_var,
+        "offset_free": bool(nd), "disturbance": dist.kind, "feedforward_gain": gain is not None, "qp_variables": factory._template.n_var,
         "qp_constraints": factory._template.n_con, "soft_tip_deflection_limit_m": lim_tip,
         "K_lqr": K, "K_norm": float(np.linalg.norm(K, 2)), "kalman_gain": Mk,
         "estimator_poles": est_poles, "closed_loop_poles": cl, "pole_domain": f"z (dt = {dt} s)",
