@@ -478,7 +478,7 @@ class _MPCKeys(_Settings):
     """
     feedforward_gain_std: float = _key(0.0, nonnegative)
     """Prior standard deviation (1) of the estimated gain error of the rigid-body feed-forward: the
-    rigid-body torque ``Theta tau_ff`` it misses (an unknown payload: ``Theta = I - J_true J_nom^-1``), a
+    rigid-body torque ``Theta tau_ff`` it misses (an unknown payload: ``Theta = J_nom J_true^-1 - I``), a
     constant 2 x 2 matrix the filter estimates from the measurements while the feed-forward moves the arm
     and the QP predicts over the horizon from the previewed feed-forward; 0 = off.
     """

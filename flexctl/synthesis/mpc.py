@@ -33,6 +33,23 @@ the Kalman filter estimates what the preview mispredicts (unmodelled and nonline
 feed-forward), the QP predicts its decay, and the terminal Riccati gain and the linear equivalent
 include it.
 
+With ``feedforward_gain_std > 0`` the filter also estimates the gain error ``Theta`` (2 x 2, constant)
+of the rigid-body feed-forward, ``x+ = Ad x + Bd u + Br Theta tau_ff`` (``Br``: ``Bd``'s rigid-body rows,
+:class:`FeedforwardGain`): with an unknown payload (rigid-body inertia ``J_true`` instead of ``J_nom``)
+the feed-forward ``tau_ff = J_nom q''_ref`` leaves the rigid-body acceleration error
+``(J_true^-1 - J_nom^-1) tau_ff = J_nom^-1 Theta tau_ff``, ``Theta = J_nom J_true^-1 - I``: proportional
+to the reference acceleration, which an integrating disturbance follows only with the lag of its
+(necessarily slow) estimate.  The term
+is bilinear in ``(Theta, tau_ff)`` with ``tau_ff`` known, so the filter of ``[x; d; Theta]`` is the
+time-varying Kalman filter of that model (its covariance propagated every sample), and the QP predicts
+``Br Theta tau_ff,k`` over the horizon from the previewed feed-forward, as it predicts ``Bf tau_ff,k``.
+Without feed-forward the ``Theta`` columns decouple: the covariance's cross terms decay with the
+estimator's poles, the gain returns to the steady one and the loop at rest becomes the linear
+equivalent (whose closed-loop eigenvalues therefore say nothing about the estimate of ``Theta``
+during a move and the seconds after it; the simulations do).  What the nominal design model
+mispredicts while the feed-forward acts (the flexible response of a different arm) also enters the
+estimate of ``Theta``.
+
 Weights (``[mpc]``) have the meaning of the LQG ones (continuous-time cost rates,
 multiplied by ``dt``): joint errors theta1 and alpha, their rates, the elastic tip
 deflection and its rate, torques and torque rates.
@@ -180,7 +197,7 @@ class FeedforwardGain:
 
     The estimator's model gains ``x+ = ... + Br Theta tau_ff`` (``Br``: the input matrix's rigid-body rows,
     ``Theta`` constant, ``theta = Theta.ravel()``): the rigid-body torque the feed-forward misses, which for
-    an unknown payload scales with the reference acceleration (``Theta = I - J_true J_nom^-1``).  The term
+    an unknown payload scales with the reference acceleration (``Theta = J_nom J_true^-1 - I``).  The term
     is bilinear in ``(theta, tau_ff)``: the filter of ``[x; d; theta]`` is the time-varying Kalman filter of
     the model with ``tau_ff`` known, its covariance ``P`` propagated every sample from ``P0`` (the steady
     prior covariance of ``[x; d]``, ``std^2 I`` for ``theta``, uncorrelated).  Without feed-forward the
