@@ -148,3 +148,29 @@ def test_no_error_no_estimate():
 def test_negative_std_is_refused():
     with pytest.raises(DesignError, match="feedforward_gain_std"):
         settings(feedforward_gain_std=-1.0)
+
+
+def test_the_bundle_carries_the_gain_filter_and_c_export_is_refused(tmp_path, capsys):
+    """The json/mat record of such an MPC holds the filter's matrices (the ones the runtime uses); the C,
+    which runs the steady gain, is refused up front (one line naming the key, exit 2, nothing written)."""
+    from pathlib import Path
+
+    from flexctl.cli import main
+    from flexctl.export._systems import mpc_record
+
+    ctrl = make(feedforward_gain_std=0.5)
+    rec = mpc_record(ctrl)
+    g = ctrl.factory.gain
+    assert rec["ffgain_std"] == 0.5
+    for key, value in (("ffgain_Br", g.Br), ("ffgain_P0", g.P0), ("ffgain_W", g.W), ("ffgain_V", g.V)):
+        assert np.array_equal(rec[key], value)
+    assert rec["ffgain_P0"][-4:, -4:] == pytest.approx(0.25 * np.eye(4), abs=0)
+    assert "ffgain_Br" not in mpc_record(make())
+
+    design = Path(__file__).resolve().parents[1] / "designs" / "mpc_robust_start.toml"
+    out = tmp_path / "c"
+    rc = main(["export", str(design), "--format", "c", "--out", str(out)])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 2 and len(err) == 1
+    assert "'mpc.feedforward_gain_std'" in err[0] and "steady Kalman gain" in err[0]
+    assert not out.exists()

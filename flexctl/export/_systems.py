@@ -99,7 +99,10 @@ def mpc_record(controller: Controller) -> dict[str, Any]:
             "K_lqr": qp.K, "P": qp.P, "solver": f.solver, "formulation": f.formulation,
             "warm_start": bool(f.warm_start), "TorqueLimit": np.asarray(f.limit, float),
             "qp_H": _dense(qd.H), "qp_A": _dense(qd.A), "qp_g0": qd.g0, "qp_Gz": qd.Gz,
-            "qp_Az_lb": qd.Az_lb, "qp_lba0": qd.lba0, "qp_uba0": qd.uba0}
+            "qp_Az_lb": qd.Az_lb, "qp_lba0": qd.lba0, "qp_uba0": qd.uba0,
+            **({} if f.gain is None else {"ffgain_std": float(controller.settings["feedforward_gain_std"]),
+                                          "ffgain_Br": f.gain.Br, "ffgain_P0": f.gain.P0, "ffgain_W": f.gain.W,
+                                          "ffgain_V": f.gain.V})}
 
 
 def _dense(M) -> np.ndarray:
@@ -168,7 +171,7 @@ def codegen_controller(controller: Controller) -> Controller:
     from ..synthesis.mpc import MPCFactory
 
     g = MPCFactory(f.problem, f.formulation, CODEGEN_SOLVER, f.Cm, f.M, f.disturbance, f.limit, f.dt, f.warm_start,
-                   f.Dm, f.Bf)
+                   f.Dm, f.Bf, f.gain)
     return Controller(kind="mpc", dt=controller.dt, measurements=controller.measurements,
                       design_model=controller.design_model, factory=g,
                       settings={**controller.settings, "solver": CODEGEN_SOLVER},
