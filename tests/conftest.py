@@ -18,6 +18,24 @@ os.environ["PYTHONPATH"] = os.pathsep.join([str(ROOT)] + [p for p in os.environ.
 SEED = ROOT / "designs" / "seed_arm.toml"
 
 
+def one_line_error(capsys, argv: list[str], *fragments: str) -> str:
+    """Run the CLI with ``argv``: exit code 2 and one line on stderr, no traceback, holding every one
+    of ``fragments``; returns that line."""
+    from flexctl.cli import main
+
+    try:
+        code = main(argv)
+    except SystemExit as exc:                   # argparse's own errors exit 2 with one line
+        code = exc.code
+    err = capsys.readouterr().err
+    assert code == 2, err
+    assert err.endswith("\n") and err.count("\n") == 1, err
+    assert "Traceback" not in err
+    for f in fragments:
+        assert f in err, (f, err)
+    return err
+
+
 @pytest.fixture(scope="session")
 def seed_arm():
     from flexctl.params import load_arm

@@ -13,6 +13,8 @@ from pathlib import Path
 
 import pytest
 
+from conftest import one_line_error
+
 from flexctl.cli import main
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -22,18 +24,6 @@ TUNE_START = str(ROOT / "designs" / "lqg_robust_start.toml")
 SWEEP = str(ROOT / "designs" / "sweep_payload.toml")
 
 
-def _one_line_error(capsys, argv: list[str], *fragments: str) -> str:
-    try:
-        code = main(argv)
-    except SystemExit as exc:                   # argparse's own errors exit 2 with one line
-        code = exc.code
-    err = capsys.readouterr().err
-    assert code == 2, err
-    assert err.endswith("\n") and err.count("\n") == 1, err
-    assert "Traceback" not in err
-    for f in fragments:
-        assert f in err, (f, err)
-    return err
 
 
 @pytest.fixture()
@@ -61,14 +51,14 @@ _FOLDER_COMMANDS = {
 
 @pytest.mark.parametrize("command", sorted(_FOLDER_COMMANDS))
 def test_out_folder_that_is_a_file(command, blocker, capsys):
-    _one_line_error(capsys, [*_FOLDER_COMMANDS[command], "--out", "blocker"],
+    one_line_error(capsys, [*_FOLDER_COMMANDS[command], "--out", "blocker"],
                     f"flexctl {command}: error:", "'--out'", "'blocker'", "a writable folder (this is a file)")
     assert _left(blocker.parent) == ["blocker"]
 
 
 @pytest.mark.parametrize("command", sorted(_FOLDER_COMMANDS))
 def test_out_folder_under_a_file(command, blocker, capsys):
-    _one_line_error(capsys, [*_FOLDER_COMMANDS[command], "--out", "blocker/figs"],
+    one_line_error(capsys, [*_FOLDER_COMMANDS[command], "--out", "blocker/figs"],
                     "'--out'", "'blocker/figs'", "a writable folder (blocker is a file)")
     assert _left(blocker.parent) == ["blocker"]
 
@@ -87,7 +77,7 @@ def _bench_dir(tmp_path: Path) -> Path:
 def test_bench_out_folder_is_refused_before_any_benchmark(blocker, capsys):
     folder = _bench_dir(blocker.parent)
     (blocker.parent / "results").mkdir()
-    _one_line_error(capsys, ["bench", "--dir", str(folder), "--out", "results"],
+    one_line_error(capsys, ["bench", "--dir", str(folder), "--out", "results"],
                     "'--out'", "'results'", "a file to write (this is a folder)")
     assert not (folder / "ran").exists()
     assert _left(blocker.parent / "results") == []
@@ -95,7 +85,7 @@ def test_bench_out_folder_is_refused_before_any_benchmark(blocker, capsys):
 
 def test_bench_out_under_a_file_is_refused_before_any_benchmark(blocker, capsys):
     folder = _bench_dir(blocker.parent)
-    _one_line_error(capsys, ["bench", "--dir", str(folder), "--out", "blocker/bench.json"],
+    one_line_error(capsys, ["bench", "--dir", str(folder), "--out", "blocker/bench.json"],
                     "'--out'", "a file in a writable folder (blocker is a file)")
     assert not (folder / "ran").exists()
 
@@ -111,7 +101,7 @@ def test_bench_out_in_a_new_folder_is_written(blocker, capsys):
 
 def test_tune_out_that_is_a_folder(blocker, capsys):
     (blocker.parent / "tuned").mkdir()
-    _one_line_error(capsys, ["tune", TUNE_START, "--out", "tuned", "--budget", "1", "--workers", "1"],
+    one_line_error(capsys, ["tune", TUNE_START, "--out", "tuned", "--budget", "1", "--workers", "1"],
                     "flexctl tune: error:", "'--out'", "'tuned'", "a file to write (this is a folder)")
     assert _left(blocker.parent) == ["blocker", "tuned"]
     assert _left(blocker.parent / "tuned") == []
@@ -122,7 +112,7 @@ def test_tune_out_that_is_a_folder(blocker, capsys):
     ("blocker/tune", "a writable folder (blocker is a file)"),
 ])
 def test_tune_report_folder_that_cannot_be_written(report, allowed, blocker, capsys):
-    _one_line_error(capsys, ["tune", TUNE_START, "--out", "t.toml", "--report", report, "--budget", "1",
+    one_line_error(capsys, ["tune", TUNE_START, "--out", "t.toml", "--report", report, "--budget", "1",
                              "--workers", "1"], "'--report'", f"'{report}'", allowed)
     assert _left(blocker.parent) == ["blocker"]          # no tuned design written either
 
@@ -135,7 +125,7 @@ def _closed_port() -> int:
 
 def test_tune_unreachable_scheduler(blocker, capsys):
     address = f"tcp://127.0.0.1:{_closed_port()}"
-    _one_line_error(capsys, ["tune", TUNE_START, "--out", "t.toml", "--scheduler", address, "--budget", "1"],
+    one_line_error(capsys, ["tune", TUNE_START, "--out", "t.toml", "--scheduler", address, "--budget", "1"],
                     "'--scheduler'", f"'{address}'", "a reachable Dask scheduler address",
                     "nothing accepts connections")
     assert _left(blocker.parent) == ["blocker"]
@@ -143,7 +133,7 @@ def test_tune_unreachable_scheduler(blocker, capsys):
 
 @pytest.mark.skipif(sys.platform != "linux", reason="/proc refuses new files only on Linux")
 def test_out_folder_where_no_file_can_be_created(blocker, capsys):
-    _one_line_error(capsys, [*_FOLDER_COMMANDS["converge"], "--out", "/proc/flexctl-figures"],
+    one_line_error(capsys, [*_FOLDER_COMMANDS["converge"], "--out", "/proc/flexctl-figures"],
                     "'--out'", "'/proc/flexctl-figures'", "a writable folder (no file can be created in /proc")
 
 
@@ -162,14 +152,14 @@ def test_misspelt_table_is_named_not_dumped(source, old, new, key, allowed, tmp_
     path = tmp_path / "typo.toml"
     path.write_text(text.replace(old, new))
     shown = "'<array of tables>'" if new.startswith("[[") else "'<table>'"
-    err = _one_line_error(capsys, ["design", "--check", str(path)], f"{path}: key {key}: value {shown}: unknown key",
+    err = one_line_error(capsys, ["design", "--check", str(path)], f"{path}: key {key}: value {shown}: unknown key",
                           allowed)
     assert "{" not in err and len(err) < 300, err
 
 
 def test_bench_only_names_the_benchmark_as_written(blocker, capsys):
     folder = _bench_dir(blocker.parent)
-    _one_line_error(capsys, ["bench", "--dir", str(folder), "--only", "nope", "--out", "b.json"],
+    one_line_error(capsys, ["bench", "--dir", str(folder), "--only", "nope", "--out", "b.json"],
                     "key '--only': value 'nope': one of marker")
     assert not (folder / "ran").exists()
 
@@ -179,7 +169,7 @@ def test_sweep_report_only_without_results(out, blocker, capsys):
     """--report-only on a folder with no results of the sweep reports nothing (it wrote an empty
     report of 0/0 samples, 'passes up to None', and exit 1)."""
     (blocker.parent / "empty").mkdir()
-    _one_line_error(capsys, ["sweep", SWEEP, "--report-only", "--out", out],
+    one_line_error(capsys, ["sweep", SWEEP, "--report-only", "--out", out],
                     "key '--report-only'", f"value '{out}'", "results.jsonl has none; run the sweep first")
     assert _left(blocker.parent) == ["blocker", "empty"] and _left(blocker.parent / "empty") == []
 
@@ -199,7 +189,7 @@ def _unsynthesizable(folder: Path) -> Path:
 
 def test_export_of_a_design_without_a_controller(blocker, capsys):
     design = _unsynthesizable(blocker.parent)
-    _one_line_error(capsys, ["export", str(design), "--format", "json", "--out", "exported"],
+    one_line_error(capsys, ["export", str(design), "--format", "json", "--out", "exported"],
                     "flexctl export: error:", "blind.toml: synthesis failed:", "no stabilizing solution")
     assert not (blocker.parent / "exported").exists()           # no empty output folder either
 
@@ -209,7 +199,7 @@ def test_sweep_of_a_design_without_a_controller(blocker, capsys):
     (blocker.parent / "sweep.toml").write_text(
         '[sweep]\nname = "blind"\ndesign = "blind.toml"\nseed = 1\nsamples = 1\nplants = ["linear"]\n'
         '[parameters.payload_mass]\ndistribution = "uniform"\nlow = 0.0\nhigh = 0.01\n')
-    _one_line_error(capsys, ["sweep", "sweep.toml", "--workers", "0", "--out", "out", "--no-progress"],
+    one_line_error(capsys, ["sweep", "sweep.toml", "--workers", "0", "--out", "out", "--no-progress"],
                     "flexctl sweep: error:", "blind.toml: synthesis failed:")
     assert not (blocker.parent / "out").exists()
 
@@ -221,15 +211,15 @@ def test_sweep_of_a_design_without_a_controller(blocker, capsys):
 ])
 def test_simulate_beyond_the_step_budget_is_refused_before_it_starts(argv, key, value, need, capsys):
     """Refused before the time grid and the input are allocated (2e12 steps would be 16 TB)."""
-    _one_line_error(capsys, ["simulate", SEED, "--input", "pulse", "--elements", "4", *argv],
+    one_line_error(capsys, ["simulate", SEED, "--input", "pulse", "--elements", "4", *argv],
                     f"key '{key}': value {value}:", need, "a longer --dt or a shorter --duration")
 
 
 def test_converge_meshes_are_held_to_the_fe_size_budget_as_modes_is(capsys):
     """Each mesh of the study is refused as ``modes --elements`` refuses it (the study ran a
     2000-element dense eigen-analysis, 5e12 operations, before)."""
-    modes = _one_line_error(capsys, ["modes", SEED, "--elements", "2000"], "5.1e+12 floating-point operations")
-    conv = _one_line_error(capsys, ["converge", SEED, "--elements", "2,3,2000"],
+    modes = one_line_error(capsys, ["modes", SEED, "--elements", "2000"], "5.1e+12 floating-point operations")
+    conv = one_line_error(capsys, ["converge", SEED, "--elements", "2,3,2000"],
                            "argument --elements: '2,3,2000': 2000 elements per link:")
     assert modes.split("'2000': ", 1)[1] == conv.split("2000 elements per link: ", 1)[1]
 
@@ -237,7 +227,7 @@ def test_converge_meshes_are_held_to_the_fe_size_budget_as_modes_is(capsys):
 def test_reduce_of_a_sweep_file_names_both_kinds_it_takes(capsys):
     """reduce takes an arm file or a controller design: the line says so (it said 'an arm file
     has [arm], ...' as if only an arm file were taken)."""
-    _one_line_error(capsys, ["reduce", SWEEP], "key '[sweep]'",
+    one_line_error(capsys, ["reduce", SWEEP], "key '[sweep]'",
                     "this is a sweep file; flexctl reduce takes an arm file ([arm], [link1], [link2] and [masses]) "
                     "or a controller design ([design]")
 
@@ -384,5 +374,5 @@ def test_long_or_nested_values_keep_the_line_short(old, new, key, shown, allowed
     (tmp_path / "seed_arm.toml").write_text((ROOT / "designs" / "seed_arm.toml").read_text())
     path = tmp_path / "long.toml"
     path.write_text(text.replace(old, new))
-    err = _one_line_error(capsys, ["design", "--check", str(path)], f"key '{key}': value {shown}: {allowed}")
+    err = one_line_error(capsys, ["design", "--check", str(path)], f"key '{key}': value {shown}: {allowed}")
     assert len(err) < 300, err

@@ -11,32 +11,20 @@ import control
 import numpy as np
 import pytest
 
+from test_mpc_offset_free import DT, plant as offset_free_plant
+
 from flexctl.exceptions import DesignError
 from flexctl.synthesis.mpc import SCHEMA, mpc_controller
 from flexctl._validate import read_table
 
-DT = 0.01
 MEAS = ("theta1", "alpha", "tip_deflection")
-W, ZETA = 2 * np.pi * 5.0, 0.02
 #: the injected gain error: the rigid-body torque error is THETA @ tau_ff
 THETA = np.array([[-0.35, 0.10], [-0.20, -0.55]])
 
 
 def plant() -> control.StateSpace:
-    """States [q1, q1', q2, q2', z, z'] (modal)."""
-    A = np.zeros((6, 6))
-    A[0, 1] = A[2, 3] = A[4, 5] = 1.0
-    A[5, 4], A[5, 5] = -W * W, -2 * ZETA * W
-    B = np.zeros((6, 2))
-    B[1] = [20.0, 0.0]
-    B[3] = [-10.0, 40.0]
-    B[5] = [30.0, -15.0]
-    C = np.array([[1.0, 0, 0, 0, 0.05, 0],          # theta1: rigid angle + elastic root slope
-                  [0, 0, 1.0, 0, -0.03, 0],         # alpha
-                  [0.5, 0, 0.5, 0, 0.02, 0],        # tip
-                  [0, 0, 0, 0, 0.02, 0]])           # tip_deflection (elastic)
-    return control.ss(A, B, C, np.zeros((4, 2)), inputs=["tau1", "tau2"],
-                      outputs=["theta1", "alpha", "tip", "tip_deflection"])
+    """States [q1, q1', q2, q2', z, z'] (modal): the offset-free tests' plant with its rigid joints."""
+    return offset_free_plant(rigid=True)
 
 
 def settings(**kw):

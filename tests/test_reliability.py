@@ -17,6 +17,8 @@ from pathlib import Path
 
 import pytest
 
+from conftest import one_line_error
+
 from flexctl.cli import main
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -42,18 +44,6 @@ def _set(text: str, table: str, key: str, value: str) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _one_line_error(capsys, argv: list[str], *fragments: str) -> str:
-    try:
-        code = main(argv)
-    except SystemExit as exc:                   # argparse's own errors exit 2 with one line
-        code = exc.code
-    err = capsys.readouterr().err
-    assert code == 2, err
-    assert err.endswith("\n") and err.count("\n") == 1, err
-    assert "Traceback" not in err
-    for f in fragments:
-        assert f in err, (f, err)
-    return err
 
 
 @pytest.fixture()
@@ -106,7 +96,7 @@ BAD_DESIGNS = [
 @pytest.mark.parametrize("text, key, allowed", [c[1:] for c in BAD_DESIGNS], ids=[c[0] for c in BAD_DESIGNS])
 def test_bad_design_file_is_one_line_naming_file_and_key(work, capsys, text, key, allowed):
     (work / "d.toml").write_text(text)
-    _one_line_error(capsys, ["design", "d.toml"], "d.toml", f"'{key}'", allowed)
+    one_line_error(capsys, ["design", "d.toml"], "d.toml", f"'{key}'", allowed)
 
 
 #: (id, arm-file text, key, fragment)
@@ -128,13 +118,13 @@ BAD_ARMS = [
 @pytest.mark.parametrize("text, key, allowed", [c[1:] for c in BAD_ARMS], ids=[c[0] for c in BAD_ARMS])
 def test_bad_arm_file_is_one_line_naming_file_and_key(work, capsys, text, key, allowed):
     (work / "a.toml").write_text(text)
-    _one_line_error(capsys, ["modes", "a.toml"], "a.toml", f"'{key}'", allowed)
+    one_line_error(capsys, ["modes", "a.toml"], "a.toml", f"'{key}'", allowed)
 
 
 def test_bad_arm_behind_a_design_names_the_arm_file(work, capsys):
     (work / "arm.toml").write_text(_set(SEED_ARM, "link1", "thickness", "1e300"))
     (work / "d.toml").write_text(LQG)
-    _one_line_error(capsys, ["design", "d.toml"], "arm.toml", "'link1.thickness'")
+    one_line_error(capsys, ["design", "d.toml"], "arm.toml", "'link1.thickness'")
 
 
 SWEEP = (ROOT / "designs" / "sweep_payload.toml").read_text()
@@ -149,13 +139,13 @@ SWEEP = (ROOT / "designs" / "sweep_payload.toml").read_text()
 def test_sweep_sample_count_against_its_budget(work, capsys, text, key, fragment):
     (work / "lqg.toml").write_text(LQG)
     (work / "s.toml").write_text(text)
-    _one_line_error(capsys, ["design", "--check", "s.toml"], "s.toml", f"'{key}'", fragment)
+    one_line_error(capsys, ["design", "--check", "s.toml"], "s.toml", f"'{key}'", fragment)
 
 
 def test_plant_only_report_named_after_a_too_long_file_name(work, capsys):
     long = "a" * 200 + ".toml"
     (work / long).write_text(SEED_ARM)
-    _one_line_error(capsys, ["report", long, "--out", "out"], "'<file name>'", "at most 120 characters")
+    one_line_error(capsys, ["report", long, "--out", "out"], "'<file name>'", "at most 120 characters")
     assert not (work / "out").exists() or not any((work / "out").iterdir())
 
 
@@ -178,22 +168,22 @@ BAD_FILES = [
 @pytest.mark.parametrize("raw, fragment", [c[1:] for c in BAD_FILES], ids=[c[0] for c in BAD_FILES])
 def test_unreadable_files_are_one_line(work, capsys, command, raw, fragment):
     (work / "f.toml").write_bytes(raw)
-    _one_line_error(capsys, [command, "f.toml"], "f.toml", fragment)
+    one_line_error(capsys, [command, "f.toml"], "f.toml", fragment)
 
 
 @pytest.mark.parametrize("command", ["design", "modes", "report"])
 def test_folder_missing_file_and_device_are_one_line(work, capsys, command):
     (work / "dir.toml").mkdir()
-    _one_line_error(capsys, [command, "dir.toml"], "dir.toml", "not a folder")
-    _one_line_error(capsys, [command, "absent.toml"], "absent.toml", "file not found")
-    _one_line_error(capsys, [command, "/dev/zero"], "/dev/zero", "regular file")
+    one_line_error(capsys, [command, "dir.toml"], "dir.toml", "not a folder")
+    one_line_error(capsys, [command, "absent.toml"], "absent.toml", "file not found")
+    one_line_error(capsys, [command, "/dev/zero"], "/dev/zero", "regular file")
 
 
 def test_sweep_file_given_where_a_design_is_expected(work, capsys):
     (work / "s.toml").write_text((ROOT / "designs" / "sweep_payload.toml").read_text())
-    _one_line_error(capsys, ["design", "s.toml"], "s.toml", "this is a sweep file; a controller design has [design]")
+    one_line_error(capsys, ["design", "s.toml"], "s.toml", "this is a sweep file; a controller design has [design]")
     (work / "d.toml").write_text(LQG)
-    _one_line_error(capsys, ["sweep", "d.toml", "--workers", "0"], "d.toml",
+    one_line_error(capsys, ["sweep", "d.toml", "--workers", "0"], "d.toml",
                     "this is a controller design; a sweep file has [sweep]")
 
 
@@ -208,7 +198,7 @@ def test_sweep_file_given_where_a_design_is_expected(work, capsys):
     (["report", "--designs-dir", "nowhere"], "'DESIGN'"),
 ])
 def test_bad_cli_arguments_are_one_line(work, capsys, argv, fragment):
-    _one_line_error(capsys, argv, fragment)
+    one_line_error(capsys, argv, fragment)
 
 
 def test_cache_dir_that_is_a_file_stops_before_any_stage(work, capsys, monkeypatch):
@@ -220,11 +210,11 @@ def test_cache_dir_that_is_a_file_stops_before_any_stage(work, capsys, monkeypat
     monkeypatch.setattr(pipeline, "build_report", no_stage)
     (work / "d.toml").write_text(LQG)
     (work / "cachefile").write_text("not a folder")
-    _one_line_error(capsys, ["report", "d.toml", "--cache-dir", "cachefile", "--out", "out"],
+    one_line_error(capsys, ["report", "d.toml", "--cache-dir", "cachefile", "--out", "out"],
                     "'--cache-dir'", "cachefile", "(this is a file)")
     assert not (work / "out" / "t").exists()
     (work / "outfile").write_text("x")
-    _one_line_error(capsys, ["report", "d.toml", "--out", "outfile"], "'--out'", "(this is a file)")
+    one_line_error(capsys, ["report", "d.toml", "--out", "outfile"], "'--out'", "(this is a file)")
 
 
 # ----------------------------------------------------------------------------- Ctrl-C
@@ -445,4 +435,4 @@ def test_scenario_count_against_its_budget(work, capsys, table, value, fragment)
     head, tail = text.split(f"[{table}]", 1)
     tail = tail.replace("samples = 8", f"samples = {value}", 1)
     (work / "d.toml").write_text(head + f"[{table}]" + tail)
-    _one_line_error(capsys, ["design", "--check", "d.toml"], "d.toml", f"'{table}.samples'", fragment)
+    one_line_error(capsys, ["design", "--check", "d.toml"], "d.toml", f"'{table}.samples'", fragment)
