@@ -293,3 +293,15 @@ def test_a_nominal_w3_with_a_payload_set_reports_the_output_form_too(tmp_path):
     assert f"times w3_scale = {spec.controller_settings['w3_scale']:.4g}" in text
     assert "the additive error of those plants has a double pole at s = 0" in text
     assert f"x sigma(T) = {hinf['small_gain'][1]['value']:.4g}" in text
+
+
+def test_the_synthesis_section_says_which_plants_w3_bounds():
+    """The certificate's reading names the plants W3 was fitted to: the truncated modes of the one full
+    plant, or the nominal arm and the scenarios with w3_plants = "uncertainty"."""
+    from flexctl.report.sections.synthesis import _certificate_blocks
+
+    one = _certificate_blocks({"w3T_hinf": 0.5, "w3T_peak_hz": 3.0, "certificate": "||W3 T||"})[-1].text
+    many = _certificate_blocks({"w3T_hinf": 0.5, "w3T_peak_hz": 3.0, "w3_plant_count": 25})[-1].text
+    assert one.endswith("which covers the measured error of the truncated modes.")
+    assert "the measured errors of the 25 full plants it was fitted to" in many
+    assert "no guarantee" in _certificate_blocks({"w3T_hinf": 2.0, "w3_plant_count": 25})[-1].text

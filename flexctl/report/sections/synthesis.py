@@ -122,10 +122,14 @@ def _certificate_blocks(info: Mapping[str, Any]) -> list[Any]:
     cert = str(info.get("certificate", "||W3 T||"))
     val = info.get("w3T_hinf")
     peak = info.get("w3T_peak_hz")
+    n = int(info.get("w3_plant_count", 1))          # full plants whose error W3 bounds
     blocks: list[Any] = [Heading("Robust stability: the model error and its bound W3")]
     if "w3_curve" in info:
+        against = ("the full plant" if n == 1 else
+                   f"{n} full plants (the nominal arm and the {n - 1} scenarios of the uncertainty set; "
+                   "their envelope, the largest error at each frequency)")
         blocks.append(Figure("w3", plot_w3(info["w3_curve"], cert, val, peak, str(info.get("uncertainty", ""))),
-                             "Left: the error of the design model against the full plant, measured, and the bound W3 "
+                             f"Left: the error of the design model against {against}, measured, and the bound W3 "
                              "fitted over it; right: the certificate, the H-infinity norm of W3 times the closed-loop "
                              "map it multiplies (robust stability when below 1)."))
     if val is not None:
@@ -133,7 +137,9 @@ def _certificate_blocks(info: Mapping[str, Any]) -> list[Any]:
         blocks.append(Paragraph(
             f"Reading the certificate: {cert}_inf = {val:.3g}" + (f" (peak at {peak:.3g} Hz)" if peak else "")
             + (": below 1, so by the small-gain theorem the loop stays stable for every model error within W3, "
-               "which covers the measured error of the truncated modes." if ok else
+               + ("which covers the measured error of the truncated modes." if n == 1 else
+                  f"which covers the measured errors of the {n} full plants it was fitted to (the nominal arm "
+                  "and the scenarios of the uncertainty set).") if ok else
                ": not below 1, so the small-gain theorem gives no guarantee; stability on the full plant rests on "
                "the eigenvalue check of the verification only.")))
     return blocks
