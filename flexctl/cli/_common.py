@@ -71,7 +71,6 @@ def elements_list(text: str) -> list[int]:
     return vals
 
 
-
 def check_out_folder(path: str | Path, option: str = "--out") -> Path:
     """An output folder named on the command line, checked before any work and creating nothing.
 

@@ -55,7 +55,7 @@ from typing import Callable
 import numpy as np
 import scipy.linalg as la
 
-from ..params import ArmParams
+from ..params import MASS_MODELS, ArmParams
 from ..plant.fe import build_fe_model, element_mass
 from ..plant.modal import modal_analysis
 from . import _corot_kernels as _k
@@ -77,9 +77,6 @@ PLANT_MODELS = {
 
 _NO_DAMPING = np.zeros((0, 0))
 _NO_ELEMENTS = np.zeros(0)
-
-#: mass models of the exact plant (``build_corotational_arm(mass=...)``)
-MASS_MODELS = ("lumped", "consistent")
 
 # 4-point Gauss-Legendre rule on [0, 1]: exact for the consistent mass (J' J is of degree 6 in xi)
 _GX, _GW = np.polynomial.legendre.leggauss(4)
