@@ -54,9 +54,9 @@ def check_exportable(spec: DesignSpec, fmt: str) -> None:
                               f"{', '.join(EXACT_QP_SOLVERS)}")
         if spec.controller_settings.get("feedforward_gain_std", 0.0) > 0:
             raise DesignError(spec.file, "mpc.feedforward_gain_std", spec.controller_settings["feedforward_gain_std"],
-                              "0 for --format c: the generated C runs the steady Kalman gain, not the "
-                              "time-varying filter of the feed-forward's gain error this design verified "
-                              "(its matrices are in the json and mat bundles)")
+                              "feedforward_gain_std = 0 for --format c (the generated C runs the steady Kalman "
+                              "gain, not the time-varying filter of the feed-forward's gain error this design "
+                              "verified; its matrices are in the json and mat bundles)")
         if formulation != CODEGEN_FORMULATION:
             raise DesignError(spec.file, "mpc.formulation", formulation,
                               f"--format c generates the QP solve with CasADi's {CODEGEN_SOLVER!r}, which "
