@@ -48,6 +48,7 @@ if TYPE_CHECKING:
 
 __all__ = ["SCHEMA", "synthesize", "hinf_design_controller", "HinfDesign", "design_generalized_plant", "measured_w3",
            "OUTPUT_SCALE_DEFAULT", "HinfRuntime", "HinfFactory", "quasi_static_compliance", "error_envelope",
+           "scaled_responses",
            "envelope_small_gain", "uncertainty_plants", "RIGID_INVARIANT_PARAMETERS"]
 
 #: default scale of one unit of each measured error (rad -> mrad, m -> mm, strain -> 1e-6)
@@ -131,8 +132,18 @@ def _gain_weight(s: Mapping[str, Any], name: str, n: int, file: str) -> control.
 RIGID_INVARIANT_PARAMETERS = ("link1_E_pct", "link2_E_pct", "zeta")
 
 
+def scaled_responses(plants: Sequence[ModalModel], outputs: Sequence[str], scale: np.ndarray,
+                     fhz: np.ndarray) -> list[np.ndarray]:
+    """Each full plant's frequency response at ``fhz`` (Hz) in scaled output units, (p, m, nf) each."""
+    from ..plant import frequency_response as modal_response
+
+    S = np.diag(1.0 / scale)
+    return [np.einsum("ij,jkf->ikf", S, modal_response(modal, fhz, tuple(outputs))) for modal in plants]
+
+
 def error_envelope(plants: Sequence[ModalModel], outputs: Sequence[str], scale: np.ndarray, fhz: np.ndarray,
-                   Gr: np.ndarray, kind: str) -> tuple[np.ndarray, np.ndarray]:
+                   Gr: np.ndarray, kind: str, *,
+                   responses: Sequence[np.ndarray] | None = None) -> tuple[np.ndarray, np.ndarray]:
     """The largest error of the full ``plants`` against the reduced response ``Gr`` at each frequency.
 
     Parameters
@@ -149,6 +160,8 @@ def error_envelope(plants: Sequence[ModalModel], outputs: Sequence[str], scale: 
     kind : {'output', 'additive'}
         :func:`~flexctl.synthesis.weights.multiplicative_error` or
         :func:`~flexctl.synthesis.weights.additive_error`.
+    responses : sequence of ndarray, optional
+        The plants' :func:`scaled_responses` at ``fhz``, when already computed.
 
     Returns
     -------
@@ -157,16 +170,12 @@ def error_envelope(plants: Sequence[ModalModel], outputs: Sequence[str], scale: 
     which : ndarray of int, shape (nf,)
         The index in ``plants`` of the plant attaining it (the first on a tie).
     """
-    from ..plant import frequency_response as modal_response
-
     if kind not in UNCERTAINTIES:
         raise ValueError(f"kind={kind!r}: must be one of {UNCERTAINTIES}")
-    S = np.diag(1.0 / scale)
-    errs = []
-    for modal in plants:
-        Gf = np.einsum("ij,jkf->ikf", S, modal_response(modal, fhz, tuple(outputs)))
-        errs.append(multiplicative_error(Gf, Gr) if kind == "output" else additive_error(Gf, Gr))
-    errs = np.asarray(errs)
+    if responses is None:
+        responses = scaled_responses(plants, outputs, scale, fhz)
+    error = multiplicative_error if kind == "output" else additive_error
+    errs = np.asarray([error(Gf, Gr) for Gf in responses])
     which = np.argmax(errs, axis=0)
     return errs[which, np.arange(errs.shape[1])], which
 
@@ -480,8 +489,8 @@ def robust_stability_index(hd: HinfDesign, Ks: control.StateSpace, *, modal: Mod
     return out
 
 
-def envelope_small_gain(controller: Controller, plants: Sequence[ModalModel], *, kind: str | None = None,
-                        n_freq: int = 400) -> dict[str, Any]:
+def envelope_small_gain(controller: Controller, plants: Sequence[ModalModel], *,
+                        kinds: Sequence[str] | None = None, n_freq: int = 400) -> list[dict[str, Any]]:
     """``max_f sigma(envelope(f)) sigma(T(f))`` (or ``sigma(K S(f))``) of an H-infinity ``controller``
     over the full ``plants``: the small-gain condition measured directly, without a fitted weight.
 
@@ -501,15 +510,15 @@ def envelope_small_gain(controller: Controller, plants: Sequence[ModalModel], *,
         ``kind="hinf"`` (its ``hinf_design`` and continuous ``e -> u`` controller are read).
     plants : sequence of ModalModel
         Complete modal models (e.g. the nominal arm's and every scenario arm's).
-    kind : {'output', 'additive'}, optional
-        The error measured: output multiplicative with ``T``, or additive with ``K S`` (default the
-        design's ``uncertainty``).
+    kinds : sequence of {'output', 'additive'}, optional
+        The errors measured: output multiplicative with ``T``, additive with ``K S`` (default the
+        design's ``uncertainty`` alone); the plants' responses are computed once for all.
     n_freq : int
 
     Returns
     -------
-    dict
-        ``kind``, ``map`` (``"T"`` or ``"K S"``), ``value``, ``peak_hz``, ``plant`` (index in ``plants``
+    list of dict
+        One per kind: ``kind``, ``map`` (``"T"`` or ``"K S"``), ``value``, ``peak_hz``, ``plant`` (index in ``plants``
         of the plant attaining the envelope there), ``error`` and ``gain`` (``sigma(envelope)`` and
         ``sigma(T)`` or ``sigma(K S)`` there), ``envelope_max`` and ``envelope_max_hz``, ``n_plants``,
         ``grid_hz`` ``[low, high]`` and ``n_grid``.
@@ -517,28 +526,34 @@ def envelope_small_gain(controller: Controller, plants: Sequence[ModalModel], *,
     hd = controller.hinf_design
     if hd is None:
         raise ValueError("the controller carries no H-infinity design (controller.hinf_design is None)")
-    kind = hd.uncertainty if kind is None else kind
-    if kind not in UNCERTAINTIES:
-        raise ValueError(f"kind={kind!r}: must be one of {UNCERTAINTIES}")
+    kinds = (hd.uncertainty,) if kinds is None else tuple(kinds)
+    for kind in kinds:
+        if kind not in UNCERTAINTIES:
+            raise ValueError(f"kind={kind!r}: must be one of {UNCERTAINTIES}")
     K = controller.lti if controller.lti is not None else controller.factory.linear_equivalent
     sc = hd.output_scale
     Ks = control.ss(K.A, np.asarray(K.B) * sc[None, :], K.C, np.asarray(K.D) * sc[None, :])
     # the model run (rigid poles unshifted), scaled: as the certificate of hinf_design_controller
     G = control.ss(np.asarray(controller.design_model.A, float), hd.design_model.B, hd.design_model.C,
                    hd.design_model.D)
-    M = control.feedback(Ks, G) if kind == "additive" else control.feedback(G * Ks, np.eye(G.noutputs))
     fm = np.concatenate([np.asarray(m.frequencies_hz, float) for m in plants])
     top = 1.2 * float(fm.max())
     fhz = np.union1d(np.geomspace(0.01, top, n_freq), fm[fm > 0])
     Gr = frequency_response(G, 2 * np.pi * fhz)
-    env, which = error_envelope(plants, controller.measurements, sc, fhz, Gr, kind)
-    gain = np.linalg.svd(np.moveaxis(frequency_response(M, 2 * np.pi * fhz), -1, 0), compute_uv=False)[:, 0]
-    prod = env * gain
-    i, j = int(np.argmax(prod)), int(np.argmax(env))
-    return {"kind": kind, "map": "K S" if kind == "additive" else "T", "value": float(prod[i]),
-            "peak_hz": float(fhz[i]), "plant": int(which[i]), "error": float(env[i]), "gain": float(gain[i]),
-            "envelope_max": float(env[j]), "envelope_max_hz": float(fhz[j]), "n_plants": len(plants),
-            "grid_hz": [float(fhz[0]), float(fhz[-1])], "n_grid": int(fhz.size)}
+    responses = scaled_responses(plants, controller.measurements, sc, fhz)
+    out = []
+    for kind in kinds:
+        M = control.feedback(Ks, G) if kind == "additive" else control.feedback(G * Ks, np.eye(G.noutputs))
+        env, which = error_envelope(plants, controller.measurements, sc, fhz, Gr, kind, responses=responses)
+        gain = np.linalg.svd(np.moveaxis(frequency_response(M, 2 * np.pi * fhz), -1, 0), compute_uv=False)[:, 0]
+        prod = env * gain
+        i, j = int(np.argmax(prod)), int(np.argmax(env))
+        out.append({"kind": kind, "map": "K S" if kind == "additive" else "T", "value": float(prod[i]),
+                    "peak_hz": float(fhz[i]), "plant": int(which[i]), "error": float(env[i]),
+                    "gain": float(gain[i]), "envelope_max": float(env[j]), "envelope_max_hz": float(fhz[j]),
+                    "n_plants": len(plants), "grid_hz": [float(fhz[0]), float(fhz[-1])],
+                    "n_grid": int(fhz.size)})
+    return out
 
 
 def synthesize(spec: "DesignSpec", reduced: "ReductionResult", modal: "ModalModel", *,

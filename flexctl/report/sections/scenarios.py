@@ -116,7 +116,7 @@ def hinf_scenario_robustness(spec: DesignSpec, controller: Any, modal_of: Callab
             "certified": info.get("robust_stability_certified"), "uncertainty": st["uncertainty"], "w3": st["w3"],
             "w3_plants": st["w3_plants"], "w3_plant_count": info.get("w3_plant_count", 1),
             "w3_scale": st["w3_scale"], "w3_margin": st["w3_margin"], "band_hz": [st["w3_from_hz"], st["w3_to_hz"]]}
-    return {"certificate": cert, "small_gain": [envelope_small_gain(controller, plants, kind=k) for k in kinds],
+    return {"certificate": cert, "small_gain": envelope_small_gain(controller, plants, kinds=kinds),
             "inertia_parameters": inertia, "scenarios": [-1] + [sc.index for sc in scen]}
 
 
