@@ -47,4 +47,7 @@ class FlexctlNumericalError(FlexctlError, ArithmeticError):
 
 
 class SynthesisError(FlexctlError, RuntimeError):
-    """Controller synthesis failed (infeasible, ill-posed); the message says why."""
+    """Controller synthesis failed (infeasible, ill-posed); the message says why.  ``file`` is the
+    design file whose synthesis failed (:func:`flexctl.pipeline.synthesize` sets it), or None."""
+
+    file: str | None = None

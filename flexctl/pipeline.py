@@ -31,7 +31,7 @@ from collections import OrderedDict
 from typing import TYPE_CHECKING, Callable, Sequence, TypeVar
 
 from ._blas import single_threaded_blas
-from .exceptions import DesignError
+from .exceptions import DesignError, SynthesisError
 from .spec import DesignSpec, design_outputs
 
 if TYPE_CHECKING:
@@ -450,10 +450,15 @@ def synthesize(spec: DesignSpec, reduced: "ReductionResult | None" = None,
         reduced = reduce_for(spec, cache)
     run = synthesizer(spec.controller)      # imported first: the block then limits the solvers' BLAS too
     modal = modal_for(spec.arm, cache)
-    with single_threaded_blas():
-        if spec.controller == "hinf":
-            return run(spec, reduced, modal, modal_of=cache.modal)
-        return run(spec, reduced, modal)
+    try:
+        with single_threaded_blas():
+            if spec.controller == "hinf":
+                return run(spec, reduced, modal, modal_of=cache.modal)
+            return run(spec, reduced, modal)
+    except SynthesisError as exc:       # the command line names the file (flexctl.cli.main)
+        if exc.file is None:
+            exc.file = spec.file
+        raise
 
 
 def verify_design(spec: DesignSpec, controller: "Controller", plants: Sequence[str] | None = None, *,

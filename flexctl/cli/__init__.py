@@ -2,8 +2,9 @@
 
 Each sub-command lives in its own module ``flexctl.cli.<name>`` that defines
 ``add_arguments(parser)`` and ``run(args) -> int``.  User errors
-(:class:`~flexctl.exceptions.DesignError`) become one line on stderr and exit
-code 2, never a traceback.
+(:class:`~flexctl.exceptions.DesignError`, and a design whose synthesis fails,
+:class:`~flexctl.exceptions.SynthesisError`) become one line on stderr and exit code 2, never a
+traceback.
 """
 from __future__ import annotations
 
@@ -11,7 +12,7 @@ import argparse
 import importlib
 import sys
 
-from ..exceptions import DesignError
+from ..exceptions import DesignError, SynthesisError
 
 __all__ = ["main", "COMMANDS"]
 
@@ -97,6 +98,10 @@ def main(argv: list[str] | None = None) -> int:
             return _interrupted(command)
         if isinstance(exc, DesignError):
             print(f"{command}: error: {exc}", file=sys.stderr)
+            return 2
+        if isinstance(exc, SynthesisError):     # a design without a controller: bad input too
+            where = f"{exc.file}: " if exc.file else ""
+            print(f"{command}: error: {where}synthesis failed: {exc}", file=sys.stderr)
             return 2
         if isinstance(exc, BrokenPipeError):    # output piped into a reader that quit (``| head``)
             _quiet_stdout()

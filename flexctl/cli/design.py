@@ -2,9 +2,7 @@
 from __future__ import annotations
 
 import argparse
-import sys
 
-from ..exceptions import SynthesisError
 from ._common import add_design_argument, dump_json
 
 
@@ -117,11 +115,7 @@ def run(args: argparse.Namespace) -> int:
     from ..pipeline import synthesize
 
     spec = load_design(args.design)
-    try:
-        controller = synthesize(spec)
-    except SynthesisError as exc:
-        print(f"flexctl design: error: {args.design}: synthesis failed: {exc}", file=sys.stderr)
-        return 2
+    controller = synthesize(spec)
     s = controller_summary(spec, controller)
     if args.json:
         print(dump_json(s))

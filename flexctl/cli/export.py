@@ -3,10 +3,8 @@ deployment (layout in docs/export.md); prints the files written."""
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
 
-from ..exceptions import SynthesisError
 from ._common import add_design_argument, check_out_folder
 
 
@@ -27,11 +25,7 @@ def run(args: argparse.Namespace) -> int:
     spec = load_design(args.design)
     check_exportable(spec, args.format)          # before the synthesis: bad input costs nothing
     out = check_out_folder(Path(args.out) if args.out is not None else Path("export") / spec.name)
-    try:                                        # the folder is made when the files are written
-        paths = export_design(spec, args.format, out)
-    except SynthesisError as exc:
-        print(f"flexctl export: error: {args.design}: synthesis failed: {exc}", file=sys.stderr)
-        return 2
+    paths = export_design(spec, args.format, out)   # the folder is made when the files are written
     for path in paths:
         print(path)
     return 0

@@ -4,7 +4,6 @@ from __future__ import annotations
 import argparse
 import importlib
 import shlex
-import sys
 from pathlib import Path
 from typing import Any, Callable
 
@@ -58,12 +57,6 @@ def _context(args: argparse.Namespace, sweep: Any, make_context: Callable | None
 
         return build_contexts(sweep.designs, sweep.plants, sweep.feedforward)
     return make_context(sweep) if make_context is not None else sweep
-
-
-def _synthesis_failed(sweep: Any, exc: SynthesisError) -> int:
-    """A design of the sweep has no controller: one line, exit 2 (as ``flexctl design``)."""
-    print(f"flexctl sweep: error: {', '.join(map(str, sweep.designs))}: synthesis failed: {exc}", file=sys.stderr)
-    return 2
 
 
 def _check_manifest(out: Path, sweep: Any, args: argparse.Namespace, evaluate: Callable) -> None:
@@ -139,10 +132,7 @@ def run(args: argparse.Namespace) -> int:
         if not match:
             raise DesignError("<cli>", "--only", args.only,
                               f"the id of a sample of this sweep (e.g. {samples[0].id}; see {out / RESULTS})")
-        try:
-            context = _context(args, sweep, make_context)
-        except SynthesisError as exc:
-            return _synthesis_failed(sweep, exc)
+        context = _context(args, sweep, make_context)
         if args.workers == 0 and args.scheduler is None:
             row, seconds, _ = evaluate_row(match[0], evaluate, context)
         else:  # on a Dask worker, like the sweep: the same environment (one BLAS thread), the same numbers
@@ -166,12 +156,12 @@ def run(args: argparse.Namespace) -> int:
         # the controller is synthesized only when some sample is left to run
         try:
             context = _context(args, sweep, make_context) if any(s.id not in done for s in samples) else None
-        except SynthesisError as exc:
+        except SynthesisError:
             if created:                 # the folder this run made holds only its manifest
                 import shutil
 
                 shutil.rmtree(out, ignore_errors=True)
-            return _synthesis_failed(sweep, exc)
+            raise
         try:
             if args.workers == 0 and args.scheduler is None:
                 res = run_serial(samples, evaluate, context, out, retry_failed=args.retry_failed,

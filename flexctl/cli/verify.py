@@ -2,9 +2,8 @@
 from __future__ import annotations
 
 import argparse
-import sys
 
-from ..exceptions import DesignError, SynthesisError
+from ..exceptions import DesignError
 from ..verification import PLANTS
 from ._common import add_design_argument, check_out_folder, dump_json, whole_number_at_least
 
@@ -85,13 +84,9 @@ def run(args: argparse.Namespace) -> int:
     k = args.stress_scenario if which == "stress" else args.scenario
     scenario = None if k is None else _scenario(spec, k, which)
     out_dir = None if args.out is None else check_out_folder(args.out)
-    try:
-        models = ModelCache()
-        reduced = reduce_for(spec, models)
-        controller = synthesize(spec, reduced, models)
-    except SynthesisError as exc:
-        print(f"flexctl verify: error: {args.design}: synthesis failed: {exc}", file=sys.stderr)
-        return 2
+    models = ModelCache()
+    reduced = reduce_for(spec, models)
+    controller = synthesize(spec, reduced, models)
     plants = PLANTS if args.plant == "all" else (args.plant,)
     if scenario is None:
         results = verify_design(spec, controller, plants, reduced=reduced, cache=models)
