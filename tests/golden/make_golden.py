@@ -23,6 +23,23 @@ largest change.
 design whose results change on purpose (a retuned design file, or a plant that now runs a
 diverging loop further): the other designs are not recomputed, and the
 file adds, under ``recomputed``, the design, the SHA-256 of its file, the commit, date and reason.
+
+Machines.  The values are reproducible to the bit only on a machine whose arithmetic is the same:
+the processor (model and features, which choose the SIMD code paths of the BLAS, of Clarabel's
+KKT solver and of numba's kernels), the BLAS libraries (kernel and version) and the numerical
+libraries' versions, recorded per design under ``machines`` (:func:`machine`).  On another one
+the same computation rounds differently, and each design's values are compared at
+:data:`CROSS_MACHINE_RTOL` instead of :data:`RTOL`.
+
+Controllers from an SDP.  An H-infinity controller is built from the LMI solution at which the
+interior-point solver stops (a relative gap of ``[hinf] gamma_tol``), and that point moves with
+the rounding far more than the values downstream of a Riccati equation: a different BLAS kernel
+moves it, and the controller's frequency response, by parts in a thousand, while ``gamma_lmi``
+stays within its tolerance.  So the synthesized controller of each such design is stored under
+``controllers`` (:func:`controller_record`) and the summaries are those of the stored controller
+(:func:`with_controller`): the verification is compared as every other design's, and the synthesis
+is compared on its own (:func:`synthesis_differences`): to the bit on the same machine, through
+``gamma_lmi`` within ``gamma_tol`` on another.
 """
 from __future__ import annotations
 
@@ -54,8 +71,17 @@ TIMING_KEYS = frozenset({"solve_time", "solve_time_s", "synthesis_time_s", "sdp_
                          "sdp_solver_s", "sdp_compile_s", "elapsed_s"})
 
 
-#: relative tolerance of :func:`differences`
+#: relative tolerance of :func:`differences` on the machine that computed the stored values
 RTOL = 1e-12
+#: relative tolerance on a machine whose arithmetic differs (:func:`machine`).  Changing the BLAS
+#: kernel alone (``OPENBLAS_CORETYPE=Haswell`` instead of SkylakeX on one processor) moves the
+#: summaries by rounding amplified through the Riccati equations, the simulations and the step
+#: check; this leaves a margin of a hundred over the largest such move (``docs/CONTRACTS.md``)
+CROSS_MACHINE_RTOL = 1e-6
+#: controller kinds built from the solution of an SDP (module docstring, "Controllers from an SDP")
+SDP_KINDS = ("hinf",)
+#: distributions whose versions take part in :func:`machine` besides flexctl's reported ones
+_ARITHMETIC_DISTRIBUTIONS = ("numba", "llvmlite", "osqp", "daqp", "qdldl", "scs")
 ATOL = 1e-18        # a quantity that is 0 in one run and rounding noise in the other
 #: checks whose value and note come from the closed-loop eigen-analysis
 EIGEN_CHECKS = ("closed_loop_stable", "min_damping")
@@ -73,24 +99,104 @@ def is_timing(key: str) -> bool:
     return key in TIMING_KEYS or "wall" in key or key.startswith(("solve_time", "synthesis_time", "sdp_"))
 
 
-def summaries(path: Path, plants: tuple[str, ...] = PLANTS) -> dict:
-    """JSON-ready :meth:`VerificationResult.summary` per plant of the design file ``path``,
-    through the project's route: load, reduce, synthesize, :func:`flexctl.verification.verify_all`."""
+def machine() -> dict:
+    """What decides the rounding of a run here: the processor (model name, family, model, stepping
+    and a digest of its feature flags), the BLAS libraries (API, kernel, version) and the versions
+    of the numerical libraries."""
+    import hashlib
+    from importlib import metadata
+
+    from flexctl._blas import blas_info
+    from flexctl._versions import versions
+
+    cpu: dict = {}
+    try:
+        block = Path("/proc/cpuinfo").read_text(encoding="utf-8").split("\n\n")[0]
+    except OSError:
+        block = ""
+    for line in block.splitlines():
+        key, _, value = (part.strip() for part in line.partition(":"))
+        if key in ("model name", "cpu family", "model", "stepping"):
+            cpu[key] = value
+        elif key == "flags":
+            cpu["flags_sha256"] = hashlib.sha256(" ".join(sorted(value.split())).encode()).hexdigest()[:16]
+    software = {k: v for k, v in versions().items() if k != "flexctl"}
+    for d in _ARITHMETIC_DISTRIBUTIONS:
+        try:
+            software[d] = metadata.version(d)
+        except metadata.PackageNotFoundError:
+            software[d] = "not installed"
+    blas = [{k: b[k] for k in ("internal_api", "architecture", "version")} for b in blas_info()]
+    return {"cpu": cpu, "blas": blas, "software": software}
+
+
+def controller_record(controller) -> dict | None:
+    """The continuous ``e -> u`` controller of an SDP-built design (:data:`SDP_KINDS`) as plain
+    lists, with its ``gamma_lmi`` and the ``gamma_tol`` it was solved to; None for other kinds."""
+    if controller.kind not in SDP_KINDS:
+        return None
+    K = controller.lti if controller.factory is None else controller.factory.linear_equivalent
+    rec = {k: [[float(x) for x in row] for row in getattr(K, k)] for k in ("A", "B", "C", "D")}
+    return {**rec, "gamma_lmi": float(controller.info["gamma_lmi"]),
+            "gamma_tol": float(controller.settings["gamma_tol"])}
+
+
+def with_controller(controller, record: dict):
+    """``controller`` with its LTI part replaced by the stored ``record`` (:func:`controller_record`):
+    the same wrapping (feed-forward prefilter, sample time, measurements)."""
+    import dataclasses
+
+    import control
+    import numpy as np
+
+    from flexctl.synthesis.hinf import HinfFactory
+
+    old = controller.lti if controller.factory is None else controller.factory.linear_equivalent
+    K = control.ss(*(np.array(record[k], float).reshape(np.shape(getattr(old, k))) for k in ("A", "B", "C", "D")),
+                   inputs=old.input_labels, outputs=old.output_labels)
+    if controller.factory is None:
+        return dataclasses.replace(controller, lti=K)
+    return dataclasses.replace(controller, factory=HinfFactory(K, controller.dt, controller.factory.C_ff))
+
+
+def synthesis_differences(stored: dict, computed: dict, same_machine: bool) -> list[str]:
+    """Where a fresh synthesis (:func:`controller_record`) differs from the stored one: every number
+    to :data:`RTOL` on the same machine; elsewhere ``gamma_lmi`` within the ``gamma_tol`` it was
+    solved to, and the same shape of controller."""
+    import numpy as np
+
+    if same_machine:
+        return differences(stored, computed)
+    out = [f"/{k}: shape {np.shape(computed[k])} != {np.shape(stored[k])}" for k in ("A", "B", "C", "D")
+           if np.shape(computed[k]) != np.shape(stored[k])]
+    tol = stored["gamma_tol"] * stored["gamma_lmi"]
+    if not abs(computed["gamma_lmi"] - stored["gamma_lmi"]) <= tol:
+        out.append(f"/gamma_lmi: {computed['gamma_lmi']!r} != {stored['gamma_lmi']!r} (beyond gamma_tol)")
+    return out
+
+
+def run_design(path: Path, plants: tuple[str, ...] = PLANTS, controller: dict | None = None) -> tuple[dict, dict | None]:
+    """JSON-ready :meth:`VerificationResult.summary` per plant of the design file ``path``, through
+    the project's route (load, reduce, synthesize, :func:`flexctl.pipeline.verify_design`), and the
+    synthesized controller's :func:`controller_record`.  With ``controller`` (a stored record) the
+    plants are verified with that controller instead of the fresh one."""
     from flexctl._json import to_jsonable
     from flexctl.design import load_design
     from flexctl.pipeline import reduce_for, synthesize, verify_design
 
     spec = load_design(path)
     reduced = reduce_for(spec, CACHE)
-    controller = synthesize(spec, reduced, CACHE)
-    results = verify_design(spec, controller, plants, reduced=reduced, cache=CACHE)
+    fresh = synthesize(spec, reduced, CACHE)
+    record = controller_record(fresh)
+    used = fresh if controller is None else with_controller(fresh, controller)
+    results = verify_design(spec, used, plants, reduced=reduced, cache=CACHE)
     # through JSON text, as metrics.json is written: numpy to plain types, non-finite to null
-    return json.loads(json.dumps(to_jsonable({p: r.summary() for p, r in results.items()}), default=str))
+    return json.loads(json.dumps(to_jsonable({p: r.summary() for p, r in results.items()}), default=str)), record
 
 
-def differences(expected, actual, path: str = "") -> list[str]:
+def differences(expected, actual, path: str = "", rtol: float = RTOL) -> list[str]:
     """Where ``actual`` differs from ``expected`` (a JSON tree), timing keys left out: numbers to
-    ``RTOL`` (relative), whole numbers, strings, booleans and nulls exactly."""
+    ``rtol`` (relative, default :data:`RTOL`), whole numbers, strings, booleans and nulls exactly."""
     if isinstance(expected, dict):
         if not isinstance(actual, dict):
             return [f"{path}: {actual!r} is not a mapping"]
@@ -100,14 +206,14 @@ def differences(expected, actual, path: str = "") -> list[str]:
             if k not in actual or k not in expected:
                 out.append(f"{path}/{k}: only in {'stored' if k in expected else 'computed'}")
             else:
-                out += differences(expected[k], actual[k], f"{path}/{k}")
+                out += differences(expected[k], actual[k], f"{path}/{k}", rtol)
         return out
     if isinstance(expected, list):
         if not isinstance(actual, list) or len(actual) != len(expected):
             return [f"{path}: {actual!r} != {expected!r}"]
-        return [d for i, (e, a) in enumerate(zip(expected, actual)) for d in differences(e, a, f"{path}[{i}]")]
+        return [d for i, (e, a) in enumerate(zip(expected, actual)) for d in differences(e, a, f"{path}[{i}]", rtol)]
     if isinstance(expected, float) and isinstance(actual, (int, float)) and not isinstance(actual, bool):
-        ok = math.isclose(actual, expected, rel_tol=RTOL, abs_tol=ATOL)
+        ok = math.isclose(actual, expected, rel_tol=rtol, abs_tol=ATOL)
         return [] if ok else [f"{path}: {actual!r} != {expected!r}"]
     if type(actual) is not type(expected) or actual != expected:
         return [f"{path}: {actual!r} != {expected!r}"]
@@ -196,22 +302,28 @@ def _refresh_design(stored: dict, name: str, reason: str) -> int:
         print(f"not written: {name} is not committed", file=sys.stderr)
         return 1
     entry = {"design": name}
+    machines, controllers = dict(stored.get("machines", {})), dict(stored.get("controllers", {}))
+    machines.pop(name, None)
+    controllers.pop(name, None)
     if shipped:
         print(f"{name} ...", flush=True)
-        stored["designs"][name] = summaries(path, tuple(stored["designs"].get(name, PLANTS)))
+        stored["designs"][name], record = run_design(path, tuple(stored["designs"].get(name, PLANTS)))
         stored["designs"] = dict(sorted(stored["designs"].items()))
+        machines[name] = machine()
+        if record is not None:
+            controllers[name] = record
         entry["design_sha256"] = hashlib.sha256(path.read_bytes()).hexdigest()
     else:
         del stored["designs"][name]
         entry["removed"] = True
+    stored["machines"], stored["controllers"] = dict(sorted(machines.items())), dict(sorted(controllers.items()))
     prov = dict(stored["provenance"])
     prov["recomputed"] = [*prov.get("recomputed", []), {
         **entry,
         "commit": _git("rev-parse", "HEAD"),
         "date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
         "reason": reason, "command": 'python3 tests/golden/make_golden.py --design NAME "reason"'}]
-    GOLDEN.write_text(json.dumps({"provenance": prov, "designs": stored["designs"]}, indent=1, allow_nan=False)
-                      + "\n", encoding="utf-8")
+    _write({**stored, "provenance": prov})
     print(f"wrote {GOLDEN.relative_to(ROOT)}: {name}{'' if shipped else ' removed'}")
     return 0
 
@@ -227,10 +339,16 @@ def main(argv: list[str] | None = None) -> int:
     stored = json.loads(GOLDEN.read_text(encoding="utf-8")) if argv else None
     if argv and argv[0] == "--design":
         return _refresh_design(stored, argv[1], argv[2])
-    designs = {}
+    designs, controllers = {}, {}
     for path in design_files():
         print(f"{path.name} ...", flush=True)
-        designs[path.name] = summaries(path, tuple(stored["designs"][path.name]) if stored else PLANTS)
+        if stored:      # --eigen: the stored controllers, so that only the eigen-analysis moves
+            designs[path.name], _ = run_design(path, tuple(stored["designs"][path.name]),
+                                               stored.get("controllers", {}).get(path.name))
+        else:
+            designs[path.name], record = run_design(path)
+            if record is not None:
+                controllers[path.name] = record
     dirty = bool(_git("status", "--porcelain", "--untracked-files=no", "--", "flexctl"))
     date = datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")
     if stored is not None:
@@ -246,8 +364,7 @@ def main(argv: list[str] | None = None) -> int:
             "commit": _git("rev-parse", "HEAD"), "date": date, "reason": argv[1],
             "largest_relative_change": best, "largest_change_at": where,
             "command": 'python3 tests/golden/make_golden.py --eigen "reason"'}]
-        GOLDEN.write_text(json.dumps({"provenance": prov, "designs": merged}, indent=1, allow_nan=False) + "\n",
-                          encoding="utf-8")
+        _write({**stored, "provenance": prov, "designs": merged})
         print(f"wrote {GOLDEN.relative_to(ROOT)}: eigen-analysis fields, largest change {best:.3g} at {where}")
         return 0
     doc = {"provenance": {"commit": _git("rev-parse", "HEAD"), "flexctl_modified": dirty,
@@ -255,10 +372,18 @@ def main(argv: list[str] | None = None) -> int:
                           "flexctl_version": flexctl.__version__, "python": sys.version.split()[0],
                           "command": "python3 tests/golden/make_golden.py", "plants": list(PLANTS),
                           "timing_keys_ignored": sorted(TIMING_KEYS)},
-           "designs": designs}
-    GOLDEN.write_text(json.dumps(doc, indent=1, allow_nan=False) + "\n", encoding="utf-8")
+           "machines": {name: machine() for name in designs}, "controllers": controllers, "designs": designs}
+    _write(doc)
     print(f"wrote {GOLDEN.relative_to(ROOT)}")
     return 0
+
+
+def _write(doc: dict) -> None:
+    """``tests/golden/metrics.json``: provenance, the machine per design, the stored SDP controllers
+    and the summaries, in that order."""
+    keys = ("provenance", "machines", "controllers", "designs")
+    GOLDEN.write_text(json.dumps({k: doc.get(k, {}) for k in keys}, indent=1, allow_nan=False) + "\n",
+                      encoding="utf-8")
 
 
 if __name__ == "__main__":
