@@ -49,6 +49,7 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import datetime
+import importlib
 import json
 import math
 import subprocess
@@ -82,6 +83,8 @@ CROSS_MACHINE_RTOL = 1e-6
 SDP_KINDS = ("hinf",)
 #: distributions whose versions take part in :func:`machine` besides flexctl's reported ones
 _ARITHMETIC_DISTRIBUTIONS = ("numba", "llvmlite", "osqp", "daqp", "qdldl", "scs")
+#: modules whose import loads a BLAS library (:func:`machine` lists them all)
+_BLAS_MODULES = ("numpy", "scipy.linalg", "cvxpy", "clarabel", "scs", "osqp", "casadi", "control", "slycot")
 ATOL = 1e-18        # a quantity that is 0 in one run and rounding noise in the other
 #: checks whose value and note come from the closed-loop eigen-analysis
 EIGEN_CHECKS = ("closed_loop_stable", "min_damping")
@@ -126,7 +129,13 @@ def machine() -> dict:
             software[d] = metadata.version(d)
         except metadata.PackageNotFoundError:
             software[d] = "not installed"
-    blas = [{k: b[k] for k in ("internal_api", "architecture", "version")} for b in blas_info()]
+    for module in _BLAS_MODULES:        # the libraries a design's run loads, whatever has run before
+        try:
+            importlib.import_module(module)
+        except ImportError:
+            pass
+    blas = sorted(({k: b[k] for k in ("internal_api", "architecture", "version")} for b in blas_info()),
+                  key=lambda b: json.dumps(b, sort_keys=True))
     return {"cpu": cpu, "blas": blas, "software": software}
 
 
