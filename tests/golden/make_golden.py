@@ -29,7 +29,7 @@ the processor (model and features, which choose the SIMD code paths of the BLAS,
 KKT solver and of numba's kernels), the BLAS libraries (kernel and version) and the numerical
 libraries' versions, recorded per design under ``machines`` (:func:`machine`).  On another one
 the same computation rounds differently, and each design's values are compared at
-:data:`CROSS_MACHINE_RTOL` instead of :data:`RTOL`.
+:data:`CROSS_MACHINE_RTOL` or :data:`CROSS_MACHINE_ATOL` instead of :data:`RTOL`.
 
 Controllers from an SDP.  An H-infinity controller is built from the LMI solution at which the
 interior-point solver stops (a relative gap of ``[hinf] gamma_tol``), and that point moves with
@@ -74,11 +74,20 @@ TIMING_KEYS = frozenset({"solve_time", "solve_time_s", "synthesis_time_s", "sdp_
 
 #: relative tolerance of :func:`differences` on the machine that computed the stored values
 RTOL = 1e-12
-#: relative tolerance on a machine whose arithmetic differs (:func:`machine`).  Changing the BLAS
-#: kernel alone (``OPENBLAS_CORETYPE=Haswell`` instead of SkylakeX on one processor) moves the
-#: summaries by rounding amplified through the Riccati equations, the simulations and the step
-#: check; this leaves a margin of a hundred over the largest such move (``docs/CONTRACTS.md``)
+#: relative and absolute (SI: rad, m, s, 1) tolerances on a machine whose arithmetic differs
+#: (:func:`machine`): the rounding there is amplified through the Riccati equations, the
+#: simulations and the step check.  Measured by changing the BLAS kernel alone
+#: (``OPENBLAS_CORETYPE=Haswell`` instead of SkylakeX on one processor, the H-infinity designs
+#: verified with their stored controllers): every value moved by at most 1.7e-7 of itself, or by at
+#: most 1.8e-11 where it is a small difference of large quantities (final errors of 1e-5 rad and
+#: below); these tolerances leave a margin of five to fifty over that
 CROSS_MACHINE_RTOL = 1e-6
+CROSS_MACHINE_ATOL = 1e-9
+#: the exact plant's Newton work, whose count follows the rounding wherever an iteration ends near
+#: the tolerance: compared to :data:`CROSS_MACHINE_COUNT_RTOL` on another machine (the same change
+#: of BLAS kernel moved them by at most 11 of 3555), exactly on the same one
+SOLVER_COUNTS = frozenset({"newton_iterations", "factorizations"})
+CROSS_MACHINE_COUNT_RTOL = 1e-2
 #: controller kinds built from the solution of an SDP (module docstring, "Controllers from an SDP")
 SDP_KINDS = ("hinf",)
 #: distributions whose versions take part in :func:`machine` besides flexctl's reported ones
@@ -203,9 +212,12 @@ def run_design(path: Path, plants: tuple[str, ...] = PLANTS, controller: dict | 
     return json.loads(json.dumps(to_jsonable({p: r.summary() for p, r in results.items()}), default=str)), record
 
 
-def differences(expected, actual, path: str = "", rtol: float = RTOL) -> list[str]:
+def differences(expected, actual, path: str = "", rtol: float = RTOL, atol: float = ATOL,
+                count_rtol: float = 0.0) -> list[str]:
     """Where ``actual`` differs from ``expected`` (a JSON tree), timing keys left out: numbers to
-    ``rtol`` (relative, default :data:`RTOL`), whole numbers, strings, booleans and nulls exactly."""
+    ``rtol`` relative or ``atol`` absolute (default :data:`RTOL`, :data:`ATOL`), the
+    :data:`SOLVER_COUNTS` to ``count_rtol`` relative (default exactly), other whole numbers,
+    strings, booleans and nulls exactly."""
     if isinstance(expected, dict):
         if not isinstance(actual, dict):
             return [f"{path}: {actual!r} is not a mapping"]
@@ -215,15 +227,18 @@ def differences(expected, actual, path: str = "", rtol: float = RTOL) -> list[st
             if k not in actual or k not in expected:
                 out.append(f"{path}/{k}: only in {'stored' if k in expected else 'computed'}")
             else:
-                out += differences(expected[k], actual[k], f"{path}/{k}", rtol)
+                out += differences(expected[k], actual[k], f"{path}/{k}", rtol, atol, count_rtol)
         return out
     if isinstance(expected, list):
         if not isinstance(actual, list) or len(actual) != len(expected):
             return [f"{path}: {actual!r} != {expected!r}"]
-        return [d for i, (e, a) in enumerate(zip(expected, actual)) for d in differences(e, a, f"{path}[{i}]", rtol)]
+        return [d for i, (e, a) in enumerate(zip(expected, actual)) for d in differences(e, a, f"{path}[{i}]", rtol, atol, count_rtol)]
     if isinstance(expected, float) and isinstance(actual, (int, float)) and not isinstance(actual, bool):
-        ok = math.isclose(actual, expected, rel_tol=rtol, abs_tol=ATOL)
+        ok = math.isclose(actual, expected, rel_tol=rtol, abs_tol=atol)
         return [] if ok else [f"{path}: {actual!r} != {expected!r}"]
+    if (count_rtol and type(expected) is int and type(actual) is int
+            and path.rsplit("/", 1)[-1] in SOLVER_COUNTS):
+        return [] if abs(actual - expected) <= count_rtol * abs(expected) else [f"{path}: {actual!r} != {expected!r}"]
     if type(actual) is not type(expected) or actual != expected:
         return [f"{path}: {actual!r} != {expected!r}"]
     return []
