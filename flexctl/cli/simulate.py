@@ -74,7 +74,7 @@ def _check_steps(args: argparse.Namespace, duration: float, dt: float, n_steps: 
 def run(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from ..dynamics import (LinearModalSimulator, RigidArm, build_nonlinear_arm, feedforward, feedforward_torque,
+    from ..dynamics import (LinearModalSimulator, RigidArm, build_nonlinear_arm, feedforward_torque,
                             minimum_jerk, pulse_torque, simulate_nonlinear)
     from ..dynamics.plots import SimulationSeries, plot_simulation
     from ..plant import build_fe_model, modal_analysis

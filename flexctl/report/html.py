@@ -236,7 +236,7 @@ def render_index(rows: Sequence[Mapping[str, Any]], columns: Sequence[tuple[str,
         body.append("<tr>" + "".join(cells) + "</tr>")
     notes_html = "".join(f'<p class="muted">{_e(n)}</p>' for n in notes)
     figs = "".join(_blocks(figures))
-    content = (f"<h1>flexctl design reports</h1>" + (f"<p>{_e(header)}</p>" if header else "")
+    content = ("<h1>flexctl design reports</h1>" + (f"<p>{_e(header)}</p>" if header else "")
                + f'<div class="table-wrap"><table id="designs"><thead><tr>{head}</tr></thead>'
                f"<tbody>{''.join(body)}</tbody></table></div>{notes_html}{figs}")
     return _page("flexctl design reports", content, "index")
