@@ -376,3 +376,21 @@ def test_long_or_nested_values_keep_the_line_short(old, new, key, shown, allowed
     path.write_text(text.replace(old, new))
     err = one_line_error(capsys, ["design", "--check", str(path)], f"key '{key}': value {shown}: {allowed}")
     assert len(err) < 300, err
+
+
+@pytest.mark.parametrize("argv, option, value, allowed", [
+    (["reduce", SEED, "--band-hz", "-5,10"], "--band-hz", "-5,10", "must satisfy 0 <= lo < hi (Hz)"),
+    (["reduce", SEED, "--band-hz=-5,10"], "--band-hz", "-5,10", "must satisfy 0 <= lo < hi (Hz)"),
+    (["reduce", SEED, "--band-hz", "-.5,10"], "--band-hz", "-.5,10", "must satisfy 0 <= lo < hi (Hz)"),
+    (["reduce", SEED, "--method", "balanced", "--tol", "-1e-6"], "--tol", "-1e-6", "must be a number > 0"),
+    (["simulate", SEED, "--dt", "-1e-3"], "--dt", "-1e-3", "must be a number > 0"),
+    (["simulate", SEED, "--duration", "-2e0"], "--duration", "-2e0", "must be a number > 0"),
+    (["converge", SEED, "--elements", "-2,3"], "--elements", "-2,3",
+     "must be a comma-separated list of whole numbers >= 1"),
+    (["tune", TUNE_START, "--budget", "-1e3"], "--budget", "-1e3", "must be a whole number >= 1"),
+], ids=["band-space", "band-equals", "band-dot", "tol", "dt", "duration", "elements", "budget"])
+def test_negative_number_is_the_options_own_message(argv, option, value, allowed, capsys):
+    """A value starting with '-' and a digit is the option's value (argparse read '-5,10' and
+    '-1e-3' as unknown options: 'expected one argument')."""
+    err = one_line_error(capsys, argv, f"argument {option}: '{value}': {allowed}")
+    assert "expected one argument" not in err

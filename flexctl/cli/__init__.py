@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import re
 import sys
 
 from ..exceptions import DesignError, SynthesisError
@@ -47,6 +48,19 @@ class _Version(argparse.Action):
 
 
 class _Parser(argparse.ArgumentParser):
+    """argparse's parser with one-line errors, reading every argument that starts with ``-`` and a
+    digit (``-5,10``, ``-1e-3``, ``-.5``) as a value.
+
+    argparse takes an argument for an option unless it looks like a negative number, which it
+    reads as ``-5`` or ``-0.5`` only: ``--band-hz -5,10`` or ``--dt -1e-3`` would be "expected one
+    argument" instead of the option's own check of the value.  No option of flexctl starts with a
+    digit, so the wider pattern (the one later argparse releases use) takes nothing away.
+    """
+
+    def __init__(self, *args, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        self._negative_number_matcher = re.compile(r"-\.?\d")
+
     def error(self, message: str) -> None:  # one line, exit 2 (argparse's own convention)
         self.exit(2, f"{self.prog}: error: {message}\n")
 
