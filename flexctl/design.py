@@ -19,10 +19,10 @@ import re
 from pathlib import Path
 from typing import Any, Mapping
 
-from ._validate import (SAMPLE_BUDGET, Field, all_of, bounded, check_budget, in_range, int_at_least, int_in_range,
-                        load_toml, name_check, nonnegative, one_of, positive, read_table)
+from ._validate import (FILE_KINDS, SAMPLE_BUDGET, Field, _shown, all_of, bounded, check_budget, file_kind, in_range,
+                        int_at_least, int_in_range, load_toml, name_check, nonnegative, one_of, positive, read_table)
 from .exceptions import DesignError
-from .params import ArmParams, fe_coordinates, load_arm
+from .params import ArmParams, arm_from_mapping, fe_coordinates
 from .settings import SETTINGS
 from .spec import (MEASURABLE, REQUIREMENT_TEXT, DesignSpec, ManeuverSpec, MeasurementSpec, ReductionSpec, Requirements,
                    TuneParameter, TuneSpec, VerificationSettings)
@@ -134,12 +134,101 @@ TUNE_PARAMETER_SCHEMA = {
 }
 
 
-def _same_length(file: str, key: str, values: tuple, n: int, what: str) -> tuple:
+def _same_length(file: str, key: str, values: tuple, n: int, what: str, *, written: bool = True) -> tuple:
+    """``values`` with one value per channel: ``n`` values, or one value for every channel.
+
+    ``what`` names the channels (``one per joint: theta1, alpha``); ``written`` is false for a
+    key the file leaves out (its default is what does not fit).  A long list is shown by its first
+    values and its length, as :func:`~flexctl._validate.read_table` shows it.
+    """
     if len(values) == n:
         return values
     if len(values) == 1:
         return values * n
-    raise DesignError(file, key, list(values), f"one value or {n} values ({what})")
+    allowed = (f"one value or {n} values" if n > 1 else "one value") + f" ({what})"
+    raise DesignError(file, key, _shown(list(values)), allowed if written else
+                      f"{allowed}; the key is left out and its default has {len(values)} values: write it")
+
+
+#: the arm's two joints and their torques: the channels of the per-joint and per-torque keys
+_JOINTS = ("theta1", "alpha")
+_TORQUES = ("tau1", "tau2")
+#: rigid-body modes of the free arm (one per joint): the modes of a modal reduction that are
+#: not vibration modes
+_RIGID_MODES = 2
+#: the measured joint angles LQG integral action integrates, in order (``lqg.integral``; the
+#: synthesis's ``flexctl.synthesis.lqg.INTEGRAL_OUTPUTS``, which the loader may not import)
+_INTEGRATED = ("theta1", "alpha", "theta2")
+
+
+def _channels(what: str, names: tuple[str, ...] | list[str]) -> tuple[int, str]:
+    """The number of channels and their description: ``(2, "one per joint: theta1, alpha")``."""
+    return len(names), f"one per {what}: " + ", ".join(names)
+
+
+def _per_channel_keys(kind: str, settings: Mapping[str, Any], outputs: tuple[str, ...],
+                      reduction: ReductionSpec) -> list[tuple[str, int, str]]:
+    """The per-channel keys of the ``[kind]`` table that its synthesis reads with these settings,
+    measurements and reduction, each with its number of channels and their names
+    (:mod:`flexctl.synthesis`: ``per_channel`` and the q_modal weight); a key the synthesis does
+    not read (W1's corner keys under a W1 transfer function, ``q_integral`` without integral
+    action) is not listed."""
+    s = settings
+    joint, torque, output = _channels("joint", _JOINTS), _channels("torque", _TORQUES), \
+        _channels("measured output", outputs)
+    keys: list[tuple[str, tuple[int, str]]] = []
+    if kind in ("lqg", "mpc"):
+        keys += [("q_joint", joint), ("q_joint_rate", joint), ("r", torque), ("process_noise", torque)]
+        if s["measurement_noise"] != (0.0,):          # 0 stands for measurements.noise_std
+            keys.append(("measurement_noise", output))
+    if kind == "lqg":
+        if any(s["q_modal"]):
+            modes = reduction.modes - _RIGID_MODES
+            keys.append(("q_modal", (modes, f"one per vibration mode of the design model: reduction.modes = "
+                                            f"{reduction.modes} less the {_RIGID_MODES} rigid-body modes")))
+        if s["integral"]:
+            integrated = [o for o in _INTEGRATED if o in outputs]
+            if "alpha" in integrated and "theta2" in integrated:
+                integrated.remove("theta2")           # one integrator on joint 2
+            keys.append(("q_integral", _channels("integrated joint error", integrated)))
+    if kind == "mpc":
+        keys.append(("r_rate", torque))
+        if s["offset_free"]:
+            keys.append(("disturbance_noise", output if s["disturbance"] == "output" else
+                         _channels(f"disturbance of disturbance = {s['disturbance']!r}", _TORQUES)))
+    if kind == "hinf":
+        keys += [("output_scale", output), ("disturbance_gain", torque)]
+        for weight, channels in (("w1", output), ("w2", torque)):
+            if s[f"{weight}_num"] == (0.0,) and s[f"{weight}_den"] == (0.0,):    # no transfer function
+                keys += [(f"{weight}_{k}", channels) for k in ("dc_gain", "crossover_hz", "hf_gain")]
+    return [(key, n, what) for key, (n, what) in keys]
+
+
+def _check_channels(file: str, kind: str, settings: Mapping[str, Any], table: Mapping[str, Any],
+                    outputs: tuple[str, ...], reduction: ReductionSpec) -> None:
+    """Each per-channel key of the controller table holds one value, or one value per channel
+    (:func:`_per_channel_keys`); what the synthesis refuses about those channels is refused here,
+    before anything is computed."""
+    if kind == "lqg" and any(settings["q_modal"]) and reduction.method != "modal":
+        raise DesignError(file, "lqg.q_modal", list(settings["q_modal"]),
+                          "nonzero modal weights need a modal design model (reduction.method = 'modal')")
+    if kind == "lqg" and settings["integral"] and not any(o in outputs for o in _INTEGRATED):
+        raise DesignError(file, "lqg.integral", True,
+                          "integral action needs a measured joint angle (theta1, alpha or theta2)")
+    for key, n, what in _per_channel_keys(kind, settings, outputs, reduction):
+        _same_length(file, f"{kind}.{key}", settings[key], n, what, written=key in table)
+
+
+def _arm_file(file: str, written: str, path: Path) -> ArmParams:
+    """The arm of ``design.plant``: a file of another kind (a sweep file, a controller design,
+    TOML with none of an arm file's tables) is refused naming the design file and the key."""
+    data = load_toml(path)
+    found = file_kind(data)
+    if found != "arm":
+        what = FILE_KINDS[found][0] if found else "a file with none of these tables"
+        raise DesignError(file, "design.plant", written,
+                          f"{FILE_KINDS['arm'][0]}: {FILE_KINDS['arm'][1]} ({path} is {what})")
+    return arm_from_mapping(data, file=str(path))
 
 
 def _check_sizes(file: str, arm: ArmParams, reduction: ReductionSpec, maneuver: ManeuverSpec, dt: float,
@@ -215,7 +304,7 @@ def design_from_mapping(data: Mapping[str, Any], *, file: str = "<input>", base:
     plant_path = (base / d["plant"]).resolve()
     if not plant_path.is_file():
         raise DesignError(file, "design.plant", d["plant"], f"an existing arm file (looked for {plant_path})")
-    arm = load_arm(plant_path)
+    arm = _arm_file(file, d["plant"], plant_path)
 
     r = read_table(top["reduction"], REDUCTION_SCHEMA, file=file, prefix="reduction")
     band = r["band_hz"]
@@ -228,7 +317,7 @@ def design_from_mapping(data: Mapping[str, Any], *, file: str = "<input>", base:
     outs = m["outputs"]
     if len(set(outs)) != len(outs):
         raise DesignError(file, "measurements.outputs", list(outs), "each output at most once")
-    std = _same_length(file, "measurements.noise_std", m["noise_std"], len(outs), "one per output")
+    std = _same_length(file, "measurements.noise_std", m["noise_std"], *_channels("measured output", outs))
     measurements = MeasurementSpec(outputs=outs, noise_std=std, seed=m["seed"])
 
     mv = read_table(top["maneuver"], MANEUVER_SCHEMA, file=file, prefix="maneuver")
@@ -256,7 +345,7 @@ def design_from_mapping(data: Mapping[str, Any], *, file: str = "<input>", base:
                             duration=mv["duration"], hold=mv["hold"])
 
     lim = read_table(top["limits"], LIMITS_SCHEMA, file=file, prefix="limits")
-    torque = _same_length(file, "limits.torque", lim["torque"], 2, "tau1, tau2")
+    torque = _same_length(file, "limits.torque", lim["torque"], *_channels("torque", _TORQUES))
 
     q = read_table(top["requirements"], REQUIREMENTS_SCHEMA, file=file, prefix="requirements")
     win = q["residual_window"]
@@ -270,6 +359,7 @@ def design_from_mapping(data: Mapping[str, Any], *, file: str = "<input>", base:
     verification = VerificationSettings(**read_table(top["verification"], VERIFICATION_SCHEMA, file=file,
                                                      prefix="verification"))
     settings = SETTINGS[kind].from_mapping(top.get(kind, {}), file=file)
+    _check_channels(file, kind, settings, top.get(kind, {}), outs, reduction)
     _check_sizes(file, arm, reduction, maneuver, d["sample_time"], verification, kind, settings)
     uncertainty = None
     if top["uncertainty"] is not None:

@@ -378,6 +378,168 @@ def test_long_or_nested_values_keep_the_line_short(old, new, key, shown, allowed
     assert len(err) < 300, err
 
 
+# --------------------------------------------------------------------------- design-file checks
+
+def _edited(folder: Path, source: str, *changes: tuple[str, str]) -> Path:
+    """``designs/<source>`` with each ``(old, new)`` text replaced (each ``old`` once), written with
+    the seed arm into ``folder``."""
+    text = (ROOT / "designs" / source).read_text()
+    for old, new in changes:
+        assert text.count(old) == 1, old
+        text = text.replace(old, new)
+    (folder / "seed_arm.toml").write_text((ROOT / "designs" / "seed_arm.toml").read_text())
+    path = folder / "edited.toml"
+    path.write_text(text)
+    return path
+
+
+_JOINTS = "one value or 2 values (one per joint: theta1, alpha)"
+_TORQUES = "one value or 2 values (one per torque: tau1, tau2)"
+_LQG_OUTPUTS = "one value or 3 values (one per measured output: theta1, alpha, tip_deflection)"
+_THREE = "[1.0, 2.0, 3.0]"
+
+
+#: (design, edits, key, value shown, what is allowed) of every per-channel key
+_PER_CHANNEL = [
+    ("lqg.toml", [("r = [100.0, 100.0]", f"r = {_THREE}")], "lqg.r", _THREE, _TORQUES),
+    ("lqg.toml", [("q_joint = [100.0, 100.0]", f"q_joint = {_THREE}")], "lqg.q_joint", _THREE, _JOINTS),
+    ("lqg.toml", [("r = [100.0, 100.0]", "r = [" + ", ".join(["1.0"] * 20) + "]")], "lqg.r",
+     "'[1.0, 1.0, 1.0, 1.0, ... (20 values)]'", _TORQUES),
+    ("lqg.toml", [("q_joint_rate = [0.0, 0.0]", f"q_joint_rate = {_THREE}")], "lqg.q_joint_rate", _THREE, _JOINTS),
+    ("lqg.toml", [("process_noise = [1e-8, 1e-8]", f"process_noise = {_THREE}")], "lqg.process_noise", _THREE,
+     _TORQUES),
+    ("lqg.toml", [("measurement_noise = [0.1]", "measurement_noise = [0.1, 0.1]")], "lqg.measurement_noise",
+     "[0.1, 0.1]", _LQG_OUTPUTS),
+    ("lqg.toml", [("measurement_noise = [0.1]", "q_modal = [1.0, 2.0]")], "lqg.q_modal", "[1.0, 2.0]",
+     "one value or 4 values (one per vibration mode of the design model: reduction.modes = 6 less the 2 "
+     "rigid-body modes)"),
+    ("lqg.toml", [("measurement_noise = [0.1]", f"integral = true\nq_integral = {_THREE}")], "lqg.q_integral",
+     _THREE, "one value or 2 values (one per integrated joint error: theta1, alpha)"),
+    ("lqg.toml", [("noise_std = [1e-5, 1e-5, 1e-5]", "noise_std = [1e-5, 1e-5]")], "measurements.noise_std",
+     "[1e-05, 1e-05]", "one value or 3 values (one per measured output: theta1, alpha, tip_deflection)"),
+    ("lqg.toml", [("torque = [1.0, 0.5]", "torque = [1.0, 0.5, 0.5]")], "limits.torque", "[1.0, 0.5, 0.5]",
+     _TORQUES),
+    ("mpc.toml", [("q_joint = [100.0, 100.0]", f"q_joint = {_THREE}")], "mpc.q_joint", _THREE, _JOINTS),
+    ("mpc.toml", [("q_joint_rate = [0.0, 0.0]", f"q_joint_rate = {_THREE}")], "mpc.q_joint_rate", _THREE, _JOINTS),
+    ("mpc.toml", [("r = [100.0, 100.0]", f"r = {_THREE}")], "mpc.r", _THREE, _TORQUES),
+    ("mpc.toml", [("r_rate = [1.5, 1.5]", f"r_rate = {_THREE}")], "mpc.r_rate", _THREE, _TORQUES),
+    ("mpc.toml", [("process_noise = [1e-12, 1e-12]", f"process_noise = {_THREE}")], "mpc.process_noise", _THREE,
+     _TORQUES),
+    ("mpc.toml", [("measurement_noise = [0.1]", "measurement_noise = [0.1, 0.1]")], "mpc.measurement_noise",
+     "[0.1, 0.1]", _LQG_OUTPUTS),
+    ("mpc_robust.toml", [("disturbance_noise = [1.137e-09, 1.137e-09]", f"disturbance_noise = {_THREE}")],
+     "mpc.disturbance_noise", _THREE,
+     "one value or 2 values (one per disturbance of disturbance = 'rigid': tau1, tau2)"),
+    ("mpc_robust.toml", [('disturbance = "rigid"', 'disturbance = "output"'),
+                         ("disturbance_noise = [1.137e-09, 1.137e-09]", "disturbance_noise = [1.0, 2.0]")],
+     "mpc.disturbance_noise", "[1.0, 2.0]", "one value or 3 values (one per measured output: theta1, alpha, tip)"),
+    ("hinf.toml", [("output_scale = [1e-3, 1e-3, 1e-4]", "output_scale = [1e-3, 1e-3]")], "hinf.output_scale",
+     "[0.001, 0.001]", "one value or 3 values (one per measured output: theta1, alpha, tip)"),
+    ("hinf.toml", [("w1_dc_gain = [10.0, 10.0, 0.5]", "w1_dc_gain = [10.0, 0.5]")], "hinf.w1_dc_gain", "[10.0, 0.5]",
+     "one value or 3 values (one per measured output: theta1, alpha, tip)"),
+    ("hinf.toml", [("w1_crossover_hz = [1.0, 1.0, 1.0]", "w1_crossover_hz = [1.0, 1.0]")], "hinf.w1_crossover_hz",
+     "[1.0, 1.0]", "one value or 3 values (one per measured output: theta1, alpha, tip)"),
+    ("hinf.toml", [("w1_hf_gain = [0.5, 0.5, 0.5]", "w1_hf_gain = [0.5, 0.5]")], "hinf.w1_hf_gain",
+     "[0.5, 0.5]", "one value or 3 values (one per measured output: theta1, alpha, tip)"),
+    ("hinf.toml", [("w2_num = [0.31831, 10.0]", f"w2_dc_gain = {_THREE}"), ("w2_den = [1.061e-4, 1.0]", "")],
+     "hinf.w2_dc_gain", _THREE, _TORQUES),
+    ("hinf.toml", [("w2_num = [0.31831, 10.0]", f"w2_crossover_hz = {_THREE}"), ("w2_den = [1.061e-4, 1.0]", "")],
+     "hinf.w2_crossover_hz", _THREE, _TORQUES),
+    ("hinf.toml", [("w2_num = [0.31831, 10.0]", f"w2_hf_gain = {_THREE}"), ("w2_den = [1.061e-4, 1.0]", "")],
+     "hinf.w2_hf_gain", _THREE, _TORQUES),
+    ("hinf.toml", [("disturbance_gain = [0.0003]", f"disturbance_gain = {_THREE}")], "hinf.disturbance_gain",
+     _THREE, _TORQUES),
+]
+
+
+@pytest.mark.parametrize("source, changes, key, value, allowed", _PER_CHANNEL,
+                         ids=[f"{c[0].removesuffix('.toml')}-{c[2]}" for c in _PER_CHANNEL])
+def test_per_channel_list_of_the_wrong_length(source, changes, key, value, allowed, tmp_path, capsys):
+    """Every per-channel key holds one value or one per channel of what the synthesis reads it for:
+    refused when the file is checked, not accepted (nor left to a numpy error of the synthesis)."""
+    path = _edited(tmp_path, source, *changes)
+    one_line_error(capsys, ["design", "--check", str(path)], f"{path}: key '{key}': value {value}: {allowed}")
+
+
+def test_per_channel_default_that_does_not_fit_says_so(tmp_path, capsys):
+    """W1's corner keys left out on a design measuring two outputs: their 3-value defaults do not fit."""
+    path = _edited(tmp_path, "hinf.toml", ('outputs = ["theta1", "alpha", "tip"]', 'outputs = ["theta1", "alpha"]'),
+                   ("output_scale = [1e-3, 1e-3, 1e-4]", "output_scale = [1e-3]"),
+                   ("noise_std = [1e-5, 1e-5, 1e-5]", "noise_std = [1e-5]"),
+                   ("w1_dc_gain = [10.0, 10.0, 0.5]", ""), ("w1_crossover_hz = [1.0, 1.0, 1.0]", ""),
+                   ("w1_hf_gain = [0.5, 0.5, 0.5]", ""))
+    one_line_error(capsys, ["design", "--check", str(path)],
+                   "key 'hinf.w1_dc_gain': value [100.0, 100.0, 10.0]: one value or 2 values (one per measured "
+                   "output: theta1, alpha); the key is left out and its default has 3 values: write it")
+
+
+@pytest.mark.parametrize("changes, key, allowed", [
+    ([('method = "modal"', 'method = "balanced"'), ("measurement_noise = [0.1]", "q_modal = [1.0]")], "lqg.q_modal",
+     "nonzero modal weights need a modal design model (reduction.method = 'modal')"),
+    ([('outputs = ["theta1", "alpha", "tip_deflection"]', 'outputs = ["tip_deflection"]'),
+      ("noise_std = [1e-5, 1e-5, 1e-5]", "noise_std = [1e-5]"), ("measurement_noise = [0.1]", "integral = true")],
+     "lqg.integral", "integral action needs a measured joint angle (theta1, alpha or theta2)"),
+])
+def test_what_the_synthesis_refuses_about_the_channels_is_refused_by_the_check(changes, key, allowed, tmp_path,
+                                                                               capsys):
+    path = _edited(tmp_path, "lqg.toml", *changes)
+    one_line_error(capsys, ["design", "--check", str(path)], f"key '{key}'", allowed)
+
+
+@pytest.mark.parametrize("changes", [
+    [("w1_dc_gain = [10.0, 10.0, 0.5]", "w1_dc_gain = [10.0, 0.5]\nw1_num = [1.0]\nw1_den = [1.0, 1.0]")],
+    [("disturbance_gain = [0.0003]", "disturbance_gain = [0.0003, 0.0003]"),
+     ("output_scale = [1e-3, 1e-3, 1e-4]", "output_scale = [1e-3]")],
+], ids=["w1-corners-unused-under-a-transfer-function", "one-value-or-one-per-channel"])
+def test_per_channel_lists_the_synthesis_takes_pass_the_check(changes, tmp_path, capsys):
+    path = _edited(tmp_path, "hinf.toml", *changes)
+    assert main(["design", "--check", str(path)]) == 0
+    assert "valid: a controller design" in capsys.readouterr().out
+
+
+def test_per_channel_lengths_of_the_check_are_those_the_synthesis_takes(tmp_path, capsys):
+    """One value per channel of each list, as the check counts them (4 vibration modes, 2 integrated
+    joint errors, 3 measured outputs), synthesizes; integral action off leaves q_integral unread."""
+    from flexctl.design import _INTEGRATED
+    from flexctl.synthesis.lqg import INTEGRAL_OUTPUTS
+
+    assert _INTEGRATED == INTEGRAL_OUTPUTS          # the loader's copy of the synthesis's integrated outputs
+    path = _edited(tmp_path, "lqg.toml", ("measurement_noise = [0.1]",
+                                          "measurement_noise = [0.1, 0.1, 0.1]\nq_modal = [1e-3, 1e-3, 1e-3, 1e-3]\n"
+                                          "integral = true\nq_integral = [1.0, 1.0]"))
+    assert main(["design", "--json", str(path)]) == 0
+    assert '"order": 24' in capsys.readouterr().out
+    unread = _edited(tmp_path, "lqg.toml", ("measurement_noise = [0.1]", f"q_integral = {_THREE}"))
+    assert main(["design", "--check", str(unread)]) == 0
+
+
+@pytest.mark.parametrize("plant, what", [
+    ("sweep_payload.toml", "is a sweep file)"),
+    ("lqg.toml", "is a controller design)"),
+    ("other.toml", "is a file with none of these tables)"),
+])
+def test_plant_that_is_not_an_arm_file_names_the_design_key(plant, what, tmp_path, capsys):
+    """design.plant naming a sweep file, a design or other TOML: the line names the design file and
+    its key, not a key of the other file."""
+    for name in ("sweep_payload.toml", "lqg.toml"):
+        (tmp_path / name).write_text((ROOT / "designs" / name).read_text())
+    (tmp_path / "other.toml").write_text("[notes]\ntext = 'not an arm'\n")
+    path = _edited(tmp_path, "lqg.toml", ('plant = "seed_arm.toml"', f'plant = "{plant}"'))
+    err = one_line_error(capsys, ["design", "--check", str(path)],
+                         f"flexctl design: error: {path}: key 'design.plant': value '{plant}': an arm file: [arm], "
+                         f"[link1], [link2] and [masses] ({tmp_path / plant} {what}")
+    assert "'[sweep]'" not in err and "unknown key" not in err
+
+
+def test_error_inside_the_arm_file_names_the_arm_file(tmp_path, capsys):
+    path = _edited(tmp_path, "lqg.toml")
+    arm = tmp_path / "seed_arm.toml"
+    text = arm.read_text()
+    assert text.count("[link1]\n") == 1
+    arm.write_text(text.replace("[link1]\n", "[link1]\nwidth_typo = 1.0\n"))
+    one_line_error(capsys, ["design", "--check", str(path)], f"{arm}: key 'link1.width_typo'", "unknown key")
+
+
 @pytest.mark.parametrize("argv, option, value, allowed", [
     (["reduce", SEED, "--band-hz", "-5,10"], "--band-hz", "-5,10", "must satisfy 0 <= lo < hi (Hz)"),
     (["reduce", SEED, "--band-hz=-5,10"], "--band-hz", "-5,10", "must satisfy 0 <= lo < hi (Hz)"),
