@@ -38,10 +38,11 @@ def test_schema_rejects_bad_values():
         design_from_mapping(mapping(solver="MOSEK"), file="x.toml", base=ROOT / "designs")
     with pytest.raises(DesignError, match="hinf.bogus"):
         design_from_mapping(mapping(bogus=1), file="x.toml", base=ROOT / "designs")
-    spec = design_from_mapping(mapping(w1_dc_gain=[1.0, 2.0]), file="x.toml", base=ROOT / "designs")
-    G = full_plant(modal_for(spec.arm, CACHE), OUTS, modes=range(6))
+    with pytest.raises(DesignError, match="hinf.w1_dc_gain"):          # 2 values for the 3 measured outputs
+        design_from_mapping(mapping(w1_dc_gain=[1.0, 2.0]), file="x.toml", base=ROOT / "designs")
+    G = full_plant(modal_for(load_design(HINF).arm, CACHE), OUTS, modes=range(6))
     with pytest.raises(DesignError, match="hinf.w1_dc_gain"):
-        design_generalized_plant(G, OUTS, spec.controller_settings, file="x.toml")
+        design_generalized_plant(G, OUTS, settings(w1_dc_gain=(1.0, 2.0)), file="x.toml")
 
 
 def test_default_design_file_loads():
