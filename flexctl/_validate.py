@@ -19,6 +19,7 @@ from .exceptions import DesignError
 
 __all__ = ["Field", "REQUIRED", "read_table", "load_toml", "positive", "nonnegative",
            "one_of", "in_range", "bounded", "all_of", "int_at_most", "int_at_least", "int_in_range", "name_check", "file_kind", "expect_kind",
+           "check_arguments", "count_argument",
            "check_budget", "format_bytes", "MEMORY_BUDGET", "FLOP_BUDGET", "SAMPLE_BUDGET", "STEP_BUDGET",
            "RUN_BUDGET", "MAX_FILE_BYTES", "NUMERIC_LIMIT", "NAME_MAX_CHARS", "FILE_KINDS", "MASS_MODELS",
            "BOUNDARY_CONDITIONS"]
@@ -260,6 +261,67 @@ def read_table(data: Any, spec: Mapping[str, Field], *, file: str, prefix: str) 
                 raise DesignError(file, key, shown, msg)
         out[name] = value
     return out
+
+
+def _python_value(value: Any, kind: str) -> Any:
+    """A Python argument as the TOML value of a key of ``kind``: numpy integers as ``int``, other
+    numpy and ``numbers.Real`` numbers as ``float`` (``bool`` as is), a sequence of a list kind
+    (tuple, list, array) as a list of such numbers."""
+    import numbers
+
+    def plain(v: Any) -> Any:
+        if isinstance(v, bool) or not isinstance(v, numbers.Real) or type(v) in (int, float):
+            return v
+        return int(v) if isinstance(v, numbers.Integral) else float(v)
+
+    if kind.startswith("list[") and not isinstance(value, (str, bytes)) and hasattr(value, "__iter__"):
+        return [plain(v) for v in value]
+    return plain(value)
+
+
+def check_arguments(values: Mapping[str, Any], spec: Mapping[str, Field], *, where: str = "<input>") -> dict[str, Any]:
+    """Arguments of a Python call, or the fields of a record built in Python, checked as the
+    design-file keys of ``spec`` are (:func:`read_table`: kind, finiteness, each key's check).
+
+    Parameters
+    ----------
+    values : mapping
+        Argument name -> value, names among ``spec``; numpy numbers and sequences are taken as
+        the Python numbers and lists they hold; an absent name takes its ``Field`` default.
+    spec : mapping
+        Name -> :class:`Field`.
+    where : str
+        What the arguments belong to (``<input>`` for a function's, ``<Requirements>`` for a
+        record's fields): the ``file`` of the error.
+
+    Returns
+    -------
+    dict
+        Name -> value as :func:`read_table` returns it (floats, ints, tuples for lists).
+
+    Raises
+    ------
+    DesignError
+        One line naming ``where``, the argument, its value and what is allowed.
+    """
+    return read_table({k: _python_value(v, spec[k].kind) if k in spec else v for k, v in values.items()}, spec,
+                      file=where, prefix="")
+
+
+def count_argument(name: str, value: Any, check: Check | None = None, *, where: str = "<input>") -> int:
+    """A count argument of a public function (elements per link, modes): a whole number, numpy
+    integers included, ``bool`` and fractions refused, >= 1 unless ``check`` says otherwise.
+
+    Returns
+    -------
+    int
+
+    Raises
+    ------
+    DesignError
+        One line naming the argument, its value and what is allowed.
+    """
+    return check_arguments({name: value}, {name: Field("int", check=check or int_at_least(1))}, where=where)[name]
 
 
 #: the kinds of design file and the tables that mark each (first one decisive)

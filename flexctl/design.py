@@ -8,7 +8,8 @@ and verifies a loaded design, and checks what needs the plant's modes
 (:func:`flexctl.pipeline.check_design`), is :mod:`flexctl.pipeline`.
 
 The schema (every key, unit and default) is documented in ``designs/README.md``
-and mirrored by the ``*_SCHEMA`` tables below; every user error is a
+and mirrored by the ``*_SCHEMA`` tables below (``MANEUVER_SCHEMA`` and ``REQUIREMENTS_SCHEMA`` are
+:mod:`flexctl.spec`'s, stated with the records they check); every user error is a
 :class:`~flexctl.exceptions.DesignError` naming the file, key, value and what is
 allowed.  Angles are degrees in the file and radians in :class:`DesignSpec`.
 """
@@ -20,21 +21,18 @@ from pathlib import Path
 from typing import Any, Mapping
 
 from ._validate import (SAMPLE_BUDGET, Field, all_of, bounded, check_budget, in_range, int_at_least, int_in_range,
-                        load_toml, name_check, nonnegative, one_of, positive, read_table)
+                        load_toml, name_check, one_of, positive, read_table)
 from .exceptions import DesignError
 from .params import ArmParams, fe_coordinates, load_arm
 from .settings import SETTINGS
-from .spec import (MEASURABLE, REQUIREMENT_TEXT, DesignSpec, ManeuverSpec, MeasurementSpec, ReductionSpec, Requirements,
-                   TuneParameter, TuneSpec, VerificationSettings)
+from .spec import (MANEUVER_SCHEMA, MEASURABLE, REQUIREMENTS_SCHEMA, DesignSpec, ManeuverSpec, MeasurementSpec,
+                   ReductionSpec, Requirements, TuneParameter, TuneSpec, VerificationSettings, maneuver_shape_error,
+                   residual_window_error)
 
 __all__ = ["load_design", "design_from_mapping", "DESIGN_SCHEMA", "REDUCTION_SCHEMA", "MEASUREMENTS_SCHEMA",
            "MANEUVER_SCHEMA", "LIMITS_SCHEMA", "REQUIREMENTS_SCHEMA", "VERIFICATION_SCHEMA", "TUNE_SCHEMA",
            "TUNE_PARAMETER_SCHEMA", "tune_from_mapping", "DesignSpec",
            "ReductionSpec", "MeasurementSpec", "ManeuverSpec", "Requirements", "VerificationSettings"]
-
-#: largest joint angle of a maneuver (deg) and longest motion or hold (s)
-MAX_ANGLE_DEG = 360.0
-MAX_RUN_S = 3600.0
 
 DESIGN_SCHEMA = {
     "name": Field("str", check=name_check, doc="report folder name"),
@@ -62,52 +60,9 @@ MEASUREMENTS_SCHEMA = {
                        doc="white-noise std per output (output units)"),
     "seed": Field("int", 1, int_in_range(0, 2**63 - 1), doc="noise seed"),
 }
-MANEUVER_SCHEMA = {
-    "kind": Field("str", "quintic", one_of("quintic", "minimum_jerk", "waypoints"), doc="trajectory"),
-    "theta1_deg": Field("list[float]", (0.0, 90.0), in_range(-MAX_ANGLE_DEG, MAX_ANGLE_DEG, unit="deg",
-                                                             why="at most one turn either way"),
-                        doc="joint-1 angles (deg)"),
-    "theta2_deg": Field("list[float]", (0.0, 0.0), in_range(-MAX_ANGLE_DEG, MAX_ANGLE_DEG, unit="deg",
-                                                            why="at most one turn either way"),
-                        doc="relative joint-2 angles alpha (deg)"),
-    "times": Field("list[float]", (0.0,), bounded(0.0, MAX_RUN_S, "s", lo_open=False),
-                   doc="waypoint times (s), waypoints only"),
-    "duration": Field("float", 1.0, all_of(positive, bounded(1e-3, MAX_RUN_S, "s", lo_open=False)),
-                      doc="time of motion (s)"),
-    "hold": Field("float", 1.0, bounded(0.0, MAX_RUN_S, "s", lo_open=False), doc="time simulated after the motion (s)"),
-}
 LIMITS_SCHEMA = {
     "torque": Field("list[float]", (1.0, 0.5), all_of(positive, bounded(0.0, 1e5, "N m")),
                     doc="|tau_j| limits on the total torque (N m)"),
-}
-
-
-def _requirement_doc(key: str) -> str:
-    t = REQUIREMENT_TEXT[key]
-    return t.label + (f" ({t.unit})" if t.unit else "")
-
-
-REQUIREMENTS_SCHEMA = {
-    "residual_vibration_mm": Field("float", None, all_of(positive, bounded(0.0, 1e5, "mm")),
-                                   doc=_requirement_doc("residual_vibration_mm")),
-    "residual_window": Field("list[float]", (0.5, 1.0), bounded(0.0, MAX_RUN_S, "s", lo_open=False),
-                             doc="s after the end of the motion"),
-    "settling_time": Field("float", None, bounded(0.0, MAX_RUN_S, "s", lo_open=False),
-                           doc=_requirement_doc("settling_time")),
-    "settling_band_mm": Field("float", None, positive,
-                              doc="absolute settling band (mm); default 2 % of the tip travel"),
-    "min_damping": Field("float", None, in_range(0.0, 1.0, why="a damping ratio: 1 is critical damping"),
-                         doc=_requirement_doc("min_damping")),
-    "max_torque_fraction": Field("float", None, all_of(positive, bounded(0.0, 1e3, "")),
-                                 doc=_requirement_doc("max_torque_fraction")),
-    "max_tip_error_mm": Field("float", None, all_of(positive, bounded(0.0, 1e5, "mm")),
-                              doc=_requirement_doc("max_tip_error_mm")),
-    "final_tip_error_mm": Field("float", None, positive, doc=_requirement_doc("final_tip_error_mm")),
-    "overshoot_mm": Field("float", None, nonnegative, doc=_requirement_doc("overshoot_mm")),
-    "robust_pass_fraction": Field("float", None, in_range(0.0, 1.0, lo_open=True),
-                                  doc=_requirement_doc("robust_pass_fraction")),
-    "robust_stable": Field("bool", None, lambda v: None if v else "must be true (leave the key out for no check)",
-                           doc=_requirement_doc("robust_stable")),
 }
 VERIFICATION_SCHEMA = {
     "max_step": Field("float", 6.25e-5, bounded(0.0, 0.01, "s"),
@@ -233,24 +188,13 @@ def design_from_mapping(data: Mapping[str, Any], *, file: str = "<input>", base:
 
     mv = read_table(top["maneuver"], MANEUVER_SCHEMA, file=file, prefix="maneuver")
     th1, th2 = mv["theta1_deg"], mv["theta2_deg"]
-    if mv["kind"] == "waypoints":
-        n = len(th1)
-        if n < 2:
-            raise DesignError(file, "maneuver.theta1_deg", list(th1), "at least 2 waypoints")
-        if len(th2) != n:
-            raise DesignError(file, "maneuver.theta2_deg", list(th2), f"{n} values, one per waypoint")
-        times = mv["times"]
-        if len(times) != n or times[0] != 0.0 or not math.isclose(times[-1], mv["duration"]) or \
-                any(b <= a for a, b in zip(times, times[1:])):
-            raise DesignError(file, "maneuver.times", list(times),
-                              f"{n} increasing times from 0 to duration = {mv['duration']} s")
-    else:
-        for key, v in (("maneuver.theta1_deg", th1), ("maneuver.theta2_deg", th2)):
-            if len(v) != 2:
-                raise DesignError(file, key, list(v), f"two values [start, end] (deg) for kind = {mv['kind']!r}")
-        if mv["times"] != (0.0,):
-            raise DesignError(file, "maneuver.times", list(mv["times"]), "only for kind = 'waypoints'")
-        times = (0.0, mv["duration"])
+    times = mv["times"] if mv["kind"] == "waypoints" else (0.0, mv["duration"])
+    bad = maneuver_shape_error(mv["kind"], th1, th2, times, mv["duration"], unit="deg")
+    if bad is not None:
+        key = {"theta1": "theta1_deg", "alpha": "theta2_deg", "times": "times"}[bad[0]]
+        raise DesignError(file, f"maneuver.{key}", list(mv[key]), bad[1])
+    if mv["kind"] != "waypoints" and mv["times"] != (0.0,):
+        raise DesignError(file, "maneuver.times", list(mv["times"]), "only for kind = 'waypoints'")
     maneuver = ManeuverSpec(kind=mv["kind"], theta1=tuple(math.radians(v) for v in th1),
                             alpha=tuple(math.radians(v) for v in th2), times=tuple(times),
                             duration=mv["duration"], hold=mv["hold"])
@@ -260,8 +204,8 @@ def design_from_mapping(data: Mapping[str, Any], *, file: str = "<input>", base:
 
     q = read_table(top["requirements"], REQUIREMENTS_SCHEMA, file=file, prefix="requirements")
     win = q["residual_window"]
-    if len(win) != 2 or win[1] <= win[0]:
-        raise DesignError(file, "requirements.residual_window", list(win), "two values [start, end] with end > start (s)")
+    if (allowed := residual_window_error(win)) is not None:
+        raise DesignError(file, "requirements.residual_window", list(win), allowed)
     if win[1] > maneuver.hold + 1e-12:
         raise DesignError(file, "requirements.residual_window", list(win),
                           f"a window inside the hold time (maneuver.hold = {maneuver.hold} s)")

@@ -4,9 +4,15 @@ synthesis and verification read.
 
 Frozen dataclasses that compute nothing of the pipeline (the ``[tune]`` record maps its search
 box to setting values, nothing more), so a design can also be built in Python without a file.
+:class:`ManeuverSpec` and :class:`Requirements` built in Python are checked as the design file's
+``[maneuver]`` and ``[requirements]`` tables are: the schemas of those tables
+(:data:`MANEUVER_SCHEMA`, :data:`REQUIREMENTS_SCHEMA`) and the checks of their lists together
+(:func:`maneuver_shape_error`, :func:`residual_window_error`) are stated here, once, and the loader
+uses them too.
 This module sits at the bottom of the package with the loader: it imports only
-:mod:`flexctl.params` (and, for annotations only, the settings and uncertainty records), and the
-packages that read these records (verification, the pipeline, tuning) import it, never the reverse.
+:mod:`flexctl.params`, :mod:`flexctl._validate` and :mod:`flexctl.exceptions` (and, for annotations
+only, the settings and uncertainty records), and the packages that read these records
+(verification, the pipeline, tuning) import it, never the reverse.
 Angles are radians, times seconds, lengths metres (the requirement keys say ``_mm`` where the
 limit is in millimetres).
 """
@@ -18,6 +24,8 @@ from typing import TYPE_CHECKING, Any, Mapping, Sequence
 
 import numpy as np
 
+from ._validate import Field, all_of, bounded, check_arguments, in_range, nonnegative, one_of, positive
+from .exceptions import DesignError
 from .params import ArmParams
 
 if TYPE_CHECKING:
@@ -26,7 +34,8 @@ if TYPE_CHECKING:
 
 __all__ = ["DesignSpec", "ReductionSpec", "MeasurementSpec", "ManeuverSpec", "Requirements",
            "VerificationSettings", "TuneParameter", "TuneSpec", "SIGNIFICANT_DIGITS", "MEASURABLE", "DESIGN_OUTPUTS",
-           "design_outputs", "RequirementText", "REQUIREMENT_TEXT", "RUN_CHECK_TEXT"]
+           "design_outputs", "RequirementText", "REQUIREMENT_TEXT", "RUN_CHECK_TEXT", "MANEUVER_SCHEMA",
+           "REQUIREMENTS_SCHEMA", "MAX_ANGLE_DEG", "MAX_RUN_S", "maneuver_shape_error", "residual_window_error"]
 
 #: outputs a design may measure: joint angles, tip, root strains
 MEASURABLE = ("theta1", "theta2", "alpha", "tip", "tip_deflection", "strain1", "strain2")
@@ -115,6 +124,12 @@ class ManeuverSpec:
     hold : float
         Time simulated after the motion (s).
 
+    Raises
+    ------
+    DesignError
+        For a value the design file's ``[maneuver]`` table does not allow (:data:`MANEUVER_SCHEMA`,
+        angles converted from its degrees; :func:`maneuver_shape_error`), naming the field.
+
     Examples
     --------
     >>> import math
@@ -130,6 +145,16 @@ class ManeuverSpec:
     times: tuple[float, ...]
     duration: float
     hold: float
+
+    def __post_init__(self) -> None:
+        where = "<ManeuverSpec>"
+        values = check_arguments({f: getattr(self, f) for f in _MANEUVER_FIELDS}, _MANEUVER_FIELDS, where=where)
+        bad = maneuver_shape_error(values["kind"], values["theta1"], values["alpha"], values["times"],
+                                   values["duration"], unit="rad")
+        if bad is not None:
+            raise DesignError(where, bad[0], list(values[bad[0]]), bad[1])
+        for name, value in values.items():
+            object.__setattr__(self, name, value)
 
     @property
     def t_final(self) -> float:
@@ -169,6 +194,12 @@ class Requirements:
     robust_stable : bool or None
         Every scenario's full linear loop stable.
 
+    Raises
+    ------
+    DesignError
+        For a value the design file's ``[requirements]`` table does not allow
+        (:data:`REQUIREMENTS_SCHEMA`, :func:`residual_window_error`), naming the field.
+
     Examples
     --------
     >>> from flexctl import Requirements
@@ -187,6 +218,16 @@ class Requirements:
     overshoot_mm: float | None = None
     robust_pass_fraction: float | None = None
     robust_stable: bool | None = None
+
+    def __post_init__(self) -> None:
+        where = "<Requirements>"
+        given = {f: getattr(self, f) for f in REQUIREMENTS_SCHEMA if getattr(self, f) is not None}
+        values = check_arguments(given, REQUIREMENTS_SCHEMA, where=where)
+        allowed = residual_window_error(values["residual_window"])
+        if allowed is not None:
+            raise DesignError(where, "residual_window", list(values["residual_window"]), allowed)
+        for name, value in values.items():
+            object.__setattr__(self, name, value)
 
 
 @dataclass(frozen=True)
@@ -245,6 +286,145 @@ RUN_CHECK_TEXT: dict[str, RequirementText] = {
     "closed_loop_stable": RequirementText("closed-loop spectral radius |z| < 1", "closed-loop stability", "|z|",
                                           "max"),
 }
+
+
+#: largest joint angle of a maneuver (deg) and longest motion or hold (s)
+MAX_ANGLE_DEG = 360.0
+MAX_RUN_S = 3600.0
+
+#: the design file's ``[maneuver]`` keys (angles in degrees): what a :class:`ManeuverSpec` allows
+MANEUVER_SCHEMA = {
+    "kind": Field("str", "quintic", one_of("quintic", "minimum_jerk", "waypoints"), doc="trajectory"),
+    "theta1_deg": Field("list[float]", (0.0, 90.0), in_range(-MAX_ANGLE_DEG, MAX_ANGLE_DEG, unit="deg",
+                                                             why="at most one turn either way"),
+                        doc="joint-1 angles (deg)"),
+    "theta2_deg": Field("list[float]", (0.0, 0.0), in_range(-MAX_ANGLE_DEG, MAX_ANGLE_DEG, unit="deg",
+                                                            why="at most one turn either way"),
+                        doc="relative joint-2 angles alpha (deg)"),
+    "times": Field("list[float]", (0.0,), bounded(0.0, MAX_RUN_S, "s", lo_open=False),
+                   doc="waypoint times (s), waypoints only"),
+    "duration": Field("float", 1.0, all_of(positive, bounded(1e-3, MAX_RUN_S, "s", lo_open=False)),
+                      doc="time of motion (s)"),
+    "hold": Field("float", 1.0, bounded(0.0, MAX_RUN_S, "s", lo_open=False), doc="time simulated after the motion (s)"),
+}
+
+
+def _requirement_doc(key: str) -> str:
+    t = REQUIREMENT_TEXT[key]
+    return t.label + (f" ({t.unit})" if t.unit else "")
+
+
+#: the design file's ``[requirements]`` keys: what a :class:`Requirements` allows (its fields, by name)
+REQUIREMENTS_SCHEMA = {
+    "residual_vibration_mm": Field("float", None, all_of(positive, bounded(0.0, 1e5, "mm")),
+                                   doc=_requirement_doc("residual_vibration_mm")),
+    "residual_window": Field("list[float]", (0.5, 1.0), bounded(0.0, MAX_RUN_S, "s", lo_open=False),
+                             doc="s after the end of the motion"),
+    "settling_time": Field("float", None, bounded(0.0, MAX_RUN_S, "s", lo_open=False),
+                           doc=_requirement_doc("settling_time")),
+    "settling_band_mm": Field("float", None, positive,
+                              doc="absolute settling band (mm); default 2 % of the tip travel"),
+    "min_damping": Field("float", None, in_range(0.0, 1.0, why="a damping ratio: 1 is critical damping"),
+                         doc=_requirement_doc("min_damping")),
+    "max_torque_fraction": Field("float", None, all_of(positive, bounded(0.0, 1e3, "")),
+                                 doc=_requirement_doc("max_torque_fraction")),
+    "max_tip_error_mm": Field("float", None, all_of(positive, bounded(0.0, 1e5, "mm")),
+                              doc=_requirement_doc("max_tip_error_mm")),
+    "final_tip_error_mm": Field("float", None, positive, doc=_requirement_doc("final_tip_error_mm")),
+    "overshoot_mm": Field("float", None, nonnegative, doc=_requirement_doc("overshoot_mm")),
+    "robust_pass_fraction": Field("float", None, in_range(0.0, 1.0, lo_open=True),
+                                  doc=_requirement_doc("robust_pass_fraction")),
+    "robust_stable": Field("bool", None, lambda v: None if v else "must be true (leave the key out for no check)",
+                           doc=_requirement_doc("robust_stable")),
+}
+
+
+def _in_radians(field: Field) -> Field:
+    """The ``Field`` of a degree key for the same angle in radians: its check is the degree key's,
+    on the angle in degrees, and its message gives the conversion."""
+    deg_check = field.check
+    assert deg_check is not None
+
+    def check(v: float) -> str | None:
+        msg = deg_check(math.degrees(v))
+        return None if msg is None else f"{msg}; {v:g} rad is {math.degrees(v):g} deg"
+    return field._replace(check=check, doc=field.doc.replace("(deg)", "(rad)"))
+
+
+#: :class:`ManeuverSpec`'s fields checked as the ``[maneuver]`` keys they come from
+_MANEUVER_FIELDS = {"kind": MANEUVER_SCHEMA["kind"], "theta1": _in_radians(MANEUVER_SCHEMA["theta1_deg"]),
+                    "alpha": _in_radians(MANEUVER_SCHEMA["theta2_deg"]), "times": MANEUVER_SCHEMA["times"],
+                    "duration": MANEUVER_SCHEMA["duration"], "hold": MANEUVER_SCHEMA["hold"]}
+
+
+def maneuver_shape_error(kind: str, theta1: Sequence[float], alpha: Sequence[float], times: Sequence[float],
+                         duration: float, *, unit: str) -> tuple[str, str] | None:
+    """What a maneuver's angle and time lists do not allow together, or None.
+
+    Parameters
+    ----------
+    kind : str
+        ``quintic``, ``minimum_jerk`` or ``waypoints``.
+    theta1, alpha : sequence of float
+        The joint angles (in ``unit``).
+    times : sequence of float
+        The waypoint times (s); ``(0, duration)`` for the other kinds.
+    duration : float
+        Time of motion (s).
+    unit : str
+        The angles' unit, for the message (``deg`` in a design file, ``rad`` in Python).
+
+    Returns
+    -------
+    (str, str) or None
+        ``("theta1" | "alpha" | "times", what is allowed)`` for the first list at fault.
+
+    Examples
+    --------
+    >>> from flexctl.spec import maneuver_shape_error
+    >>> maneuver_shape_error("quintic", (0.0, 1.0), (0.0,), (0.0, 1.0), 1.0, unit="rad")
+    ('alpha', "two values [start, end] (rad) for kind = 'quintic'")
+    >>> maneuver_shape_error("waypoints", (0.0, 0.5, 1.0), (0.0, 0.0, 0.0), (0.0, 0.5, 1.0), 1.0, unit="rad") is None
+    True
+    """
+    n = len(theta1)
+    if kind == "waypoints":
+        if n < 2:
+            return "theta1", "at least 2 waypoints"
+        if len(alpha) != n:
+            return "alpha", f"{n} values, one per waypoint"
+    else:
+        for name, v in (("theta1", theta1), ("alpha", alpha)):
+            if len(v) != 2:
+                return name, f"two values [start, end] ({unit}) for kind = {kind!r}"
+    if len(times) != n or times[0] != 0.0 or not math.isclose(times[-1], duration) or \
+            any(b <= a for a, b in zip(times, times[1:])):
+        return "times", f"{n} increasing times from 0 to duration = {duration} s"
+    return None
+
+
+def residual_window_error(window: Sequence[float]) -> str | None:
+    """What ``residual_window`` (s after the end of the motion) does not allow, or None.
+
+    Parameters
+    ----------
+    window : sequence of float
+        ``[start, end]`` (s after the end of the motion).
+
+    Returns
+    -------
+    str or None
+        What is allowed, when ``window`` is not two values with end > start.
+
+    Examples
+    --------
+    >>> from flexctl.spec import residual_window_error
+    >>> residual_window_error((1.0, 0.5))
+    'two values [start, end] with end > start (s)'
+    """
+    if len(window) != 2 or window[1] <= window[0]:
+        return "two values [start, end] with end > start (s)"
+    return None
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,159 @@
+"""Bad arguments to the Python API are refused up front with one line naming the argument, its value
+and what is allowed, by the same rules as the design file's keys: the records a design is built
+from (``ManeuverSpec``, ``Requirements``), the element and mode counts of the model builders, and
+the simple arguments of the pipeline's entry points."""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import flexctl
+from flexctl.exceptions import DesignError
+
+ROOT = Path(__file__).resolve().parents[1]
+SEED = ROOT / "designs" / "seed_arm.toml"
+LQG = ROOT / "designs" / "lqg.toml"
+
+QUINTIC = dict(kind="quintic", theta1=(0.0, math.pi / 2), alpha=(0.0, 0.0), times=(0.0, 1.0), duration=1.0, hold=1.0)
+
+
+def _refused(call, where: str, key: str, *fragments: str) -> str:
+    """``call()`` raises a DesignError (a ValueError) of one line naming ``where`` and ``key``."""
+    with pytest.raises(DesignError) as info:
+        call()
+    text = str(info.value)
+    assert isinstance(info.value, ValueError)
+    assert info.value.file == where and info.value.key == key, text
+    assert "\n" not in text, text
+    for f in fragments:
+        assert f in text, (f, text)
+    return text
+
+
+# -- ManeuverSpec -----------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("change, key, fragments", [
+    (dict(duration=-1.0), "duration", ("value -1.0", "must be > 0")),
+    (dict(duration=0.0), "duration", ("value 0.0", "must be > 0")),
+    (dict(duration=1e-4, times=(0.0, 1e-4)), "duration", ("must be >= 0.001 s and <= 3600 s",)),
+    (dict(hold=-0.5), "hold", ("value -0.5", "must be >= 0 s and <= 3600 s")),
+    (dict(theta1=(0.0, float("nan"))), "theta1", ("value nan", "finite")),
+    (dict(alpha=(0.0, float("inf"))), "alpha", ("finite",)),
+    (dict(theta1=(0.0, 7.0)), "theta1", ("value [0.0, 7.0]", "must lie in [-360, 360] deg (at most one turn either way)",
+                                         "7 rad is 401.07 deg")),
+    (dict(theta1=(0.0, 1.0, 2.0)), "theta1", ("value [0.0, 1.0, 2.0]", "two values [start, end] (rad) for kind = 'quintic'")),
+    (dict(alpha=(0.0,)), "alpha", ("two values [start, end] (rad)",)),
+    (dict(kind="cubic"), "kind", ("value 'cubic'", "must be one of 'quintic', 'minimum_jerk', 'waypoints'")),
+    (dict(times=(0.0, 2.0)), "times", ("value [0.0, 2.0]", "2 increasing times from 0 to duration = 1.0 s")),
+    (dict(duration="1"), "duration", ("value '1'", "must be a number")),
+    (dict(theta1=()), "theta1", ("must be a non-empty list of numbers",)),
+    (dict(kind="waypoints", theta1=(0.0,), alpha=(0.0,), times=(0.0,)), "theta1", ("at least 2 waypoints",)),
+    (dict(kind="waypoints", theta1=(0.0, 0.5, 1.0), alpha=(0.0, 0.0), times=(0.0, 0.5, 1.0)), "alpha",
+     ("3 values, one per waypoint",)),
+    (dict(kind="waypoints", theta1=(0.0, 0.5, 1.0), alpha=(0.0, 0.0, 0.0), times=(0.0, 0.7, 0.5)), "times",
+     ("3 increasing times from 0 to duration = 1.0 s",)),
+])
+def test_a_bad_maneuver_is_refused_naming_the_argument(change, key, fragments):
+    _refused(lambda: flexctl.ManeuverSpec(**{**QUINTIC, **change}), "<ManeuverSpec>", key, *fragments)
+
+
+def test_a_changed_maneuver_is_checked_too():
+    from dataclasses import replace
+
+    move = flexctl.ManeuverSpec(**QUINTIC)
+    _refused(lambda: replace(move, hold=-1.0), "<ManeuverSpec>", "hold", "must be >= 0 s")
+
+
+def test_a_maneuver_takes_numpy_values_as_python_numbers():
+    move = flexctl.ManeuverSpec("waypoints", np.array([0.0, 0.5, 1.0]), [0, 0, 0], (0, 0.5, 1), np.float64(1.0), 1)
+    assert move.theta1 == (0.0, 0.5, 1.0) and move.alpha == (0.0, 0.0, 0.0) and move.times == (0.0, 0.5, 1.0)
+    assert type(move.theta1[0]) is float and type(move.duration) is float and type(move.hold) is float
+    assert move.t_final == 2.0
+
+
+def test_a_maneuver_allows_what_a_design_file_allows():
+    """The ends of the design file's ranges, in radians: one turn either way, the shortest motion, no hold."""
+    move = flexctl.ManeuverSpec("quintic", (math.radians(-360.0), math.radians(360.0)), (0.0, math.radians(360.0)),
+                                (0.0, 1e-3), 1e-3, 0.0)
+    assert move.theta1 == (-2 * math.pi, 2 * math.pi) and move.hold == 0.0
+
+
+# -- Requirements -----------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("change, key, fragments", [
+    (dict(residual_vibration_mm=-1.0), "residual_vibration_mm", ("value -1.0", "must be > 0")),
+    (dict(residual_window=(1.0, 0.5)), "residual_window", ("value [1.0, 0.5]", "two values [start, end] with end > start (s)")),
+    (dict(residual_window=(0.5, 0.5)), "residual_window", ("end > start",)),
+    (dict(residual_window=(0.5,)), "residual_window", ("two values [start, end]",)),
+    (dict(residual_window=(-0.5, 1.0)), "residual_window", ("must be >= 0 s and <= 3600 s",)),
+    (dict(settling_time=-1.0), "settling_time", ("must be >= 0 s and <= 3600 s",)),
+    (dict(settling_band_mm=0.0), "settling_band_mm", ("value 0.0", "must be > 0")),
+    (dict(settling_band_mm=-2.0), "settling_band_mm", ("must be > 0",)),
+    (dict(min_damping=1.5), "min_damping", ("value 1.5", "must lie in [0, 1] (a damping ratio: 1 is critical damping)")),
+    (dict(min_damping=-0.1), "min_damping", ("must lie in [0, 1]",)),
+    (dict(min_damping=True), "min_damping", ("must be a number",)),
+    (dict(robust_pass_fraction=2.0), "robust_pass_fraction", ("value 2.0", "must lie in (0, 1]")),
+    (dict(robust_pass_fraction=0.0), "robust_pass_fraction", ("must lie in (0, 1]",)),
+    (dict(max_torque_fraction=0.0), "max_torque_fraction", ("value 0.0", "must be > 0")),
+    (dict(max_torque_fraction=-1.0), "max_torque_fraction", ("must be > 0",)),
+    (dict(final_tip_error_mm=float("nan")), "final_tip_error_mm", ("finite",)),
+    (dict(overshoot_mm=-1.0), "overshoot_mm", ("must be >= 0",)),
+    (dict(robust_stable=False), "robust_stable", ("must be true",)),
+])
+def test_a_bad_requirement_is_refused_naming_the_argument(change, key, fragments):
+    _refused(lambda: flexctl.Requirements(**change), "<Requirements>", key, *fragments)
+
+
+def test_requirements_take_numpy_values_and_leave_absent_ones_unchecked():
+    req = flexctl.Requirements(residual_vibration_mm=np.float32(0.5), residual_window=np.array([0.25, 0.5]),
+                               min_damping=1)
+    assert req.residual_vibration_mm == 0.5 and type(req.residual_vibration_mm) is float
+    assert req.residual_window == (0.25, 0.5) and req.min_damping == 1.0 and req.settling_time is None
+    assert flexctl.Requirements() == flexctl.Requirements(residual_window=(0.5, 1.0))
+
+
+# -- one definition for the design file and the records ----------------------------------------------
+
+def test_the_design_file_and_the_records_share_their_rules():
+    import flexctl.design as design
+    import flexctl.spec as spec
+
+    assert design.MANEUVER_SCHEMA is spec.MANEUVER_SCHEMA
+    assert design.REQUIREMENTS_SCHEMA is spec.REQUIREMENTS_SCHEMA
+    assert set(spec.REQUIREMENTS_SCHEMA) == {f.name for f in __import__("dataclasses").fields(flexctl.Requirements)}
+
+
+def _design(**maneuver) -> dict:
+    from flexctl._validate import load_toml
+
+    data = load_toml(LQG)
+    data["maneuver"] = {**data["maneuver"], **maneuver}
+    return data
+
+
+@pytest.mark.parametrize("maneuver, key, value, allowed", [
+    (dict(theta1_deg=[0.0, 45.0, 90.0]), "maneuver.theta1_deg", [0.0, 45.0, 90.0],
+     "two values [start, end] (deg) for kind = 'quintic'"),
+    (dict(kind="waypoints", theta1_deg=[0.0, 45.0, 90.0], theta2_deg=[0.0, 0.0], times=[0.0, 0.5, 1.0]),
+     "maneuver.theta2_deg", [0.0, 0.0], "3 values, one per waypoint"),
+    (dict(kind="waypoints", theta1_deg=[0.0, 45.0, 90.0], theta2_deg=[0.0, 0.0, 0.0], times=[0.0, 0.5]),
+     "maneuver.times", [0.0, 0.5], "3 increasing times from 0 to duration = 1.0 s"),
+    (dict(times=[0.0, 1.0]), "maneuver.times", [0.0, 1.0], "only for kind = 'waypoints'"),
+])
+def test_the_design_file_keeps_its_messages(maneuver, key, value, allowed):
+    from flexctl.design import design_from_mapping
+
+    with pytest.raises(DesignError) as info:
+        design_from_mapping(_design(**maneuver), file="lqg.toml", base=LQG.parent)
+    assert str(info.value) == f"lqg.toml: key '{key}': value {value!r}: {allowed}"
+
+
+def test_a_design_file_at_the_ends_of_the_ranges_still_loads():
+    from flexctl.design import design_from_mapping
+
+    spec = design_from_mapping(_design(theta1_deg=[-360.0, 360.0], theta2_deg=[360.0, -360.0]), file="lqg.toml",
+                               base=LQG.parent)
+    assert spec.maneuver.theta1 == (-2 * math.pi, 2 * math.pi)
