@@ -157,3 +157,92 @@ def test_a_design_file_at_the_ends_of_the_ranges_still_loads():
     spec = design_from_mapping(_design(theta1_deg=[-360.0, 360.0], theta2_deg=[360.0, -360.0]), file="lqg.toml",
                                base=LQG.parent)
     assert spec.maneuver.theta1 == (-2 * math.pi, 2 * math.pi)
+
+
+# -- element and mode counts of the model builders --------------------------------------------------
+
+@pytest.fixture(scope="module")
+def arm():
+    return flexctl.load_arm(SEED).with_(elements_per_link=4)
+
+
+@pytest.fixture(scope="module")
+def modal(arm):
+    return flexctl.modal_analysis(flexctl.build_fe_model(arm))
+
+
+BAD_COUNTS = [(2.5, "must be an integer"), (0, "must be an integer >= 1"), (-3, "must be an integer >= 1"),
+              (True, "must be an integer"), (np.float64(4.0), "must be an integer"), ("4", "must be an integer")]
+
+
+def _builders():
+    from flexctl.dynamics.corotational import build_corotational_arm, build_plant, cantilever, straight_configuration
+    from flexctl.plant.convergence import convergence_study
+    from flexctl.plant.fe import build_fe_model
+
+    return {
+        "api.build_fe_model": lambda arm, n: flexctl.build_fe_model(arm, n),
+        "plant.fe.build_fe_model": lambda arm, n: build_fe_model(arm, n),
+        "build_corotational_arm": lambda arm, n: build_corotational_arm(arm, n),
+        "build_plant corotational": lambda arm, n: build_plant(arm, "corotational", n),
+        "build_plant floating-frame": lambda arm, n: build_plant(arm, "floating-frame-chord", n),
+        "cantilever": lambda arm, n: cantilever(0.4, 1e4, 1.0, 0.1, n),
+        "straight_configuration": lambda arm, n: straight_configuration(n, 0.4),
+        "convergence_study": lambda arm, n: convergence_study(arm, (2, n)),
+    }
+
+
+@pytest.mark.parametrize("builder", sorted(_builders()))
+@pytest.mark.parametrize("count, allowed", BAD_COUNTS, ids=[repr(c) for c, _ in BAD_COUNTS])
+def test_an_element_count_is_a_whole_number_of_at_least_one(arm, builder, count, allowed):
+    key = "elements" if builder == "convergence_study" else "n_elements"
+    shown = float(count) if isinstance(count, np.floating) else count          # numpy numbers shown as Python's
+    _refused(lambda: _builders()[builder](arm, count), "<input>", key, f"value {shown!r}", allowed)
+
+
+def test_an_arm_built_in_python_with_a_bad_element_count_is_named(arm):
+    from flexctl.dynamics.corotational import build_corotational_arm
+
+    for build in (flexctl.build_fe_model, build_corotational_arm):
+        _refused(lambda: build(arm.with_(elements_per_link=1.5)), "<input>", "arm.elements_per_link", "value 1.5",
+                 "must be an integer")
+
+
+def test_numpy_integer_counts_are_taken_and_give_the_same_model(arm):
+    a = flexctl.build_fe_model(arm, np.int64(3))
+    b = flexctl.build_fe_model(arm, 3)
+    assert a.n_elements == 3 and type(a.n_elements) is int
+    assert (a.K != b.K).nnz == 0 and (a.M != b.M).nnz == 0
+    m = flexctl.modal_analysis(b, np.int32(5))
+    assert m.n_modes == 5 and np.array_equal(m.omega, flexctl.modal_analysis(b, 5).omega)
+
+
+@pytest.mark.parametrize("n_modes, allowed", [
+    (3.5, "must be an integer"), (2, "must be an integer >= 3 (the 2 rigid-body modes and at least one more)"),
+    (-1, "must be an integer >= 3"), (True, "must be an integer"), ("6", "must be an integer"),
+])
+def test_the_modes_of_a_modal_analysis_are_a_whole_number_above_the_rigid_ones(arm, n_modes, allowed):
+    fe = flexctl.build_fe_model(arm)
+    _refused(lambda: flexctl.modal_analysis(fe, n_modes), "<input>", "n_modes", f"value {n_modes!r}", allowed)
+
+
+@pytest.mark.parametrize("zeta, allowed", [(-0.1, "must lie in [0, 1) (a damping ratio below critical)"),
+                                           (1.0, "must lie in [0, 1)"), (float("nan"), "finite"),
+                                           ("0.01", "must be a number")])
+def test_the_damping_of_a_modal_analysis_is_the_arm_files(arm, zeta, allowed):
+    fe = flexctl.build_fe_model(arm)
+    _refused(lambda: flexctl.modal_analysis(fe, zeta=zeta), "<input>", "zeta", allowed)
+
+
+@pytest.mark.parametrize("kwargs, key, allowed", [
+    (dict(n_modes=6.0), "n_modes", "must be an integer"),
+    (dict(n_modes=True), "n_modes", "must be an integer"),
+    (dict(n_modes=1), "n_modes", "must be an integer in [2, 18] (rigid modes included)"),
+    (dict(method="balanced", order=12.0), "order", "must be an integer"),
+    (dict(method="balanced", order=40), "order", "must be an integer in [4, 36] (4 exact rigid-body states included)"),
+])
+def test_the_reducers_counts_are_checked_by_the_same_helper(modal, kwargs, key, allowed):
+    from flexctl.reduction import reduce_model
+
+    _refused(lambda: reduce_model(modal, measure=False, **kwargs), "<input>", key, allowed)
+    assert reduce_model(modal, n_modes=np.int64(6), measure=False).kept_modes == (0, 1, 2, 3, 4, 5)

@@ -56,7 +56,8 @@ import numpy as np
 import scipy.linalg as la
 
 from ..params import MASS_MODELS, ArmParams
-from ..plant.fe import build_fe_model, element_mass
+from .._validate import count_argument
+from ..plant.fe import build_fe_model, element_mass, elements_per_link
 from ..plant.modal import modal_analysis
 from . import _corot_kernels as _k
 from ._masses import LinkMasses, mass_distribution
@@ -321,7 +322,7 @@ def cantilever(length: float, EA: float, EI: float, rhoA: float, n_elements: int
 
     Coordinates: ``(x, y, theta)`` of nodes 1..n_elements; ``F`` is the identity (one input per
     coordinate)."""
-    ne = int(n_elements)
+    ne = count_argument("n_elements", n_elements)
     le = length / ne
     me = np.diag(element_mass(rhoA, le, "lumped", rotary_inertia))
     n = 3 * ne
@@ -340,6 +341,7 @@ def cantilever(length: float, EA: float, EI: float, rhoA: float, n_elements: int
 
 def straight_configuration(n_elements: int, length: float, angle: float = 0.0) -> np.ndarray:
     """Coordinates of :func:`cantilever` for the straight beam at ``angle`` (rad)."""
+    n_elements = count_argument("n_elements", n_elements)
     s = np.linspace(0.0, length, n_elements + 1)[1:]
     q = np.empty(3 * n_elements)
     q[0::3], q[1::3], q[2::3] = s * np.cos(angle), s * np.sin(angle), angle
@@ -635,7 +637,7 @@ def build_corotational_arm(params: ArmParams, n_elements: int | None = None, zet
         each element's consistent mass in its co-rotated frame; the linearization about the
         straight arm is ``build_fe_model(params, mass=mass)`` either way.
     """
-    ne = params.elements_per_link if n_elements is None else int(n_elements)
+    ne = elements_per_link(params, n_elements)
     zeta = params.zeta if zeta is None else float(zeta)
     mass = params.mass if mass is None else mass
     if not (0.0 <= zeta < 1.0):
@@ -942,6 +944,7 @@ def build_plant(params: ArmParams, model: str = "corotational", n_elements: int 
     ``params.mass``; the floating-frame models are lumped)."""
     if model not in PLANT_MODELS:
         raise ValueError(f"model={model!r}: must be one of {tuple(PLANT_MODELS)}")
+    elements_per_link(params, n_elements)
     if model == "corotational":
         return build_corotational_arm(params, n_elements, zeta)
     from .nonlinear import build_nonlinear_arm

@@ -23,6 +23,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
+from .._validate import count_argument
 from ..params import ArmParams
 from .fe import build_fe_model
 from .modal import ModalModel, frequency_response, modal_analysis
@@ -155,12 +156,12 @@ def convergence_study(params: ArmParams, elements: Sequence[int] = DEFAULT_ELEME
     -------
     ConvergenceStudy
     """
-    els = np.array(sorted(set(int(e) for e in elements)))
+    els = np.array(sorted(set(count_argument("elements", e) for e in elements)))
     if els.size < 2 or els[0] < 1:
         raise ValueError(f"elements={list(elements)}: need at least two element counts >= 1")
     grid = np.geomspace(band_hz[0], band_hz[1], n_grid)
     wide_grid = np.geomspace(0.1, 200.0, 1200)
-    pulse_set = set(int(e) for e in pulse_elements) | set(els.tolist())
+    pulse_set = set(count_argument("pulse_elements", e) for e in pulse_elements) | set(els.tolist())
     pulse_t = np.arange(0.0, pulse_duration + 0.5 * pulse_dt, pulse_dt)
 
     freqs, g31, g31_wide, pulses = [], [], [], {}

@@ -24,9 +24,10 @@ from functools import cached_property
 import numpy as np
 import scipy.sparse as sp
 
+from .._validate import count_argument
 from ..params import BOUNDARY_CONDITIONS, MASS_MODELS, ArmParams, LinkParams
 
-__all__ = ["FEModel", "build_fe_model", "element_stiffness", "element_mass", "OUTPUT_NAMES",
+__all__ = ["FEModel", "build_fe_model", "elements_per_link", "element_stiffness", "element_mass", "OUTPUT_NAMES",
            "BOUNDARY_CONDITIONS", "MASS_MODELS"]
 
 #: Every output the FE model can provide, with units.
@@ -223,6 +224,39 @@ class FEModel:
         return v
 
 
+def elements_per_link(params: ArmParams, n_elements: int | None) -> int:
+    """The elements per link of a model builder: ``n_elements``, or the arm's own when None.
+
+    Parameters
+    ----------
+    params : ArmParams
+        The arm (its ``elements_per_link`` is the default).
+    n_elements : int or None
+        Elements per link asked for.
+
+    Returns
+    -------
+    int
+
+    Raises
+    ------
+    DesignError
+        When it is not a whole number >= 1 (numpy integers are; ``bool`` and fractions are not),
+        naming ``n_elements`` or ``arm.elements_per_link``.
+
+    Examples
+    --------
+    >>> import flexctl
+    >>> from flexctl.plant.fe import elements_per_link
+    >>> arm = flexctl.load_arm("designs/seed_arm.toml")
+    >>> elements_per_link(arm, None), elements_per_link(arm, 10)
+    (50, 10)
+    """
+    if n_elements is None:
+        return count_argument("arm.elements_per_link", params.elements_per_link)
+    return count_argument("n_elements", n_elements)
+
+
 def build_fe_model(params: ArmParams, n_elements: int | None = None, *, mass: str | None = None,
                    bc: str = "free") -> FEModel:
     """Assemble the global sparse M, K and the input matrix F of the arm.
@@ -241,12 +275,17 @@ def build_fe_model(params: ArmParams, n_elements: int | None = None, *, mass: st
     FEModel
         With 4N - 2 generalized coordinates for ``free`` (202 at 50 elements per link).
 
+    Raises
+    ------
+    DesignError
+        For an element count that is not a whole number >= 1 (:func:`elements_per_link`).
+    ValueError
+        For an unknown ``mass`` or ``bc``.
+
     Cost and memory grow linearly with ``n_elements`` (banded sparse assembly).
     """
-    n_e = params.elements_per_link if n_elements is None else int(n_elements)
+    n_e = elements_per_link(params, n_elements)
     kind = params.mass if mass is None else mass
-    if n_e < 1:
-        raise ValueError(f"n_elements={n_e}: must be an integer >= 1")
     if kind not in MASS_MODELS:
         raise ValueError(f"mass={kind!r}: must be one of {MASS_MODELS}")
     if bc not in BOUNDARY_CONDITIONS:

@@ -17,6 +17,8 @@ import scipy.linalg as la
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
+from .._validate import check_arguments, count_argument
+from ..params import ARM_SCHEMA
 from .fe import FEModel
 
 if TYPE_CHECKING:
@@ -95,17 +97,26 @@ def modal_analysis(fe: FEModel, n_modes: int | None = None, *, zeta: float | Non
         dense solve on the flexible subspace.  Otherwise a sparse shift-invert
         Lanczos solve (cost linear in the mesh size).
     zeta : float, optional
-        Modal damping ratio (default ``fe.params.zeta``).
+        Modal damping ratio (default ``fe.params.zeta``), in the arm file's ``[arm] zeta`` range.
 
     Returns
     -------
     ModalModel
+
+    Raises
+    ------
+    DesignError
+        For ``n_modes`` that is not a whole number above the rigid-body modes, or ``zeta``
+        outside [0, 1).
     """
     M, K = fe.M, fe.K
     n = fe.dof
     R = fe.rigid_basis
     nr = R.shape[1]
-    zeta = fe.params.zeta if zeta is None else float(zeta)
+    if n_modes is not None:
+        n_modes = count_argument("n_modes", n_modes, lambda v: None if v > nr else
+                                 f"must be an integer >= {nr + 1} (the {nr} rigid-body modes and at least one more)")
+    zeta = fe.params.zeta if zeta is None else check_arguments({"zeta": zeta}, {"zeta": ARM_SCHEMA["zeta"]})["zeta"]
     Rn = _m_orthonormalize(R, M) if nr else R
 
     if n_modes is None or n_modes >= n - 1:
@@ -123,9 +134,7 @@ def modal_analysis(fe: FEModel, n_modes: int | None = None, *, zeta: float | Non
         Phi_f = Q @ V
         complete = True
     else:
-        k = int(n_modes) - nr
-        if k < 1:
-            raise ValueError(f"n_modes={n_modes}: must exceed the {nr} rigid-body modes")
+        k = n_modes - nr
         # shift-invert about a negative shift: K - sigma M is positive definite
         d = K.diagonal() / np.maximum(M.diagonal(), 1e-300)
         sigma = -1e-6 * float(np.min(d[d > 0])) if np.any(d > 0) else -1.0

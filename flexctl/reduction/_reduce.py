@@ -7,6 +7,7 @@ import control
 import numpy as np
 import scipy.linalg as la
 
+from .._validate import count_argument, int_in_range
 from ..exceptions import DesignError, FlexctlNumericalError
 from ..plant.modal import DEFAULT_OUTPUTS, ModalModel, modal_state_matrices
 from ._errors import error_system, flexible_norms, measure_errors
@@ -108,9 +109,8 @@ def _state_names(modes: Sequence[int]) -> list[str]:
 def _modal(modal: ModalModel, form: ModalForm, n_modes: int, ranking: str, band: tuple[float, float],
            static_correction: bool, norms) -> ReductionResult:
     nr, nf = form.n_rigid, form.flexible.size
-    if isinstance(n_modes, bool) or not isinstance(n_modes, (int, np.integer)) or not nr <= n_modes <= nr + nf:
-        raise DesignError(None, "n_modes", n_modes, f"an integer in [{nr}, {nr + nf}] (rigid modes included)")
-    chosen, table = rank_modes(form, ranking, band, int(n_modes) - nr)
+    n_modes = count_argument("n_modes", n_modes, int_in_range(nr, nr + nf, "rigid modes included"))
+    chosen, table = rank_modes(form, ranking, band, n_modes - nr)
     kept = np.concatenate([form.rigid, chosen]).astype(int)
     discarded = np.setdiff1d(form.flexible, chosen)
     zeta = np.where(modal.omega[kept] > 0, form.zeta, 0.0)
@@ -148,10 +148,8 @@ def _balanced(modal: ModalModel, form: ModalForm, method: str, order: int | None
             raise DesignError(None, "tol", tol, "a Hankel singular value threshold > 0")
     else:
         order = 12 if order is None else order
-        if isinstance(order, bool) or not isinstance(order, (int, np.integer)) or not nr2 <= order <= nr2 + nf2:
-            raise DesignError(None, "order", order,
-                              f"an integer in [{nr2}, {nr2 + nf2}] ({nr2} exact rigid-body states included)")
-        r = int(order) - nr2
+        order = count_argument("order", order, int_in_range(nr2, nr2 + nf2, f"{nr2} exact rigid-body states included"))
+        r = order - nr2
     band_rad = (2 * np.pi * band[0], 2 * np.pi * band[1]) if method == "balanced-band" else None
     bf = balance_flexible(form, r, tol, band_rad)
     r = bf.A.shape[0]
