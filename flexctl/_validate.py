@@ -312,14 +312,22 @@ def count_argument(name: str, value: Any, check: Check | None = None, *, where: 
     """A count argument of a public function (elements per link, modes): a whole number, numpy
     integers included, ``bool`` and fractions refused, >= 1 unless ``check`` says otherwise.
 
+    Parameters
+    ----------
+    name : str
+        The argument as the caller writes it (``n_elements``).
+    value : object
+        Its value.
+    check : callable, optional
+        The range (:func:`int_at_least`, :func:`int_in_range`; default ``int_at_least(1)``).
+    where : str
+        The ``file`` of the error (:func:`check_arguments`).
+
     Returns
     -------
     int
-
-    Raises
-    ------
-    DesignError
-        One line naming the argument, its value and what is allowed.
+        ``value`` as a Python ``int``; a :class:`DesignError` (one line naming the argument, its
+        value and what is allowed) otherwise.
     """
     return check_arguments({name: value}, {name: Field("int", check=check or int_at_least(1))}, where=where)[name]
 

@@ -184,7 +184,7 @@ def full_plant(modal: "ModalModel", outputs: Sequence[str] = DESIGN_OUTPUTS) -> 
     ValueError
         For an unknown output name.
     DesignError
-        For one string as ``outputs`` instead of a sequence of names.
+        For one string or an empty sequence as ``outputs`` instead of a sequence of names.
 
     Examples
     --------
@@ -238,7 +238,9 @@ def reduce_model(modal: "ModalModel", method: str = "modal", *, n_modes: int = 6
     TypeError
         When ``modal`` is not a ``ModalModel``.
     DesignError
-        For an unknown method or ranking, an order out of range, or one string as ``outputs``.
+        For an unknown method or ranking, ``n_modes`` or ``order`` that is not a whole number in
+        range, one string or an empty sequence as ``outputs``, or a ``static_correction`` or
+        ``measure`` that is not a bool.
 
     Examples
     --------
@@ -248,12 +250,17 @@ def reduce_model(modal: "ModalModel", method: str = "modal", *, n_modes: int = 6
     >>> red.system.nstates, red.kept_modes
     (12, (0, 1, 2, 3, 4, 5))
     """
+    from ._validate import Field
+    from .design import REDUCTION_SCHEMA
     from .plant.modal import ModalModel
     from .reduction import reduce_model as _reduce
 
     _expect("reduce_model", "modal", modal, ModalModel, "flexctl.modal_analysis(fe)")
     return _reduce(modal, method, n_modes=n_modes, order=order, outputs=_names("outputs", outputs), ranking=ranking,
-                   band_hz=tuple(band_hz), static_correction=static_correction, measure=measure)
+                   band_hz=tuple(band_hz),
+                   static_correction=_argument("static_correction", static_correction,
+                                               REDUCTION_SCHEMA["static_correction"]),
+                   measure=_argument("measure", measure, Field("bool")))
 
 
 def _expect(function: str, arg: str, value: object, kind: type, source: str) -> None:
@@ -276,18 +283,9 @@ def _argument(name: str, value: object, field: "Field") -> object:
     """``value`` of the argument ``name`` checked as the design file's key of schema ``field``
     (a :class:`DesignError` naming the argument otherwise); numpy numbers and sequences are taken
     as the Python numbers and lists they hold."""
-    import numbers
+    from ._validate import check_arguments
 
-    from ._validate import read_table
-
-    def plain(v: object) -> object:
-        return float(v) if isinstance(v, numbers.Real) and not isinstance(v, (bool, int)) else v
-
-    if field.kind.startswith("list[") and not isinstance(value, (str, bytes)) and hasattr(value, "__iter__"):
-        value = [plain(v) for v in value]           # type: ignore[union-attr]
-    else:
-        value = plain(value)
-    return read_table({name: value}, {name: field}, file="<input>", prefix="")[name]
+    return check_arguments({name: value}, {name: field})[name]
 
 
 def _names(name: str, value: object) -> tuple:
@@ -295,12 +293,39 @@ def _names(name: str, value: object) -> tuple:
     read letter by letter."""
     from .exceptions import DesignError
 
+    what = "design files" if name == "designs" else "output names"
     if isinstance(value, (str, bytes, Path)):
-        what = "design files" if name == "designs" else "output names"
         raise DesignError("<input>", name, str(value) if isinstance(value, Path) else value,
                           f"a sequence (tuple or list) of {what}, not one {'path' if isinstance(value, Path) else 'string'}: "
                           f"({str(value)!r},)")
-    return tuple(value)                 # type: ignore[arg-type]
+    if not hasattr(value, "__iter__"):
+        raise DesignError("<input>", name, value, f"a sequence (tuple or list) of {what}")
+    names = tuple(value)                # type: ignore[arg-type]
+    if not names:
+        raise DesignError("<input>", name, list(names), f"a non-empty sequence of {what}")
+    return names
+
+
+def _kept_modes(kept_modes: object, plant: "control.StateSpace", modal: object = None) -> tuple[int, ...] | None:
+    """The ``kept_modes`` argument: the plant-mode number of each 2x2 block of ``plant`` (a modal
+    truncation's ``kept_modes``), each once, each a mode of ``modal`` when that is a ``ModalModel``."""
+    from ._validate import count_argument, int_at_least, int_in_range
+    from .exceptions import DesignError
+    from .plant.modal import ModalModel
+
+    if kept_modes is None:
+        return None
+    if isinstance(kept_modes, (str, bytes)) or not hasattr(kept_modes, "__iter__"):
+        raise DesignError("<input>", "kept_modes", kept_modes, "a sequence of mode numbers (a ReductionResult's "
+                          ".kept_modes)")
+    top = modal.n_modes - 1 if isinstance(modal, ModalModel) else None
+    check = int_at_least(0) if top is None else int_in_range(0, top, f"the modes of modal, {top + 1} in all")
+    modes = tuple(count_argument("kept_modes", k, check) for k in kept_modes)      # type: ignore[union-attr]
+    blocks = plant.nstates // 2
+    if len(modes) != blocks or len(set(modes)) != len(modes):
+        raise DesignError("<input>", "kept_modes", list(modes), f"{blocks} different mode numbers, one per 2x2 block "
+                          f"of the plant's {plant.nstates} states (a ReductionResult's .kept_modes)")
+    return modes
 
 
 def _sample_time(dt: object) -> float:
@@ -370,8 +395,8 @@ def lqg(plant: "control.StateSpace", measurements: Sequence[str], settings: "LQG
         When a Riccati equation has no stabilizing solution or the loop is unstable.
     DesignError
         For settings inconsistent with the model (e.g. per-channel lengths), a sample time
-        outside the design file's ``sample_time`` range, one string as ``measurements``, or
-        ``noise_std`` not one value in [0, 1] per measurement.
+        outside the design file's ``sample_time`` range, one string or an empty sequence as
+        ``measurements``, or ``noise_std`` not one value in [0, 1] per measurement.
 
     Examples
     --------
@@ -428,7 +453,8 @@ def hinf(plant: "control.StateSpace", measurements: Sequence[str], settings: "Hi
     DesignError
         For settings inconsistent with the model (``settings.static_correction`` with a ``plant``
         that already has a feedthrough), a sample time outside the design file's ``sample_time``
-        range, or one string as ``measurements``.
+        range, one string or an empty sequence as ``measurements``, or ``kept_modes`` that are not
+        one mode of ``modal`` per 2x2 block of ``plant``, each once.
 
     Examples
     --------
@@ -454,7 +480,7 @@ def hinf(plant: "control.StateSpace", measurements: Sequence[str], settings: "Hi
                           "false when plant already has a feedthrough D (a statically corrected reduction): the "
                           "setting adds the truncated modes' static compliance a second time")
     return hinf_design_controller(plant, meas, settings, _sample_time(dt), modal,
-                                  kept_modes=None if kept_modes is None else tuple(kept_modes))
+                                  kept_modes=_kept_modes(kept_modes, plant, modal))
 
 
 def mpc(plant: "control.StateSpace", measurements: Sequence[str], settings: "MPCSettings", dt: float,
@@ -497,7 +523,9 @@ def mpc(plant: "control.StateSpace", measurements: Sequence[str], settings: "MPC
     DesignError
         For a solver that does not support the formulation, inconsistent settings, a
         ``torque_limit`` that is not one limit > 0 per joint, ``noise_std`` of the wrong length or
-        range, a sample time outside the design file's range, or one string as ``measurements``.
+        range, a sample time outside the design file's range, one string or an empty sequence as
+        ``measurements``, or ``kept_modes`` that are not one mode of ``modal`` per 2x2 block of
+        ``plant``, each once.
 
     Examples
     --------
@@ -517,9 +545,9 @@ def mpc(plant: "control.StateSpace", measurements: Sequence[str], settings: "MPC
     _check_types(plant, settings, MPCSettings, "mpc")
     meas = _names("measurements", measurements)
     design = plant
-    if settings.static_correction and not np.any(np.asarray(plant.D)) and modal is not None \
-            and kept_modes is not None:
-        design = with_static_correction(plant, modal, tuple(kept_modes))
+    kept = _kept_modes(kept_modes, plant, modal)
+    if settings.static_correction and not np.any(np.asarray(plant.D)) and modal is not None and kept is not None:
+        design = with_static_correction(plant, modal, kept)
     return mpc_controller(design, meas, settings, _sample_time(dt), _torque_limit(torque_limit),
                           _noise(noise_std, meas))
 
@@ -625,10 +653,14 @@ def verify(controller: "Controller", plant: "control.StateSpace | ArmParams", re
     ------
     TypeError
         For a ``plant`` that is neither a ``StateSpace`` nor an ``ArmParams``, or a
-        ``controller``, ``reference``, ``requirements`` or ``settings`` of another type.
+        ``controller``, ``reference``, ``requirements``, ``settings``, ``baseline`` or ``cache`` of
+        another type.
     DesignError
         When ``reference`` is not at ``controller.dt``, for a ``torque_limit`` that is not one
-        limit > 0 per joint, or for ``noise_std`` of the wrong length or range.
+        limit > 0 per joint, ``noise_std`` of the wrong length or range, a ``seed`` that is not a
+        whole number in the design file's ``[measurements] seed`` range, a ``name`` that is not a
+        label, or ``kept_modes`` that are not one mode number per 2x2 block of a linear ``plant``,
+        each once.
 
     Examples
     --------
@@ -647,6 +679,8 @@ def verify(controller: "Controller", plant: "control.StateSpace | ArmParams", re
     import control
     import numpy as np
 
+    from ._validate import Field, name_check
+    from .design import MEASUREMENTS_SCHEMA
     from .params import ArmParams
     from .pipeline import ModelCache, modal_for
     from .results import Verification
@@ -661,7 +695,9 @@ def verify(controller: "Controller", plant: "control.StateSpace | ArmParams", re
     for arg, value, kind, source in (("controller", controller, Controller, "flexctl.lqg, hinf or mpc"),
                                      ("reference", reference, Reference, "flexctl.reference"),
                                      ("requirements", requirements, Requirements, "flexctl.Requirements(...)"),
-                                     ("settings", settings, VerificationSettings, "flexctl.VerificationSettings(...)")):
+                                     ("settings", settings, VerificationSettings, "flexctl.VerificationSettings(...)"),
+                                     ("baseline", baseline, Verification, "flexctl.verify on the design model"),
+                                     ("cache", cache, ModelCache, "flexctl.pipeline.ModelCache()")):
         if value is not None and not isinstance(value, kind):
             raise TypeError(f"verify: {arg} must be {kind.__name__} ({source}), not {type(value).__name__}")
     if not isinstance(plant, (control.StateSpace, ArmParams)):
@@ -671,18 +707,22 @@ def verify(controller: "Controller", plant: "control.StateSpace | ArmParams", re
                           f"the controller's sample time: the controller runs at {controller.dt:g} s "
                           f"(flexctl.reference(arm, maneuver, {controller.dt:g}))")
     limit = _torque_limit(torque_limit)
+    seed = _argument("seed", seed, MEASUREMENTS_SCHEMA["seed"])
+    if name is not None:
+        name = _argument("name", name, Field("str", check=name_check))
     meas = tuple(controller.measurements)
     nonlinear = isinstance(plant, ArmParams)
+    kept = None if nonlinear else _kept_modes(kept_modes, plant)
     models = ModelCache.or_new(cache)
     linear = linear_form(controller)
     modes = None
     if linear is not None:
         model = _full(modal_for(plant, models), meas) if nonlinear else plant
-        modes = closed_loop_modes(linear, model, None if nonlinear or kept_modes is None else tuple(kept_modes))
+        modes = closed_loop_modes(linear, model, kept)
     model = models.nonlinear(plant) if nonlinear else plant
     res = run_verification(controller, model, reference, plant=name or ("nonlinear" if nonlinear else "linear"),
                            torque_limit=limit, noise_std=_noise(noise_std, meas),
-                           seed=int(seed), requirements=Requirements() if requirements is None else requirements,
+                           seed=seed, requirements=Requirements() if requirements is None else requirements,
                            settings=VerificationSettings() if settings is None else settings, modes=modes,
                            baseline_tip_deflection=None if baseline is None else baseline.series.tip_deflection)
     return Verification.from_result(res)
@@ -744,8 +784,8 @@ def run_report(designs: Sequence[str | Path] | None = None, out_dir: str | Path 
     Raises
     ------
     DesignError
-        For bad input (nothing is written), one path as ``designs`` instead of a sequence
-        among them.
+        For bad input (nothing is written), one path or an empty sequence as ``designs`` among
+        them.
 
     Examples
     --------

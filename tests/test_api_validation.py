@@ -246,3 +246,87 @@ def test_the_reducers_counts_are_checked_by_the_same_helper(modal, kwargs, key, 
 
     _refused(lambda: reduce_model(modal, measure=False, **kwargs), "<input>", key, allowed)
     assert reduce_model(modal, n_modes=np.int64(6), measure=False).kept_modes == (0, 1, 2, 3, 4, 5)
+
+
+# -- the pipeline's entry points --------------------------------------------------------------------
+
+MEAS = ("theta1", "alpha", "tip_deflection")
+
+
+@pytest.fixture(scope="module")
+def loop(arm, modal):
+    """The design model of the coarse arm, an LQG on it and a short reference."""
+    red = flexctl.reduce_model(modal, measure=False)
+    K = flexctl.lqg(red.system, MEAS, flexctl.LQGSettings(q_tip=1e5), 1e-3)
+    move = flexctl.ManeuverSpec("quintic", (0.0, 0.5), (0.0, 0.0), (0.0, 0.5), duration=0.5, hold=0.5)
+    return red, K, flexctl.reference(arm, move, 1e-3)
+
+
+@pytest.mark.parametrize("call, key, fragments", [
+    (lambda m, r: flexctl.full_plant(m, []), "outputs", ("value []", "a non-empty sequence of output names")),
+    (lambda m, r: flexctl.reduce_model(m, outputs=(), measure=False), "outputs", ("a non-empty sequence",)),
+    (lambda m, r: flexctl.lqg(r.system, [], flexctl.LQGSettings(), 1e-3), "measurements",
+     ("value []", "a non-empty sequence of output names")),
+    (lambda m, r: flexctl.lqg(r.system, 3, flexctl.LQGSettings(), 1e-3), "measurements",
+     ("value 3", "a sequence (tuple or list) of output names")),
+    (lambda m, r: flexctl.run_report([], "/nonexistent/reports"), "designs",
+     ("value []", "a non-empty sequence of design files")),
+    (lambda m, r: flexctl.reduce_model(m, static_correction="no", measure=False), "static_correction",
+     ("value 'no'", "must be true or false")),
+    (lambda m, r: flexctl.reduce_model(m, measure="yes"), "measure", ("value 'yes'", "must be true or false")),
+])
+def test_an_empty_sequence_or_a_non_bool_flag_is_refused(modal, loop, call, key, fragments):
+    _refused(lambda: call(modal, loop[0]), "<input>", key, *fragments)
+
+
+@pytest.mark.parametrize("kwargs, key, fragments", [
+    (dict(seed=-1), "seed", ("value -1", "must be an integer in [0, 9223372036854775807]")),
+    (dict(seed=2.5), "seed", ("value 2.5", "must be an integer")),
+    (dict(seed="a"), "seed", ("value 'a'", "must be an integer")),
+    (dict(name=3), "name", ("value 3", "must be a string")),
+    (dict(name=""), "name", ("must be a non-empty name",)),
+    (dict(kept_modes=(0, 1, 99)), "kept_modes",
+     ("value [0, 1, 99]", "6 different mode numbers, one per 2x2 block of the plant's 12 states")),
+    (dict(kept_modes=(0, 1, 2, 3, 4, 4)), "kept_modes", ("6 different mode numbers",)),
+    (dict(kept_modes=(0, 1, 2, 3, 4, -5)), "kept_modes", ("value -5", "must be an integer >= 0")),
+    (dict(kept_modes="012345"), "kept_modes", ("value '012345'", "a sequence of mode numbers")),
+    (dict(kept_modes=(0, 1, 2, 3, 4, 5.5)), "kept_modes", ("value 5.5", "must be an integer")),
+])
+def test_a_bad_argument_of_verify_is_named(loop, kwargs, key, fragments):
+    red, K, ref = loop
+    _refused(lambda: flexctl.verify(K, red.system, ref, (1.0, 0.5), **kwargs), "<input>", key, *fragments)
+
+
+@pytest.mark.parametrize("kwargs, fragment", [
+    (dict(baseline=3), "verify: baseline must be Verification (flexctl.verify on the design model), not int"),
+    (dict(cache={}), "verify: cache must be ModelCache (flexctl.pipeline.ModelCache()), not dict"),
+])
+def test_a_baseline_or_cache_of_another_type_is_named(loop, kwargs, fragment):
+    red, K, ref = loop
+    with pytest.raises(TypeError) as info:
+        flexctl.verify(K, red.system, ref, (1.0, 0.5), **kwargs)
+    assert str(info.value) == fragment
+
+
+def test_verify_takes_numpy_numbers_and_the_reductions_modes(loop):
+    red, K, ref = loop
+    a = flexctl.verify(K, red.system, ref, (1.0, 0.5), seed=np.int64(3), kept_modes=np.array(red.kept_modes),
+                       name="reduced")
+    b = flexctl.verify(K, red.system, ref, (1.0, 0.5), seed=3, kept_modes=red.kept_modes, name="reduced")
+    assert a.plant == "reduced" and np.array_equal(a.series.tip_deflection, b.series.tip_deflection)
+
+
+@pytest.mark.parametrize("synthesis", ["hinf", "mpc"])
+@pytest.mark.parametrize("kept, key_fragments", [
+    ((0, 1, 2, 3, 4, 99), ("value 99", "must be an integer in [0, 17] (the modes of modal, 18 in all)")),
+    ((0, 1, 2), ("value [0, 1, 2]", "6 different mode numbers, one per 2x2 block of the plant's 12 states")),
+])
+def test_the_kept_modes_of_a_static_correction_are_modes_of_the_arm(modal, loop, synthesis, kept, key_fragments):
+    red = loop[0]
+    if synthesis == "hinf":
+        call = lambda: flexctl.hinf(red.system, MEAS, flexctl.HinfSettings(static_correction=True), 1e-3,  # noqa: E731
+                                    modal=modal, kept_modes=kept)
+    else:
+        call = lambda: flexctl.mpc(red.system, MEAS, flexctl.MPCSettings(horizon=5, static_correction=True),  # noqa: E731
+                                   1e-3, (1.0, 0.5), modal=modal, kept_modes=kept)
+    _refused(call, "<input>", "kept_modes", *key_fragments)
