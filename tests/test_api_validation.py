@@ -1,0 +1,332 @@
+"""Bad arguments to the Python API are refused up front with one line naming the argument, its value
+and what is allowed, by the same rules as the design file's keys: the records a design is built
+from (``ManeuverSpec``, ``Requirements``), the element and mode counts of the model builders, and
+the simple arguments of the pipeline's entry points."""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import flexctl
+from flexctl.exceptions import DesignError
+
+ROOT = Path(__file__).resolve().parents[1]
+SEED = ROOT / "designs" / "seed_arm.toml"
+LQG = ROOT / "designs" / "lqg.toml"
+
+QUINTIC = dict(kind="quintic", theta1=(0.0, math.pi / 2), alpha=(0.0, 0.0), times=(0.0, 1.0), duration=1.0, hold=1.0)
+
+
+def _refused(call, where: str, key: str, *fragments: str) -> str:
+    """``call()`` raises a DesignError (a ValueError) of one line naming ``where`` and ``key``."""
+    with pytest.raises(DesignError) as info:
+        call()
+    text = str(info.value)
+    assert isinstance(info.value, ValueError)
+    assert info.value.file == where and info.value.key == key, text
+    assert "\n" not in text, text
+    for f in fragments:
+        assert f in text, (f, text)
+    return text
+
+
+# -- ManeuverSpec -----------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("change, key, fragments", [
+    (dict(duration=-1.0), "duration", ("value -1.0", "must be > 0")),
+    (dict(duration=0.0), "duration", ("value 0.0", "must be > 0")),
+    (dict(duration=1e-4, times=(0.0, 1e-4)), "duration", ("must be >= 0.001 s and <= 3600 s",)),
+    (dict(hold=-0.5), "hold", ("value -0.5", "must be >= 0 s and <= 3600 s")),
+    (dict(theta1=(0.0, float("nan"))), "theta1", ("value nan", "finite")),
+    (dict(alpha=(0.0, float("inf"))), "alpha", ("finite",)),
+    (dict(theta1=(0.0, 7.0)), "theta1", ("value [0.0, 7.0]", "must lie in [-360, 360] deg (at most one turn either way)",
+                                         "7 rad is 401.07 deg")),
+    (dict(theta1=(0.0, 1.0, 2.0)), "theta1", ("value [0.0, 1.0, 2.0]", "two values [start, end] (rad) for kind = 'quintic'")),
+    (dict(alpha=(0.0,)), "alpha", ("two values [start, end] (rad)",)),
+    (dict(kind="cubic"), "kind", ("value 'cubic'", "must be one of 'quintic', 'minimum_jerk', 'waypoints'")),
+    (dict(times=(0.0, 2.0)), "times", ("value [0.0, 2.0]", "2 increasing times from 0 to duration = 1.0 s")),
+    (dict(duration="1"), "duration", ("value '1'", "must be a number")),
+    (dict(theta1=()), "theta1", ("must be a non-empty list of numbers",)),
+    (dict(kind="waypoints", theta1=(0.0,), alpha=(0.0,), times=(0.0,)), "theta1", ("at least 2 waypoints",)),
+    (dict(kind="waypoints", theta1=(0.0, 0.5, 1.0), alpha=(0.0, 0.0), times=(0.0, 0.5, 1.0)), "alpha",
+     ("3 values, one per waypoint",)),
+    (dict(kind="waypoints", theta1=(0.0, 0.5, 1.0), alpha=(0.0, 0.0, 0.0), times=(0.0, 0.7, 0.5)), "times",
+     ("3 increasing times from 0 to duration = 1.0 s",)),
+])
+def test_a_bad_maneuver_is_refused_naming_the_argument(change, key, fragments):
+    _refused(lambda: flexctl.ManeuverSpec(**{**QUINTIC, **change}), "<ManeuverSpec>", key, *fragments)
+
+
+def test_a_changed_maneuver_is_checked_too():
+    from dataclasses import replace
+
+    move = flexctl.ManeuverSpec(**QUINTIC)
+    _refused(lambda: replace(move, hold=-1.0), "<ManeuverSpec>", "hold", "must be >= 0 s")
+
+
+def test_a_maneuver_takes_numpy_values_as_python_numbers():
+    move = flexctl.ManeuverSpec("waypoints", np.array([0.0, 0.5, 1.0]), [0, 0, 0], (0, 0.5, 1), np.float64(1.0), 1)
+    assert move.theta1 == (0.0, 0.5, 1.0) and move.alpha == (0.0, 0.0, 0.0) and move.times == (0.0, 0.5, 1.0)
+    assert type(move.theta1[0]) is float and type(move.duration) is float and type(move.hold) is float
+    assert move.t_final == 2.0
+
+
+def test_a_maneuver_allows_what_a_design_file_allows():
+    """The ends of the design file's ranges, in radians: one turn either way, the shortest motion, no hold."""
+    move = flexctl.ManeuverSpec("quintic", (math.radians(-360.0), math.radians(360.0)), (0.0, math.radians(360.0)),
+                                (0.0, 1e-3), 1e-3, 0.0)
+    assert move.theta1 == (-2 * math.pi, 2 * math.pi) and move.hold == 0.0
+
+
+# -- Requirements -----------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("change, key, fragments", [
+    (dict(residual_vibration_mm=-1.0), "residual_vibration_mm", ("value -1.0", "must be > 0")),
+    (dict(residual_window=(1.0, 0.5)), "residual_window", ("value [1.0, 0.5]", "two values [start, end] with end > start (s)")),
+    (dict(residual_window=(0.5, 0.5)), "residual_window", ("end > start",)),
+    (dict(residual_window=(0.5,)), "residual_window", ("two values [start, end]",)),
+    (dict(residual_window=(-0.5, 1.0)), "residual_window", ("must be >= 0 s and <= 3600 s",)),
+    (dict(settling_time=-1.0), "settling_time", ("must be >= 0 s and <= 3600 s",)),
+    (dict(settling_band_mm=0.0), "settling_band_mm", ("value 0.0", "must be > 0")),
+    (dict(settling_band_mm=-2.0), "settling_band_mm", ("must be > 0",)),
+    (dict(min_damping=1.5), "min_damping", ("value 1.5", "must lie in [0, 1] (a damping ratio: 1 is critical damping)")),
+    (dict(min_damping=-0.1), "min_damping", ("must lie in [0, 1]",)),
+    (dict(min_damping=True), "min_damping", ("must be a number",)),
+    (dict(robust_pass_fraction=2.0), "robust_pass_fraction", ("value 2.0", "must lie in (0, 1]")),
+    (dict(robust_pass_fraction=0.0), "robust_pass_fraction", ("must lie in (0, 1]",)),
+    (dict(max_torque_fraction=0.0), "max_torque_fraction", ("value 0.0", "must be > 0")),
+    (dict(max_torque_fraction=-1.0), "max_torque_fraction", ("must be > 0",)),
+    (dict(final_tip_error_mm=float("nan")), "final_tip_error_mm", ("finite",)),
+    (dict(overshoot_mm=-1.0), "overshoot_mm", ("must be >= 0",)),
+    (dict(robust_stable=False), "robust_stable", ("must be true",)),
+])
+def test_a_bad_requirement_is_refused_naming_the_argument(change, key, fragments):
+    _refused(lambda: flexctl.Requirements(**change), "<Requirements>", key, *fragments)
+
+
+def test_requirements_take_numpy_values_and_leave_absent_ones_unchecked():
+    req = flexctl.Requirements(residual_vibration_mm=np.float32(0.5), residual_window=np.array([0.25, 0.5]),
+                               min_damping=1)
+    assert req.residual_vibration_mm == 0.5 and type(req.residual_vibration_mm) is float
+    assert req.residual_window == (0.25, 0.5) and req.min_damping == 1.0 and req.settling_time is None
+    assert flexctl.Requirements() == flexctl.Requirements(residual_window=(0.5, 1.0))
+
+
+# -- one definition for the design file and the records ----------------------------------------------
+
+def test_the_design_file_and_the_records_share_their_rules():
+    import flexctl.design as design
+    import flexctl.spec as spec
+
+    assert design.MANEUVER_SCHEMA is spec.MANEUVER_SCHEMA
+    assert design.REQUIREMENTS_SCHEMA is spec.REQUIREMENTS_SCHEMA
+    assert set(spec.REQUIREMENTS_SCHEMA) == {f.name for f in __import__("dataclasses").fields(flexctl.Requirements)}
+
+
+def _design(**maneuver) -> dict:
+    from flexctl._validate import load_toml
+
+    data = load_toml(LQG)
+    data["maneuver"] = {**data["maneuver"], **maneuver}
+    return data
+
+
+@pytest.mark.parametrize("maneuver, key, value, allowed", [
+    (dict(theta1_deg=[0.0, 45.0, 90.0]), "maneuver.theta1_deg", [0.0, 45.0, 90.0],
+     "two values [start, end] (deg) for kind = 'quintic'"),
+    (dict(kind="waypoints", theta1_deg=[0.0, 45.0, 90.0], theta2_deg=[0.0, 0.0], times=[0.0, 0.5, 1.0]),
+     "maneuver.theta2_deg", [0.0, 0.0], "3 values, one per waypoint"),
+    (dict(kind="waypoints", theta1_deg=[0.0, 45.0, 90.0], theta2_deg=[0.0, 0.0, 0.0], times=[0.0, 0.5]),
+     "maneuver.times", [0.0, 0.5], "3 increasing times from 0 to duration = 1.0 s"),
+    (dict(times=[0.0, 1.0]), "maneuver.times", [0.0, 1.0], "only for kind = 'waypoints'"),
+])
+def test_the_design_file_keeps_its_messages(maneuver, key, value, allowed):
+    from flexctl.design import design_from_mapping
+
+    with pytest.raises(DesignError) as info:
+        design_from_mapping(_design(**maneuver), file="lqg.toml", base=LQG.parent)
+    assert str(info.value) == f"lqg.toml: key '{key}': value {value!r}: {allowed}"
+
+
+def test_a_design_file_at_the_ends_of_the_ranges_still_loads():
+    from flexctl.design import design_from_mapping
+
+    spec = design_from_mapping(_design(theta1_deg=[-360.0, 360.0], theta2_deg=[360.0, -360.0]), file="lqg.toml",
+                               base=LQG.parent)
+    assert spec.maneuver.theta1 == (-2 * math.pi, 2 * math.pi)
+
+
+# -- element and mode counts of the model builders --------------------------------------------------
+
+@pytest.fixture(scope="module")
+def arm():
+    return flexctl.load_arm(SEED).with_(elements_per_link=4)
+
+
+@pytest.fixture(scope="module")
+def modal(arm):
+    return flexctl.modal_analysis(flexctl.build_fe_model(arm))
+
+
+BAD_COUNTS = [(2.5, "must be an integer"), (0, "must be an integer >= 1"), (-3, "must be an integer >= 1"),
+              (True, "must be an integer"), (np.float64(4.0), "must be an integer"), ("4", "must be an integer")]
+
+
+def _builders():
+    from flexctl.dynamics.corotational import build_corotational_arm, build_plant, cantilever, straight_configuration
+    from flexctl.plant.convergence import convergence_study
+    from flexctl.plant.fe import build_fe_model
+
+    return {
+        "api.build_fe_model": lambda arm, n: flexctl.build_fe_model(arm, n),
+        "plant.fe.build_fe_model": lambda arm, n: build_fe_model(arm, n),
+        "build_corotational_arm": lambda arm, n: build_corotational_arm(arm, n),
+        "build_plant corotational": lambda arm, n: build_plant(arm, "corotational", n),
+        "build_plant floating-frame": lambda arm, n: build_plant(arm, "floating-frame-chord", n),
+        "cantilever": lambda arm, n: cantilever(0.4, 1e4, 1.0, 0.1, n),
+        "straight_configuration": lambda arm, n: straight_configuration(n, 0.4),
+        "convergence_study": lambda arm, n: convergence_study(arm, (2, n)),
+    }
+
+
+@pytest.mark.parametrize("builder", sorted(_builders()))
+@pytest.mark.parametrize("count, allowed", BAD_COUNTS, ids=[repr(c) for c, _ in BAD_COUNTS])
+def test_an_element_count_is_a_whole_number_of_at_least_one(arm, builder, count, allowed):
+    key = "elements" if builder == "convergence_study" else "n_elements"
+    shown = float(count) if isinstance(count, np.floating) else count          # numpy numbers shown as Python's
+    _refused(lambda: _builders()[builder](arm, count), "<input>", key, f"value {shown!r}", allowed)
+
+
+def test_an_arm_built_in_python_with_a_bad_element_count_is_named(arm):
+    from flexctl.dynamics.corotational import build_corotational_arm
+
+    for build in (flexctl.build_fe_model, build_corotational_arm):
+        _refused(lambda: build(arm.with_(elements_per_link=1.5)), "<input>", "arm.elements_per_link", "value 1.5",
+                 "must be an integer")
+
+
+def test_numpy_integer_counts_are_taken_and_give_the_same_model(arm):
+    a = flexctl.build_fe_model(arm, np.int64(3))
+    b = flexctl.build_fe_model(arm, 3)
+    assert a.n_elements == 3 and type(a.n_elements) is int
+    assert (a.K != b.K).nnz == 0 and (a.M != b.M).nnz == 0
+    m = flexctl.modal_analysis(b, np.int32(5))
+    assert m.n_modes == 5 and np.array_equal(m.omega, flexctl.modal_analysis(b, 5).omega)
+
+
+@pytest.mark.parametrize("n_modes, allowed", [
+    (3.5, "must be an integer"), (2, "must be an integer >= 3 (the 2 rigid-body modes and at least one more)"),
+    (-1, "must be an integer >= 3"), (True, "must be an integer"), ("6", "must be an integer"),
+])
+def test_the_modes_of_a_modal_analysis_are_a_whole_number_above_the_rigid_ones(arm, n_modes, allowed):
+    fe = flexctl.build_fe_model(arm)
+    _refused(lambda: flexctl.modal_analysis(fe, n_modes), "<input>", "n_modes", f"value {n_modes!r}", allowed)
+
+
+@pytest.mark.parametrize("zeta, allowed", [(-0.1, "must lie in [0, 1) (a damping ratio below critical)"),
+                                           (1.0, "must lie in [0, 1)"), (float("nan"), "finite"),
+                                           ("0.01", "must be a number")])
+def test_the_damping_of_a_modal_analysis_is_the_arm_files(arm, zeta, allowed):
+    fe = flexctl.build_fe_model(arm)
+    _refused(lambda: flexctl.modal_analysis(fe, zeta=zeta), "<input>", "zeta", allowed)
+
+
+@pytest.mark.parametrize("kwargs, key, allowed", [
+    (dict(n_modes=6.0), "n_modes", "must be an integer"),
+    (dict(n_modes=True), "n_modes", "must be an integer"),
+    (dict(n_modes=1), "n_modes", "must be an integer in [2, 18] (rigid modes included)"),
+    (dict(method="balanced", order=12.0), "order", "must be an integer"),
+    (dict(method="balanced", order=40), "order", "must be an integer in [4, 36] (4 exact rigid-body states included)"),
+])
+def test_the_reducers_counts_are_checked_by_the_same_helper(modal, kwargs, key, allowed):
+    from flexctl.reduction import reduce_model
+
+    _refused(lambda: reduce_model(modal, measure=False, **kwargs), "<input>", key, allowed)
+    assert reduce_model(modal, n_modes=np.int64(6), measure=False).kept_modes == (0, 1, 2, 3, 4, 5)
+
+
+# -- the pipeline's entry points --------------------------------------------------------------------
+
+MEAS = ("theta1", "alpha", "tip_deflection")
+
+
+@pytest.fixture(scope="module")
+def loop(arm, modal):
+    """The design model of the coarse arm, an LQG on it and a short reference."""
+    red = flexctl.reduce_model(modal, measure=False)
+    K = flexctl.lqg(red.system, MEAS, flexctl.LQGSettings(q_tip=1e5), 1e-3)
+    move = flexctl.ManeuverSpec("quintic", (0.0, 0.5), (0.0, 0.0), (0.0, 0.5), duration=0.5, hold=0.5)
+    return red, K, flexctl.reference(arm, move, 1e-3)
+
+
+@pytest.mark.parametrize("call, key, fragments", [
+    (lambda m, r: flexctl.full_plant(m, []), "outputs", ("value []", "a non-empty sequence of output names")),
+    (lambda m, r: flexctl.reduce_model(m, outputs=(), measure=False), "outputs", ("a non-empty sequence",)),
+    (lambda m, r: flexctl.lqg(r.system, [], flexctl.LQGSettings(), 1e-3), "measurements",
+     ("value []", "a non-empty sequence of output names")),
+    (lambda m, r: flexctl.lqg(r.system, 3, flexctl.LQGSettings(), 1e-3), "measurements",
+     ("value 3", "a sequence (tuple or list) of output names")),
+    (lambda m, r: flexctl.run_report([], "/nonexistent/reports"), "designs",
+     ("value []", "a non-empty sequence of design files")),
+    (lambda m, r: flexctl.reduce_model(m, static_correction="no", measure=False), "static_correction",
+     ("value 'no'", "must be true or false")),
+    (lambda m, r: flexctl.reduce_model(m, measure="yes"), "measure", ("value 'yes'", "must be true or false")),
+])
+def test_an_empty_sequence_or_a_non_bool_flag_is_refused(modal, loop, call, key, fragments):
+    _refused(lambda: call(modal, loop[0]), "<input>", key, *fragments)
+
+
+@pytest.mark.parametrize("kwargs, key, fragments", [
+    (dict(seed=-1), "seed", ("value -1", "must be an integer in [0, 9223372036854775807]")),
+    (dict(seed=2.5), "seed", ("value 2.5", "must be an integer")),
+    (dict(seed="a"), "seed", ("value 'a'", "must be an integer")),
+    (dict(name=3), "name", ("value 3", "must be a string")),
+    (dict(name=""), "name", ("must be a non-empty name",)),
+    (dict(kept_modes=(0, 1, 99)), "kept_modes",
+     ("value [0, 1, 99]", "6 different mode numbers, one per 2x2 block of the plant's 12 states")),
+    (dict(kept_modes=(0, 1, 2, 3, 4, 4)), "kept_modes", ("6 different mode numbers",)),
+    (dict(kept_modes=(0, 1, 2, 3, 4, -5)), "kept_modes", ("value -5", "must be an integer >= 0")),
+    (dict(kept_modes="012345"), "kept_modes", ("value '012345'", "a sequence of mode numbers")),
+    (dict(kept_modes=(0, 1, 2, 3, 4, 5.5)), "kept_modes", ("value 5.5", "must be an integer")),
+])
+def test_a_bad_argument_of_verify_is_named(loop, kwargs, key, fragments):
+    red, K, ref = loop
+    _refused(lambda: flexctl.verify(K, red.system, ref, (1.0, 0.5), **kwargs), "<input>", key, *fragments)
+
+
+@pytest.mark.parametrize("kwargs, fragment", [
+    (dict(baseline=3), "verify: baseline must be Verification (flexctl.verify on the design model), not int"),
+    (dict(cache={}), "verify: cache must be ModelCache (flexctl.pipeline.ModelCache()), not dict"),
+])
+def test_a_baseline_or_cache_of_another_type_is_named(loop, kwargs, fragment):
+    red, K, ref = loop
+    with pytest.raises(TypeError) as info:
+        flexctl.verify(K, red.system, ref, (1.0, 0.5), **kwargs)
+    assert str(info.value) == fragment
+
+
+def test_verify_takes_numpy_numbers_and_the_reductions_modes(loop):
+    red, K, ref = loop
+    a = flexctl.verify(K, red.system, ref, (1.0, 0.5), seed=np.int64(3), kept_modes=np.array(red.kept_modes),
+                       name="reduced")
+    b = flexctl.verify(K, red.system, ref, (1.0, 0.5), seed=3, kept_modes=red.kept_modes, name="reduced")
+    assert a.plant == "reduced" and np.array_equal(a.series.tip_deflection, b.series.tip_deflection)
+
+
+@pytest.mark.parametrize("synthesis", ["hinf", "mpc"])
+@pytest.mark.parametrize("kept, key_fragments", [
+    ((0, 1, 2, 3, 4, 99), ("value 99", "must be an integer in [0, 17] (the modes of modal, 18 in all)")),
+    ((0, 1, 2), ("value [0, 1, 2]", "6 different mode numbers, one per 2x2 block of the plant's 12 states")),
+])
+def test_the_kept_modes_of_a_static_correction_are_modes_of_the_arm(modal, loop, synthesis, kept, key_fragments):
+    red = loop[0]
+    if synthesis == "hinf":
+        call = lambda: flexctl.hinf(red.system, MEAS, flexctl.HinfSettings(static_correction=True), 1e-3,  # noqa: E731
+                                    modal=modal, kept_modes=kept)
+    else:
+        call = lambda: flexctl.mpc(red.system, MEAS, flexctl.MPCSettings(horizon=5, static_correction=True),  # noqa: E731
+                                   1e-3, (1.0, 0.5), modal=modal, kept_modes=kept)
+    _refused(call, "<input>", "kept_modes", *key_fragments)
