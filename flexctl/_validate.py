@@ -19,6 +19,7 @@ from .exceptions import DesignError
 
 __all__ = ["Field", "REQUIRED", "read_table", "load_toml", "positive", "nonnegative",
            "one_of", "in_range", "bounded", "all_of", "int_at_most", "int_at_least", "int_in_range", "name_check", "file_kind", "expect_kind",
+           "load_named_file",
            "check_arguments", "count_argument",
            "check_budget", "format_bytes", "MEMORY_BUDGET", "FLOP_BUDGET", "SAMPLE_BUDGET", "STEP_BUDGET",
            "RUN_BUDGET", "MAX_FILE_BYTES", "NUMERIC_LIMIT", "NAME_MAX_CHARS", "FILE_KINDS", "MASS_MODELS",
@@ -349,6 +350,18 @@ def file_kind(data: Mapping[str, Any]) -> str | None:
     if any(k in data for k in ("link1", "link2", "arm", "masses")):
         return "arm"
     return None
+
+
+def load_named_file(path: str | Path, kind: str, *, file: str, key: str, written: str) -> dict[str, Any]:
+    """The parsed file ``path`` that key ``key`` of ``file`` names (as ``written``), which must be
+    of ``kind`` (see :data:`FILE_KINDS`): a file of another kind, or TOML with none of the kinds'
+    tables, is refused naming ``file``, its key and the value (not a key of the other file)."""
+    data = load_toml(path)
+    found = file_kind(data)
+    if found != kind:
+        what = FILE_KINDS[found][0] if found else "a file with none of these tables"
+        raise DesignError(file, key, written, f"{FILE_KINDS[kind][0]}: {FILE_KINDS[kind][1]} ({path} is {what})")
+    return data
 
 
 def expect_kind(data: Mapping[str, Any], kind: str, file: str) -> None:

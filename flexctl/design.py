@@ -20,8 +20,8 @@ import re
 from pathlib import Path
 from typing import Any, Mapping
 
-from ._validate import (FILE_KINDS, SAMPLE_BUDGET, Field, _shown, all_of, bounded, check_budget, file_kind, in_range,
-                        int_at_least, int_in_range, load_toml, name_check, one_of, positive, read_table)
+from ._validate import (SAMPLE_BUDGET, Field, _shown, all_of, bounded, check_budget, in_range, int_at_least,
+                        int_in_range, load_named_file, load_toml, name_check, one_of, positive, read_table)
 from .exceptions import DesignError
 from .params import ArmParams, arm_from_mapping, fe_coordinates
 from .settings import SETTINGS
@@ -177,13 +177,8 @@ def _check_channels(file: str, kind: str, settings: Mapping[str, Any], table: Ma
 def _arm_file(file: str, written: str, path: Path) -> ArmParams:
     """The arm of ``design.plant``: a file of another kind (a sweep file, a controller design,
     TOML with none of an arm file's tables) is refused naming the design file and the key."""
-    data = load_toml(path)
-    found = file_kind(data)
-    if found != "arm":
-        what = FILE_KINDS[found][0] if found else "a file with none of these tables"
-        raise DesignError(file, "design.plant", written,
-                          f"{FILE_KINDS['arm'][0]}: {FILE_KINDS['arm'][1]} ({path} is {what})")
-    return arm_from_mapping(data, file=str(path))
+    return arm_from_mapping(load_named_file(path, "arm", file=file, key="design.plant", written=written),
+                            file=str(path))
 
 
 def _check_sizes(file: str, arm: ArmParams, reduction: ReductionSpec, maneuver: ManeuverSpec, dt: float,

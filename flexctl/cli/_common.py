@@ -71,6 +71,16 @@ def elements_list(text: str) -> list[int]:
     return vals
 
 
+def path_text(text: str) -> str:
+    """An argparse type: a file or folder name (an empty one would stand for the current folder)."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError(f"{text!r}: must be a file or folder name (this one is empty)")
+    return text
+
+
+path_text.__name__ = "file or folder name"
+
+
 def check_out_folder(path: str | Path, option: str = "--out") -> Path:
     """An output folder named on the command line, checked before any work and creating nothing.
 

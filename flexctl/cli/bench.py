@@ -19,15 +19,15 @@ from pathlib import Path
 from typing import Any
 
 from ..exceptions import DesignError
-from ._common import check_out_file, dump_json, positive_int
+from ._common import check_out_file, dump_json, path_text, positive_int
 
 __all__ = ["add_arguments", "run", "machine_description", "parse_output", "ratio_rows", "markdown_table"]
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--out", default="reports/benchmarks.json", help="collected JSON (default reports/benchmarks.json)")
+    p.add_argument("--out", type=path_text, default="reports/benchmarks.json", help="collected JSON (default reports/benchmarks.json)")
     p.add_argument("--quick", action="store_true", help="pass --quick to every benchmark (a fast smoke run)")
-    p.add_argument("--dir", default="benchmarks", help="folder of the bench_*.py scripts (default benchmarks/)")
+    p.add_argument("--dir", type=path_text, default="benchmarks", help="folder of the bench_*.py scripts (default benchmarks/)")
     p.add_argument("--only", action="append", default=[], metavar="NAME",
                    help="run only bench_NAME.py (repeatable)")
     p.add_argument("--timeout", type=positive_int, default=3600, help="seconds allowed per benchmark")
@@ -140,6 +140,9 @@ def run(args: argparse.Namespace) -> int:
             raise DesignError("<cli>", "--only", unknown[0], "one of " + ", ".join(s.stem[6:] for s in scripts))
         scripts = [s for s in scripts if s.name in wanted.values()]
     out = check_out_file(args.out)      # before the benchmarks run, not after
+    if out.suffix == ".md":             # the table is written next to it as <name>.md
+        raise DesignError("<cli>", "--out", args.out, "a JSON file name not ending in .md (the Markdown table "
+                          f"is written next to it as {out.with_suffix('.md').name})")
     check_out_file(out.with_suffix(".md"), "--out")
     results: dict[str, Any] = {}
     failed = 0

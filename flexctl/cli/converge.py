@@ -3,14 +3,14 @@ from __future__ import annotations
 
 import argparse
 
-from ._common import add_design_argument, check_out_folder, dump_json, elements_list
+from ._common import add_design_argument, check_out_folder, dump_json, elements_list, path_text
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     add_design_argument(p)
     p.add_argument("--elements", type=elements_list, default=None,
                    help="comma-separated element counts per link (default 2-10,20,...,100)")
-    p.add_argument("--out", default=None, help="folder for the PNG figures")
+    p.add_argument("--out", type=path_text, default=None, help="folder for the PNG figures")
     p.add_argument("--json", action="store_true", help="print one JSON object")
 
 

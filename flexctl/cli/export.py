@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from ._common import add_design_argument, check_out_folder
+from ._common import add_design_argument, check_out_folder, path_text
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -15,7 +15,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--format", required=True, choices=FORMATS,
                    help="json / mat: controller, design model, full plant, maneuver tables, provenance; "
                         "c: C99 controller module")
-    p.add_argument("--out", default=None, metavar="DIR", help="output folder (default export/<design name>)")
+    p.add_argument("--out", type=path_text, default=None, metavar="DIR", help="output folder (default export/<design name>)")
 
 
 def run(args: argparse.Namespace) -> int:

@@ -6,7 +6,8 @@ from pathlib import Path
 from typing import Any
 
 from ..exceptions import DesignError
-from ._common import add_design_argument, check_out_folder, dump_json, elements_per_link, whole_number_at_least
+from ._common import (add_design_argument, check_out_folder, dump_json, elements_per_link, path_text,
+                      whole_number_at_least)
 
 METHODS = ("modal", "balanced", "balanced-band")
 #: reduce_model keyword -> the option that sets it
@@ -65,7 +66,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="add the feedthrough that matches the flexible part's DC gain")
     p.add_argument("--elements", type=elements_per_link, default=None, help="elements per link (default: design file)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
-    p.add_argument("--out", default=None, metavar="DIR", help="folder for the figures and reduction.json")
+    p.add_argument("--out", type=path_text, default=None, metavar="DIR", help="folder for the figures and reduction.json")
 
 
 def _defaults(path: str) -> tuple[Any, dict[str, Any]]:

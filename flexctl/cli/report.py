@@ -4,15 +4,17 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from ._common import path_text
+
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("designs", metavar="DESIGN", nargs="*",
                    help="controller design files (default: every controller design in designs/)")
-    p.add_argument("--out", default="reports", help="reports folder (default reports/)")
+    p.add_argument("--out", type=path_text, default="reports", help="reports folder (default reports/)")
     p.add_argument("--quiet", action="store_true", help="no progress or summary output")
     p.add_argument("--no-cache", dest="cache", action="store_false",
                    help="recompute every stage; neither read nor write the cache")
-    p.add_argument("--cache-dir", default=".flexctl-cache", help="cache folder (default .flexctl-cache/)")
+    p.add_argument("--cache-dir", type=path_text, default=".flexctl-cache", help="cache folder (default .flexctl-cache/)")
     p.add_argument("--designs-dir", default="designs", help="where designs are found when none is given")
 
 

@@ -11,7 +11,7 @@ import math
 import time
 
 from ..exceptions import DesignError
-from ._common import add_design_argument, check_out_folder, dump_json, elements_per_link
+from ._common import add_design_argument, check_out_folder, dump_json, elements_per_link, path_text
 
 INPUTS = ("pulse", "maneuver")
 PLANTS = ("linear", "nonlinear", "both")
@@ -43,7 +43,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="link frame of the floating-frame model, default chord")
     p.add_argument("--elements", type=elements_per_link, default=None, help="elements per link (default: design file)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
-    p.add_argument("--out", default=None, metavar="DIR", help="write figures (PNG) and summary.json here")
+    p.add_argument("--out", type=path_text, default=None, metavar="DIR", help="write figures (PNG) and summary.json here")
 
 
 def _summary(t, tip_defl, end_of_input, wall, **extra) -> dict:

@@ -7,8 +7,8 @@ import shlex
 from pathlib import Path
 from typing import Any, Callable
 
-from ..exceptions import DesignError, SynthesisError
-from ._common import check_out_folder, dump_json, probe_scheduler, whole_number_at_least
+from ..exceptions import DesignError
+from ._common import check_out_folder, dump_json, path_text, probe_scheduler, whole_number_at_least
 
 DEFAULT_EVALUATE = "flexctl.sweep.evaluate:evaluate_verification"
 MANIFEST = "sweep.json"
@@ -27,7 +27,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="address of an existing Dask scheduler (default: a LocalCluster on this machine)")
     p.add_argument("--workers", type=_workers, default=2,
                    help="LocalCluster worker processes (default 2; 0 = plain serial loop, no Dask)")
-    p.add_argument("--out", metavar="DIR", default=None, help="results folder (default sweeps/<name>)")
+    p.add_argument("--out", type=path_text, metavar="DIR", default=None, help="results folder (default sweeps/<name>)")
     p.add_argument("--retry-failed", action="store_true", help="run again the samples recorded as failed")
     p.add_argument("--restart", action="store_true", help="discard the results in DIR and start over")
     p.add_argument("--only", metavar="ID", default=None,
@@ -47,8 +47,28 @@ def _load_evaluate(text: str) -> tuple[Callable, Any]:
         module = importlib.import_module(mod_name)
         fn = getattr(module, fn_name)
     except (ImportError, AttributeError, ValueError):
-        raise DesignError("<cli>", "--evaluate", text, "MODULE:FUNCTION naming an importable function") from None
+        fn = None
+    if not callable(fn):
+        raise DesignError("<cli>", "--evaluate", text, "MODULE:FUNCTION naming an importable function")
     return fn, getattr(module, "make_context", None)
+
+
+#: options that contradict each other: (option, other option, what the first one does)
+_EXCLUSIVE = (
+    ("--report-only", "--restart", "rebuilds the report from the results on disk, discarding none"),
+    ("--report-only", "--retry-failed", "rebuilds the report from the results on disk, running no sample"),
+    ("--only", "--restart", "verifies one sample and leaves the results folder as it is"),
+    ("--only", "--retry-failed", "verifies one sample and leaves the results folder as it is"),
+    ("--only", "--report-only", "verifies one sample and writes no report"),
+)
+
+
+def _check_exclusive(args: argparse.Namespace) -> None:
+    given = {"--report-only": args.report_only, "--restart": args.restart, "--retry-failed": args.retry_failed,
+             "--only": args.only is not None}
+    for first, second, does in _EXCLUSIVE:
+        if given[first] and given[second]:
+            raise DesignError("<cli>", second, f"with {first}", f"not with {first}, which {does}")
 
 
 def _context(args: argparse.Namespace, sweep: Any, make_context: Callable | None) -> Any:
@@ -120,6 +140,7 @@ def run(args: argparse.Namespace) -> int:
     from ..sweep.store import RESULTS, read_rows
     from ..sweep.summary import summarize
 
+    _check_exclusive(args)
     sweep = load_sweep(args.sweep)
     out = check_out_folder(Path(args.out) if args.out else Path("sweeps") / sweep.name)
     samples = draw_samples(sweep)
@@ -156,7 +177,7 @@ def run(args: argparse.Namespace) -> int:
         # the controller is synthesized only when some sample is left to run
         try:
             context = _context(args, sweep, make_context) if any(s.id not in done for s in samples) else None
-        except SynthesisError:
+        except BaseException:
             if created:                 # the folder this run made holds only its manifest
                 import shutil
 

@@ -12,12 +12,12 @@ import argparse
 import sys
 from pathlib import Path
 
-from ._common import add_design_argument, check_out_file, check_out_folder, positive_int, probe_scheduler
+from ._common import add_design_argument, check_out_file, check_out_folder, path_text, positive_int, probe_scheduler
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     add_design_argument(p, default=None)
-    p.add_argument("--out", metavar="FILE", default=None,
+    p.add_argument("--out", type=path_text, metavar="FILE", default=None,
                    help="tuned design file (default: DESIGN's name with _tuned, next to it)")
     p.add_argument("--budget", metavar="N", type=positive_int, default=None,
                    help="candidate evaluations (default: [tune] budget)")
@@ -26,7 +26,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                        help="worker processes evaluating candidates (default 2; 1 = in this process)")
     group.add_argument("--scheduler", metavar="ADDRESS", default=None,
                        help="evaluate on the workers of this Dask scheduler (as flexctl sweep)")
-    p.add_argument("--report", metavar="DIR", default=None,
+    p.add_argument("--report", type=path_text, metavar="DIR", default=None,
                    help="tuning report folder (default: reports/tune-<name of the tuned design>)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
 

@@ -5,14 +5,14 @@ import argparse
 
 from ..exceptions import DesignError
 from ..verification import PLANTS
-from ._common import add_design_argument, check_out_folder, dump_json, whole_number_at_least
+from ._common import add_design_argument, check_out_folder, dump_json, path_text, whole_number_at_least
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     add_design_argument(p, default=None)
     p.add_argument("--plant", choices=PLANTS + ("all",), default="all", help="plant(s) to verify on (default all)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
-    p.add_argument("--out", metavar="DIR", default=None,
+    p.add_argument("--out", type=path_text, metavar="DIR", default=None,
                    help="write verification.json and <plant>_series.csv into DIR")
     p.add_argument("--scenario", metavar="K", type=whole_number_at_least(0), default=None,
                    help="verify scenario K of the design's [uncertainty] set instead of the nominal arm "

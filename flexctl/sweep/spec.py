@@ -2,8 +2,8 @@
 
 ```toml
 [sweep]
-name = "payload"            # label of the report
-design = "lqg.toml"         # controller design file, relative to this file
+name = "payload"            # label of the report and its default results folder sweeps/<name> (no / or \\)
+design = "lqg.toml"         # controller design file ([design] table), relative to this file
 # designs = ["lqg.toml", "hinf.toml"]   # or several: every sample is verified with each, and
 #                                       # passes when every design passes
 seed = 2026                 # samples are reproducible from it
@@ -21,6 +21,7 @@ high = 0.05
 * ``uniform``: ``low``, ``high`` (integers drawn in ``[low, high]`` inclusive for int parameters);
 * ``normal``: ``mean``, ``std`` and optional truncation ``low``, ``high`` (float parameters only;
   without ``low`` the draws are truncated at the parameter's physical bound: masses >= 0, E > 0...);
+  the truncation must keep at least 1 % of the distribution's draws;
 * ``grid``: ``values = [...]``, or ``low``, ``high``, ``count`` (``numpy.linspace``); every grid
   point is combined with every other grid's (Cartesian product) and with ``samples`` random draws;
 * ``choice``: ``values = [...]``, one drawn at random (equal probabilities) per sample.
@@ -36,8 +37,9 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from .._validate import (RUN_BUDGET, Field, all_of, check_budget, int_at_least, int_at_most, load_toml, nonnegative,
-                         one_of, positive, read_table)
+from .._validate import (RUN_BUDGET, Field, all_of, check_budget, int_at_least, int_at_most, load_named_file,
+                         load_toml, name_check, nonnegative, one_of, positive, read_table)
+from ..design import design_from_mapping
 from ..exceptions import DesignError
 from ..variation import LOWER_BOUNDS, PARAMETERS, physical_error
 
@@ -205,10 +207,18 @@ def code_fingerprint(extra: tuple[str | Path, ...] = ()) -> str:
     return h.hexdigest()[:16]
 
 
+def _folder_name(v: str) -> str | None:
+    """A name that is one folder: the default results folder is ``sweeps/<name>``."""
+    if "/" in v or "\\" in v:
+        return "must not hold / or \\ (it names the results folder sweeps/<name>)"
+    return None
+
+
 _TOP = {"sweep": Field("table"), "parameters": Field("table")}
 
 _SWEEP = {
-    "name": Field("str", "sweep", doc="label of the report"),
+    "name": Field("str", "sweep", all_of(name_check, _folder_name),
+                  doc="label of the report and name of its default results folder sweeps/<name>"),
     "design": Field("str", None, doc="controller design file, relative to the sweep file"),
     "designs": Field("list[str]", None, doc="several controller design files (instead of design)"),
     "seed": Field("int", 0, nonnegative, doc="seed of the sample draws"),
@@ -275,6 +285,7 @@ def _distribution(name: str, table: Any, file: str) -> Distribution:
             lo = float(np.nextafter(bound, math.inf)) if strict else float(bound)
         if hi is None and name == "zeta":
             hi = float(np.nextafter(1.0, 0.0))
+        _check_truncation(file, key, t["mean"], t["std"], lo, hi)
         d = Distribution(name, kind, low=lo, high=hi, mean=t["mean"], std=t["std"])
     elif kind == "grid":
         by_values = t["values"] is not None
@@ -304,6 +315,25 @@ def _distribution(name: str, table: Any, file: str) -> Distribution:
         d = Distribution(name, kind, values=tuple(int(v) if is_int else float(v) for v in vals))
     _check_physical(d, file, key)
     return d
+
+
+#: least share of a truncated normal distribution's draws inside its bounds (the draws are retried
+#: up to 10 000 times per sample: at 1 % every sample is drawn)
+_MIN_TRUNCATED_SHARE = 0.01
+
+
+def _check_truncation(file: str, key: str, mean: float, std: float, lo: float | None, hi: float | None) -> None:
+    """Refuse a normal distribution whose truncation ``[lo, hi]`` (the file's, or the parameter's
+    physical bound) keeps less than :data:`_MIN_TRUNCATED_SHARE` of its draws."""
+    def cdf(x: float | None, default: float) -> float:
+        return default if x is None else 0.5 * math.erfc(-(x - mean) / (std * math.sqrt(2.0)))
+
+    share = cdf(hi, 1.0) - cdf(lo, 0.0)
+    if share < _MIN_TRUNCATED_SHARE:
+        bounds = f"[{'-inf' if lo is None else format(lo, 'g')}, {'inf' if hi is None else format(hi, 'g')}]"
+        raise DesignError(file, f"{key}.mean", mean,
+                          f"a mean that leaves at least {100 * _MIN_TRUNCATED_SHARE:g} % of the draws (std {std:g}) "
+                          f"within the truncation {bounds} (it leaves {100 * share:.2g} %)")
 
 
 def _check_physical(d: Distribution, file: str, key: str) -> None:
@@ -338,7 +368,11 @@ def sweep_from_mapping(data: Mapping[str, Any], *, file: str = "<memory>", base:
     for name in names:
         path = (base or Path(".")) / name
         if not path.is_file():
-            raise DesignError(file, key, name, f"must name an existing design file ({path} not found)")
+            why = "is a folder" if path.is_dir() else "not found"
+            raise DesignError(file, key, name, f"must name an existing design file ({path} {why})")
+        # a file of another kind names this key; an error inside the design names the design file
+        design_from_mapping(load_named_file(path, "design", file=file, key=key, written=name), file=str(path),
+                            base=path.parent)
         designs.append(path.resolve())
     if len(set(designs)) != len(designs):
         raise DesignError(file, key, list(names), "each design file at most once")

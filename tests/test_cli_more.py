@@ -1,0 +1,198 @@
+"""Bad input to sweep, export, tune, simulate and bench, and bad sweep files: one line naming the
+file (for files), the key as written, the value and what is allowed, exit 2, nothing written.
+
+Each case runs ``flexctl.cli.main`` in this process, in an otherwise empty working folder, and is
+refused before anything is synthesized or simulated.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from conftest import one_line_error
+
+ROOT = Path(__file__).resolve().parents[1]
+DESIGNS = ROOT / "designs"
+SEED = str(DESIGNS / "seed_arm.toml")
+LQG = str(DESIGNS / "lqg.toml")
+SWEEP = str(DESIGNS / "sweep_payload.toml")
+
+_DESIGN = "a controller design: [design] (name, plant, controller), [reduction], [maneuver], ..."
+_PAYLOAD = '[parameters.payload_mass]\ndistribution = "uniform"\nlow = 0.0\nhigh = 0.01\n'
+
+
+@pytest.fixture()
+def work(tmp_path, monkeypatch):
+    """An empty working folder holding copies of the seed arm, lqg.toml and sweep_payload.toml,
+    and ``other.toml``, TOML with none of a design file's tables."""
+    monkeypatch.chdir(tmp_path)
+    for name in ("seed_arm.toml", "lqg.toml", "sweep_payload.toml"):
+        (tmp_path / name).write_text((DESIGNS / name).read_text())
+    (tmp_path / "other.toml").write_text("[notes]\ntext = 'not a design'\n")
+    return tmp_path
+
+
+def _files(folder: Path) -> list[str]:
+    return sorted(p.name for p in folder.iterdir())
+
+
+_START = ["lqg.toml", "other.toml", "seed_arm.toml", "sweep_payload.toml"]
+
+
+def _sweep_file(folder: Path, sweep_keys: str, parameters: str = _PAYLOAD, name: str = "s.toml") -> Path:
+    path = folder / name
+    path.write_text(f"[sweep]\n{sweep_keys}\nseed = 1\nsamples = 1\nplants = [\"linear\"]\n{parameters}")
+    return path
+
+
+# --------------------------------------------------------------------------- the sweep file's designs
+
+@pytest.mark.parametrize("key, written", [
+    ("design", '"seed_arm.toml"'), ("design", '"sweep_payload.toml"'), ("design", '"other.toml"'),
+    ("designs", '["lqg.toml", "seed_arm.toml"]'),
+], ids=["arm-file", "sweep-file", "other-toml", "designs-list"])
+@pytest.mark.parametrize("command", ["sweep", "check"])
+def test_sweep_design_key_that_is_not_a_design_names_the_sweep_key(key, written, command, work, capsys):
+    """sweep.design naming an arm file, a sweep file or other TOML: the line names the sweep file and
+    its key (it named a key of the other file: '[arm]', '[sweep]', 'notes'), as design.plant does."""
+    other = written.strip('[]"').split('", "')[-1]
+    what = {"seed_arm.toml": "is an arm file", "sweep_payload.toml": "is a sweep file",
+            "other.toml": "is a file with none of these tables"}[other]
+    path = _sweep_file(work, f"{key} = {written}")
+    argv = ["sweep", str(path), "--workers", "0", "--out", "out"] if command == "sweep" else \
+        ["design", "--check", str(path)]
+    err = one_line_error(capsys, argv, f"{path}: key 'sweep.{key}': value '{other}': {_DESIGN} "
+                                       f"({work / other} {what})")
+    assert "'[arm]'" not in err and "'[sweep]'" not in err and "unknown key" not in err
+    assert _files(work) == sorted(_START + ["s.toml"])
+
+
+@pytest.mark.parametrize("command", ["sweep", "check"])
+def test_error_inside_a_sweeps_design_names_the_design_and_makes_no_folder(command, work, capsys):
+    """A bad key in the design a sweep names is found when the sweep file is read: the results
+    folder is not made (it was, holding sweep.json), and design --check of the sweep file refuses it."""
+    text = (work / "lqg.toml").read_text()
+    assert text.count("r = [100.0, 100.0]") == 1
+    (work / "bad.toml").write_text(text.replace("r = [100.0, 100.0]", "r = [-1.0, 100.0]"))
+    path = _sweep_file(work, 'design = "bad.toml"')
+    argv = ["sweep", str(path), "--workers", "0", "--out", "out"] if command == "sweep" else \
+        ["design", "--check", str(path)]
+    one_line_error(capsys, argv, f"{work / 'bad.toml'}: key 'lqg.r': value [-1.0, 100.0]: must be > 0")
+    assert _files(work) == sorted(_START + ["bad.toml", "s.toml"])
+
+
+@pytest.mark.parametrize("written", ['""', '"."'])
+def test_sweep_design_that_is_a_folder_says_so(written, work, capsys):
+    path = _sweep_file(work, f"design = {written}")
+    one_line_error(capsys, ["design", "--check", str(path)],
+                   f"key 'sweep.design': value {written.replace(chr(34), chr(39))}: must name an existing design "
+                   f"file ({work} is a folder)")
+
+
+# --------------------------------------------------------------------------- other sweep-file keys
+
+@pytest.mark.parametrize("name, shown, allowed", [
+    ('""', "''", "must be a non-empty name"),
+    ('"../../elsewhere"', "'../../elsewhere'", "must not hold / or \\ (it names the results folder sweeps/<name>)"),
+    ('"a\\\\b"', "'a\\\\b'", "must not hold / or \\"),
+    ('"' + "a" * 300 + '"', "'" + "a" * 60 + "... (300 characters)'", "must be at most 120 characters"),
+], ids=["empty", "slashes", "backslash", "300-chars"])
+def test_sweep_name_is_one_folder_name(name, shown, allowed, work, capsys):
+    """sweep.name names the default results folder sweeps/<name>: an empty name wrote into sweeps/
+    itself, '../../elsewhere' outside it."""
+    path = _sweep_file(work, f'name = {name}\ndesign = "lqg.toml"')
+    one_line_error(capsys, ["sweep", str(path), "--workers", "0"], f"{path}: key 'sweep.name': value {shown}: {allowed}")
+    assert _files(work) == sorted(_START + ["s.toml"])
+
+
+@pytest.mark.parametrize("table, bounds, share", [
+    ("mean = 10.0\nstd = 0.001\nlow = 0.0\nhigh = 0.05", "[0, 0.05]", "0 %"),
+    ("mean = -0.05\nstd = 0.01", "[0, inf]", "2.9e-05 %"),
+], ids=["outside-the-file's-bounds", "below-the-physical-bound"])
+def test_normal_distribution_its_truncation_all_but_removes(table, bounds, share, work, capsys):
+    """A truncated normal distribution that keeps (almost) no draw is refused where it is written
+    (it was accepted, and drawing it failed with a line naming '<input>' instead of the file)."""
+    path = _sweep_file(work, 'design = "lqg.toml"',
+                       f'[parameters.payload_mass]\ndistribution = "normal"\n{table}\n')
+    one_line_error(capsys, ["sweep", str(path), "--workers", "0"],
+                   f"{path}: key 'parameters.payload_mass.mean':",
+                   "a mean that leaves at least 1 % of the draws", f"within the truncation {bounds} (it leaves {share})")
+    assert _files(work) == sorted(_START + ["s.toml"])
+
+
+def test_normal_distribution_keeping_enough_draws_loads(work):
+    from flexctl.sweep import draw_samples, load_sweep
+
+    path = _sweep_file(work, 'design = "lqg.toml"',
+                       '[parameters.payload_mass]\ndistribution = "normal"\nmean = -0.02\nstd = 0.01\n')
+    values = [s.values["payload_mass"] for s in draw_samples(load_sweep(path))]
+    assert len(values) == 1 and values[0] >= 0.0
+
+
+# --------------------------------------------------------------------------- sweep options
+
+@pytest.mark.parametrize("evaluate", ["os:path", "os:sep"])
+def test_sweep_evaluate_that_is_not_a_function(evaluate, work, capsys):
+    """--evaluate naming a module or a constant: refused (os:path ran the sweep, every sample a
+    failed row 'module object is not callable', and wrote the report)."""
+    one_line_error(capsys, ["sweep", "sweep_payload.toml", "--workers", "0", "--evaluate", evaluate],
+                   f"key '--evaluate': value '{evaluate}': MODULE:FUNCTION naming an importable function")
+    assert _files(work) == _START
+
+
+@pytest.mark.parametrize("first, second, does", [
+    ("--report-only", "--restart", "rebuilds the report from the results on disk, discarding none"),
+    ("--report-only", "--retry-failed", "rebuilds the report from the results on disk, running no sample"),
+    ("--only", "--restart", "verifies one sample and leaves the results folder as it is"),
+    ("--only", "--retry-failed", "verifies one sample and leaves the results folder as it is"),
+    ("--only", "--report-only", "verifies one sample and writes no report"),
+])
+def test_sweep_options_that_contradict_each_other(first, second, does, work, capsys):
+    """Each pair was accepted, the second option silently ignored."""
+    argv = ["sweep", "sweep_payload.toml", "--workers", "0", second]
+    argv += [first, "64f9d8fc71dd69b3"] if first == "--only" else [first]
+    one_line_error(capsys, argv, f"key '{second}': value 'with {first}': not with {first}, which {does}")
+    assert _files(work) == _START
+
+
+# --------------------------------------------------------------------------- empty output names
+
+_EMPTY = "must be a file or folder name (this one is empty)"
+
+
+@pytest.mark.parametrize("argv, option", [
+    (["sweep", "sweep_payload.toml", "--workers", "0", "--out", ""], "--out"),
+    (["export", "lqg.toml", "--format", "json", "--out", ""], "--out"),
+    (["simulate", SEED, "--plant", "linear", "--elements", "2", "--duration", "0.01", "--out", ""], "--out"),
+    (["tune", "start.toml", "--out", "", "--budget", "1", "--workers", "1"], "--out"),
+    (["tune", "start.toml", "--out", "t.toml", "--report", " ", "--budget", "1", "--workers", "1"], "--report"),
+    (["bench", "--out", ""], "--out"),
+    (["bench", "--dir", ""], "--dir"),
+    (["converge", SEED, "--elements", "2,3", "--out", ""], "--out"),
+    (["reduce", SEED, "--elements", "4", "--method", "modal", "--modes", "3", "--out", ""], "--out"),
+    (["verify", LQG, "--plant", "reduced", "--out", ""], "--out"),
+    (["report", LQG, "--out", ""], "--out"),
+], ids=["sweep", "export", "simulate", "tune-out", "tune-report", "bench-out", "bench-dir", "converge", "reduce",
+        "verify", "report"])
+def test_empty_output_name_is_refused(argv, option, work, capsys):
+    """An empty name is no output location (export --out '' wrote into the working folder,
+    simulate --out '' wrote no figures, sweep --out '' used sweeps/<name>)."""
+    if "start.toml" in argv:        # a copy: the default --out of the shipped start design is a shipped design
+        (work / "start.toml").write_text((DESIGNS / "lqg_robust_start.toml").read_text())
+    value = argv[argv.index(option) + 1]
+    one_line_error(capsys, argv, f"argument {option}: {value!r}: {_EMPTY}")
+    assert _files(work) == sorted(_START + (["start.toml"] if "start.toml" in argv else []))
+
+
+def test_bench_out_named_like_its_markdown_table(work, capsys):
+    """bench writes the table next to --out as <name>.md: --out b.md was overwritten by the table."""
+    folder = work / "benchmarks"
+    folder.mkdir()
+    (folder / "bench_marker.py").write_text("from pathlib import Path\nPath(__file__).with_name('ran').write_text('1')\n"
+                                            "print('{\"ratio\": 1.0}')\n")
+    one_line_error(capsys, ["bench", "--dir", str(folder), "--out", "b.md"],
+                   "key '--out': value 'b.md': a JSON file name not ending in .md (the Markdown table is written "
+                   "next to it as b.md)")
+    assert _files(folder) == ["bench_marker.py"]
+    assert _files(work) == sorted(_START + ["benchmarks"])
