@@ -196,3 +196,61 @@ def test_bench_out_named_like_its_markdown_table(work, capsys):
                    "next to it as b.md)")
     assert _files(folder) == ["bench_marker.py"]
     assert _files(work) == sorted(_START + ["benchmarks"])
+
+
+# --------------------------------------------------------------------------- ranges the designs cannot run
+
+@pytest.mark.parametrize("table, key, value, allowed", [
+    ('[parameters.elements_per_link]\ndistribution = "choice"\nvalues = [2, 2000]', "elements_per_link", "2000",
+     "the dense eigen-analysis of 8002 FE coordinates would need an estimated 5.1e+12 floating-point operations "
+     "(budget 2e+12); fewer elements per link"),
+    ('[parameters.maneuver_duration]\ndistribution = "uniform"\nlow = 0.001\nhigh = 1.0', "maneuver_duration",
+     "0.001", "at maneuver_duration = 0.001 its key 'design.sample_time' would be 0.001: must be at most "
+     "maneuver.duration / 10 = 0.0001 s (at least 10 controller samples during the motion)"),
+    ('[parameters.maneuver_duration]\ndistribution = "grid"\nvalues = [1.0, 1e9]', "maneuver_duration",
+     "1000000000.0", "its key 'maneuver.duration' would be 1000000000.0: must be >= 0.001 s and <= 3600 s"),
+    ('[parameters.maneuver_amplitude_pct]\ndistribution = "uniform"\nlow = -50.0\nhigh = 1000.0',
+     "maneuver_amplitude_pct", "1000.0", "its key 'maneuver.theta1_deg' would be [0.0, 990.0]: must lie in "
+     "[-360, 360] deg"),
+], ids=["elements-over-the-fe-budget", "duration-under-10-samples", "duration-over-an-hour", "amplitude-over-a-turn"])
+def test_sweep_range_end_the_design_cannot_run(table, key, value, allowed, work, capsys):
+    """The end of a range is checked as the design file's own value would be (each such sample was a
+    failed row, or a dense eigen-analysis of 8002 coordinates on a worker)."""
+    path = _sweep_file(work, 'design = "lqg.toml"', table + "\n")
+    where = f"within what {work / 'lqg.toml'} allows: " if key != "elements_per_link" else ""
+    one_line_error(capsys, ["sweep", str(path), "--workers", "0"],
+                   f"{path}: key 'parameters.{key}': value {value}: {where}", allowed)
+    assert _files(work) == sorted(_START + ["s.toml"])
+
+
+@pytest.mark.parametrize("table", [
+    '[parameters.elements_per_link]\ndistribution = "grid"\nvalues = [20, 50]',
+    '[parameters.maneuver_duration]\ndistribution = "uniform"\nlow = 0.5\nhigh = 2.0',
+    '[parameters.maneuver_amplitude_pct]\ndistribution = "uniform"\nlow = -50.0\nhigh = 50.0',
+    '[parameters.maneuver_duration]\ndistribution = "normal"\nmean = 1.0\nstd = 0.1',
+])
+def test_sweep_ranges_the_design_runs_load(table, work):
+    from flexctl.sweep import load_sweep
+
+    assert load_sweep(_sweep_file(work, 'design = "lqg.toml"', table + "\n")).samples == 1
+
+
+# --------------------------------------------------------------------------- export
+
+def _small_lqg(folder: Path) -> Path:
+    """lqg.toml on the seed arm with 4 elements per link (a synthesis of a second or less)."""
+    arm = (DESIGNS / "seed_arm.toml").read_text()
+    assert arm.count("elements_per_link = 50") == 1
+    (folder / "seed_arm.toml").write_text(arm.replace("elements_per_link = 50", "elements_per_link = 4"))
+    return folder / "lqg.toml"
+
+
+def test_export_into_a_folder_holding_a_folder_of_a_files_name(work, capsys):
+    """A folder where an exported file goes: refused before the first file is written (an
+    IsADirectoryError traceback)."""
+    design = _small_lqg(work)
+    (work / "out" / "lqg.json").mkdir(parents=True)
+    one_line_error(capsys, ["export", str(design), "--format", "json", "--out", "out"],
+                   "key '--out': value 'out': a folder lqg.json can be written in (out/lqg.json is a folder or a "
+                   "special file)")
+    assert _files(work / "out") == ["lqg.json"] and _files(work / "out" / "lqg.json") == []

@@ -115,6 +115,10 @@ def export_design(spec: DesignSpec, fmt: str, out: str | Path, controller: Contr
         controller = synthesize(spec, reduced, cache)
     files = export_files(spec, fmt, controller, replay_check, cache)
     out = Path(out)
+    for name in files:                  # every file can be written before the first one is
+        if (out / name).exists() and not (out / name).is_file():
+            raise DesignError("<cli>", "--out", str(out), f"a folder {name} can be written in ({out / name} is "
+                              "a folder or a special file)")
     out.mkdir(parents=True, exist_ok=True)
     written = []
     for name, data in files.items():

@@ -41,7 +41,8 @@ from .._validate import (RUN_BUDGET, Field, all_of, check_budget, int_at_least, 
                          load_toml, name_check, nonnegative, one_of, positive, read_table)
 from ..design import design_from_mapping
 from ..exceptions import DesignError
-from ..variation import LOWER_BOUNDS, PARAMETERS, physical_error
+from ..params import check_fe_size
+from ..variation import LOWER_BOUNDS, PARAMETERS, apply_to_design_mapping, physical_error
 
 __all__ = ["Distribution", "SweepSpec", "load_sweep", "sweep_from_mapping", "code_fingerprint", "DISTRIBUTIONS",
            "PLANTS"]
@@ -348,6 +349,33 @@ def _check_physical(d: Distribution, file: str, key: str) -> None:
 #: parameter -> (lower bound, strict)
 _LOWER = LOWER_BOUNDS
 
+#: parameters whose every value must pass the design file's own checks (the run's length and budgets,
+#: the maneuver's angles): the ends of their ranges are checked in each design before any sample runs
+_MANEUVER_PARAMETERS = ("maneuver_duration", "maneuver_amplitude_pct")
+
+
+def _check_ends(d: Distribution, raw: Mapping[str, Any], designs: list[tuple[Path, Mapping[str, Any]]],
+                file: str) -> None:
+    """The ends of a range as each design runs them: elements_per_link within the FE size budget,
+    a maneuver parameter within what each design file allows (the design validated at that value).
+    The ends are the values, or ``low`` and ``high`` as written (a normal distribution without them
+    is left to its draws)."""
+    if d.parameter != "elements_per_link" and d.parameter not in _MANEUVER_PARAMETERS:
+        return
+    ends = list(d.values) if d.values is not None else [raw[k] for k in ("low", "high") if k in raw]
+    key = f"parameters.{d.parameter}"
+    for v in sorted(set(ends)):
+        if d.parameter == "elements_per_link":
+            check_fe_size(int(v), file=file, key=key)
+            continue
+        for path, data in designs:
+            try:
+                design_from_mapping(apply_to_design_mapping(data, {d.parameter: float(v)}), file=str(path),
+                                    base=path.parent)
+            except DesignError as exc:
+                raise DesignError(file, key, v, f"within what {path} allows: at {d.parameter} = {v:g} its key "
+                                  f"'{exc.key}' would be {exc.value!r}: {exc.allowed}") from None
+
 
 def sweep_from_mapping(data: Mapping[str, Any], *, file: str = "<memory>", base: Path | None = None) -> SweepSpec:
     """Build a :class:`SweepSpec` from a parsed sweep-file mapping (validated).
@@ -364,18 +392,21 @@ def sweep_from_mapping(data: Mapping[str, Any], *, file: str = "<memory>", base:
         raise DesignError(file, "sweep.design", s["design"] or "<missing>",
                           "give exactly one of design = \"file.toml\" or designs = [\"a.toml\", ...]")
     key, names = ("sweep.design", (s["design"],)) if s["design"] is not None else ("sweep.designs", s["designs"])
-    designs = []
+    designs, loaded = [], []
     for name in names:
         path = (base or Path(".")) / name
         if not path.is_file():
             why = "is a folder" if path.is_dir() else "not found"
             raise DesignError(file, key, name, f"must name an existing design file ({path} {why})")
         # a file of another kind names this key; an error inside the design names the design file
-        design_from_mapping(load_named_file(path, "design", file=file, key=key, written=name), file=str(path),
-                            base=path.parent)
+        data = load_named_file(path, "design", file=file, key=key, written=name)
+        design_from_mapping(data, file=str(path), base=path.parent)
+        loaded.append((path, data))
         designs.append(path.resolve())
     if len(set(designs)) != len(designs):
         raise DesignError(file, key, list(names), "each design file at most once")
+    for d in dists:
+        _check_ends(d, params[d.parameter], loaded, file)
     design = designs[0]
     plants = tuple(dict.fromkeys(s["plants"]))
     spec = SweepSpec(name=s["name"], file=file, design=design, designs=tuple(designs), seed=s["seed"],
