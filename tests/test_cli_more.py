@@ -254,3 +254,21 @@ def test_export_into_a_folder_holding_a_folder_of_a_files_name(work, capsys):
                    "key '--out': value 'out': a folder lqg.json can be written in (out/lqg.json is a folder or a "
                    "special file)")
     assert _files(work / "out") == ["lqg.json"] and _files(work / "out" / "lqg.json") == []
+
+
+# --------------------------------------------------------------------------- worker processes
+
+@pytest.mark.parametrize("command, low", [("sweep", 0), ("tune", 1)])
+def test_more_local_workers_than_the_machine_can_run(command, low, work, capsys):
+    """--workers 100000 started that many worker processes (each a Python process holding the
+    models); at most 4 per usable CPU."""
+    from flexctl.cli._common import usable_cpus
+
+    cpus = usable_cpus()
+    (work / "start.toml").write_text((DESIGNS / "lqg_robust_start.toml").read_text())
+    design = "sweep_payload.toml" if command == "sweep" else "start.toml"
+    for value in (str(4 * cpus + 1), "100000", str(low - 1)):
+        one_line_error(capsys, [command, design, "--workers", value],
+                       f"argument --workers: '{value}': must be a whole number in [{low}, {4 * cpus}] (at most 4 "
+                       f"worker processes per usable CPU; this machine has {cpus})")
+    assert _files(work) == sorted(_START + ["start.toml"])

@@ -34,6 +34,38 @@ def whole_number_at_least(low: int):
 
 positive_int = whole_number_at_least(1)
 
+#: worker processes per usable CPU at most (``--workers``): more only queue on the cores, each
+#: holding its own copy of the models
+WORKERS_PER_CPU = 4
+
+
+def usable_cpus() -> int:
+    """The CPUs this process may run on."""
+    import os
+
+    try:
+        return max(len(os.sched_getaffinity(0)), 1)
+    except AttributeError:                      # not Linux
+        return max(os.cpu_count() or 1, 1)
+
+
+def worker_processes(low: int):
+    """An argparse type: a number of local worker processes, a whole number from ``low`` to
+    :data:`WORKERS_PER_CPU` per usable CPU."""
+    def parse(text: str) -> int:
+        cpus = usable_cpus()
+        try:
+            v = int(text)
+        except ValueError:
+            v = None
+        if v is None or not low <= v <= WORKERS_PER_CPU * cpus:
+            raise argparse.ArgumentTypeError(f"{text!r}: must be a whole number in [{low}, {WORKERS_PER_CPU * cpus}] "
+                                             f"(at most {WORKERS_PER_CPU} worker processes per usable CPU; this "
+                                             f"machine has {cpus})")
+        return v
+    parse.__name__ = f"number of worker processes >= {low}"
+    return parse
+
 
 def elements_per_link(text: str) -> int:
     """An argparse type: FE elements per link, a whole number >= 1 within the FE size budget."""

@@ -8,13 +8,13 @@ from pathlib import Path
 from typing import Any, Callable
 
 from ..exceptions import DesignError
-from ._common import check_out_folder, dump_json, path_text, probe_scheduler, whole_number_at_least
+from ._common import check_out_folder, dump_json, path_text, probe_scheduler, worker_processes
 
 DEFAULT_EVALUATE = "flexctl.sweep.evaluate:evaluate_verification"
 MANIFEST = "sweep.json"
 
 
-_workers = whole_number_at_least(0)
+_workers = worker_processes(0)
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -26,7 +26,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--scheduler", metavar="ADDRESS", default=None,
                    help="address of an existing Dask scheduler (default: a LocalCluster on this machine)")
     p.add_argument("--workers", type=_workers, default=2,
-                   help="LocalCluster worker processes (default 2; 0 = plain serial loop, no Dask)")
+                   help="LocalCluster worker processes (default 2; 0 = plain serial loop, no Dask; at most 4 per usable CPU)")
     p.add_argument("--out", type=path_text, metavar="DIR", default=None, help="results folder (default sweeps/<name>)")
     p.add_argument("--retry-failed", action="store_true", help="run again the samples recorded as failed")
     p.add_argument("--restart", action="store_true", help="discard the results in DIR and start over")

@@ -12,7 +12,8 @@ import argparse
 import sys
 from pathlib import Path
 
-from ._common import add_design_argument, check_out_file, check_out_folder, path_text, positive_int, probe_scheduler
+from ._common import (add_design_argument, check_out_file, check_out_folder, path_text, positive_int, probe_scheduler,
+                      worker_processes)
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -22,8 +23,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--budget", metavar="N", type=positive_int, default=None,
                    help="candidate evaluations (default: [tune] budget)")
     group = p.add_mutually_exclusive_group()
-    group.add_argument("--workers", metavar="N", type=positive_int, default=2,
-                       help="worker processes evaluating candidates (default 2; 1 = in this process)")
+    group.add_argument("--workers", metavar="N", type=worker_processes(1), default=2,
+                       help="worker processes evaluating candidates (default 2; 1 = in this process; at most 4 per usable CPU)")
     group.add_argument("--scheduler", metavar="ADDRESS", default=None,
                        help="evaluate on the workers of this Dask scheduler (as flexctl sweep)")
     p.add_argument("--report", type=path_text, metavar="DIR", default=None,
