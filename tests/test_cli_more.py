@@ -272,3 +272,44 @@ def test_more_local_workers_than_the_machine_can_run(command, low, work, capsys)
                        f"argument --workers: '{value}': must be a whole number in [{low}, {4 * cpus}] (at most 4 "
                        f"worker processes per usable CPU; this machine has {cpus})")
     assert _files(work) == sorted(_START + ["start.toml"])
+
+
+# --------------------------------------------------------------------------- tune --out
+
+@pytest.mark.parametrize("out", ["seed_arm.toml", "./start.toml"])
+def test_tune_out_that_is_the_start_design_or_its_arm_file(out, work, capsys):
+    """--out naming the start design's arm file: the tuned design replaced the arm file it names."""
+    (work / "start.toml").write_text((DESIGNS / "lqg_robust_start.toml").read_text())
+    arm = (work / "seed_arm.toml").read_text()
+    one_line_error(capsys, ["tune", "start.toml", "--out", out, "--budget", "1", "--workers", "1"],
+                   f"key '--out': value '{out.removeprefix('./')}': a file other than the start design and its arm "
+                   "file (seed_arm.toml, which the tuned design names)")
+    assert (work / "seed_arm.toml").read_text() == arm
+    assert _files(work) == sorted(_START + ["start.toml"])
+
+
+# --------------------------------------------------------------------------- simulate steps
+
+@pytest.mark.parametrize("argv, key, value, allowed", [
+    (["--duration", "0.01", "--dt", "0.003"], "--dt", "0.003",
+     "a step that divides --duration 0.01 s into whole steps (0.01 s / 0.003 s = 3.33333; the run would end at "
+     "0.009 s)"),
+    (["--duration", "0.0123"], "--duration", "0.0123",
+     "a whole number of steps of 0.0005 s (the default --dt) (0.0123 s / 0.0005 s = 24.6; the run would end at "
+     "0.0125 s)"),
+    (["--duration", "0.0003"], "--duration", "0.0003", "longer than one step of 0.0005 s (the default --dt)"),
+], ids=["dt-not-dividing", "duration-not-a-multiple-of-the-default-dt", "duration-under-the-default-dt"])
+def test_simulate_duration_in_whole_steps(argv, key, value, allowed, work, capsys):
+    """A --duration the step does not divide: both plants ran round(duration / dt) steps (0.009 s of
+    the 0.01 s asked for) and the summary still said 0.01 s; the default step is named as such."""
+    one_line_error(capsys, ["simulate", SEED, "--plant", "both", "--elements", "2", "--out", "figs", *argv],
+                   f"key '{key}': value {value}: {allowed}")
+    assert _files(work) == _START
+
+
+def test_simulate_in_whole_steps_runs(work, capsys):
+    from flexctl.cli import main
+
+    assert main(["simulate", SEED, "--plant", "linear", "--elements", "2", "--duration", "0.01", "--dt", "0.002",
+                 "--json"]) == 0
+    assert '"duration_s": 0.01' in capsys.readouterr().out

@@ -16,6 +16,8 @@ from ._common import add_design_argument, check_out_folder, dump_json, elements_
 INPUTS = ("pulse", "maneuver")
 PLANTS = ("linear", "nonlinear", "both")
 MODELS = ("corotational", "floating-frame")
+#: time step (s) without --dt
+DEFAULT_DT = 5e-4
 
 
 def _positive_float(text: str) -> float:
@@ -33,7 +35,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--input", choices=INPUTS, default="pulse", help="pulse (0.01 N m, 0.1 s) or feed-forward maneuver")
     p.add_argument("--plant", choices=PLANTS, default="both", help="which full plant to run")
     p.add_argument("--duration", type=_positive_float, default=None, help="simulated time (s); default 2")
-    p.add_argument("--dt", type=_positive_float, default=5e-4, help="time step (s), default 5e-4")
+    p.add_argument("--dt", type=_positive_float, default=None, help=f"time step (s), default {DEFAULT_DT:g}")
     p.add_argument("--rho-inf", type=float, default=0.9,
                    help="generalized-alpha spectral radius in [0, 1] (nonlinear plant), default 0.9")
     p.add_argument("--model", choices=MODELS, default="corotational",
@@ -63,12 +65,11 @@ def _check_steps(args: argparse.Namespace, duration: float, dt: float, n_steps: 
 
     nonlinear, linear = args.plant in ("nonlinear", "both"), args.plant in ("linear", "both")
     budget = min(b for b, used in ((STEP_BUDGET, nonlinear), (SAMPLE_BUDGET, linear)) if used)
-    default_dt = 5e-4
-    long_duration = args.duration is not None and duration / default_dt > budget
+    long_duration = args.duration is not None and duration / DEFAULT_DT > budget
     key, value = ("--duration", duration) if long_duration else ("--dt", dt)
     check_budget("<cli>", key, value, f"{duration:g} s at steps of {dt:g} s",
                  steps=n_steps if nonlinear else None, samples=n_steps if linear else None,
-                 allowed=f"a longer --dt or a shorter --duration (default {default_dt:g} s and 2 s)")
+                 allowed=f"a longer --dt or a shorter --duration (default {DEFAULT_DT:g} s and 2 s)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -88,11 +89,19 @@ def run(args: argparse.Namespace) -> int:
         check_out_folder(args.out)
     n_e = args.elements
     duration = 2.0 if args.duration is None else args.duration
-    dt = args.dt
+    dt = DEFAULT_DT if args.dt is None else args.dt
     if dt >= duration:
+        if args.dt is None:
+            raise DesignError("<cli>", "--duration", duration, f"longer than one step of {dt:g} s (the default --dt)")
         raise DesignError("<cli>", "--dt", dt, f"a step shorter than the duration {duration} s")
     n_steps = int(round(duration / dt))
     _check_steps(args, duration, dt, n_steps)
+    if not math.isclose(duration / dt, n_steps, rel_tol=1e-9):    # both plants run n_steps whole steps
+        key, value, allowed = ("--dt", dt, f"a step that divides --duration {duration:g} s into whole steps") \
+            if args.dt is not None else ("--duration", duration, f"a whole number of steps of {dt:g} s (the "
+                                         "default --dt)")
+        raise DesignError("<cli>", key, value, f"{allowed} ({duration:g} s / {dt:g} s = {duration / dt:.6g}; the "
+                          f"run would end at {n_steps * dt:g} s)")
     t = np.arange(n_steps + 1) * dt
     if args.input == "pulse":
         torque_fn = pulse_torque((0.01, 0.0), 0.1)

@@ -94,8 +94,9 @@ def run(args: argparse.Namespace) -> int:
         raise DesignError(args.design, "uncertainty", "<missing>",
                           "an [uncertainty] table: the scenarios the requirements must hold on")
     out = Path(args.out) if args.out else _default_out(args.design)
-    if out.resolve() == Path(args.design).resolve():
-        raise DesignError("<cli>", "--out", str(out), "a file other than the start design")
+    if out.resolve() in (Path(args.design).resolve(), Path(spec.plant_file).resolve()):
+        raise DesignError("<cli>", "--out", str(out), "a file other than the start design and its arm file "
+                          f"({Path(spec.plant_file).name}, which the tuned design names)")
     if not out.parent.is_dir():
         raise DesignError("<cli>", "--out", str(out), "a file in an existing folder")
     check_out_file(out)
