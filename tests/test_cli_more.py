@@ -313,3 +313,33 @@ def test_simulate_in_whole_steps_runs(work, capsys):
     assert main(["simulate", SEED, "--plant", "linear", "--elements", "2", "--duration", "0.01", "--dt", "0.002",
                  "--json"]) == 0
     assert '"duration_s": 0.01' in capsys.readouterr().out
+
+
+# --------------------------------------------------------------------------- sweep --report-only
+
+_CHEAP = '''
+def evaluate(sample, context):
+    m = sample.values["payload_mass"]
+    return {"f": m, "pass.f": m < 0.005, "margin.f": 0.005 - m, "value.f": m}
+'''
+
+
+def test_sweep_report_only_of_another_sweeps_results(work, monkeypatch, capsys):
+    """--report-only on a folder holding another sweep's results (here another seed: the grid's
+    sample ids are the same) reported those rows as this sweep's."""
+    from flexctl.cli import main
+
+    (work / "cheap_more.py").write_text(_CHEAP)
+    monkeypatch.syspath_prepend(str(work))
+    grid = '[parameters.payload_mass]\ndistribution = "grid"\nvalues = [0.0, 0.01]\n'
+    first = _sweep_file(work, 'design = "lqg.toml"', grid, name="first.toml")
+    second = work / "second.toml"
+    second.write_text(first.read_text().replace("seed = 1", "seed = 2"))
+    cheap = ["--evaluate", "cheap_more:evaluate", "--workers", "0", "--no-progress", "--out", "out"]
+    assert main(["sweep", str(first), *cheap]) == 1
+    capsys.readouterr()
+    before = {p.name: p.read_bytes() for p in (work / "out").iterdir() if p.is_file()}
+    one_line_error(capsys, ["sweep", str(second), *cheap, "--report-only"],
+                   f"{Path('out') / 'sweep.json'}: key 'fingerprint':", "(this folder holds the results of another "
+                   "sweep: seed, distributions, plants, evaluation or design files differ); use another --out\n")
+    assert {p.name: p.read_bytes() for p in (work / "out").iterdir() if p.is_file()} == before

@@ -79,6 +79,24 @@ def _context(args: argparse.Namespace, sweep: Any, make_context: Callable | None
     return make_context(sweep) if make_context is not None else sweep
 
 
+def _check_same_sweep(out: Path, sweep: Any, args: argparse.Namespace) -> dict[str, Any]:
+    """The manifest of the results folder ``out`` (``{}`` when it has none), refused when it is
+    another sweep's (seed, distributions, plants, evaluation or design files differ)."""
+    import json
+
+    path = out / MANIFEST
+    if not path.exists():
+        return {}
+    old = json.loads(path.read_text(encoding="utf-8"))
+    fp = sweep.fingerprint()
+    if old.get("fingerprint") != fp or old.get("evaluate") != args.evaluate:
+        raise DesignError(str(path), "fingerprint", old.get("fingerprint"),
+                          f"{fp} (this folder holds the results of another sweep: seed, distributions, "
+                          "plants, evaluation or design files differ); use another --out"
+                          + ("" if args.report_only else " or --restart"))
+    return old
+
+
 def _check_manifest(out: Path, sweep: Any, args: argparse.Namespace, evaluate: Callable) -> None:
     import inspect
     import json
@@ -94,11 +112,7 @@ def _check_manifest(out: Path, sweep: Any, args: argparse.Namespace, evaluate: C
         for name in (RESULTS, TIMING):
             (out / name).unlink(missing_ok=True)
     elif path.exists():
-        old = json.loads(path.read_text(encoding="utf-8"))
-        if old.get("fingerprint") != fp or old.get("evaluate") != args.evaluate:
-            raise DesignError(str(path), "fingerprint", old.get("fingerprint"),
-                              f"{fp} (this folder holds the results of another sweep: seed, distributions, "
-                              "plants, evaluation or design files differ); use another --out or --restart")
+        old = _check_same_sweep(out, sweep, args)
         if old.get("code") != code and (out / RESULTS).exists():
             raise DesignError(str(path), "code", old.get("code"),
                               f"{code} (the rows in this folder were computed by other flexctl code; resuming "
@@ -197,6 +211,7 @@ def run(args: argparse.Namespace) -> int:
                               f"a reachable Dask scheduler address such as tcp://host:8786 ({exc})") from None
         ran, skipped, rate = res.ran, res.skipped, res.samples_per_second
     else:
+        _check_same_sweep(out, sweep, args)
         ids = {s.id for s in samples}
         if not any(r["id"] in ids for r in read_rows(out / RESULTS)):     # nothing to report: write nothing
             raise DesignError("<cli>", "--report-only", str(out),
