@@ -202,8 +202,15 @@ def test_bench_out_named_like_its_markdown_table(work, capsys):
 
 @pytest.mark.parametrize("table, key, value, allowed", [
     ('[parameters.elements_per_link]\ndistribution = "choice"\nvalues = [2, 2000]', "elements_per_link", "2000",
-     "the dense eigen-analysis of 8002 FE coordinates would need an estimated 5.1e+12 floating-point operations "
-     "(budget 2e+12); fewer elements per link"),
+     "at elements_per_link = 2000 its key 'arm.elements_per_link' would be 2000: the dense eigen-analysis of 8002 "
+     "FE coordinates would need an estimated 5.1e+12 floating-point operations (budget 2e+12); fewer elements per "
+     "link"),
+    ('[parameters.payload_mass]\ndistribution = "uniform"\nlow = 0.0\nhigh = 1e10', "payload_mass",
+     "10000000000.0", "at payload_mass = 1e+10 its key 'masses.payload_mass' would be 10000000000.0: must be >= 0 kg "
+     "and <= 10000 kg (a motor or payload of a table-top arm)"),
+    ('[parameters.link1_E_pct]\ndistribution = "grid"\nvalues = [0.0, 1e12]', "link1_E_pct", "1000000000000.0",
+     "at link1_E_pct = 1e+12 its key 'link1.youngs_modulus' would be 7.0000000007e+20: must be >= 100000 Pa and "
+     "<= 2e+12 Pa"),
     ('[parameters.maneuver_duration]\ndistribution = "uniform"\nlow = 0.001\nhigh = 1.0', "maneuver_duration",
      "0.001", "at maneuver_duration = 0.001 its key 'design.sample_time' would be 0.001: must be at most "
      "maneuver.duration / 10 = 0.0001 s (at least 10 controller samples during the motion)"),
@@ -212,12 +219,16 @@ def test_bench_out_named_like_its_markdown_table(work, capsys):
     ('[parameters.maneuver_amplitude_pct]\ndistribution = "uniform"\nlow = -50.0\nhigh = 1000.0',
      "maneuver_amplitude_pct", "1000.0", "its key 'maneuver.theta1_deg' would be [0.0, 990.0]: must lie in "
      "[-360, 360] deg"),
-], ids=["elements-over-the-fe-budget", "duration-under-10-samples", "duration-over-an-hour", "amplitude-over-a-turn"])
+], ids=["elements-over-the-fe-budget", "payload-over-the-arm-files-range", "stiffness-over-diamond",
+        "duration-under-10-samples", "duration-over-an-hour", "amplitude-over-a-turn"])
 def test_sweep_range_end_the_design_cannot_run(table, key, value, allowed, work, capsys):
-    """The end of a range is checked as the design file's own value would be (each such sample was a
-    failed row, or a dense eigen-analysis of 8002 coordinates on a worker)."""
+    """The end of a range is checked as the arm or design file's own value would be (each such sample
+    was a failed row, a plant outside the arm file's physical ranges, or a dense eigen-analysis of 8002
+    coordinates on a worker)."""
     path = _sweep_file(work, 'design = "lqg.toml"', table + "\n")
-    where = f"within what {work / 'lqg.toml'} allows: " if key != "elements_per_link" else ""
+    from flexctl.variation import PARAMETERS
+
+    where = f"within what {work / ('seed_arm.toml' if PARAMETERS[key].target == 'arm' else 'lqg.toml')} allows: "
     one_line_error(capsys, ["sweep", str(path), "--workers", "0"],
                    f"{path}: key 'parameters.{key}': value {value}: {where}", allowed)
     assert _files(work) == sorted(_START + ["s.toml"])
@@ -225,6 +236,7 @@ def test_sweep_range_end_the_design_cannot_run(table, key, value, allowed, work,
 
 @pytest.mark.parametrize("table", [
     '[parameters.elements_per_link]\ndistribution = "grid"\nvalues = [20, 50]',
+    '[parameters.link1_E_pct]\ndistribution = "uniform"\nlow = -10.0\nhigh = 10.0',
     '[parameters.maneuver_duration]\ndistribution = "uniform"\nlow = 0.5\nhigh = 2.0',
     '[parameters.maneuver_amplitude_pct]\ndistribution = "uniform"\nlow = -50.0\nhigh = 50.0',
     '[parameters.maneuver_duration]\ndistribution = "normal"\nmean = 1.0\nstd = 0.1',
@@ -233,6 +245,19 @@ def test_sweep_ranges_the_design_runs_load(table, work):
     from flexctl.sweep import load_sweep
 
     assert load_sweep(_sweep_file(work, 'design = "lqg.toml"', table + "\n")).samples == 1
+
+
+@pytest.mark.parametrize("table, key, shown, allowed", [
+    ('[[parameters.payload_mass]]\ndistribution = "uniform"', "parameters.payload_mass", "'<array of tables>'",
+     "must be a table with a distribution key"),
+    ('[parameters.mass_payload]\ndistribution = "uniform"\nlow = 0.0\nhigh = 0.01', "parameters.mass_payload",
+     "'<table>'", "unknown parameter; allowed: payload_mass, payload_inertia,"),
+], ids=["array-of-tables", "misspelt-parameter"])
+def test_sweep_parameter_table_is_named_not_dumped(table, key, shown, allowed, work, capsys):
+    """A misspelt or doubled [parameters.<name>] table is shown as a table, as a design file's is."""
+    path = _sweep_file(work, 'design = "lqg.toml"', table + "\n")
+    err = one_line_error(capsys, ["design", "--check", str(path)], f"key '{key}': value {shown}: {allowed}")
+    assert "{" not in err
 
 
 # --------------------------------------------------------------------------- export

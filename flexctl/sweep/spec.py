@@ -25,6 +25,11 @@ high = 0.05
 * ``grid``: ``values = [...]``, or ``low``, ``high``, ``count`` (``numpy.linspace``); every grid
   point is combined with every other grid's (Cartesian product) and with ``samples`` random draws;
 * ``choice``: ``values = [...]``, one drawn at random (equal probabilities) per sample.
+
+Each end of a range (every value of a grid or choice, ``low`` and ``high`` as written) must be a
+value the arm file or design file itself allows: an arm parameter applied to the arm must pass the
+arm file's checks (its physical ranges, the FE size budget), a design parameter applied to each
+design must pass the design file's (the run's length and budgets, the maneuver's angles).
 """
 from __future__ import annotations
 
@@ -37,12 +42,13 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from .._validate import (RUN_BUDGET, Field, all_of, check_budget, int_at_least, int_at_most, load_named_file,
+from .._validate import (RUN_BUDGET, Field, _shown, all_of, check_budget, int_at_least, int_at_most, load_named_file,
                          load_toml, name_check, nonnegative, one_of, positive, read_table)
 from ..design import design_from_mapping
 from ..exceptions import DesignError
-from ..params import check_fe_size
-from ..variation import LOWER_BOUNDS, PARAMETERS, apply_to_design_mapping, physical_error
+from ..params import arm_from_mapping
+from ..variation import (LOWER_BOUNDS, PARAMETERS, apply_to_arm, apply_to_design_mapping, arm_to_mapping,
+                         physical_error)
 
 __all__ = ["Distribution", "SweepSpec", "load_sweep", "sweep_from_mapping", "code_fingerprint", "DISTRIBUTIONS",
            "PLANTS"]
@@ -252,9 +258,9 @@ def _schema(kind: str) -> dict[str, Field]:
 def _distribution(name: str, table: Any, file: str) -> Distribution:
     key = f"parameters.{name}"
     if name not in PARAMETERS:
-        raise DesignError(file, key, table, "unknown parameter; allowed: " + ", ".join(PARAMETERS))
+        raise DesignError(file, key, _shown(table), "unknown parameter; allowed: " + ", ".join(PARAMETERS))
     if not isinstance(table, Mapping):
-        raise DesignError(file, key, table, "must be a table with a distribution key")
+        raise DesignError(file, key, _shown(table), "must be a table with a distribution key")
     if "distribution" not in table:
         raise DesignError(file, f"{key}.distribution", "<missing>",
                           "required: one of " + ", ".join(repr(k) for k in DISTRIBUTIONS))
@@ -349,32 +355,27 @@ def _check_physical(d: Distribution, file: str, key: str) -> None:
 #: parameter -> (lower bound, strict)
 _LOWER = LOWER_BOUNDS
 
-#: parameters whose every value must pass the design file's own checks (the run's length and budgets,
-#: the maneuver's angles): the ends of their ranges are checked in each design before any sample runs
-_MANEUVER_PARAMETERS = ("maneuver_duration", "maneuver_amplitude_pct")
-
-
-def _check_ends(d: Distribution, raw: Mapping[str, Any], designs: list[tuple[Path, Mapping[str, Any]]],
+def _check_ends(d: Distribution, raw: Mapping[str, Any], designs: list[tuple[Path, Mapping[str, Any], Any]],
                 file: str) -> None:
-    """The ends of a range as each design runs them: elements_per_link within the FE size budget,
-    a maneuver parameter within what each design file allows (the design validated at that value).
-    The ends are the values, or ``low`` and ``high`` as written (a normal distribution without them
-    is left to its draws)."""
-    if d.parameter != "elements_per_link" and d.parameter not in _MANEUVER_PARAMETERS:
-        return
+    """The ends of a range as each design runs them: the arm file (its physical ranges, the FE size
+    budget) or the design file (the run's length and budgets, the maneuver's angles) validated with
+    the end applied, as a sample applies it.  The ends are the values, or ``low`` and ``high`` as
+    written (a normal distribution without them is left to its draws)."""
     ends = list(d.values) if d.values is not None else [raw[k] for k in ("low", "high") if k in raw]
-    key = f"parameters.{d.parameter}"
+    on_arm = PARAMETERS[d.parameter].target == "arm"
     for v in sorted(set(ends)):
-        if d.parameter == "elements_per_link":
-            check_fe_size(int(v), file=file, key=key)
-            continue
-        for path, data in designs:
+        for path, data, spec in designs:
+            where = Path(spec.plant_file) if on_arm else path
             try:
-                design_from_mapping(apply_to_design_mapping(data, {d.parameter: float(v)}), file=str(path),
-                                    base=path.parent)
+                if on_arm:
+                    arm_from_mapping(arm_to_mapping(apply_to_arm(spec.arm, {d.parameter: v})), file=str(where))
+                else:
+                    design_from_mapping(apply_to_design_mapping(data, {d.parameter: v}), file=str(path),
+                                        base=path.parent)
             except DesignError as exc:
-                raise DesignError(file, key, v, f"within what {path} allows: at {d.parameter} = {v:g} its key "
-                                  f"'{exc.key}' would be {exc.value!r}: {exc.allowed}") from None
+                raise DesignError(file, f"parameters.{d.parameter}", v, f"within what {where} allows: at "
+                                  f"{d.parameter} = {v:g} its key '{exc.key}' would be {_shown(exc.value)!r}: "
+                                  f"{exc.allowed}") from None
 
 
 def sweep_from_mapping(data: Mapping[str, Any], *, file: str = "<memory>", base: Path | None = None) -> SweepSpec:
@@ -400,8 +401,7 @@ def sweep_from_mapping(data: Mapping[str, Any], *, file: str = "<memory>", base:
             raise DesignError(file, key, name, f"must name an existing design file ({path} {why})")
         # a file of another kind names this key; an error inside the design names the design file
         data = load_named_file(path, "design", file=file, key=key, written=name)
-        design_from_mapping(data, file=str(path), base=path.parent)
-        loaded.append((path, data))
+        loaded.append((path, data, design_from_mapping(data, file=str(path), base=path.parent)))
         designs.append(path.resolve())
     if len(set(designs)) != len(designs):
         raise DesignError(file, key, list(names), "each design file at most once")
