@@ -368,3 +368,31 @@ def test_sweep_report_only_of_another_sweeps_results(work, monkeypatch, capsys):
                    f"{Path('out') / 'sweep.json'}: key 'fingerprint':", "(this folder holds the results of another "
                    "sweep: seed, distributions, plants, evaluation or design files differ); use another --out\n")
     assert {p.name: p.read_bytes() for p in (work / "out").iterdir() if p.is_file()} == before
+
+
+@pytest.mark.parametrize("argv, key, value, allowed", [
+    (["--plant", "linear", "--model", "floating-frame"], "--model", "'floating-frame'",
+     "only with --plant nonlinear or both (the linear plant has no integrator, model or frame)"),
+    (["--plant", "linear", "--rho-inf", "0.5"], "--rho-inf", "0.5", "only with --plant nonlinear or both"),
+    (["--frame", "root"], "--frame", "'root'", "only with --model floating-frame (the corotational model follows "
+     "each element, not a link frame)"),
+    (["--model", "corotational", "--frame", "root"], "--frame", "'root'", "only with --model floating-frame"),
+], ids=["model-on-the-linear-plant", "rho-inf-on-the-linear-plant", "frame-of-the-default-model",
+        "frame-of-corotational"])
+def test_simulate_option_the_run_would_ignore(argv, key, value, allowed, work, capsys):
+    """A nonlinear-plant option where it is not used was ignored: --plant linear --model floating-frame
+    ran the linear plant alone, --frame root ran the corotational model."""
+    one_line_error(capsys, ["simulate", SEED, "--elements", "2", "--duration", "0.01", "--out", "figs", *argv],
+                   f"key '{key}': value {value}: {allowed}")
+    assert _files(work) == _START
+
+
+def test_simulate_frame_of_the_floating_frame_model_is_used(work, capsys):
+    import json
+
+    from flexctl.cli import main
+
+    assert main(["simulate", SEED, "--elements", "2", "--duration", "0.01", "--plant", "nonlinear", "--model",
+                 "floating-frame", "--frame", "root", "--json"]) == 0
+    run = json.loads(capsys.readouterr().out)["plants"]["nonlinear"]
+    assert (run["model"], run["frame"], run["rho_inf"]) == ("floating-frame", "root", 0.9)

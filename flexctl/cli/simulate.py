@@ -18,6 +18,10 @@ PLANTS = ("linear", "nonlinear", "both")
 MODELS = ("corotational", "floating-frame")
 #: time step (s) without --dt
 DEFAULT_DT = 5e-4
+#: generalized-alpha spectral radius at infinity without --rho-inf
+DEFAULT_RHO_INF = 0.9
+#: link frames of the floating-frame model (the last one is the default)
+FRAMES = ("root", "chord")
 
 
 def _positive_float(text: str) -> float:
@@ -36,13 +40,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--plant", choices=PLANTS, default="both", help="which full plant to run")
     p.add_argument("--duration", type=_positive_float, default=None, help="simulated time (s); default 2")
     p.add_argument("--dt", type=_positive_float, default=None, help=f"time step (s), default {DEFAULT_DT:g}")
-    p.add_argument("--rho-inf", type=float, default=0.9,
-                   help="generalized-alpha spectral radius in [0, 1] (nonlinear plant), default 0.9")
-    p.add_argument("--model", choices=MODELS, default="corotational",
+    p.add_argument("--rho-inf", type=float, default=None,
+                   help=f"generalized-alpha spectral radius in [0, 1] (nonlinear plant), default {DEFAULT_RHO_INF:g}")
+    p.add_argument("--model", choices=MODELS, default=None,
                    help="nonlinear plant: corotational (geometrically exact, default) or floating-frame "
                         "(small elastic deformation in the link frame, flexctl.dynamics.nonlinear)")
-    p.add_argument("--frame", choices=("root", "chord"), default="chord",
-                   help="link frame of the floating-frame model, default chord")
+    p.add_argument("--frame", choices=FRAMES, default=None,
+                   help=f"link frame of the floating-frame model, default {FRAMES[-1]}")
     p.add_argument("--elements", type=elements_per_link, default=None, help="elements per link (default: design file)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--out", type=path_text, default=None, metavar="DIR", help="write figures (PNG) and summary.json here")
@@ -72,6 +76,25 @@ def _check_steps(args: argparse.Namespace, duration: float, dt: float, n_steps: 
                  allowed=f"a longer --dt or a shorter --duration (default {DEFAULT_DT:g} s and 2 s)")
 
 
+def _check_nonlinear_options(args: argparse.Namespace) -> None:
+    """The options of the nonlinear plant: each only where it is used (else it would be ignored),
+    filled in with its default."""
+    given = {"--rho-inf": args.rho_inf, "--model": args.model, "--frame": args.frame}
+    if args.plant == "linear":
+        for option, value in given.items():
+            if value is not None:
+                raise DesignError("<cli>", option, value, "only with --plant nonlinear or both (the linear plant "
+                                  "has no integrator, model or frame)")
+    if args.frame is not None and args.model != "floating-frame":
+        raise DesignError("<cli>", "--frame", args.frame, "only with --model floating-frame (the corotational "
+                          "model follows each element, not a link frame)")
+    if args.rho_inf is not None and not 0.0 <= args.rho_inf <= 1.0:
+        raise DesignError("<cli>", "--rho-inf", args.rho_inf, "a number in [0, 1]")
+    args.rho_inf = DEFAULT_RHO_INF if args.rho_inf is None else args.rho_inf
+    args.model = MODELS[0] if args.model is None else args.model
+    args.frame = FRAMES[-1] if args.frame is None else args.frame
+
+
 def run(args: argparse.Namespace) -> int:
     import numpy as np
 
@@ -80,8 +103,7 @@ def run(args: argparse.Namespace) -> int:
     from ..dynamics.plots import SimulationSeries, plot_simulation
     from ..plant import build_fe_model, modal_analysis
 
-    if not 0.0 <= args.rho_inf <= 1.0:
-        raise DesignError("<cli>", "--rho-inf", args.rho_inf, "a number in [0, 1]")
+    _check_nonlinear_options(args)
     from ..params import load_arm
 
     params = load_arm(args.design)
