@@ -396,3 +396,15 @@ def test_simulate_frame_of_the_floating_frame_model_is_used(work, capsys):
                  "floating-frame", "--frame", "root", "--json"]) == 0
     run = json.loads(capsys.readouterr().out)["plants"]["nonlinear"]
     assert (run["model"], run["frame"], run["rho_inf"]) == ("floating-frame", "root", 0.9)
+
+
+@pytest.mark.parametrize("report", ["t.toml", "./t.toml/report"])
+def test_tune_report_folder_that_is_the_tuned_design_file(report, work, capsys):
+    """--report naming --out (or a folder inside it): the tuning ran, wrote the tuned design, then
+    failed with a FileExistsError traceback making the report folder."""
+    (work / "start.toml").write_text((DESIGNS / "lqg_robust_start.toml").read_text())
+    one_line_error(capsys, ["tune", "start.toml", "--out", "t.toml", "--report", report, "--budget", "1",
+                            "--workers", "1"],
+                   f"key '--report': value '{report}': a folder that is not, and is not inside, the tuned design "
+                   "file --out t.toml")
+    assert _files(work) == sorted(_START + ["start.toml"])

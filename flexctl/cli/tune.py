@@ -102,6 +102,9 @@ def run(args: argparse.Namespace) -> int:
     check_out_file(out)
     report_dir = check_out_folder(Path(args.report) if args.report else Path("reports") / f"tune-{out.stem}",
                                   "--report")
+    if out.resolve() == report_dir.resolve() or out.resolve() in report_dir.resolve().parents:
+        raise DesignError("<cli>", "--report", args.report, f"a folder that is not, and is not inside, the tuned "
+                          f"design file --out {out}")
     if args.scheduler is not None:
         probe_scheduler(args.scheduler)
     problem = build_problem(spec, models)
