@@ -408,3 +408,14 @@ def test_tune_report_folder_that_is_the_tuned_design_file(report, work, capsys):
                    f"key '--report': value '{report}': a folder that is not, and is not inside, the tuned design "
                    "file --out t.toml")
     assert _files(work) == sorted(_START + ["start.toml"])
+
+
+@pytest.mark.parametrize("value", ["100000000000000000000", "604801", "0"])
+def test_bench_timeout_out_of_range(value, work, capsys):
+    """--timeout 1e20 was an OverflowError traceback from subprocess; the largest is one week."""
+    folder = work / "benchmarks"
+    folder.mkdir()
+    (folder / "bench_marker.py").write_text("print('{\"ratio\": 1.0}')\n")
+    one_line_error(capsys, ["bench", "--dir", str(folder), "--out", "b.json", "--timeout", value],
+                   f"argument --timeout: '{value}': must be a whole number in [1, 604800] (seconds: at most one week)")
+    assert _files(work) == sorted(_START + ["benchmarks"])

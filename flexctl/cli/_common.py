@@ -34,6 +34,20 @@ def whole_number_at_least(low: int):
 
 positive_int = whole_number_at_least(1)
 
+
+def whole_number_in(low: int, high: int, why: str):
+    """An argparse type: a whole number in ``[low, high]``; ``why`` says where ``high`` comes from."""
+    def parse(text: str) -> int:
+        try:
+            v = int(text)
+        except ValueError:
+            v = None
+        if v is None or not low <= v <= high:
+            raise argparse.ArgumentTypeError(f"{text!r}: must be a whole number in [{low}, {high}] ({why})")
+        return v
+    parse.__name__ = f"whole number in [{low}, {high}]"
+    return parse
+
 #: worker processes per usable CPU at most (``--workers``): more only queue on the cores, each
 #: holding its own copy of the models
 WORKERS_PER_CPU = 4
@@ -54,15 +68,8 @@ def worker_processes(low: int):
     :data:`WORKERS_PER_CPU` per usable CPU."""
     def parse(text: str) -> int:
         cpus = usable_cpus()
-        try:
-            v = int(text)
-        except ValueError:
-            v = None
-        if v is None or not low <= v <= WORKERS_PER_CPU * cpus:
-            raise argparse.ArgumentTypeError(f"{text!r}: must be a whole number in [{low}, {WORKERS_PER_CPU * cpus}] "
-                                             f"(at most {WORKERS_PER_CPU} worker processes per usable CPU; this "
-                                             f"machine has {cpus})")
-        return v
+        return whole_number_in(low, WORKERS_PER_CPU * cpus, f"at most {WORKERS_PER_CPU} worker processes per usable "
+                               f"CPU; this machine has {cpus}")(text)
     parse.__name__ = f"number of worker processes >= {low}"
     return parse
 

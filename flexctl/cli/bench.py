@@ -19,9 +19,12 @@ from pathlib import Path
 from typing import Any
 
 from ..exceptions import DesignError
-from ._common import check_out_file, dump_json, path_text, positive_int
+from ._common import check_out_file, dump_json, path_text, whole_number_in
 
 __all__ = ["add_arguments", "run", "machine_description", "parse_output", "ratio_rows", "markdown_table"]
+
+#: longest --timeout of one benchmark (s)
+MAX_TIMEOUT_S = 7 * 24 * 3600
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -30,7 +33,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--dir", type=path_text, default="benchmarks", help="folder of the bench_*.py scripts (default benchmarks/)")
     p.add_argument("--only", action="append", default=[], metavar="NAME",
                    help="run only bench_NAME.py (repeatable)")
-    p.add_argument("--timeout", type=positive_int, default=3600, help="seconds allowed per benchmark")
+    p.add_argument("--timeout", type=whole_number_in(1, MAX_TIMEOUT_S, "seconds: at most one week"), default=3600,
+                   help="seconds allowed per benchmark (default 3600, at most one week)")
 
 
 def _read(path: str, key: str) -> str | None:
