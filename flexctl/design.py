@@ -20,8 +20,9 @@ import re
 from pathlib import Path
 from typing import Any, Mapping
 
-from ._validate import (SAMPLE_BUDGET, Field, _shown, all_of, bounded, check_budget, in_range, int_at_least,
-                        int_in_range, load_named_file, load_toml, name_check, one_of, positive, read_table)
+from ._validate import (RUN_BUDGET, SAMPLE_BUDGET, Field, _shown, all_of, bounded, check_budget, in_range,
+                        int_at_least, int_in_range, load_named_file, load_toml, name_check, one_of, positive,
+                        read_table)
 from .exceptions import DesignError
 from .params import ArmParams, arm_from_mapping, fe_coordinates
 from .settings import SETTINGS
@@ -77,7 +78,8 @@ VERIFICATION_SCHEMA = {
 }
 
 TUNE_SCHEMA = {
-    "budget": Field("int", 120, int_at_least(1), doc="candidate evaluations of the optimizer"),
+    "budget": Field("int", 120, int_in_range(1, RUN_BUDGET, "candidate evaluations of one run"),
+                    doc="candidate evaluations of the optimizer"),
     "seed": Field("int", 1, int_at_least(0), doc="seed of the optimizer"),
     "popsize": Field("int", 5, int_at_least(2), doc="differential-evolution population per tuned key"),
     "confirm_worst": Field("int", 2, int_at_least(0),

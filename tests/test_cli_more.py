@@ -419,3 +419,18 @@ def test_bench_timeout_out_of_range(value, work, capsys):
     one_line_error(capsys, ["bench", "--dir", str(folder), "--out", "b.json", "--timeout", value],
                    f"argument --timeout: '{value}': must be a whole number in [1, 604800] (seconds: at most one week)")
     assert _files(work) == sorted(_START + ["benchmarks"])
+
+
+@pytest.mark.parametrize("where", ["--budget", "tune.budget"])
+def test_tune_budget_over_the_run_budget(where, work, capsys):
+    """A budget of 1e30 evaluations ran (differential evolution until convergence, for hours); the
+    command line's --budget is held to the [tune] budget key's range."""
+    text = (DESIGNS / "lqg_robust_start.toml").read_text()
+    assert text.count("budget = 60 ") == 1
+    if where == "tune.budget":
+        text = text.replace("budget = 60 ", "budget = 1000000 ")
+    (work / "start.toml").write_text(text)
+    argv = ["tune", "start.toml", "--workers", "1"] + (["--budget", "1000000"] if where == "--budget" else [])
+    one_line_error(capsys, argv, f"key '{where}': value 1000000: must be an integer in [1, 100000] (candidate "
+                                 "evaluations of one run)")
+    assert _files(work) == sorted(_START + ["start.toml"])

@@ -75,7 +75,8 @@ def _where(index: int, label: str) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..design import load_design
+    from .._validate import read_table
+    from ..design import TUNE_SCHEMA, load_design
     from ..exceptions import DesignError
     from ..pipeline import ModelCache, check_design
     from ..tune.output import write_tuned_design
@@ -84,6 +85,8 @@ def run(args: argparse.Namespace) -> int:
     from ..tune.run import Executor, run_tune
     from ._common import dump_json
 
+    if args.budget is not None:         # the [tune] budget key's range
+        read_table({"--budget": args.budget}, {"--budget": TUNE_SCHEMA["budget"]}, file="<cli>", prefix="")
     spec = load_design(args.design)
     models = ModelCache()
     check_design(spec, models)
