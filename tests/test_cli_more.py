@@ -434,3 +434,15 @@ def test_tune_budget_over_the_run_budget(where, work, capsys):
     one_line_error(capsys, argv, f"key '{where}': value 1000000: must be an integer in [1, 100000] (candidate "
                                  "evaluations of one run)")
     assert _files(work) == sorted(_START + ["start.toml"])
+
+
+@pytest.mark.parametrize("argv, key, value", [
+    (["--duration", "1e308"], "--duration", "1e+308"),
+    (["--duration", "1", "--dt", "1e-320"], "--dt", "1e-320"),
+])
+def test_simulate_step_count_beyond_a_float(argv, key, value, work, capsys):
+    """duration / dt overflowing to inf was an OverflowError traceback (its integer) before the
+    budget check."""
+    one_line_error(capsys, ["simulate", SEED, "--elements", "2", *argv],
+                   f"key '{key}': value {value}:", "would need inf controller samples (budget 1e+06) and inf "
+                   "nonlinear integrator steps (budget 4e+06); a longer --dt or a shorter --duration")

@@ -61,7 +61,7 @@ def _summary(t, tip_defl, end_of_input, wall, **extra) -> dict:
             "wall_time_s": float(wall), **extra}
 
 
-def _check_steps(args: argparse.Namespace, duration: float, dt: float, n_steps: int) -> None:
+def _check_steps(args: argparse.Namespace, duration: float, dt: float, n_steps: float) -> None:
     """The run's length against the budgets (before any array is allocated): the nonlinear plant's
     integrator steps, the linear plant's samples.  The message names the option that makes it
     long: ``--duration`` when it alone, at the default step, would exceed the budget."""
@@ -116,8 +116,8 @@ def run(args: argparse.Namespace) -> int:
         if args.dt is None:
             raise DesignError("<cli>", "--duration", duration, f"longer than one step of {dt:g} s (the default --dt)")
         raise DesignError("<cli>", "--dt", dt, f"a step shorter than the duration {duration} s")
+    _check_steps(args, duration, dt, duration / dt)     # before the count is an integer (it may be inf)
     n_steps = int(round(duration / dt))
-    _check_steps(args, duration, dt, n_steps)
     if not math.isclose(duration / dt, n_steps, rel_tol=1e-9):    # both plants run n_steps whole steps
         key, value, allowed = ("--dt", dt, f"a step that divides --duration {duration:g} s into whole steps") \
             if args.dt is not None else ("--duration", duration, f"a whole number of steps of {dt:g} s (the "
