@@ -446,3 +446,59 @@ def test_simulate_step_count_beyond_a_float(argv, key, value, work, capsys):
     one_line_error(capsys, ["simulate", SEED, "--elements", "2", *argv],
                    f"key '{key}': value {value}:", "would need inf controller samples (budget 1e+06) and inf "
                    "nonlinear integrator steps (budget 4e+06); a longer --dt or a shorter --duration")
+
+
+# --------------------------------------------------------------------------- a results folder's files
+
+@pytest.fixture()
+def cheap_results(work, monkeypatch, capsys):
+    """The results folder ``out`` of a 2-sample sweep ``s.toml`` with a cheap evaluation, and the
+    command that resumes it."""
+    from flexctl.cli import main
+
+    (work / "cheap_more.py").write_text(_CHEAP)
+    monkeypatch.syspath_prepend(str(work))
+    _sweep_file(work, 'design = "lqg.toml"', '[parameters.payload_mass]\ndistribution = "grid"\n'
+                'values = [0.0, 0.01, 0.02]\n')
+    argv = ["sweep", "s.toml", "--evaluate", "cheap_more:evaluate", "--workers", "0", "--no-progress", "--out", "out"]
+    assert main(argv) == 1
+    capsys.readouterr()
+    return work / "out", argv
+
+
+@pytest.mark.parametrize("text", [b"garbage\n", b"[1, 2]\n", b"\xff\xfe{}\n"], ids=["not-json", "not-an-object",
+                                                                                    "not-utf8"])
+@pytest.mark.parametrize("report_only", [False, True])
+def test_sweep_manifest_that_is_not_one(text, report_only, cheap_results, capsys):
+    """A sweep.json that is not the manifest: a JSONDecodeError, AttributeError or UnicodeDecodeError
+    traceback."""
+    out, argv = cheap_results
+    (out / "sweep.json").write_bytes(text)
+    before = _files(out)
+    one_line_error(capsys, argv + (["--report-only"] if report_only else []),
+                   f"{Path('out') / 'sweep.json'}: key '<file>': value '{Path('out') / 'sweep.json'}': the manifest "
+                   "flexctl sweep writes (a JSON object); this one is not: use another --out"
+                   + ("\n" if report_only else " or --restart\n"))
+    assert _files(out) == before
+
+
+@pytest.mark.parametrize("line, shown", [(b"garbage", "'garbage'"), (b"[1, 2]", "'[1, 2]'"), (b'{"x": 1}', "'{\"x\": 1}'"),
+                                         (b"\xff{}", "'\ufffd{}'")],
+                         ids=["not-json", "not-an-object", "no-id", "not-utf8"])
+def test_sweep_results_row_that_is_not_one(line, shown, cheap_results, capsys):
+    """A line before the last of results.jsonl that is not a row: resuming dropped it and every row
+    after it (or a traceback), silently."""
+    from flexctl.cli import main
+
+    out, argv = cheap_results
+    rows = (out / "results.jsonl").read_bytes().splitlines(keepends=True)
+    assert len(rows) == 3
+    (out / "results.jsonl").write_bytes(rows[0] + line + b"\n" + rows[2])
+    kept = (out / "results.jsonl").read_bytes()
+    for extra in ([], ["--report-only"]):
+        one_line_error(capsys, argv + extra, f"{Path('out') / 'results.jsonl'}: key '<line 2>': value {shown}: a "
+                       "results row written by flexctl sweep (a JSON object with an id); remove the line, or start "
+                       "over with --restart")
+        assert (out / "results.jsonl").read_bytes() == kept
+    assert main(argv + ["--restart"]) == 1 and len((out / "results.jsonl").read_bytes().splitlines()) == 3
+

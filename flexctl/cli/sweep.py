@@ -87,7 +87,13 @@ def _check_same_sweep(out: Path, sweep: Any, args: argparse.Namespace) -> dict[s
     path = out / MANIFEST
     if not path.exists():
         return {}
-    old = json.loads(path.read_text(encoding="utf-8"))
+    try:
+        old = json.loads(path.read_text(encoding="utf-8"))
+    except (UnicodeDecodeError, ValueError):
+        old = None
+    if not isinstance(old, dict):
+        raise DesignError(str(path), "<file>", str(path), "the manifest flexctl sweep writes (a JSON object); this "
+                          "one is not: use another --out" + ("" if args.report_only else " or --restart"))
     fp = sweep.fingerprint()
     if old.get("fingerprint") != fp or old.get("evaluate") != args.evaluate:
         raise DesignError(str(path), "fingerprint", old.get("fingerprint"),

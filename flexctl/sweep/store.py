@@ -7,7 +7,8 @@
      "warnings": ["RuntimeWarning: ...", ...]}
 
 Rows are appended and flushed (``fsync``) as samples finish, so an interrupted sweep
-loses at most the line being written; :meth:`ResultStore.open` drops a torn last line.
+loses at most the line being written; :meth:`ResultStore.open` drops a torn last line (any other
+line that is not a row is an error naming the file and the line: resuming would drop the rows after it).
 The store refuses a second row for an id it already holds, so a task that Dask ran twice
 (a retry after a worker died) is written once.  Rows carry no timings (those go to
 ``timing.jsonl``), so a resumed sweep gives the same rows as an uninterrupted one.
@@ -20,6 +21,8 @@ from pathlib import Path
 from typing import Any, Iterable, Mapping
 
 from .._json import to_jsonable
+from .._validate import _shown
+from ..exceptions import DesignError
 
 __all__ = ["ResultStore", "read_rows", "write_parquet", "RESULTS", "TIMING"]
 
@@ -28,18 +31,33 @@ TIMING = "timing.jsonl"
 
 
 def read_rows(path: str | Path) -> list[dict[str, Any]]:
-    """Every complete row of a results file (a torn last line is ignored)."""
+    """Every complete row of a results file; a torn last line (the one being written when the sweep
+    stopped) is ignored.
+
+    Raises
+    ------
+    DesignError
+        A line before the last that is not a row (text that is not UTF-8, JSON that is not an
+        object with an ``id``): the file was changed by something other than the sweep, and
+        resuming would drop every row after it.
+    """
     p = Path(path)
     if not p.exists():
         return []
     rows = []
-    for line in p.read_text(encoding="utf-8").splitlines(keepends=True):
-        if not line.endswith("\n"):
-            break
+    lines = p.read_bytes().splitlines(keepends=True)
+    for n, line in enumerate(lines, 1):
         try:
-            rows.append(json.loads(line))
-        except json.JSONDecodeError:
+            row = json.loads(line.decode("utf-8")) if line.endswith(b"\n") else None
+        except (UnicodeDecodeError, json.JSONDecodeError):
+            row = None
+        if not isinstance(row, dict) or not isinstance(row.get("id"), str):
+            if n < len(lines):
+                raise DesignError(str(p), f"<line {n}>", _shown(line.decode("utf-8", "replace").rstrip("\n")),
+                                  "a results row written by flexctl sweep (a JSON object with an id); remove the "
+                                  "line, or start over with --restart")
             break
+        rows.append(row)
     return rows
 
 
@@ -77,7 +95,7 @@ class ResultStore:
             if r["id"] not in seen:
                 seen.add(r["id"])
                 unique.append(r)
-        if path.exists() and path.read_text(encoding="utf-8") != "".join(_line(r) for r in unique):
+        if path.exists() and path.read_bytes() != "".join(_line(r) for r in unique).encode("utf-8"):
             tmp = path.with_suffix(".tmp")
             tmp.write_text("".join(_line(r) for r in unique), encoding="utf-8")
             os.replace(tmp, path)
