@@ -502,3 +502,10 @@ def test_sweep_results_row_that_is_not_one(line, shown, cheap_results, capsys):
         assert (out / "results.jsonl").read_bytes() == kept
     assert main(argv + ["--restart"]) == 1 and len((out / "results.jsonl").read_bytes().splitlines()) == 3
 
+
+
+def test_sweep_workers_with_a_scheduler(work, capsys):
+    """--workers with --scheduler was ignored (the scheduler's workers ran the sweep), as tune refuses."""
+    one_line_error(capsys, ["sweep", "sweep_payload.toml", "--scheduler", "tcp://127.0.0.1:1", "--workers", "4"],
+                   "argument --workers: not allowed with argument --scheduler")
+    assert _files(work) == _START

@@ -23,10 +23,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                 "samples. Exit 0 when every sample ran and none failed or missed a requirement, 1 otherwise, "
                 "2 for bad input.")
     p.add_argument("sweep", metavar="SWEEP", help="sweep file (TOML), e.g. designs/sweep_payload.toml")
-    p.add_argument("--scheduler", metavar="ADDRESS", default=None,
-                   help="address of an existing Dask scheduler (default: a LocalCluster on this machine)")
-    p.add_argument("--workers", type=_workers, default=2,
-                   help="LocalCluster worker processes (default 2; 0 = plain serial loop, no Dask; at most 4 per usable CPU)")
+    group = p.add_mutually_exclusive_group()        # the workers are the scheduler's, or local ones
+    group.add_argument("--scheduler", metavar="ADDRESS", default=None,
+                       help="address of an existing Dask scheduler (default: a LocalCluster on this machine)")
+    group.add_argument("--workers", type=_workers, default=2,
+                       help="LocalCluster worker processes (default 2; 0 = plain serial loop, no Dask; at most 4 per "
+                            "usable CPU)")
     p.add_argument("--out", type=path_text, metavar="DIR", default=None, help="results folder (default sweeps/<name>)")
     p.add_argument("--retry-failed", action="store_true", help="run again the samples recorded as failed")
     p.add_argument("--restart", action="store_true", help="discard the results in DIR and start over")
