@@ -19,7 +19,7 @@ from .exceptions import DesignError
 
 __all__ = ["Field", "REQUIRED", "read_table", "load_toml", "positive", "nonnegative",
            "one_of", "in_range", "bounded", "all_of", "int_at_most", "int_at_least", "int_in_range", "name_check", "file_kind", "expect_kind",
-           "load_named_file",
+           "folder_name_check", "load_named_file",
            "check_arguments", "count_argument",
            "check_budget", "format_bytes", "MEMORY_BUDGET", "FLOP_BUDGET", "SAMPLE_BUDGET", "STEP_BUDGET",
            "RUN_BUDGET", "MAX_FILE_BYTES", "NUMERIC_LIMIT", "NAME_MAX_CHARS", "FILE_KINDS", "MASS_MODELS",
@@ -146,6 +146,14 @@ def name_check(v: Any) -> str | None:
         return "must hold at least one letter or digit (it names the report folder)"
     if any(ord(c) < 32 for c in v):
         return "must not hold control characters (tabs, newlines)"
+    return None
+
+
+def folder_name_check(v: Any) -> str | None:
+    """A name that is one folder of a default output location (``sweeps/<name>``,
+    ``export/<name>``): no path separator."""
+    if "/" in v or "\\" in v:
+        return "must not hold / or \\ (it names one folder of the default output location)"
     return None
 
 

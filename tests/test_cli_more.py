@@ -94,7 +94,7 @@ def test_sweep_design_that_is_a_folder_says_so(written, work, capsys):
 
 @pytest.mark.parametrize("name, shown, allowed", [
     ('""', "''", "must be a non-empty name"),
-    ('"../../elsewhere"', "'../../elsewhere'", "must not hold / or \\ (it names the results folder sweeps/<name>)"),
+    ('"../../elsewhere"', "'../../elsewhere'", "must not hold / or \\ (it names one folder of the default output location)"),
     ('"a\\\\b"', "'a\\\\b'", "must not hold / or \\"),
     ('"' + "a" * 300 + '"', "'" + "a" * 60 + "... (300 characters)'", "must be at most 120 characters"),
 ], ids=["empty", "slashes", "backslash", "300-chars"])
@@ -268,6 +268,18 @@ def _small_lqg(folder: Path) -> Path:
     assert arm.count("elements_per_link = 50") == 1
     (folder / "seed_arm.toml").write_text(arm.replace("elements_per_link = 50", "elements_per_link = 4"))
     return folder / "lqg.toml"
+
+
+def test_export_default_folder_of_a_name_with_slashes(work, capsys):
+    """The default --out export/<design name>: a name '../../escaped' wrote outside export/."""
+    design = _small_lqg(work)
+    text = design.read_text()
+    assert text.count('name = "lqg"') == 1
+    design.write_text(text.replace('name = "lqg"', 'name = "../../escaped"'))
+    one_line_error(capsys, ["export", str(design), "--format", "json"],
+                   f"{design}: key 'design.name': value '../../escaped': must not hold / or \\ (it names one folder of "
+                   "the default output location); or give --out DIR")
+    assert _files(work) == _START
 
 
 def test_export_into_a_folder_holding_a_folder_of_a_files_name(work, capsys):

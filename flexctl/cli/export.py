@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from .._validate import folder_name_check
+from ..exceptions import DesignError
 from ._common import add_design_argument, check_out_folder, path_text
 
 
@@ -24,6 +26,8 @@ def run(args: argparse.Namespace) -> int:
 
     spec = load_design(args.design)
     check_exportable(spec, args.format)          # before the synthesis: bad input costs nothing
+    if args.out is None and (bad := folder_name_check(spec.name)) is not None:    # export/<name> is one folder
+        raise DesignError(spec.file, "design.name", spec.name, f"{bad}; or give --out DIR")
     out = check_out_folder(Path(args.out) if args.out is not None else Path("export") / spec.name)
     paths = export_design(spec, args.format, out)   # the folder is made when the files are written
     for path in paths:

@@ -42,8 +42,8 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from .._validate import (RUN_BUDGET, Field, _shown, all_of, check_budget, int_at_least, int_at_most, load_named_file,
-                         load_toml, name_check, nonnegative, one_of, positive, read_table)
+from .._validate import (RUN_BUDGET, Field, _shown, all_of, check_budget, folder_name_check, int_at_least, int_at_most,
+                         load_named_file, load_toml, name_check, nonnegative, one_of, positive, read_table)
 from ..design import design_from_mapping
 from ..exceptions import DesignError
 from ..params import arm_from_mapping
@@ -214,17 +214,10 @@ def code_fingerprint(extra: tuple[str | Path, ...] = ()) -> str:
     return h.hexdigest()[:16]
 
 
-def _folder_name(v: str) -> str | None:
-    """A name that is one folder: the default results folder is ``sweeps/<name>``."""
-    if "/" in v or "\\" in v:
-        return "must not hold / or \\ (it names the results folder sweeps/<name>)"
-    return None
-
-
 _TOP = {"sweep": Field("table"), "parameters": Field("table")}
 
 _SWEEP = {
-    "name": Field("str", "sweep", all_of(name_check, _folder_name),
+    "name": Field("str", "sweep", all_of(name_check, folder_name_check),
                   doc="label of the report and name of its default results folder sweeps/<name>"),
     "design": Field("str", None, doc="controller design file, relative to the sweep file"),
     "designs": Field("list[str]", None, doc="several controller design files (instead of design)"),
