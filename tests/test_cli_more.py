@@ -521,3 +521,19 @@ def test_sweep_workers_with_a_scheduler(work, capsys):
     one_line_error(capsys, ["sweep", "sweep_payload.toml", "--scheduler", "tcp://127.0.0.1:1", "--workers", "4"],
                    "argument --workers: not allowed with argument --scheduler")
     assert _files(work) == _START
+
+
+@pytest.mark.parametrize("out, what", [
+    ("sweep_payload.toml", "is a sweep file"),
+    ("other.toml", "is a file with none of a design file's tables"),
+    ("notes.txt", "is not a design file"),
+])
+def test_tune_out_that_would_replace_another_kind_of_file(out, what, work, capsys):
+    """An existing --out is replaced only when it is a controller design: a sweep file or a text file
+    was overwritten by the tuned design after the run."""
+    (work / "start.toml").write_text((DESIGNS / "lqg_robust_start.toml").read_text())
+    (work / "notes.txt").write_bytes(b"\x00notes")
+    before = {p.name: p.read_bytes() for p in work.iterdir()}
+    one_line_error(capsys, ["tune", "start.toml", "--out", out, "--budget", "1", "--workers", "1"],
+                   f"key '--out': value '{out}': a new file or a controller design to replace ({out} {what})")
+    assert {p.name: p.read_bytes() for p in work.iterdir()} == before

@@ -74,6 +74,24 @@ def _where(index: int, label: str) -> str:
     return "the nominal arm" if index < 0 else f"scenario {index} ({label})"
 
 
+def _check_replaced(out: Path) -> None:
+    """An existing ``--out`` is replaced only when it is a controller design (an earlier tuned design):
+    an arm file, a sweep file or another file is refused."""
+    from .._validate import FILE_KINDS, file_kind, load_toml
+    from ..exceptions import DesignError
+
+    if not out.is_file():
+        return
+    try:
+        found = file_kind(load_toml(out))
+    except DesignError:
+        found, what = None, "not a design file"
+    else:
+        what = FILE_KINDS[found][0] if found else "a file with none of a design file's tables"
+    if found != "design":
+        raise DesignError("<cli>", "--out", str(out), f"a new file or a controller design to replace ({out} is {what})")
+
+
 def run(args: argparse.Namespace) -> int:
     from .._validate import read_table
     from ..design import TUNE_SCHEMA, load_design
@@ -103,6 +121,7 @@ def run(args: argparse.Namespace) -> int:
     if not out.parent.is_dir():
         raise DesignError("<cli>", "--out", str(out), "a file in an existing folder")
     check_out_file(out)
+    _check_replaced(out)
     report_dir = check_out_folder(Path(args.report) if args.report else Path("reports") / f"tune-{out.stem}",
                                   "--report")
     if out.resolve() == report_dir.resolve() or out.resolve() in report_dir.resolve().parents:
