@@ -537,3 +537,45 @@ def test_tune_out_that_would_replace_another_kind_of_file(out, what, work, capsy
     one_line_error(capsys, ["tune", "start.toml", "--out", out, "--budget", "1", "--workers", "1"],
                    f"key '--out': value '{out}': a new file or a controller design to replace ({out} {what})")
     assert {p.name: p.read_bytes() for p in work.iterdir()} == before
+
+
+@pytest.mark.parametrize("module, text, cause", [
+    ("..", None, "'..' cannot be imported: TypeError: the 'package' argument is required to perform a relative "
+     "import for '..'"),
+    ("brokenmod", "def evaluate(sample, context)\n", "'brokenmod' cannot be imported: SyntaxError: expected ':'"),
+    ("raisemod", "raise RuntimeError('no license\\nsecond line')\n",
+     "'raisemod' cannot be imported: RuntimeError: no license)"),
+], ids=["relative-name", "syntax-error", "error-at-import"])
+def test_sweep_evaluate_module_that_cannot_be_imported(module, text, cause, work, monkeypatch, capsys):
+    """A relative module name, or an error inside the user's module, was a traceback."""
+    if text is not None:
+        (work / f"{module}.py").write_text(text)
+    monkeypatch.syspath_prepend(str(work))
+    one_line_error(capsys, ["sweep", "sweep_payload.toml", "--workers", "0", "--evaluate", f"{module}:evaluate"],
+                   f"key '--evaluate': value '{module}:evaluate': MODULE:FUNCTION naming an importable function "
+                   f"({cause}")
+    assert _files(work) == sorted(_START + ([f"{module}.py"] if text is not None else []))
+
+
+def test_sweep_evaluate_function_of_a_frozen_module(work, capsys):
+    """os.path:join has no source file ('<frozen posixpath>'): a FileNotFoundError traceback from the
+    code fingerprint; the sweep now runs it (each sample a failed row of its TypeError)."""
+    import json
+
+    from flexctl.cli import main
+
+    path = _sweep_file(work, 'design = "lqg.toml"')
+    assert main(["sweep", str(path), "--workers", "0", "--evaluate", "os.path:join", "--no-progress", "--out", "out",
+                 "--json"]) == 1
+    info = json.loads(capsys.readouterr().out)
+    assert (info["ran"], info["failed"]) == (1, 1)
+
+
+@pytest.mark.parametrize("command", ["sweep", "tune"])
+def test_scheduler_address_that_is_not_a_url(command, work, capsys):
+    """An unclosed IPv6 bracket was a ValueError traceback from urlsplit."""
+    (work / "start.toml").write_text((DESIGNS / "lqg_robust_start.toml").read_text())
+    design = "sweep_payload.toml" if command == "sweep" else "start.toml"
+    one_line_error(capsys, [command, design, "--scheduler", "tcp://[::1"],
+                   "key '--scheduler': value 'tcp://[::1': a reachable Dask scheduler address such as tcp://host:8786")
+    assert _files(work) == sorted(_START + ["start.toml"])

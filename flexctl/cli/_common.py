@@ -167,10 +167,13 @@ def probe_scheduler(address: str) -> None:
     import socket
     from urllib.parse import urlsplit
 
-    u = urlsplit(address if "://" in address else f"tcp://{address}")
+    allowed = "a reachable Dask scheduler address such as tcp://host:8786"
+    try:
+        u = urlsplit(address if "://" in address else f"tcp://{address}")
+    except ValueError:                  # e.g. an unclosed IPv6 bracket
+        raise DesignError("<cli>", "--scheduler", address, allowed) from None
     if u.scheme not in ("tcp", "tls"):
         return
-    allowed = "a reachable Dask scheduler address such as tcp://host:8786"
     try:
         host, port = u.hostname, u.port
     except ValueError:

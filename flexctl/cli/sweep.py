@@ -45,13 +45,15 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def _load_evaluate(text: str) -> tuple[Callable, Any]:
     mod_name, _, fn_name = text.partition(":")
+    allowed = "MODULE:FUNCTION naming an importable function"
     try:
         module = importlib.import_module(mod_name)
-        fn = getattr(module, fn_name)
-    except (ImportError, AttributeError, ValueError):
-        fn = None
+    except Exception as exc:            # the user's module: not found, a relative name, or an error inside it
+        raise DesignError("<cli>", "--evaluate", text, f"{allowed} ({mod_name!r} cannot be imported: "
+                          f"{type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''})") from None
+    fn = getattr(module, fn_name, None) if fn_name else None
     if not callable(fn):
-        raise DesignError("<cli>", "--evaluate", text, "MODULE:FUNCTION naming an importable function")
+        raise DesignError("<cli>", "--evaluate", text, allowed)
     return fn, getattr(module, "make_context", None)
 
 
@@ -114,8 +116,12 @@ def _check_manifest(out: Path, sweep: Any, args: argparse.Namespace, evaluate: C
 
     path = out / MANIFEST
     fp = sweep.fingerprint()
-    source = inspect.getsourcefile(evaluate)
-    code = code_fingerprint((source,) if source and not args.evaluate == DEFAULT_EVALUATE else ())
+    try:                                # a function of a built-in or frozen module has no source file
+        source = inspect.getsourcefile(evaluate)
+    except TypeError:
+        source = None
+    own = source is not None and Path(source).is_file() and args.evaluate != DEFAULT_EVALUATE
+    code = code_fingerprint((source,) if own else ())
     if args.restart:
         for name in (RESULTS, TIMING):
             (out / name).unlink(missing_ok=True)
