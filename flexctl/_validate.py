@@ -18,8 +18,8 @@ if TYPE_CHECKING:
 from .exceptions import DesignError
 
 __all__ = ["Field", "REQUIRED", "read_table", "load_toml", "positive", "nonnegative",
-           "one_of", "in_range", "bounded", "all_of", "int_at_most", "int_at_least", "int_in_range", "name_check", "file_kind", "expect_kind",
-           "check_arguments", "count_argument",
+           "one_of", "in_range", "bounded", "at_least", "all_of", "int_at_most", "int_at_least", "int_in_range", "name_check", "file_kind", "expect_kind",
+           "check_arguments", "check_record", "count_argument", "same_length", "channels",
            "check_budget", "format_bytes", "MEMORY_BUDGET", "FLOP_BUDGET", "SAMPLE_BUDGET", "STEP_BUDGET",
            "RUN_BUDGET", "MAX_FILE_BYTES", "NUMERIC_LIMIT", "NAME_MAX_CHARS", "FILE_KINDS", "MASS_MODELS",
            "BOUNDARY_CONDITIONS"]
@@ -105,6 +105,15 @@ def bounded(lo: float, hi: float, unit: str = "", *, lo_open: bool = True, why: 
             return None
         u = f" {unit}" if unit else ""
         return (f"must be {'>' if lo_open else '>='} {lo:g}{u} and <= {hi:g}{u}" + (f" ({why})" if why else ""))
+    return check
+
+
+def at_least(lo: float, unit: str = "", *, why: str = "") -> Check:
+    """``v >= lo``, as "must be >= 2.5e-13 s (why)"."""
+    def check(v: Any) -> str | None:
+        if v >= lo:
+            return None
+        return f"must be >= {lo:g}" + (f" {unit}" if unit else "") + (f" ({why})" if why else "")
     return check
 
 
@@ -308,6 +317,24 @@ def check_arguments(values: Mapping[str, Any], spec: Mapping[str, Field], *, whe
                       file=where, prefix="")
 
 
+def check_record(record: Any, spec: Mapping[str, Field], where: str,
+                 given: Mapping[str, Any] | None = None) -> dict[str, Any]:
+    """The fields of a frozen dataclass ``record`` named in ``spec`` (those in ``given`` when it is
+    set) checked as the design-file keys of ``spec`` are (:func:`check_arguments`, a
+    :class:`DesignError` naming ``where`` and the field), and stored back as checked: numpy
+    numbers as Python's, sequences as tuples.  For a record's ``__post_init__``.
+
+    Returns
+    -------
+    dict
+        Field name -> checked value (defaults of ``spec`` for the names ``given`` leaves out).
+    """
+    values = check_arguments({f: getattr(record, f) for f in spec} if given is None else given, spec, where=where)
+    for name, value in values.items():
+        object.__setattr__(record, name, value)
+    return values
+
+
 def count_argument(name: str, value: Any, check: Check | None = None, *, where: str = "<input>") -> int:
     """A count argument of a public function (elements per link, modes): a whole number, numpy
     integers included, ``bool`` and fractions refused, >= 1 unless ``check`` says otherwise.
@@ -330,6 +357,28 @@ def count_argument(name: str, value: Any, check: Check | None = None, *, where: 
         value and what is allowed) otherwise.
     """
     return check_arguments({name: value}, {name: Field("int", check=check or int_at_least(1))}, where=where)[name]
+
+
+def same_length(file: str, key: str, values: tuple, n: int, what: str, *, written: bool = True) -> tuple:
+    """``values`` with one value per channel: ``n`` values, or one value for every channel.
+
+    ``what`` names the channels (``one per joint: theta1, alpha``); ``written`` is false for a
+    key the file leaves out (its default is what does not fit).  A long list is shown by its first
+    values and its length, as :func:`read_table` shows it.
+    """
+    if len(values) == n:
+        return values
+    if len(values) == 1:
+        return values * n
+    allowed = (f"one value or {n} values" if n > 1 else "one value") + f" ({what})"
+    raise DesignError(file, key, _shown(list(values)), allowed if written else
+                      f"{allowed}; the key is left out and its default has {len(values)} values: write it")
+
+
+def channels(what: str, names: tuple[str, ...] | list[str]) -> tuple[int, str]:
+    """The number of channels and their description, for :func:`same_length`:
+    ``(2, "one per joint: theta1, alpha")``."""
+    return len(names), f"one per {what}: " + ", ".join(names)
 
 
 #: the kinds of design file and the tables that mark each (first one decisive)

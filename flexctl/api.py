@@ -336,14 +336,12 @@ def _sample_time(dt: object) -> float:
 
 
 def _torque_limit(torque_limit: object) -> tuple[float, float]:
-    """The ``torque_limit`` argument: one limit (N m) per joint, with ``[limits] torque``'s checks."""
-    from .design import LIMITS_SCHEMA
-    from .exceptions import DesignError
+    """The ``torque_limit`` argument: one limit (N m) per joint torque, or one for both, with
+    ``[limits] torque``'s checks (:func:`flexctl.spec.per_torque`)."""
+    from .spec import LIMITS_SCHEMA, per_torque
 
-    limit = _argument("torque_limit", torque_limit, LIMITS_SCHEMA["torque"])
-    if len(limit) != 2:
-        raise DesignError("<input>", "torque_limit", list(limit), "two values (tau1, tau2), one per joint (N m)")
-    return limit
+    return per_torque(_argument("torque_limit", torque_limit, LIMITS_SCHEMA["torque"]), file="<input>",
+                      key="torque_limit")
 
 
 def _noise(noise_std: Sequence[float] | None, measurements: Sequence[str]) -> tuple[float, ...]:
@@ -499,8 +497,9 @@ def mpc(plant: "control.StateSpace", measurements: Sequence[str], settings: "MPC
         Horizon, solver, weights and filter settings.
     dt : float
         Sample time (s) of the prediction model and the controller.
-    torque_limit : (float, float)
-        Limits (N m) on ``|tau_ff + u|`` per joint, hard constraints of the QP.
+    torque_limit : sequence of float
+        Limits (N m) on ``|tau_ff + u|`` per joint (one value for both joints, as the design
+        file's ``[limits] torque``), hard constraints of the QP.
     noise_std : sequence of float, optional
         Measurement noise standard deviations (output units), as for :func:`lqg`.
     modal, kept_modes : ModalModel and sequence of int, optional
@@ -522,10 +521,10 @@ def mpc(plant: "control.StateSpace", measurements: Sequence[str], settings: "MPC
         When the unconstrained loop on ``plant`` is not stable.
     DesignError
         For a solver that does not support the formulation, inconsistent settings, a
-        ``torque_limit`` that is not one limit > 0 per joint, ``noise_std`` of the wrong length or
-        range, a sample time outside the design file's range, one string or an empty sequence as
-        ``measurements``, or ``kept_modes`` that are not one mode of ``modal`` per 2x2 block of
-        ``plant``, each once.
+        ``torque_limit`` that is not one limit > 0 per joint or one for both, ``noise_std`` of the
+        wrong length or range, a sample time outside the design file's range, one string or an empty
+        sequence as ``measurements``, or ``kept_modes`` that are not one mode of ``modal`` per 2x2
+        block of ``plant``, each once.
 
     Examples
     --------
@@ -621,8 +620,9 @@ def verify(controller: "Controller", plant: "control.StateSpace | ArmParams", re
         simulated as the geometrically exact nonlinear plant.
     reference : Reference
         From :func:`reference`, at the controller's sample time.
-    torque_limit : (float, float)
-        Saturation (N m) of the total torque per joint.
+    torque_limit : sequence of float
+        Saturation (N m) of the total torque per joint (one value for both joints, as the design
+        file's ``[limits] torque``).
     requirements : Requirements, optional
         What to check (default: only stability and divergence).
     noise_std : sequence of float, optional
@@ -657,10 +657,10 @@ def verify(controller: "Controller", plant: "control.StateSpace | ArmParams", re
         another type.
     DesignError
         When ``reference`` is not at ``controller.dt``, for a ``torque_limit`` that is not one
-        limit > 0 per joint, ``noise_std`` of the wrong length or range, a ``seed`` that is not a
-        whole number in the design file's ``[measurements] seed`` range, a ``name`` that is not a
-        label, or ``kept_modes`` that are not one mode number per 2x2 block of a linear ``plant``,
-        each once.
+        limit > 0 per joint or one for both, ``noise_std`` of the wrong length or range, a ``seed``
+        that is not a whole number in the design file's ``[measurements] seed`` range, a ``name``
+        that is not a label, or ``kept_modes`` that are not one mode number per 2x2 block of a
+        linear ``plant``, each once.
 
     Examples
     --------

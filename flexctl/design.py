@@ -8,8 +8,9 @@ and verifies a loaded design, and checks what needs the plant's modes
 (:func:`flexctl.pipeline.check_design`), is :mod:`flexctl.pipeline`.
 
 The schema (every key, unit and default) is documented in ``designs/README.md``
-and mirrored by the ``*_SCHEMA`` tables below (``MANEUVER_SCHEMA`` and ``REQUIREMENTS_SCHEMA`` are
-:mod:`flexctl.spec`'s, stated with the records they check); every user error is a
+and mirrored by the ``*_SCHEMA`` tables (those of the ``[design]``, ``[reduction]``, ``[measurements]``,
+``[maneuver]``, ``[limits]``, ``[requirements]`` and ``[verification]`` tables are :mod:`flexctl.spec`'s,
+stated with the records they check; the ``[tune]`` tables' are below); every user error is a
 :class:`~flexctl.exceptions.DesignError` naming the file, key, value and what is
 allowed.  Angles are degrees in the file and radians in :class:`DesignSpec`.
 """
@@ -20,61 +21,21 @@ import re
 from pathlib import Path
 from typing import Any, Mapping
 
-from ._validate import (FILE_KINDS, SAMPLE_BUDGET, Field, _shown, all_of, bounded, check_budget, file_kind, in_range,
-                        int_at_least, int_in_range, load_toml, name_check, one_of, positive, read_table)
+from ._validate import (FILE_KINDS, SAMPLE_BUDGET, Field, check_budget, file_kind, int_at_least, load_toml, one_of,
+                        read_table, same_length)
+from ._validate import channels as _channels
 from .exceptions import DesignError
 from .params import ArmParams, arm_from_mapping, fe_coordinates
 from .settings import SETTINGS
-from .spec import (MANEUVER_SCHEMA, MEASURABLE, REQUIREMENTS_SCHEMA, DesignSpec, ManeuverSpec, MeasurementSpec,
-                   ReductionSpec, Requirements, TuneParameter, TuneSpec, VerificationSettings, maneuver_shape_error,
-                   residual_window_error)
+from .spec import (DESIGN_SCHEMA, LIMITS_SCHEMA, MANEUVER_SCHEMA, MEASUREMENTS_SCHEMA, REDUCTION_SCHEMA,
+                   REQUIREMENTS_SCHEMA, TORQUES, VERIFICATION_SCHEMA, DesignSpec, ManeuverSpec, MeasurementSpec,
+                   ReductionSpec, Requirements, TuneParameter, TuneSpec, VerificationSettings, band_error,
+                   expected_reason_error, maneuver_shape_error, outputs_error, per_torque, residual_window_error)
 
 __all__ = ["load_design", "design_from_mapping", "DESIGN_SCHEMA", "REDUCTION_SCHEMA", "MEASUREMENTS_SCHEMA",
            "MANEUVER_SCHEMA", "LIMITS_SCHEMA", "REQUIREMENTS_SCHEMA", "VERIFICATION_SCHEMA", "TUNE_SCHEMA",
            "TUNE_PARAMETER_SCHEMA", "tune_from_mapping", "DesignSpec",
            "ReductionSpec", "MeasurementSpec", "ManeuverSpec", "Requirements", "VerificationSettings"]
-
-DESIGN_SCHEMA = {
-    "name": Field("str", check=name_check, doc="report folder name"),
-    "plant": Field("str", doc="arm design file, relative to this file"),
-    "controller": Field("str", check=one_of(*SETTINGS), doc="lqg | hinf | mpc"),
-    "sample_time": Field("float", 0.001, all_of(positive, bounded(1e-6, 1.0, "s", lo_open=False,
-                                                                  why="a digital controller of 1 MHz to 1 Hz")),
-                         doc="controller sample time (s)"),
-    "expected": Field("str", "pass", one_of("pass", "fail"),
-                      doc="the outcome the design is kept for: a deliberate failure says fail"),
-    "reason": Field("str", "", doc="why the design is expected to fail (with expected = 'fail')"),
-}
-REDUCTION_SCHEMA = {
-    "method": Field("str", "modal", one_of("modal", "balanced", "balanced-band"), doc="reducer"),
-    "modes": Field("int", 6, int_at_least(3), doc="modal: modes kept including the 2 rigid ones"),
-    "order": Field("int", 12, int_at_least(4), doc="balanced: number of states"),
-    "ranking": Field("str", "band", one_of("band", "hinf"), doc="modal ranking of vibration modes"),
-    "band_hz": Field("list[float]", (0.0, 50.0), bounded(0.0, 1e6, "Hz", lo_open=False), doc="frequency band (Hz)"),
-    "static_correction": Field("bool", False, doc="add the truncated modes' static compliance (feedthrough D)"),
-}
-MEASUREMENTS_SCHEMA = {
-    "outputs": Field("list[str]", ("theta1", "theta2", "tip_deflection"), one_of(*MEASURABLE),
-                     doc="measured outputs"),
-    "noise_std": Field("list[float]", (0.0,), bounded(0.0, 1.0, "(rad, m or strain)", lo_open=False),
-                       doc="white-noise std per output (output units)"),
-    "seed": Field("int", 1, int_in_range(0, 2**63 - 1), doc="noise seed"),
-}
-LIMITS_SCHEMA = {
-    "torque": Field("list[float]", (1.0, 0.5), all_of(positive, bounded(0.0, 1e5, "N m")),
-                    doc="|tau_j| limits on the total torque (N m)"),
-}
-VERIFICATION_SCHEMA = {
-    "max_step": Field("float", 6.25e-5, bounded(0.0, 0.01, "s"),
-                      doc="largest step (s) of the nonlinear plant's integrator (it divides the controller sample)"),
-    "step_check": Field("bool", True,
-                        doc="repeat the nominal nonlinear run at twice the step and report the step error"),
-    "rho_inf": Field("float", 0.9, in_range(0.0, 1.0), doc="generalized-alpha spectral radius at infinity"),
-    "divergence_tip": Field("float", 0.2, all_of(positive, bounded(0.0, 100.0, "m")),
-                            doc="|tip deflection| (m) declared divergence"),
-    "divergence_joint": Field("float", 1.0, all_of(positive, bounded(0.0, 100.0, "rad")),
-                              doc="joint tracking error (rad) declared divergence"),
-}
 
 TUNE_SCHEMA = {
     "budget": Field("int", 120, int_at_least(1), doc="candidate evaluations of the optimizer"),
@@ -89,36 +50,15 @@ TUNE_PARAMETER_SCHEMA = {
 }
 
 
-def _same_length(file: str, key: str, values: tuple, n: int, what: str, *, written: bool = True) -> tuple:
-    """``values`` with one value per channel: ``n`` values, or one value for every channel.
-
-    ``what`` names the channels (``one per joint: theta1, alpha``); ``written`` is false for a
-    key the file leaves out (its default is what does not fit).  A long list is shown by its first
-    values and its length, as :func:`~flexctl._validate.read_table` shows it.
-    """
-    if len(values) == n:
-        return values
-    if len(values) == 1:
-        return values * n
-    allowed = (f"one value or {n} values" if n > 1 else "one value") + f" ({what})"
-    raise DesignError(file, key, _shown(list(values)), allowed if written else
-                      f"{allowed}; the key is left out and its default has {len(values)} values: write it")
-
-
 #: the arm's two joints and their torques: the channels of the per-joint and per-torque keys
 _JOINTS = ("theta1", "alpha")
-_TORQUES = ("tau1", "tau2")
+_TORQUES = TORQUES
 #: rigid-body modes of the free arm (one per joint): the modes of a modal reduction that are
 #: not vibration modes
 _RIGID_MODES = 2
 #: the measured joint angles LQG integral action integrates, in order (``lqg.integral``; the
 #: synthesis's ``flexctl.synthesis.lqg.INTEGRAL_OUTPUTS``, which the loader may not import)
 _INTEGRATED = ("theta1", "alpha", "theta2")
-
-
-def _channels(what: str, names: tuple[str, ...] | list[str]) -> tuple[int, str]:
-    """The number of channels and their description: ``(2, "one per joint: theta1, alpha")``."""
-    return len(names), f"one per {what}: " + ", ".join(names)
 
 
 def _per_channel_keys(kind: str, settings: Mapping[str, Any], outputs: tuple[str, ...],
@@ -171,7 +111,7 @@ def _check_channels(file: str, kind: str, settings: Mapping[str, Any], table: Ma
         raise DesignError(file, "lqg.integral", True,
                           "integral action needs a measured joint angle (theta1, alpha or theta2)")
     for key, n, what in _per_channel_keys(kind, settings, outputs, reduction):
-        _same_length(file, f"{kind}.{key}", settings[key], n, what, written=key in table)
+        same_length(file, f"{kind}.{key}", settings[key], n, what, written=key in table)
 
 
 def _arm_file(file: str, written: str, path: Path) -> ArmParams:
@@ -251,11 +191,8 @@ def design_from_mapping(data: Mapping[str, Any], *, file: str = "<input>", base:
         if other != kind and other in data:
             raise DesignError(file, other, "<table>", f"settings table of another controller; this design "
                               f"uses controller = {kind!r}, whose table is [{kind}]")
-    if d["expected"] == "fail" and not d["reason"].strip():
-        raise DesignError(file, "design.reason", d["reason"] or "<missing>",
-                          "required with expected = 'fail': why the design is kept although it fails")
-    if d["expected"] == "pass" and d["reason"]:
-        raise DesignError(file, "design.reason", d["reason"], "only with expected = 'fail'")
+    if (allowed := expected_reason_error(d["expected"], d["reason"])) is not None:
+        raise DesignError(file, "design.reason", d["reason"] or "<missing>", allowed)
     plant_path = (base / d["plant"]).resolve()
     if not plant_path.is_file():
         raise DesignError(file, "design.plant", d["plant"], f"an existing arm file (looked for {plant_path})")
@@ -263,16 +200,16 @@ def design_from_mapping(data: Mapping[str, Any], *, file: str = "<input>", base:
 
     r = read_table(top["reduction"], REDUCTION_SCHEMA, file=file, prefix="reduction")
     band = r["band_hz"]
-    if len(band) != 2 or band[1] <= band[0]:
-        raise DesignError(file, "reduction.band_hz", list(band), "two values [lo, hi] with hi > lo (Hz)")
+    if (allowed := band_error(band)) is not None:
+        raise DesignError(file, "reduction.band_hz", list(band), allowed)
     reduction = ReductionSpec(method=r["method"], modes=r["modes"], order=r["order"], ranking=r["ranking"],
                               band_hz=(band[0], band[1]), static_correction=r["static_correction"])
 
     m = read_table(top["measurements"], MEASUREMENTS_SCHEMA, file=file, prefix="measurements")
     outs = m["outputs"]
-    if len(set(outs)) != len(outs):
-        raise DesignError(file, "measurements.outputs", list(outs), "each output at most once")
-    std = _same_length(file, "measurements.noise_std", m["noise_std"], *_channels("measured output", outs))
+    if (allowed := outputs_error(outs)) is not None:
+        raise DesignError(file, "measurements.outputs", list(outs), allowed)
+    std = same_length(file, "measurements.noise_std", m["noise_std"], *_channels("measured output", outs))
     measurements = MeasurementSpec(outputs=outs, noise_std=std, seed=m["seed"])
 
     mv = read_table(top["maneuver"], MANEUVER_SCHEMA, file=file, prefix="maneuver")
@@ -289,7 +226,7 @@ def design_from_mapping(data: Mapping[str, Any], *, file: str = "<input>", base:
                             duration=mv["duration"], hold=mv["hold"])
 
     lim = read_table(top["limits"], LIMITS_SCHEMA, file=file, prefix="limits")
-    torque = _same_length(file, "limits.torque", lim["torque"], *_channels("torque", _TORQUES))
+    torque = per_torque(lim["torque"], file=file, key="limits.torque")
 
     q = read_table(top["requirements"], REQUIREMENTS_SCHEMA, file=file, prefix="requirements")
     win = q["residual_window"]

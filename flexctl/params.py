@@ -1,6 +1,10 @@
 """Arm parameters: frozen dataclasses and the design-file loader.
 
 SI units throughout: m, kg, Pa, kg/m^3, kg m^2.
+An arm built or changed in Python (:class:`LinkParams`, :class:`ArmParams`, :meth:`ArmParams.with_`)
+is checked by the arm file's own rules (:data:`LINK_SCHEMA`, :data:`ARM_SCHEMA`,
+:data:`MASSES_SCHEMA`, :func:`slender_error`, :func:`check_fe_size`), each error one line naming the
+field; the loader (:func:`arm_from_mapping`) names the file's keys.
 """
 from __future__ import annotations
 
@@ -8,12 +12,12 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Mapping
 
-from ._validate import (BOUNDARY_CONDITIONS, MASS_MODELS, Check, Field, all_of, bounded, check_budget, in_range,
-                        int_at_least, int_at_most, load_toml, name_check, one_of, positive, read_table)
+from ._validate import (BOUNDARY_CONDITIONS, MASS_MODELS, Check, Field, all_of, bounded, check_budget, check_record,
+                        in_range, int_at_least, int_at_most, load_toml, name_check, one_of, positive, read_table)
 from .exceptions import DesignError
 
 __all__ = ["LinkParams", "ArmParams", "load_arm", "arm_from_mapping", "ARM_SCHEMA", "LINK_SCHEMA",
-           "MASSES_SCHEMA", "fe_coordinates", "check_fe_size", "MASS_MODELS", "BOUNDARY_CONDITIONS"]
+           "MASSES_SCHEMA", "fe_coordinates", "check_fe_size", "slender_error", "MASS_MODELS", "BOUNDARY_CONDITIONS"]
 
 
 @dataclass(frozen=True)
@@ -32,6 +36,18 @@ class LinkParams:
         Cross-section dimension out of the plane of bending (m).
     thickness : float
         Cross-section dimension in the plane of bending (m); I = width*thickness^3/12.
+
+    Raises
+    ------
+    DesignError
+        For a value an arm file's ``[link1]`` or ``[link2]`` table does not allow
+        (:data:`LINK_SCHEMA`, :func:`slender_error`), naming the field.
+
+    Examples
+    --------
+    >>> from flexctl.params import LinkParams
+    >>> LinkParams(0.5, 70e9, 2700, 0.05, 1e-3).mass          # kg
+    0.0675
     """
 
     length: float
@@ -39,6 +55,11 @@ class LinkParams:
     density: float
     width: float
     thickness: float
+
+    def __post_init__(self) -> None:
+        values = check_record(self, LINK_SCHEMA, "<LinkParams>")
+        if (allowed := slender_error(values["thickness"], values["length"], "length")) is not None:
+            raise DesignError("<LinkParams>", "thickness", values["thickness"], allowed)
 
     @property
     def area(self) -> float:
@@ -97,11 +118,23 @@ class ArmParams:
     source : str
         The file the arm was loaded from (for messages; not compared).
 
+    Raises
+    ------
+    DesignError
+        For a value an arm file's ``[arm]`` or ``[masses]`` table does not allow
+        (:data:`ARM_SCHEMA`, :data:`MASSES_SCHEMA`, :func:`check_fe_size`), naming the field.
+    TypeError
+        For a link that is not a :class:`LinkParams`.
+
     Examples
     --------
     >>> import flexctl
     >>> arm = flexctl.load_arm("designs/seed_arm.toml")
     >>> heavier = arm.with_(payload_mass=0.02)        # 20 g at the tip
+    >>> arm.with_(zeta=1.5)
+    Traceback (most recent call last):
+    ...
+    flexctl.exceptions.DesignError: <ArmParams>: key 'zeta': value 1.5: must lie in [0, 1) (a damping ratio below critical)
     """
 
     link1: LinkParams
@@ -118,6 +151,14 @@ class ArmParams:
     payload_inertia: float = 0.0
     name: str = "arm"
     source: str = field(default="<memory>", compare=False)
+
+    def __post_init__(self) -> None:
+        for name in ("link1", "link2"):
+            link = getattr(self, name)
+            if not isinstance(link, LinkParams):
+                raise TypeError(f"<ArmParams>: {name} must be LinkParams, not {type(link).__name__}")
+        values = check_record(self, _ARM_FIELDS, "<ArmParams>")
+        check_fe_size(values["elements_per_link"], file="<ArmParams>", key="elements_per_link")
 
     @property
     def links(self) -> tuple[LinkParams, LinkParams]:
@@ -146,6 +187,8 @@ class ArmParams:
         ------
         TypeError
             For a name that is not a field.
+        DesignError
+            For a value the arm file does not allow (:class:`ArmParams`).
 
         Examples
         --------
@@ -206,6 +249,25 @@ MASSES_SCHEMA = {
 }
 
 
+#: :class:`ArmParams`'s number and text fields, checked as the ``[arm]`` and ``[masses]`` keys of the same names
+_ARM_FIELDS = {**ARM_SCHEMA, **MASSES_SCHEMA}
+
+
+def slender_error(thickness: float, length: float, length_key: str) -> str | None:
+    """What a link's ``thickness`` (m) does not allow against its ``length`` (m, the key
+    ``length_key`` for the message), or None: a slender Euler-Bernoulli beam.
+
+    Examples
+    --------
+    >>> from flexctl.params import slender_error
+    >>> slender_error(0.1, 0.5, "link1.length")
+    'at most a tenth of link1.length = 0.5 m (a slender Euler-Bernoulli beam)'
+    """
+    if thickness > 0.1 * length:
+        return f"at most a tenth of {length_key} = {length:g} m (a slender Euler-Bernoulli beam)"
+    return None
+
+
 def fe_coordinates(elements_per_link: int) -> int:
     """Generalized coordinates of the two-link FE model: 4 per element per link plus the 2 joints."""
     return 4 * int(elements_per_link) + 2
@@ -237,14 +299,13 @@ def arm_from_mapping(data: Mapping[str, Any], *, file: str = "<input>") -> ArmPa
     top = read_table(data, _TOP, file=file, prefix="")
     arm = read_table(top["arm"], ARM_SCHEMA, file=file, prefix="arm")
     check_fe_size(arm["elements_per_link"], file=file, key="arm.elements_per_link")
-    links = [LinkParams(**read_table(top[k], LINK_SCHEMA, file=file, prefix=k)) for k in ("link1", "link2")]
-    for k, link in zip(("link1", "link2"), links):
-        if link.thickness > 0.1 * link.length:
-            raise DesignError(file, f"{k}.thickness", link.thickness,
-                              f"at most a tenth of {k}.length = {link.length:g} m (a slender Euler-Bernoulli "
-                              "beam)")
+    links = {k: read_table(top[k], LINK_SCHEMA, file=file, prefix=k) for k in ("link1", "link2")}
+    for k, link in links.items():
+        if (allowed := slender_error(link["thickness"], link["length"], f"{k}.length")) is not None:
+            raise DesignError(file, f"{k}.thickness", link["thickness"], allowed)
     masses = read_table(top["masses"], MASSES_SCHEMA, file=file, prefix="masses")
-    return ArmParams(link1=links[0], link2=links[1], source=file, **arm, **masses)
+    return ArmParams(link1=LinkParams(**links["link1"]), link2=LinkParams(**links["link2"]), source=file, **arm,
+                     **masses)
 
 
 def load_arm(path: str | Path) -> ArmParams:

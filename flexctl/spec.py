@@ -4,15 +4,20 @@ synthesis and verification read.
 
 Frozen dataclasses that compute nothing of the pipeline (the ``[tune]`` record maps its search
 box to setting values, nothing more), so a design can also be built in Python without a file.
-:class:`ManeuverSpec` and :class:`Requirements` built in Python are checked as the design file's
-``[maneuver]`` and ``[requirements]`` tables are: the schemas of those tables
-(:data:`MANEUVER_SCHEMA`, :data:`REQUIREMENTS_SCHEMA`) and the checks of their lists together
-(:func:`maneuver_shape_error`, :func:`residual_window_error`) are stated here, once, and the loader
-uses them too.
+The records built in Python (:class:`DesignSpec`, :class:`ReductionSpec`, :class:`MeasurementSpec`,
+:class:`ManeuverSpec`, :class:`Requirements`, :class:`VerificationSettings`) are checked as the design
+file's tables they stand for are: the schemas of those tables (:data:`DESIGN_SCHEMA`,
+:data:`REDUCTION_SCHEMA`, :data:`MEASUREMENTS_SCHEMA`, :data:`MANEUVER_SCHEMA`, :data:`LIMITS_SCHEMA`,
+:data:`REQUIREMENTS_SCHEMA`, :data:`VERIFICATION_SCHEMA`) and the checks of a table's keys together
+(:func:`band_error`, :func:`outputs_error`, :func:`maneuver_shape_error`, :func:`residual_window_error`,
+:func:`per_torque`, :func:`expected_reason_error`) are stated here, once, and the loader uses them too.
+What spans records (the modes a reduction keeps against the arm's FE model, the sample time against
+the maneuver, a residual window inside the hold) is the loader's (:mod:`flexctl.design`).
 This module sits at the bottom of the package with the loader: it imports only
-:mod:`flexctl.params`, :mod:`flexctl._validate` and :mod:`flexctl.exceptions` (and, for annotations
-only, the settings and uncertainty records), and the packages that read these records
-(verification, the pipeline, tuning) import it, never the reverse.
+:mod:`flexctl.params`, :mod:`flexctl.settings` (the controllers' names), :mod:`flexctl._validate` and
+:mod:`flexctl.exceptions` (and the uncertainty record, whose type a :class:`DesignSpec` checks), and
+the packages that read these records (verification, the pipeline, tuning) import it, never the
+reverse.
 Angles are radians, times seconds, lengths metres (the requirement keys say ``_mm`` where the
 limit is in millimetres).
 """
@@ -24,9 +29,11 @@ from typing import TYPE_CHECKING, Any, Mapping, Sequence
 
 import numpy as np
 
-from ._validate import Field, all_of, bounded, check_arguments, in_range, nonnegative, one_of, positive
+from ._validate import (STEP_BUDGET, Field, _shown, all_of, at_least, bounded, channels, check_record, in_range,
+                        int_at_least, int_in_range, name_check, nonnegative, one_of, positive, same_length)
 from .exceptions import DesignError
 from .params import ArmParams
+from .settings import SETTINGS
 
 if TYPE_CHECKING:
     from .settings import HinfSettings, LQGSettings, MPCSettings
@@ -34,14 +41,20 @@ if TYPE_CHECKING:
 
 __all__ = ["DesignSpec", "ReductionSpec", "MeasurementSpec", "ManeuverSpec", "Requirements",
            "VerificationSettings", "TuneParameter", "TuneSpec", "SIGNIFICANT_DIGITS", "MEASURABLE", "DESIGN_OUTPUTS",
-           "design_outputs", "RequirementText", "REQUIREMENT_TEXT", "RUN_CHECK_TEXT", "MANEUVER_SCHEMA",
-           "REQUIREMENTS_SCHEMA", "MAX_ANGLE_DEG", "MAX_RUN_S", "maneuver_shape_error", "residual_window_error"]
+           "design_outputs", "RequirementText", "REQUIREMENT_TEXT", "RUN_CHECK_TEXT", "DESIGN_SCHEMA",
+           "REDUCTION_SCHEMA", "MEASUREMENTS_SCHEMA", "MANEUVER_SCHEMA", "LIMITS_SCHEMA", "REQUIREMENTS_SCHEMA",
+           "VERIFICATION_SCHEMA", "MAX_ANGLE_DEG", "MAX_RUN_S", "MIN_SAMPLE_TIME", "MIN_STEP", "TORQUES",
+           "band_error", "outputs_error", "maneuver_shape_error", "residual_window_error", "per_torque",
+           "expected_reason_error"]
 
 #: outputs a design may measure: joint angles, tip, root strains
 MEASURABLE = ("theta1", "theta2", "alpha", "tip", "tip_deflection", "strain1", "strain2")
 
 #: significant digits of every tuned value (what the tuned design file holds)
 SIGNIFICANT_DIGITS = 4
+
+#: the arm's two joint torques: the channels of a design's torque limits
+TORQUES = ("tau1", "tau2")
 
 
 @dataclass(frozen=True)
@@ -65,6 +78,13 @@ class ReductionSpec:
         (:func:`flexctl.reduction.reduce_model`): the design model, and the plant the
         harness verifies as ``reduced``, is then the corrected one.
 
+    Raises
+    ------
+    DesignError
+        For a value the design file's ``[reduction]`` table does not allow (:data:`REDUCTION_SCHEMA`,
+        :func:`band_error`), naming the field; the modes or states against the arm's FE model are
+        checked where the two meet (the loader, :func:`flexctl.reduction.reduce_model`).
+
     Examples
     --------
     >>> from flexctl.spec import ReductionSpec
@@ -78,6 +98,46 @@ class ReductionSpec:
     ranking: str = "band"
     band_hz: tuple[float, float] = (0.0, 50.0)
     static_correction: bool = False
+
+    def __post_init__(self) -> None:
+        values = check_record(self, REDUCTION_SCHEMA, "<ReductionSpec>")
+        if (allowed := band_error(values["band_hz"])) is not None:
+            raise DesignError("<ReductionSpec>", "band_hz", list(values["band_hz"]), allowed)
+
+
+#: the design file's ``[reduction]`` keys: what a :class:`ReductionSpec` allows (its fields, by name)
+REDUCTION_SCHEMA = {
+    "method": Field("str", "modal", one_of("modal", "balanced", "balanced-band"), doc="reducer"),
+    "modes": Field("int", 6, int_at_least(3), doc="modal: modes kept including the 2 rigid ones"),
+    "order": Field("int", 12, int_at_least(4), doc="balanced: number of states"),
+    "ranking": Field("str", "band", one_of("band", "hinf"), doc="modal ranking of vibration modes"),
+    "band_hz": Field("list[float]", (0.0, 50.0), bounded(0.0, 1e6, "Hz", lo_open=False), doc="frequency band (Hz)"),
+    "static_correction": Field("bool", False, doc="add the truncated modes' static compliance (feedthrough D)"),
+}
+
+
+def band_error(band: Sequence[float]) -> str | None:
+    """What ``band_hz`` does not allow, or None.
+
+    Parameters
+    ----------
+    band : sequence of float
+        ``[lo, hi]`` (Hz).
+
+    Returns
+    -------
+    str or None
+        What is allowed, when ``band`` is not two values with hi > lo.
+
+    Examples
+    --------
+    >>> from flexctl.spec import band_error
+    >>> band_error((50.0, 0.0))
+    'two values [lo, hi] with hi > lo (Hz)'
+    """
+    if len(band) != 2 or band[1] <= band[0]:
+        return "two values [lo, hi] with hi > lo (Hz)"
+    return None
 
 
 @dataclass(frozen=True)
@@ -93,16 +153,56 @@ class MeasurementSpec:
     seed : int
         Seed of the noise generator.
 
+    Raises
+    ------
+    DesignError
+        For a value the design file's ``[measurements]`` table does not allow
+        (:data:`MEASUREMENTS_SCHEMA`, :func:`outputs_error`; one ``noise_std`` value stands for every
+        output, as in the file), naming the field.
+
     Examples
     --------
     >>> from flexctl.spec import MeasurementSpec
     >>> MeasurementSpec(outputs=("theta1", "alpha"), noise_std=(1e-5, 1e-5)).seed
     1
+    >>> MeasurementSpec(outputs=("theta1", "alpha"), noise_std=(1e-5,)).noise_std
+    (1e-05, 1e-05)
     """
 
     outputs: tuple[str, ...]
     noise_std: tuple[float, ...]
     seed: int = 1
+
+    def __post_init__(self) -> None:
+        where = "<MeasurementSpec>"
+        values = check_record(self, MEASUREMENTS_SCHEMA, where)
+        outputs = values["outputs"]
+        if (allowed := outputs_error(outputs)) is not None:
+            raise DesignError(where, "outputs", list(outputs), allowed)
+        object.__setattr__(self, "noise_std", same_length(where, "noise_std", values["noise_std"],
+                                                          *channels("measured output", outputs)))
+
+
+#: the design file's ``[measurements]`` keys: what a :class:`MeasurementSpec` allows (its fields, by name)
+MEASUREMENTS_SCHEMA = {
+    "outputs": Field("list[str]", ("theta1", "theta2", "tip_deflection"), one_of(*MEASURABLE),
+                     doc="measured outputs"),
+    "noise_std": Field("list[float]", (0.0,), bounded(0.0, 1.0, "(rad, m or strain)", lo_open=False),
+                       doc="white-noise std per output (output units)"),
+    "seed": Field("int", 1, int_in_range(0, 2**63 - 1), doc="noise seed"),
+}
+
+
+def outputs_error(outputs: Sequence[str]) -> str | None:
+    """What a list of measured outputs does not allow together (an output named twice), or None.
+
+    Examples
+    --------
+    >>> from flexctl.spec import outputs_error
+    >>> outputs_error(("theta1", "alpha", "theta1"))
+    'each output at most once'
+    """
+    return "each output at most once" if len(set(outputs)) != len(outputs) else None
 
 
 @dataclass(frozen=True)
@@ -147,14 +247,11 @@ class ManeuverSpec:
     hold: float
 
     def __post_init__(self) -> None:
-        where = "<ManeuverSpec>"
-        values = check_arguments({f: getattr(self, f) for f in _MANEUVER_FIELDS}, _MANEUVER_FIELDS, where=where)
+        values = check_record(self, _MANEUVER_FIELDS, "<ManeuverSpec>")
         bad = maneuver_shape_error(values["kind"], values["theta1"], values["alpha"], values["times"],
                                    values["duration"], unit="rad")
         if bad is not None:
-            raise DesignError(where, bad[0], list(values[bad[0]]), bad[1])
-        for name, value in values.items():
-            object.__setattr__(self, name, value)
+            raise DesignError("<ManeuverSpec>", bad[0], list(values[bad[0]]), bad[1])
 
     @property
     def t_final(self) -> float:
@@ -220,14 +317,10 @@ class Requirements:
     robust_stable: bool | None = None
 
     def __post_init__(self) -> None:
-        where = "<Requirements>"
         given = {f: getattr(self, f) for f in REQUIREMENTS_SCHEMA if getattr(self, f) is not None}
-        values = check_arguments(given, REQUIREMENTS_SCHEMA, where=where)
-        allowed = residual_window_error(values["residual_window"])
-        if allowed is not None:
-            raise DesignError(where, "residual_window", list(values["residual_window"]), allowed)
-        for name, value in values.items():
-            object.__setattr__(self, name, value)
+        values = check_record(self, REQUIREMENTS_SCHEMA, "<Requirements>", given)
+        if (allowed := residual_window_error(values["residual_window"])) is not None:
+            raise DesignError("<Requirements>", "residual_window", list(values["residual_window"]), allowed)
 
 
 @dataclass(frozen=True)
@@ -451,6 +544,16 @@ class VerificationSettings:
     divergence_joint : float
         Joint tracking error (rad) beyond which a run is declared diverged.
 
+    Built in Python the record requires what its readers need, by the ``[verification]`` keys'
+    rules (:data:`VERIFICATION_SCHEMA`) except for the step: any finite ``max_step`` of at least
+    :data:`MIN_STEP`, since the harness's step check runs a copy at twice the run's step and a
+    caller may choose a coarse one; the design file also keeps a design's step within 0.01 s.
+
+    Raises
+    ------
+    DesignError
+        For a value the record does not allow, naming the field.
+
     Examples
     --------
     >>> from flexctl import VerificationSettings
@@ -468,6 +571,9 @@ class VerificationSettings:
     rho_inf: float = 0.9
     divergence_tip: float = 0.2
     divergence_joint: float = 1.0
+
+    def __post_init__(self) -> None:
+        check_record(self, _VERIFICATION_FIELDS, "<VerificationSettings>")
 
     def substeps(self, sample_time: float) -> int:
         """Integrator steps per controller sample: the fewest whose step is at most
@@ -490,6 +596,34 @@ class VerificationSettings:
         if self.step_check:
             return 2 * max(1, math.ceil(sample_time / (2.0 * self.max_step) - 1e-9))
         return max(1, math.ceil(sample_time / self.max_step - 1e-9))
+
+
+#: shortest sample time (s) of a design: a digital controller of at most 1 MHz
+MIN_SAMPLE_TIME = 1e-6
+#: shortest integrator step (s) a :class:`VerificationSettings` allows: at a shorter one a single
+#: sample of the shortest sample time takes more integrator steps than a whole run may
+#: (:data:`~flexctl._validate.STEP_BUDGET`), and the count of steps per sample stays finite
+MIN_STEP = MIN_SAMPLE_TIME / STEP_BUDGET
+
+#: ``max_step`` as a :class:`VerificationSettings` built in Python allows it
+_MAX_STEP = Field("float", 6.25e-5, all_of(positive, at_least(MIN_STEP, "s", why=f"a {MIN_SAMPLE_TIME:g} s sample in "
+                                                              f"at most {STEP_BUDGET:.3g} integrator steps, the "
+                                                              "budget of a whole run")),
+                  doc="largest step (s) of the nonlinear plant's integrator (it divides the controller sample)")
+
+#: the design file's ``[verification]`` keys: what a :class:`VerificationSettings` allows (its fields,
+#: by name), the file's ``max_step`` also at most 0.01 s
+VERIFICATION_SCHEMA = {
+    "max_step": _MAX_STEP._replace(check=all_of(bounded(0.0, 0.01, "s"), _MAX_STEP.check)),
+    "step_check": Field("bool", True,
+                        doc="repeat the nominal nonlinear run at twice the step and report the step error"),
+    "rho_inf": Field("float", 0.9, in_range(0.0, 1.0), doc="generalized-alpha spectral radius at infinity"),
+    "divergence_tip": Field("float", 0.2, all_of(positive, bounded(0.0, 100.0, "m")),
+                            doc="|tip deflection| (m) declared divergence"),
+    "divergence_joint": Field("float", 1.0, all_of(positive, bounded(0.0, 100.0, "rad")),
+                              doc="joint tracking error (rad) declared divergence"),
+}
+_VERIFICATION_FIELDS = {**VERIFICATION_SCHEMA, "max_step": _MAX_STEP}
 
 
 @dataclass(frozen=True)
@@ -857,6 +991,17 @@ class DesignSpec:
     expected_reason : str
         Why a design is expected to fail (empty for ``expected = "pass"``).
 
+    Raises
+    ------
+    DesignError
+        For a value of its own the record does not allow, by the design file's ``[design]`` and
+        ``[limits]`` rules (:data:`DESIGN_SCHEMA`, :data:`LIMITS_SCHEMA`, :func:`per_torque`: one
+        torque limit stands for both, :func:`expected_reason_error`), naming the field.  What
+        spans the tables (the sample time against the maneuver, the modes against the arm) is
+        the loader's (:func:`flexctl.design.load_design`).
+    TypeError
+        For a table that is not its record (an ``arm`` that is not an :class:`ArmParams`, ...).
+
     Examples
     --------
     >>> import flexctl
@@ -885,6 +1030,94 @@ class DesignSpec:
     uncertainty: UncertaintySpec | None = None
     stress: UncertaintySpec | None = None
     tune: TuneSpec | None = None
+
+    def __post_init__(self) -> None:
+        from .uncertainty import UncertaintySpec
+
+        where = "<DesignSpec>"
+        for name, kind in (("arm", ArmParams), ("reduction", ReductionSpec), ("measurements", MeasurementSpec),
+                           ("maneuver", ManeuverSpec), ("requirements", Requirements),
+                           ("verification", VerificationSettings), ("uncertainty", UncertaintySpec),
+                           ("stress", UncertaintySpec), ("tune", TuneSpec)):
+            value = getattr(self, name)
+            if not isinstance(value, kind) and not (value is None and name in ("uncertainty", "stress", "tune")):
+                raise TypeError(f"{where}: {name} must be {kind.__name__}, not {type(value).__name__}")
+        values = check_record(self, _DESIGN_FIELDS, where)
+        object.__setattr__(self, "torque_limit", per_torque(values["torque_limit"], file=where, key="torque_limit"))
+        if (allowed := expected_reason_error(values["expected"], values["expected_reason"])) is not None:
+            raise DesignError(where, "expected_reason", _shown(values["expected_reason"]) or "<missing>", allowed)
+
+
+#: the design file's ``[design]`` keys (:class:`DesignSpec`'s ``name``, ``controller``, ``sample_time``,
+#: ``expected`` and, as ``expected_reason``, ``reason``)
+DESIGN_SCHEMA = {
+    "name": Field("str", check=name_check, doc="report folder name"),
+    "plant": Field("str", doc="arm design file, relative to this file"),
+    "controller": Field("str", check=one_of(*SETTINGS), doc="lqg | hinf | mpc"),
+    "sample_time": Field("float", 0.001, all_of(positive, bounded(MIN_SAMPLE_TIME, 1.0, "s", lo_open=False,
+                                                                  why="a digital controller of 1 MHz to 1 Hz")),
+                         doc="controller sample time (s)"),
+    "expected": Field("str", "pass", one_of("pass", "fail"),
+                      doc="the outcome the design is kept for: a deliberate failure says fail"),
+    "reason": Field("str", "", doc="why the design is expected to fail (with expected = 'fail')"),
+}
+#: the design file's ``[limits]`` keys (:class:`DesignSpec`'s ``torque_limit``)
+LIMITS_SCHEMA = {
+    "torque": Field("list[float]", (1.0, 0.5), all_of(positive, bounded(0.0, 1e5, "N m")),
+                    doc="|tau_j| limits on the total torque (N m)"),
+}
+#: :class:`DesignSpec`'s own fields checked as the design-file keys they come from
+_DESIGN_FIELDS = {"file": Field("str"), "name": DESIGN_SCHEMA["name"], "plant_file": Field("str"),
+                  "controller": DESIGN_SCHEMA["controller"], "sample_time": DESIGN_SCHEMA["sample_time"],
+                  "torque_limit": LIMITS_SCHEMA["torque"], "expected": DESIGN_SCHEMA["expected"],
+                  "expected_reason": DESIGN_SCHEMA["reason"]}
+
+
+def per_torque(values: Sequence[float], *, file: str, key: str) -> tuple[float, float]:
+    """Torque limits (N m) as one per joint torque (:data:`TORQUES`): two values, or one for both.
+
+    Parameters
+    ----------
+    values : sequence of float
+        Checked by ``LIMITS_SCHEMA["torque"]``.
+    file, key : str
+        Where the values come from, for the error (``limits.torque`` of a design file, the
+        ``torque_limit`` argument or field).
+
+    Returns
+    -------
+    (float, float)
+
+    Raises
+    ------
+    DesignError
+        For any other number of values, naming ``file`` and ``key``.
+
+    Examples
+    --------
+    >>> from flexctl.spec import per_torque
+    >>> per_torque((0.5,), file="<input>", key="torque_limit")
+    (0.5, 0.5)
+    """
+    tau = same_length(file, key, tuple(values), *channels("torque", TORQUES))
+    return (tau[0], tau[1])
+
+
+def expected_reason_error(expected: str, reason: str) -> str | None:
+    """What the reason of a design's expected outcome does not allow, or None: a reason is required
+    with ``expected = 'fail'`` (why the design is kept) and refused with ``pass``.
+
+    Examples
+    --------
+    >>> from flexctl.spec import expected_reason_error
+    >>> expected_reason_error("pass", "too slow")
+    "only with expected = 'fail'"
+    """
+    if expected == "fail" and not reason.strip():
+        return "required with expected = 'fail': why the design is kept although it fails"
+    if expected == "pass" and reason:
+        return "only with expected = 'fail'"
+    return None
 
 
 #: outputs every design model carries (the harness reads them), before any others measured

@@ -1,7 +1,8 @@
 """Bad arguments to the Python API are refused up front with one line naming the argument, its value
 and what is allowed, by the same rules as the design file's keys: the records a design is built
-from (``ManeuverSpec``, ``Requirements``), the element and mode counts of the model builders, and
-the simple arguments of the pipeline's entry points."""
+from (``DesignSpec``, ``ReductionSpec``, ``MeasurementSpec``, ``ManeuverSpec``, ``Requirements``,
+``VerificationSettings``) and the arm (``LinkParams``, ``ArmParams``), the element and mode counts of
+the model builders, and the simple arguments of the pipeline's entry points."""
 from __future__ import annotations
 
 import math
@@ -118,12 +119,18 @@ def test_requirements_take_numpy_values_and_leave_absent_ones_unchecked():
 # -- one definition for the design file and the records ----------------------------------------------
 
 def test_the_design_file_and_the_records_share_their_rules():
+    from dataclasses import fields
+
     import flexctl.design as design
     import flexctl.spec as spec
 
-    assert design.MANEUVER_SCHEMA is spec.MANEUVER_SCHEMA
-    assert design.REQUIREMENTS_SCHEMA is spec.REQUIREMENTS_SCHEMA
-    assert set(spec.REQUIREMENTS_SCHEMA) == {f.name for f in __import__("dataclasses").fields(flexctl.Requirements)}
+    for name in ("DESIGN_SCHEMA", "REDUCTION_SCHEMA", "MEASUREMENTS_SCHEMA", "MANEUVER_SCHEMA", "LIMITS_SCHEMA",
+                 "REQUIREMENTS_SCHEMA", "VERIFICATION_SCHEMA"):
+        assert getattr(design, name) is getattr(spec, name), name
+    for record, schema in ((flexctl.Requirements, spec.REQUIREMENTS_SCHEMA), (spec.ReductionSpec, spec.REDUCTION_SCHEMA),
+                           (spec.MeasurementSpec, spec.MEASUREMENTS_SCHEMA),
+                           (flexctl.VerificationSettings, spec.VERIFICATION_SCHEMA)):
+        assert set(schema) == {f.name for f in fields(record)}, record
 
 
 def _design(**maneuver) -> dict:
@@ -204,7 +211,7 @@ def test_an_arm_built_in_python_with_a_bad_element_count_is_named(arm):
     from flexctl.dynamics.corotational import build_corotational_arm
 
     for build in (flexctl.build_fe_model, build_corotational_arm):
-        _refused(lambda: build(arm.with_(elements_per_link=1.5)), "<input>", "arm.elements_per_link", "value 1.5",
+        _refused(lambda: build(arm.with_(elements_per_link=1.5)), "<ArmParams>", "elements_per_link", "value 1.5",
                  "must be an integer")
 
 
@@ -330,3 +337,266 @@ def test_the_kept_modes_of_a_static_correction_are_modes_of_the_arm(modal, loop,
         call = lambda: flexctl.mpc(red.system, MEAS, flexctl.MPCSettings(horizon=5, static_correction=True),  # noqa: E731
                                    1e-3, (1.0, 0.5), modal=modal, kept_modes=kept)
     _refused(call, "<input>", "kept_modes", *key_fragments)
+
+
+# -- VerificationSettings ---------------------------------------------------------------------------
+
+@pytest.mark.parametrize("change, key, fragments", [
+    (dict(max_step=0), "max_step", ("value 0", "must be > 0")),
+    (dict(max_step=-1.0), "max_step", ("value -1.0", "must be > 0")),
+    (dict(max_step=float("nan")), "max_step", ("value nan", "finite")),
+    (dict(max_step=float("inf")), "max_step", ("finite",)),
+    (dict(max_step=5e-324), "max_step", ("value 5e-324", "must be >= 2.5e-13 s (a 1e-06 s sample in at most 4e+06 "
+                                                         "integrator steps, the budget of a whole run)")),
+    (dict(max_step="1e-4"), "max_step", ("value '1e-4'", "must be a number")),
+    (dict(step_check=1), "step_check", ("value 1", "must be true or false")),
+    (dict(step_check="no"), "step_check", ("must be true or false",)),
+    (dict(rho_inf=1.5), "rho_inf", ("value 1.5", "must lie in [0, 1]")),
+    (dict(rho_inf=-0.1), "rho_inf", ("must lie in [0, 1]",)),
+    (dict(divergence_tip=0.0), "divergence_tip", ("value 0.0", "must be > 0")),
+    (dict(divergence_tip=True), "divergence_tip", ("must be a number",)),
+    (dict(divergence_joint=-1.0), "divergence_joint", ("must be > 0",)),
+    (dict(divergence_joint=1e3), "divergence_joint", ("must be > 0 rad and <= 100 rad",)),
+])
+def test_bad_verification_settings_are_refused_naming_the_field(change, key, fragments):
+    _refused(lambda: flexctl.VerificationSettings(**change), "<VerificationSettings>", key, *fragments)
+
+
+def test_a_changed_verification_setting_is_checked_too():
+    from dataclasses import replace
+
+    _refused(lambda: replace(flexctl.VerificationSettings(), max_step=0.0), "<VerificationSettings>", "max_step",
+             "must be > 0")
+
+
+def test_verification_settings_allow_any_step_the_harness_and_a_caller_use():
+    """The design file's 0.01 s is the file's: the step check's copy runs at twice the run's step,
+    and a caller may take one step per sample."""
+    from dataclasses import replace
+
+    coarse = flexctl.VerificationSettings(max_step=1.0, step_check=False)
+    assert coarse.substeps(1e-3) == 1
+    run = flexctl.VerificationSettings(max_step=8e-3)
+    assert replace(run, max_step=2.0 * 8e-3, step_check=False).max_step == 0.016
+    s = flexctl.VerificationSettings(max_step=np.float64(1e-4), step_check=False, rho_inf=1)
+    assert type(s.max_step) is float and s.step_check is False and s.rho_inf == 1.0 and s.substeps(1e-3) == 10
+    assert flexctl.VerificationSettings(max_step=2.5e-13, step_check=False).substeps(1.0) == 4_000_000_000_000
+
+
+@pytest.mark.parametrize("max_step, allowed", [
+    (0.02, "must be > 0 s and <= 0.01 s"),
+    (0.0, "must be > 0 s and <= 0.01 s"),
+    (5e-324, "must be >= 2.5e-13 s (a 1e-06 s sample in at most 4e+06 integrator steps, the budget of a whole run)"),
+])
+def test_the_design_file_keeps_its_step_range(max_step, allowed):
+    from flexctl.design import design_from_mapping
+
+    data = _design()
+    data["verification"] = {"max_step": max_step}
+    with pytest.raises(DesignError) as info:
+        design_from_mapping(data, file="lqg.toml", base=LQG.parent)
+    assert str(info.value) == f"lqg.toml: key 'verification.max_step': value {max_step!r}: {allowed}"
+
+
+# -- ReductionSpec, MeasurementSpec ------------------------------------------------------------------
+
+@pytest.mark.parametrize("change, key, fragments", [
+    (dict(method="pod"), "method", ("value 'pod'", "must be one of 'modal', 'balanced', 'balanced-band'")),
+    (dict(modes=2), "modes", ("value 2", "must be an integer >= 3")),
+    (dict(modes=6.0), "modes", ("value 6.0", "must be an integer")),
+    (dict(order=3), "order", ("must be an integer >= 4",)),
+    (dict(ranking="lowest"), "ranking", ("must be one of 'band', 'hinf'",)),
+    (dict(band_hz=(50.0, 0.0)), "band_hz", ("value [50.0, 0.0]", "two values [lo, hi] with hi > lo (Hz)")),
+    (dict(band_hz=(0.0,)), "band_hz", ("two values [lo, hi]",)),
+    (dict(band_hz=(-1.0, 50.0)), "band_hz", ("must be >= 0 Hz and <= 1e+06 Hz",)),
+    (dict(static_correction="no"), "static_correction", ("value 'no'", "must be true or false")),
+])
+def test_a_bad_reduction_is_refused_naming_the_field(change, key, fragments):
+    _refused(lambda: flexctl.spec.ReductionSpec(**change), "<ReductionSpec>", key, *fragments)
+
+
+M2 = dict(outputs=("theta1", "alpha"), noise_std=(1e-5, 1e-5))
+
+
+@pytest.mark.parametrize("change, key, fragments", [
+    (dict(outputs=("theta1", "elbow")), "outputs", ("value ['theta1', 'elbow']", "must be one of 'theta1', 'theta2'")),
+    (dict(outputs=("theta1", "theta1")), "outputs", ("value ['theta1', 'theta1']", "each output at most once")),
+    (dict(outputs="theta1"), "outputs", ("must be a non-empty list of strings",)),
+    (dict(noise_std=(1e-5,) * 3), "noise_std",
+     ("value [1e-05, 1e-05, 1e-05]", "one value or 2 values (one per measured output: theta1, alpha)")),
+    (dict(noise_std=(-1e-5, 0.0)), "noise_std", ("must be >= 0 (rad, m or strain)",)),
+    (dict(seed=-1), "seed", ("value -1", "must be an integer in [0, 9223372036854775807]")),
+    (dict(seed=1.5), "seed", ("must be an integer",)),
+])
+def test_bad_measurements_are_refused_naming_the_field(change, key, fragments):
+    _refused(lambda: flexctl.spec.MeasurementSpec(**{**M2, **change}), "<MeasurementSpec>", key, *fragments)
+
+
+def test_one_noise_value_stands_for_every_output_as_in_the_file():
+    m = flexctl.spec.MeasurementSpec(outputs=["theta1", "alpha", "tip"], noise_std=np.array([1e-5]), seed=np.int64(2))
+    assert m.outputs == ("theta1", "alpha", "tip") and m.noise_std == (1e-5,) * 3 and type(m.seed) is int
+
+
+# -- DesignSpec ---------------------------------------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def lqg_spec():
+    return flexctl.load_design(LQG)
+
+
+@pytest.mark.parametrize("change, key, fragments", [
+    (dict(sample_time=0.0), "sample_time", ("value 0.0", "must be > 0")),
+    (dict(sample_time=2.0), "sample_time", ("must be >= 1e-06 s and <= 1 s (a digital controller of 1 MHz to 1 Hz)",)),
+    (dict(controller="pid"), "controller", ("value 'pid'", "must be one of 'lqg', 'hinf', 'mpc'")),
+    (dict(name=""), "name", ("must be a non-empty name",)),
+    (dict(expected="maybe"), "expected", ("must be one of 'pass', 'fail'",)),
+    (dict(expected_reason=" "), "expected_reason", ("value ' '", "required with expected = 'fail': why the design "
+                                                                  "is kept although it fails")),
+    (dict(expected_reason=""), "expected_reason", ("value '<missing>'", "required with expected = 'fail'")),
+    (dict(expected="pass"), "expected_reason", ("value \"the paper's LQG weights with a slow estimator ",
+                                                "... (431 characters)", "only with expected = 'fail'")),
+    (dict(torque_limit=(1.0, -0.5)), "torque_limit", ("value [1.0, -0.5]", "must be > 0")),
+    (dict(torque_limit=(1.0, 0.5, 0.5)), "torque_limit",
+     ("value [1.0, 0.5, 0.5]", "one value or 2 values (one per torque: tau1, tau2)")),
+    (dict(torque_limit=float("nan")), "torque_limit", ("must be a non-empty list of numbers",)),
+])
+def test_a_bad_design_is_refused_naming_the_field(lqg_spec, change, key, fragments):
+    from dataclasses import replace
+
+    _refused(lambda: replace(lqg_spec, **change), "<DesignSpec>", key, *fragments)
+
+
+@pytest.mark.parametrize("change, text", [
+    (dict(arm={}), "<DesignSpec>: arm must be ArmParams, not dict"),
+    (dict(reduction=None), "<DesignSpec>: reduction must be ReductionSpec, not NoneType"),
+    (dict(verification={"max_step": 1e-4}), "<DesignSpec>: verification must be VerificationSettings, not dict"),
+    (dict(uncertainty=3), "<DesignSpec>: uncertainty must be UncertaintySpec, not int"),
+])
+def test_a_design_of_other_records_is_a_type_error(lqg_spec, change, text):
+    from dataclasses import replace
+
+    with pytest.raises(TypeError) as info:
+        replace(lqg_spec, **change)
+    assert str(info.value) == text
+
+
+def test_a_design_takes_one_torque_limit_for_both_and_leaves_the_cross_checks_to_the_loader(lqg_spec):
+    from dataclasses import replace
+
+    from flexctl.spec import ReductionSpec
+
+    assert replace(lqg_spec, torque_limit=np.array([0.8])).torque_limit == (0.8, 0.8)
+    assert replace(lqg_spec, torque_limit=[2, 1]).torque_limit == (2.0, 1.0)
+    assert replace(lqg_spec, expected="pass", expected_reason="").expected == "pass"
+    # more modes than the arm's FE model has, a sample time of more than a tenth of the motion: the
+    # loader's checks across the tables (and the reducer's), not the record's
+    assert replace(lqg_spec, reduction=ReductionSpec(modes=500), sample_time=0.5).sample_time == 0.5
+
+
+# -- ArmParams and LinkParams ------------------------------------------------------------------------
+
+@pytest.mark.parametrize("change, key, fragments", [
+    (dict(zeta=1.0), "zeta", ("value 1.0", "must lie in [0, 1) (a damping ratio below critical)")),
+    (dict(zeta=-0.1), "zeta", ("must lie in [0, 1)",)),
+    (dict(zeta=float("nan")), "zeta", ("value nan", "finite")),
+    (dict(mass="hybrid"), "mass", ("value 'hybrid'", "must be one of 'lumped', 'consistent'")),
+    (dict(payload_mass=-0.01), "payload_mass",
+     ("value -0.01", "must be >= 0 kg and <= 10000 kg (a motor or payload of a table-top arm)")),
+    (dict(hub_inertia=float("inf")), "hub_inertia", ("finite",)),
+    (dict(rotary_inertia=0.0), "rotary_inertia", ("must be > 0",)),
+    (dict(elements_per_link=0), "elements_per_link", ("value 0", "must be an integer >= 1")),
+    (dict(elements_per_link=True), "elements_per_link", ("must be an integer",)),
+    (dict(elements_per_link=10**6), "elements_per_link",
+     ("value 1000000", "the dense eigen-analysis of 4000002 FE coordinates would need")),
+    (dict(name=""), "name", ("must be a non-empty name",)),
+])
+def test_an_arm_changed_in_python_is_checked_by_the_arm_files_rules(arm, change, key, fragments):
+    _refused(lambda: arm.with_(**change), "<ArmParams>", key, *fragments)
+
+
+@pytest.mark.parametrize("change, key, fragments", [
+    (dict(length=-1.0), "length", ("value -1.0", "must be > 0")),
+    (dict(length=500.0), "length", ("must be >= 0.001 m and <= 100 m (a link of 1 mm to 100 m)",)),
+    (dict(youngs_modulus=0.0), "youngs_modulus", ("value 0.0", "must be > 0")),
+    (dict(density=float("nan")), "density", ("value nan", "finite")),
+    (dict(width="0.06"), "width", ("value '0.06'", "must be a number")),
+    (dict(thickness=0.1), "thickness",
+     ("value 0.1", "at most a tenth of length = 0.4437 m (a slender Euler-Bernoulli beam)")),
+])
+def test_a_link_built_in_python_is_checked_by_the_arm_files_rules(arm, change, key, fragments):
+    from dataclasses import replace
+
+    _refused(lambda: replace(arm.link1, **change), "<LinkParams>", key, *fragments)
+
+
+def test_an_arm_of_something_else_than_links_is_a_type_error(arm):
+    with pytest.raises(TypeError) as info:
+        flexctl.ArmParams(link1=arm.link1, link2={"length": 0.4})
+    assert str(info.value) == "<ArmParams>: link2 must be LinkParams, not dict"
+
+
+def test_an_arm_takes_numpy_values_as_python_numbers(arm):
+    heavy = arm.with_(elements_per_link=np.int64(3), payload_mass=np.float64(0.02), zeta=0)
+    assert heavy.elements_per_link == 3 and type(heavy.elements_per_link) is int
+    assert type(heavy.payload_mass) is float and heavy.zeta == 0.0 and type(heavy.zeta) is float
+    assert heavy.with_(elements_per_link=4, payload_mass=0.0, zeta=arm.zeta) == arm
+
+
+#: an arm file's errors, byte for byte as its loader words them (the records' rules are these)
+ARM_FILE_ERRORS = [
+    ("link1", "length", -1.0, "key 'link1.length': value -1.0: must be > 0"),
+    ("link2", "youngs_modulus", 0.0, "key 'link2.youngs_modulus': value 0.0: must be > 0"),
+    ("link1", "density", float("nan"), "key 'link1.density': value nan: must be a finite number (no nan or inf)"),
+    ("arm", "zeta", 1.0, "key 'arm.zeta': value 1.0: must lie in [0, 1) (a damping ratio below critical)"),
+    ("arm", "mass", "hybrid", "key 'arm.mass': value 'hybrid': must be one of 'lumped', 'consistent'"),
+    ("link1", "thickness", 0.2, "key 'link1.thickness': value 0.2: at most a tenth of link1.length = 0.4437 m "
+                                "(a slender Euler-Bernoulli beam)"),
+    ("link2", "thickness", 0.5, "key 'link2.thickness': value 0.5: at most a tenth of link2.length = 0.4437 m "
+                                "(a slender Euler-Bernoulli beam)"),
+    ("masses", "payload_mass", -0.01, "key 'masses.payload_mass': value -0.01: must be >= 0 kg and <= 10000 kg "
+                                      "(a motor or payload of a table-top arm)"),
+    ("arm", "elements_per_link", 2.5, "key 'arm.elements_per_link': value 2.5: must be an integer"),
+    ("arm", "elements_per_link", 10**6, "key 'arm.elements_per_link': value 1000000: the dense eigen-analysis of "
+     "4000002 FE coordinates would need an estimated 466 TiB of memory (budget 4 GiB) and an estimated 6.4e+20 "
+     "floating-point operations (budget 2e+12); fewer elements per link (50 gives 202 coordinates and converged "
+     "frequencies)"),
+    ("arm", "name", "", "key 'arm.name': value '': must be a non-empty name"),
+    ("link1", "width", True, "key 'link1.width': value True: must be a number"),
+    ("arm", "rotary_inertia", 0.0, "key 'arm.rotary_inertia': value 0.0: must be > 0"),
+    ("masses", "hub_inertia", 1e4, "key 'masses.hub_inertia': value 10000.0: must be >= 0 kg m^2 and <= 1000 kg m^2 "
+                                   "(a motor or payload of a table-top arm)"),
+    ("link1", "colour", 1, "key 'link1.colour': value 1: unknown key; allowed keys here: density, length, thickness, "
+                           "width, youngs_modulus"),
+]
+
+
+@pytest.mark.parametrize("table, key, value, text", ARM_FILE_ERRORS, ids=[f"{t}.{k}" for t, k, _, _ in ARM_FILE_ERRORS])
+def test_the_arm_file_keeps_its_messages(table, key, value, text):
+    from flexctl._validate import load_toml
+    from flexctl.params import arm_from_mapping
+
+    data = load_toml(SEED)
+    data.setdefault(table, {})[key] = value
+    with pytest.raises(DesignError) as info:
+        arm_from_mapping(data, file="seed_arm.toml")
+    assert str(info.value) == f"seed_arm.toml: {text}"
+
+
+def test_the_arm_file_and_the_records_share_their_rules():
+    from dataclasses import fields
+
+    from flexctl.params import ARM_SCHEMA, LINK_SCHEMA, MASSES_SCHEMA, ArmParams, LinkParams
+
+    assert set(LINK_SCHEMA) == {f.name for f in fields(LinkParams)}
+    assert set(ARM_SCHEMA) | set(MASSES_SCHEMA) == {f.name for f in fields(ArmParams)} - {"link1", "link2", "source"}
+
+
+# -- torque limits of the entry points ---------------------------------------------------------------
+
+def test_one_torque_limit_stands_for_both_joints_as_in_the_design_file(loop):
+    red, K, ref = loop
+    one = flexctl.verify(K, red.system, ref, (0.05,), name="reduced")
+    two = flexctl.verify(K, red.system, ref, (0.05, 0.05), name="reduced")
+    assert np.array_equal(one.series.tau, two.series.tau) and np.max(np.abs(one.series.tau)) == pytest.approx(0.05)
+    _refused(lambda: flexctl.verify(K, red.system, ref, np.array([1.0, 0.5, 0.5])), "<input>", "torque_limit",
+             "value [1.0, 0.5, 0.5]", "one value or 2 values (one per torque: tau1, tau2)")

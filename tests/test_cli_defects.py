@@ -283,7 +283,7 @@ def test_sample_time_as_a_numpy_number_is_taken(coarse):
 
 @pytest.mark.parametrize("limit, allowed", [
     ((-1.0, 0.5), "must be > 0"), ((1.0, 0.0), "must be > 0"), (1.0, "non-empty list of numbers"),
-    ((1.0,), "two values (tau1, tau2)"), ((1.0, 0.5, 0.5), "two values (tau1, tau2)"),
+    ((1.0, 0.5, 0.5), "value [1.0, 0.5, 0.5]: one value or 2 values (one per torque: tau1, tau2)"),
 ])
 def test_torque_limit_is_one_positive_limit_per_joint(coarse, limit, allowed):
     import flexctl
