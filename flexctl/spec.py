@@ -196,6 +196,16 @@ MEASUREMENTS_SCHEMA = {
 def outputs_error(outputs: Sequence[str]) -> str | None:
     """What a list of measured outputs does not allow together (an output named twice), or None.
 
+    Parameters
+    ----------
+    outputs : sequence of str
+        Measured outputs, names from :data:`MEASURABLE`.
+
+    Returns
+    -------
+    str or None
+        What is allowed, when an output is named more than once.
+
     Examples
     --------
     >>> from flexctl.spec import outputs_error
@@ -1104,8 +1114,19 @@ def per_torque(values: Sequence[float], *, file: str, key: str) -> tuple[float, 
 
 
 def expected_reason_error(expected: str, reason: str) -> str | None:
-    """What the reason of a design's expected outcome does not allow, or None: a reason is required
-    with ``expected = 'fail'`` (why the design is kept) and refused with ``pass``.
+    """What the reason of a design's expected outcome does not allow, or None.
+
+    Parameters
+    ----------
+    expected : str
+        ``pass`` or ``fail``.
+    reason : str
+        Why the design is kept: required with ``fail``, refused with ``pass``.
+
+    Returns
+    -------
+    str or None
+        What is allowed, when ``reason`` does not fit ``expected``.
 
     Examples
     --------
