@@ -18,7 +18,8 @@ if TYPE_CHECKING:
 from .exceptions import DesignError
 
 __all__ = ["Field", "REQUIRED", "read_table", "load_toml", "positive", "nonnegative",
-           "one_of", "in_range", "bounded", "at_least", "all_of", "int_at_most", "int_at_least", "int_in_range", "name_check", "file_kind", "expect_kind",
+           "one_of", "in_range", "bounded", "at_least", "all_of", "int_at_most", "int_at_least", "int_in_range",
+           "name_check", "file_kind", "expect_kind",
            "check_arguments", "check_record", "count_argument", "same_length", "channels",
            "check_budget", "format_bytes", "MEMORY_BUDGET", "FLOP_BUDGET", "SAMPLE_BUDGET", "STEP_BUDGET",
            "RUN_BUDGET", "MAX_FILE_BYTES", "NUMERIC_LIMIT", "NAME_MAX_CHARS", "FILE_KINDS", "MASS_MODELS",

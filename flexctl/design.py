@@ -29,8 +29,8 @@ from .params import ArmParams, arm_from_mapping, fe_coordinates
 from .settings import SETTINGS
 from .spec import (DESIGN_SCHEMA, LIMITS_SCHEMA, MANEUVER_SCHEMA, MEASUREMENTS_SCHEMA, REDUCTION_SCHEMA,
                    REQUIREMENTS_SCHEMA, TORQUES, VERIFICATION_SCHEMA, DesignSpec, ManeuverSpec, MeasurementSpec,
-                   ReductionSpec, Requirements, TuneParameter, TuneSpec, VerificationSettings, band_error,
-                   expected_reason_error, maneuver_shape_error, outputs_error, per_torque, residual_window_error)
+                   ReductionSpec, Requirements, TuneParameter, TuneSpec, VerificationSettings, expected_reason_error,
+                   interval_error, maneuver_shape_error, outputs_error, per_torque, residual_window_error)
 
 __all__ = ["load_design", "design_from_mapping", "DESIGN_SCHEMA", "REDUCTION_SCHEMA", "MEASUREMENTS_SCHEMA",
            "MANEUVER_SCHEMA", "LIMITS_SCHEMA", "REQUIREMENTS_SCHEMA", "VERIFICATION_SCHEMA", "TUNE_SCHEMA",
@@ -200,7 +200,7 @@ def design_from_mapping(data: Mapping[str, Any], *, file: str = "<input>", base:
 
     r = read_table(top["reduction"], REDUCTION_SCHEMA, file=file, prefix="reduction")
     band = r["band_hz"]
-    if (allowed := band_error(band)) is not None:
+    if (allowed := interval_error(band, ("lo", "hi"), "Hz")) is not None:
         raise DesignError(file, "reduction.band_hz", list(band), allowed)
     reduction = ReductionSpec(method=r["method"], modes=r["modes"], order=r["order"], ranking=r["ranking"],
                               band_hz=(band[0], band[1]), static_correction=r["static_correction"])

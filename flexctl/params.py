@@ -131,10 +131,10 @@ class ArmParams:
     >>> import flexctl
     >>> arm = flexctl.load_arm("designs/seed_arm.toml")
     >>> heavier = arm.with_(payload_mass=0.02)        # 20 g at the tip
-    >>> arm.with_(zeta=1.5)
+    >>> arm.with_(mass="hybrid")
     Traceback (most recent call last):
     ...
-    flexctl.exceptions.DesignError: <ArmParams>: key 'zeta': value 1.5: must lie in [0, 1) (a damping ratio below critical)
+    flexctl.exceptions.DesignError: <ArmParams>: key 'mass': value 'hybrid': must be one of 'lumped', 'consistent'
     """
 
     link1: LinkParams

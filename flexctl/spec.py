@@ -9,7 +9,7 @@ The records built in Python (:class:`DesignSpec`, :class:`ReductionSpec`, :class
 file's tables they stand for are: the schemas of those tables (:data:`DESIGN_SCHEMA`,
 :data:`REDUCTION_SCHEMA`, :data:`MEASUREMENTS_SCHEMA`, :data:`MANEUVER_SCHEMA`, :data:`LIMITS_SCHEMA`,
 :data:`REQUIREMENTS_SCHEMA`, :data:`VERIFICATION_SCHEMA`) and the checks of a table's keys together
-(:func:`band_error`, :func:`outputs_error`, :func:`maneuver_shape_error`, :func:`residual_window_error`,
+(:func:`interval_error`, :func:`outputs_error`, :func:`maneuver_shape_error`, :func:`residual_window_error`,
 :func:`per_torque`, :func:`expected_reason_error`) are stated here, once, and the loader uses them too.
 What spans records (the modes a reduction keeps against the arm's FE model, the sample time against
 the maneuver, a residual window inside the hold) is the loader's (:mod:`flexctl.design`).
@@ -44,7 +44,7 @@ __all__ = ["DesignSpec", "ReductionSpec", "MeasurementSpec", "ManeuverSpec", "Re
            "design_outputs", "RequirementText", "REQUIREMENT_TEXT", "RUN_CHECK_TEXT", "DESIGN_SCHEMA",
            "REDUCTION_SCHEMA", "MEASUREMENTS_SCHEMA", "MANEUVER_SCHEMA", "LIMITS_SCHEMA", "REQUIREMENTS_SCHEMA",
            "VERIFICATION_SCHEMA", "MAX_ANGLE_DEG", "MAX_RUN_S", "MIN_SAMPLE_TIME", "MIN_STEP", "TORQUES",
-           "band_error", "outputs_error", "maneuver_shape_error", "residual_window_error", "per_torque",
+           "interval_error", "outputs_error", "maneuver_shape_error", "residual_window_error", "per_torque",
            "expected_reason_error"]
 
 #: outputs a design may measure: joint angles, tip, root strains
@@ -82,7 +82,7 @@ class ReductionSpec:
     ------
     DesignError
         For a value the design file's ``[reduction]`` table does not allow (:data:`REDUCTION_SCHEMA`,
-        :func:`band_error`), naming the field; the modes or states against the arm's FE model are
+        :func:`interval_error`), naming the field; the modes or states against the arm's FE model are
         checked where the two meet (the loader, :func:`flexctl.reduction.reduce_model`).
 
     Examples
@@ -101,7 +101,7 @@ class ReductionSpec:
 
     def __post_init__(self) -> None:
         values = check_record(self, REDUCTION_SCHEMA, "<ReductionSpec>")
-        if (allowed := band_error(values["band_hz"])) is not None:
+        if (allowed := interval_error(values["band_hz"], ("lo", "hi"), "Hz")) is not None:
             raise DesignError("<ReductionSpec>", "band_hz", list(values["band_hz"]), allowed)
 
 
@@ -116,27 +116,32 @@ REDUCTION_SCHEMA = {
 }
 
 
-def band_error(band: Sequence[float]) -> str | None:
-    """What ``band_hz`` does not allow, or None.
+def interval_error(values: Sequence[float], names: tuple[str, str], unit: str) -> str | None:
+    """What an interval key (``band_hz``, ``residual_window``) does not allow, or None.
 
     Parameters
     ----------
-    band : sequence of float
-        ``[lo, hi]`` (Hz).
+    values : sequence of float
+        The interval's ends.
+    names : (str, str)
+        What the ends are called in the message (``("lo", "hi")``).
+    unit : str
+        The ends' unit.
 
     Returns
     -------
     str or None
-        What is allowed, when ``band`` is not two values with hi > lo.
+        What is allowed, when ``values`` is not two values, the second larger.
 
     Examples
     --------
-    >>> from flexctl.spec import band_error
-    >>> band_error((50.0, 0.0))
+    >>> from flexctl.spec import interval_error
+    >>> interval_error((50.0, 0.0), ("lo", "hi"), "Hz")
     'two values [lo, hi] with hi > lo (Hz)'
     """
-    if len(band) != 2 or band[1] <= band[0]:
-        return "two values [lo, hi] with hi > lo (Hz)"
+    first, last = names
+    if len(values) != 2 or values[1] <= values[0]:
+        return f"two values [{first}, {last}] with {last} > {first} ({unit})"
     return None
 
 
@@ -525,9 +530,7 @@ def residual_window_error(window: Sequence[float]) -> str | None:
     >>> residual_window_error((1.0, 0.5))
     'two values [start, end] with end > start (s)'
     """
-    if len(window) != 2 or window[1] <= window[0]:
-        return "two values [start, end] with end > start (s)"
-    return None
+    return interval_error(window, ("start", "end"), "s")
 
 
 @dataclass(frozen=True)

@@ -127,8 +127,8 @@ def test_the_design_file_and_the_records_share_their_rules():
     for name in ("DESIGN_SCHEMA", "REDUCTION_SCHEMA", "MEASUREMENTS_SCHEMA", "MANEUVER_SCHEMA", "LIMITS_SCHEMA",
                  "REQUIREMENTS_SCHEMA", "VERIFICATION_SCHEMA"):
         assert getattr(design, name) is getattr(spec, name), name
-    for record, schema in ((flexctl.Requirements, spec.REQUIREMENTS_SCHEMA), (spec.ReductionSpec, spec.REDUCTION_SCHEMA),
-                           (spec.MeasurementSpec, spec.MEASUREMENTS_SCHEMA),
+    for record, schema in ((flexctl.Requirements, spec.REQUIREMENTS_SCHEMA),
+                           (spec.ReductionSpec, spec.REDUCTION_SCHEMA), (spec.MeasurementSpec, spec.MEASUREMENTS_SCHEMA),
                            (flexctl.VerificationSettings, spec.VERIFICATION_SCHEMA)):
         assert set(schema) == {f.name for f in fields(record)}, record
 
