@@ -202,14 +202,14 @@ def test_bench_out_named_like_its_markdown_table(work, capsys):
 
 @pytest.mark.parametrize("table, key, value, allowed", [
     ('[parameters.elements_per_link]\ndistribution = "choice"\nvalues = [2, 2000]', "elements_per_link", "2000",
-     "at elements_per_link = 2000 its key 'arm.elements_per_link' would be 2000: the dense eigen-analysis of 8002 "
+     "at elements_per_link = 2000 its key 'elements_per_link' would be 2000: the dense eigen-analysis of 8002 "
      "FE coordinates would need an estimated 5.1e+12 floating-point operations (budget 2e+12); fewer elements per "
      "link"),
     ('[parameters.payload_mass]\ndistribution = "uniform"\nlow = 0.0\nhigh = 1e10', "payload_mass",
-     "10000000000.0", "at payload_mass = 1e+10 its key 'masses.payload_mass' would be 10000000000.0: must be >= 0 kg "
+     "10000000000.0", "at payload_mass = 1e+10 its key 'payload_mass' would be 10000000000.0: must be >= 0 kg "
      "and <= 10000 kg (a motor or payload of a table-top arm)"),
     ('[parameters.link1_E_pct]\ndistribution = "grid"\nvalues = [0.0, 1e12]', "link1_E_pct", "1000000000000.0",
-     "at link1_E_pct = 1e+12 its key 'link1.youngs_modulus' would be 7.0000000007e+20: must be >= 100000 Pa and "
+     "at link1_E_pct = 1e+12 its key 'youngs_modulus' would be 7.0000000007e+20: must be >= 100000 Pa and "
      "<= 2e+12 Pa"),
     ('[parameters.maneuver_duration]\ndistribution = "uniform"\nlow = 0.001\nhigh = 1.0', "maneuver_duration",
      "0.001", "at maneuver_duration = 0.001 its key 'design.sample_time' would be 0.001: must be at most "

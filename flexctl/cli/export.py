@@ -5,8 +5,6 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from .._validate import folder_name_check
-from ..exceptions import DesignError
 from ._common import add_design_argument, check_out_folder, path_text
 
 
@@ -21,7 +19,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from .._validate import folder_name_check
     from ..design import load_design
+    from ..exceptions import DesignError
     from ..export import check_exportable, export_design
 
     spec = load_design(args.design)

@@ -46,9 +46,7 @@ from .._validate import (RUN_BUDGET, Field, _shown, all_of, check_budget, folder
                          load_named_file, load_toml, name_check, nonnegative, one_of, positive, read_table)
 from ..design import design_from_mapping
 from ..exceptions import DesignError
-from ..params import arm_from_mapping
-from ..variation import (LOWER_BOUNDS, PARAMETERS, apply_to_arm, apply_to_design_mapping, arm_to_mapping,
-                         physical_error)
+from ..variation import LOWER_BOUNDS, PARAMETERS, apply_to_arm, apply_to_design_mapping, physical_error
 
 __all__ = ["Distribution", "SweepSpec", "load_sweep", "sweep_from_mapping", "code_fingerprint", "DISTRIBUTIONS",
            "PLANTS"]
@@ -350,9 +348,10 @@ _LOWER = LOWER_BOUNDS
 
 def _check_ends(d: Distribution, raw: Mapping[str, Any], designs: list[tuple[Path, Mapping[str, Any], Any]],
                 file: str) -> None:
-    """The ends of a range as each design runs them: the arm file (its physical ranges, the FE size
-    budget) or the design file (the run's length and budgets, the maneuver's angles) validated with
-    the end applied, as a sample applies it.  The ends are the values, or ``low`` and ``high`` as
+    """The ends of a range as each design runs them: the design's arm with the end applied (an
+    :class:`~flexctl.params.ArmParams` holds the arm file's rules: physical ranges, the FE size
+    budget), or the design file validated with it applied (the run's length and budgets, the
+    maneuver's angles), as a sample applies it.  The ends are the values, or ``low`` and ``high`` as
     written (a normal distribution without them is left to its draws)."""
     ends = list(d.values) if d.values is not None else [raw[k] for k in ("low", "high") if k in raw]
     on_arm = PARAMETERS[d.parameter].target == "arm"
@@ -360,8 +359,8 @@ def _check_ends(d: Distribution, raw: Mapping[str, Any], designs: list[tuple[Pat
         for path, data, spec in designs:
             where = Path(spec.plant_file) if on_arm else path
             try:
-                if on_arm:
-                    arm_from_mapping(arm_to_mapping(apply_to_arm(spec.arm, {d.parameter: v})), file=str(where))
+                if on_arm:                  # an ArmParams checks its fields by the arm file's rules
+                    apply_to_arm(spec.arm, {d.parameter: v})
                 else:
                     design_from_mapping(apply_to_design_mapping(data, {d.parameter: v}), file=str(path),
                                         base=path.parent)
