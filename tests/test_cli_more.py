@@ -579,3 +579,12 @@ def test_scheduler_address_that_is_not_a_url(command, work, capsys):
     one_line_error(capsys, [command, design, "--scheduler", "tcp://[::1"],
                    "key '--scheduler': value 'tcp://[::1': a reachable Dask scheduler address such as tcp://host:8786")
     assert _files(work) == sorted(_START + ["start.toml"])
+
+
+def test_simulate_shorter_than_its_input_says_there_is_no_residual(work, capsys):
+    """A run ending before the 0.1 s pulse does printed 'residual None mm'."""
+    from flexctl.cli import main
+
+    assert main(["simulate", SEED, "--plant", "linear", "--elements", "2", "--duration", "0.01"]) == 0
+    out = capsys.readouterr().out
+    assert "residual n/a (the run ends before the input does), final energy" in out and "None" not in out

@@ -185,8 +185,9 @@ def run(args: argparse.Namespace) -> int:
     for name, s in result["plants"].items():
         extra = "" if s.get("completed", True) else f"  STOPPED: {s['message']}"
         resid = s["residual_tip_deflection_mm"]
+        residual = "n/a (the run ends before the input does)" if resid is None else f"{resid:.4g} mm"
         print(f"  {name:9s}: peak tip deflection {s['peak_tip_deflection_mm']:.4g} mm, residual "
-              f"{resid if resid is None else format(resid, '.4g')} mm, final energy {s['final_energy_J']:.4g} J, "
+              f"{residual}, final energy {s['final_energy_J']:.4g} J, "
               f"wall {s['wall_time_s']:.3g} s{extra}")
     for p in result.get("figures", []):
         print(f"  wrote {p}")
