@@ -6,6 +6,7 @@ refused before anything is synthesized or simulated.
 """
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import pytest
@@ -588,3 +589,23 @@ def test_simulate_shorter_than_its_input_says_there_is_no_residual(work, capsys)
     assert main(["simulate", SEED, "--plant", "linear", "--elements", "2", "--duration", "0.01"]) == 0
     out = capsys.readouterr().out
     assert "residual n/a (the run ends before the input does), final energy" in out and "None" not in out
+
+
+@pytest.mark.parametrize("command, metavar, what", [
+    ("modes", "ARM", "arm file (TOML)"), ("converge", "ARM", "arm file (TOML)"),
+    ("simulate", "ARM", "arm file (TOML)"), ("reduce", "ARM|DESIGN", "arm file, or a controller design"),
+    ("verify", "DESIGN", "controller design file"), ("tune", "DESIGN", "controller design file"),
+    ("export", "DESIGN", "controller design file"), ("design", "FILE", "arm file, controller design or sweep file")])
+def test_file_argument_says_which_kinds_of_file_the_command_reads(command, metavar, what, capsys):
+    """The help names the kinds of file the command takes: modes, converge and simulate refuse a
+    controller design (an arm file is what they read), reduce takes either."""
+    from flexctl.cli import main
+
+    with pytest.raises(SystemExit) as e:
+        main([command, "--help"])
+    out = " ".join(capsys.readouterr().out.split())
+    usage = out.split("positional arguments:")[0]
+    assert e.value.code == 0 and re.search(rf"[ \[]{re.escape(metavar)}[\] ]", usage) and what in out
+    if metavar == "ARM":
+        one_line_error(capsys, [command, LQG] + (["--plant", "linear"] if command == "simulate" else []),
+                       "this is a controller design; an arm file has")

@@ -10,12 +10,24 @@ from ..exceptions import DesignError
 DEFAULT_ARM = "designs/seed_arm.toml"
 
 
-def add_design_argument(p: argparse.ArgumentParser, default: str | None = DEFAULT_ARM) -> None:
+#: what the file argument of a command may be: its metavar and its help
+_FILE_ARGUMENTS = {
+    "arm": ("ARM", "arm file (TOML)"),
+    "arm or design": ("ARM|DESIGN", "arm file, or a controller design: its arm (design.plant) and its [reduction] "
+                                    "as the defaults (TOML)"),
+    "design": ("DESIGN", "controller design file (TOML)"),
+    "any": ("FILE", "arm file, controller design or sweep file (TOML)"),
+}
+
+
+def add_design_argument(p: argparse.ArgumentParser, default: str | None = DEFAULT_ARM, takes: str = "arm") -> None:
+    """The command's file argument (``args.design``): ``takes`` one of :data:`_FILE_ARGUMENTS`
+    (the kinds of file its ``run`` reads); optional with ``default``."""
+    metavar, what = _FILE_ARGUMENTS[takes]
     if default is None:
-        p.add_argument("design", metavar="DESIGN", help="design file (TOML)")
+        p.add_argument("design", metavar=metavar, help=what)
     else:
-        p.add_argument("design", metavar="DESIGN", nargs="?", default=default,
-                       help=f"design file (TOML), default {default}")
+        p.add_argument("design", metavar=metavar, nargs="?", default=default, help=f"{what}, default {default}")
 
 
 def whole_number_at_least(low: int):

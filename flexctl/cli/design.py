@@ -7,7 +7,7 @@ from ._common import add_design_argument, dump_json
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    add_design_argument(p, default=None)
+    add_design_argument(p, default=None, takes="any")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--check", action="store_true",
                    help="validate the file only (a controller design, an arm file or a sweep file): exit 0 "

@@ -11,7 +11,7 @@ from ._common import add_design_argument, check_out_folder, path_text
 def add_arguments(p: argparse.ArgumentParser) -> None:
     from ..export import FORMATS
 
-    add_design_argument(p, default=None)
+    add_design_argument(p, default=None, takes="design")
     p.add_argument("--format", required=True, choices=FORMATS,
                    help="json / mat: controller, design model, full plant, maneuver tables, provenance; "
                         "c: C99 controller module")

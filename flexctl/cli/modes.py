@@ -9,7 +9,7 @@ from ._common import add_design_argument, dump_json, elements_per_link
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     add_design_argument(p)
-    p.add_argument("--elements", type=elements_per_link, default=None, help="elements per link (default: design file)")
+    p.add_argument("--elements", type=elements_per_link, default=None, help="elements per link (default: the arm file's)")
     p.add_argument("--mass", choices=MASS_MODELS, default=None, help="mass model (default: design file)")
     p.add_argument("--bc", choices=BOUNDARY_CONDITIONS, default="free", help="boundary conditions")
     p.add_argument("--json", action="store_true", help="print one JSON object")

@@ -46,7 +46,7 @@ def _positive_float(text: str) -> float:
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    add_design_argument(p)
+    add_design_argument(p, takes="arm or design")
     p.add_argument("--method", choices=METHODS, default=None,
                    help="reducer (default: the design file's [reduction], else modal)")
     size = p.add_mutually_exclusive_group()
@@ -64,7 +64,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="comma-separated outputs (default theta1,theta2,tip)")
     p.add_argument("--static-correction", action="store_true",
                    help="add the feedthrough that matches the flexible part's DC gain")
-    p.add_argument("--elements", type=elements_per_link, default=None, help="elements per link (default: design file)")
+    p.add_argument("--elements", type=elements_per_link, default=None, help="elements per link (default: the arm file's)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--out", type=path_text, default=None, metavar="DIR", help="folder for the figures and reduction.json")
 

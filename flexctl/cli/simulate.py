@@ -47,7 +47,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "(small elastic deformation in the link frame, flexctl.dynamics.nonlinear)")
     p.add_argument("--frame", choices=FRAMES, default=None,
                    help=f"link frame of the floating-frame model, default {FRAMES[-1]}")
-    p.add_argument("--elements", type=elements_per_link, default=None, help="elements per link (default: design file)")
+    p.add_argument("--elements", type=elements_per_link, default=None, help="elements per link (default: the arm file's)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--out", type=path_text, default=None, metavar="DIR", help="write figures (PNG) and summary.json here")
 

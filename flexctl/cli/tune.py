@@ -17,7 +17,7 @@ from ._common import (add_design_argument, check_out_file, check_out_folder, pat
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    add_design_argument(p, default=None)
+    add_design_argument(p, default=None, takes="design")
     p.add_argument("--out", type=path_text, metavar="FILE", default=None,
                    help="tuned design file (default: DESIGN's name with _tuned, next to it)")
     p.add_argument("--budget", metavar="N", type=positive_int, default=None,

@@ -9,7 +9,7 @@ from ._common import add_design_argument, check_out_folder, dump_json, path_text
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    add_design_argument(p, default=None)
+    add_design_argument(p, default=None, takes="design")
     p.add_argument("--plant", choices=PLANTS + ("all",), default="all", help="plant(s) to verify on (default all)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--out", type=path_text, metavar="DIR", default=None,
