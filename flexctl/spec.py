@@ -537,6 +537,11 @@ def residual_window_error(window: Sequence[float]) -> str | None:
 class VerificationSettings:
     """``[verification]``: numerical settings of the harness (all optional).
 
+    Built in Python the record requires what its readers need, by the ``[verification]`` keys'
+    rules (:data:`VERIFICATION_SCHEMA`) except for the step: any finite ``max_step`` of at least
+    :data:`MIN_STEP`, since the harness's step check runs a copy at twice the run's step and a
+    caller may choose a coarse one; the design file also keeps a design's step within 0.01 s.
+
     Attributes
     ----------
     max_step : float
@@ -556,11 +561,6 @@ class VerificationSettings:
         ``|tip deflection|`` (m) beyond which a run is declared diverged.
     divergence_joint : float
         Joint tracking error (rad) beyond which a run is declared diverged.
-
-    Built in Python the record requires what its readers need, by the ``[verification]`` keys'
-    rules (:data:`VERIFICATION_SCHEMA`) except for the step: any finite ``max_step`` of at least
-    :data:`MIN_STEP`, since the harness's step check runs a copy at twice the run's step and a
-    caller may choose a coarse one; the design file also keeps a design's step within 0.01 s.
 
     Raises
     ------
