@@ -283,11 +283,16 @@ def read_table(data: Any, spec: Mapping[str, Field], *, file: str, prefix: str) 
 
 def _python_value(value: Any, kind: str) -> Any:
     """A Python argument as the TOML value of a key of ``kind``: numpy integers as ``int``, other
-    numpy and ``numbers.Real`` numbers as ``float`` (``bool`` as is), a sequence of a list kind
-    (tuple, list, array) as a list of such numbers."""
+    numpy and ``numbers.Real`` numbers as ``float`` (``bool`` as is, numpy booleans as ``bool``), a
+    sequence of a list kind (tuple, list, array) as a list of such numbers."""
     import numbers
+    import sys
+
+    numpy = sys.modules.get("numpy")            # a numpy boolean exists only once numpy is imported
 
     def plain(v: Any) -> Any:
+        if numpy is not None and isinstance(v, numpy.bool_):
+            return bool(v)
         if isinstance(v, bool) or not isinstance(v, numbers.Real) or type(v) in (int, float):
             return v
         return int(v) if isinstance(v, numbers.Integral) else float(v)

@@ -120,12 +120,21 @@ def apply_to_arm(arm: ArmParams, values: Mapping[str, Any]) -> ArmParams:
     return replace(arm, link1=links["link1"], link2=links["link2"], **changes)
 
 
+def _maneuver_value(maneuver: Mapping[str, Any], key: str) -> Any:
+    """The value of ``[maneuver]`` key ``key`` a design runs: the file's, or the schema's default."""
+    from .spec import MANEUVER_SCHEMA
+
+    return maneuver.get(key, MANEUVER_SCHEMA[key].default)
+
+
 def apply_to_design_mapping(design: Mapping[str, Any], values: Mapping[str, Any]) -> dict[str, Any]:
     """A deep copy of a controller design-file mapping with the design parameters applied.
 
     The maneuver amplitude scales each joint's excursion from its first value:
     ``theta_k -> theta_0 + (1 + p/100) (theta_k - theta_0)`` for ``theta1_deg`` and
-    ``theta2_deg``.  Arm parameters are ignored (they go into the arm file).
+    ``theta2_deg``; the duration replaces ``duration``.  A key the design leaves out is the
+    value it runs, the ``[maneuver]`` default (:data:`flexctl.spec.MANEUVER_SCHEMA`), and is
+    changed and written as such.  Arm parameters are ignored (they go into the arm file).
     """
     out = copy.deepcopy(dict(design))
     for name, value in values.items():
@@ -133,17 +142,16 @@ def apply_to_design_mapping(design: Mapping[str, Any], values: Mapping[str, Any]
             out.setdefault("measurements", {})["seed"] = int(value)
         elif name == "maneuver_duration":
             man = out.setdefault("maneuver", {})
-            old = float(man.get("duration", 1.0))
+            old = float(_maneuver_value(man, "duration"))
             man["duration"] = float(value)
-            if "times" in man and man.get("kind") == "waypoints":  # waypoint times scale with the motion
+            if "times" in man and _maneuver_value(man, "kind") == "waypoints":  # waypoint times scale with the motion
                 man["times"] = [t * float(value) / old for t in man["times"]]
         elif name == "maneuver_amplitude_pct":
             man = out.setdefault("maneuver", {})
             scale = 1.0 + value / 100.0
             for key in ("theta1_deg", "theta2_deg"):
-                if key in man:
-                    path = list(man[key])
-                    man[key] = [path[0] + scale * (v - path[0]) for v in path]
+                path = list(_maneuver_value(man, key))
+                man[key] = [path[0] + scale * (v - path[0]) for v in path]
     return out
 
 

@@ -64,12 +64,13 @@ _EXCLUSIVE = (
     ("--only", "--restart", "verifies one sample and leaves the results folder as it is"),
     ("--only", "--retry-failed", "verifies one sample and leaves the results folder as it is"),
     ("--only", "--report-only", "verifies one sample and writes no report"),
+    ("--report-only", "--scheduler", "rebuilds the report from the results on disk, running no sample"),
 )
 
 
 def _check_exclusive(args: argparse.Namespace) -> None:
     given = {"--report-only": args.report_only, "--restart": args.restart, "--retry-failed": args.retry_failed,
-             "--only": args.only is not None}
+             "--only": args.only is not None, "--scheduler": args.scheduler is not None}
     for first, second, does in _EXCLUSIVE:
         if given[first] and given[second]:
             raise DesignError("<cli>", second, f"with {first}", f"not with {first}, which {does}")
@@ -174,7 +175,7 @@ def run(args: argparse.Namespace) -> int:
     samples = draw_samples(sweep)
     evaluate, make_context = _load_evaluate(args.evaluate)
 
-    if args.scheduler is not None and not args.report_only:
+    if args.scheduler is not None:
         probe_scheduler(args.scheduler)
     if args.only is not None:
         match = [s for s in samples if s.id == args.only]

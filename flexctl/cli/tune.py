@@ -19,7 +19,7 @@ from ._common import (add_design_argument, check_out_file, check_out_folder, pat
 def add_arguments(p: argparse.ArgumentParser) -> None:
     add_design_argument(p, default=None, takes="design")
     p.add_argument("--out", type=path_text, metavar="FILE", default=None,
-                   help="tuned design file (default: DESIGN's name with _tuned, next to it)")
+                   help="tuned design file, ending in .toml (default: DESIGN's name with _tuned, next to it)")
     p.add_argument("--budget", metavar="N", type=positive_int, default=None,
                    help="candidate evaluations (default: [tune] budget)")
     group = p.add_mutually_exclusive_group()
@@ -103,6 +103,8 @@ def run(args: argparse.Namespace) -> int:
     from ..tune.run import Executor, run_tune
     from ._common import dump_json
 
+    if args.out is not None and Path(args.out).suffix != ".toml":     # the tuned design is a design file
+        raise DesignError("<cli>", "--out", args.out, "a design file name: a design file ends in .toml")
     if args.budget is not None:         # the [tune] budget key's range
         read_table({"--budget": args.budget}, {"--budget": TUNE_SCHEMA["budget"]}, file="<cli>", prefix="")
     spec = load_design(args.design)

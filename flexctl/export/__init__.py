@@ -119,10 +119,53 @@ def export_design(spec: DesignSpec, fmt: str, out: str | Path, controller: Contr
         if (out / name).exists() and not (out / name).is_file():
             raise DesignError("<cli>", "--out", str(out), f"a folder {name} can be written in ({out / name} is "
                               "a folder or a special file)")
-    out.mkdir(parents=True, exist_ok=True)
-    written = []
-    for name, data in files.items():
-        path = out / name
-        path.write_bytes(data)
-        written.append(path)
-    return written
+    _write_all(out, files)
+    return [out / name for name in files]
+
+
+def _write_all(out: Path, files: dict[str, bytes]) -> None:
+    """Write ``files`` into the folder ``out`` all or nothing.
+
+    They are written into a temporary folder next to ``out`` (``.<out name>.tmp-<pid>-<random>``, the
+    naming of :mod:`flexctl.report.atomic`), then moved into ``out`` (``os.replace``, the folder
+    itself when ``out`` does not exist yet), renames within one file system once every file is
+    written.  On an error while they are written, Ctrl-C included, the temporary folder and the
+    missing levels of ``out`` this call made are removed, and what ``out`` held before is as it
+    was.  Unlike a report folder, ``out`` is not replaced as a whole: it may hold other exports
+    (another format of the same design), which stay.  (The export sits below the report in the
+    package, so it does not import the report's helper.)
+    """
+    import os
+    import shutil
+    import tempfile
+
+    from .._interrupt import check as check_interrupt
+
+    made = []                           # the levels above out this call creates, outermost last
+    level = out.parent
+    while not level.exists() and level != level.parent:
+        made.append(level)
+        level = level.parent
+    tmp = None
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        tmp = Path(tempfile.mkdtemp(dir=out.parent, prefix=f".{out.name}.tmp-{os.getpid()}-"))
+        for name, data in files.items():
+            (tmp / name).write_bytes(data)
+        check_interrupt()               # never commit the work of an interrupted run
+        if not out.exists():
+            os.chmod(tmp, 0o755)
+            os.replace(tmp, out)
+            return
+        for name in files:
+            os.replace(tmp / name, out / name)
+        tmp.rmdir()
+    except BaseException:
+        if tmp is not None:
+            shutil.rmtree(tmp, ignore_errors=True)
+        for level in made:
+            try:
+                level.rmdir()
+            except OSError:
+                break
+        raise

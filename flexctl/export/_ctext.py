@@ -10,11 +10,46 @@ __all__ = ["c_identifier", "c_number", "c_array", "c_int_array", "banner", "NO_D
            "common_definitions", "SATURATE"]
 
 
+#: the keywords of C11 (6.4.1) that a lower-case name can be (``_Bool`` and the other ones
+#: beginning with ``_`` are refused as names beginning with ``_``)
+_C_KEYWORDS = frozenset("auto break case char const continue default do double else enum extern float for goto if "
+                       "inline int long register restrict return short signed sizeof static struct switch typedef "
+                       "union unsigned void volatile while".split())
+
+#: the beginnings that C11 reserves (7.1.3, with the future library directions of 7.31) of the
+#: generated names: ``<p>_word`` (functions, types: ctype.h / wctype.h ``is``, ``to``; stdlib.h,
+#: string.h, wchar.h ``str``, ``mem``, ``wcs``, each followed by a lower-case letter; stdatomic.h
+#: ``atomic_``, ``memory_``; threads.h ``cnd_``, ``mtx_``, ``thrd_``, ``tss_``) and ``<P>_WORD``
+#: (macros: errno.h ``E`` and a digit or upper-case letter, locale.h ``LC_``, signal.h ``SIG``,
+#: inttypes.h ``PRI``, ``SCN``, fenv.h ``FE_``, math.h ``FP_``, stdatomic.h ``ATOMIC_``)
+_RESERVED_SYMBOL = re.compile(r"(is|to|str|mem|wcs)[a-z]|(atomic|memory|cnd|mtx|thrd|tss)_[a-z]")
+_RESERVED_MACRO = re.compile(r"E[0-9A-Z]|LC_[A-Z]|SIG_?[A-Z]|(PRI|SCN)[a-zX]|(FE|FP|ATOMIC)_[A-Z]")
+
+
+def _reserved(s: str) -> bool:
+    return (s[0].isdigit() or s[0] == "_" or s in _C_KEYWORDS or _RESERVED_SYMBOL.match(s + "_x") is not None
+            or _RESERVED_MACRO.match(s.upper() + "_X") is not None)
+
+
 def c_identifier(name: str) -> str:
-    """``name`` as a C identifier (letters, digits, ``_``; other characters become ``_``; a leading
-    digit gets a ``d`` prefix), lower case: the prefix of every generated symbol and file."""
+    """``name`` as a C identifier, lower case: the prefix ``p`` of every generated symbol and file.
+
+    Letters, digits and ``_`` stay (lower case), other characters become ``_`` (an empty name is
+    ``design``).  The prefix is never a reserved identifier of C11 (7.1.3), alone or in the names
+    generated from it (``<p>_step``, ``<P>_NU``), and never a C keyword: a prefix that would begin
+    with a digit or ``_`` (``_x``, ``__x``), be a keyword (``int``), or begin a generated name
+    the standard library reserves (``_RESERVED_SYMBOL``, ``_RESERVED_MACRO``: ``strain``
+    makes ``strain_step``, ``error`` makes ``ERROR_NU``) gets a ``d`` in front, as often as needed.
+
+    Examples
+    --------
+    >>> [c_identifier(n) for n in ("LQG robust", "_X", "__x", "2link", "int", "strain", "lqg")]
+    ['lqg_robust', 'd_x', 'd__x', 'd2link', 'dint', 'dstrain', 'lqg']
+    """
     s = re.sub(r"[^0-9A-Za-z_]", "_", name).lower() or "design"
-    return "d" + s if s[0].isdigit() else s
+    while _reserved(s):
+        s = "d" + s
+    return s
 
 
 def c_number(x: float) -> str:

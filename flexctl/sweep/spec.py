@@ -22,9 +22,10 @@ high = 0.05
 * ``normal``: ``mean``, ``std`` and optional truncation ``low``, ``high`` (float parameters only;
   without ``low`` the draws are truncated at the parameter's physical bound: masses >= 0, E > 0...);
   the truncation must keep at least 1 % of the distribution's draws;
-* ``grid``: ``values = [...]``, or ``low``, ``high``, ``count`` (``numpy.linspace``); every grid
-  point is combined with every other grid's (Cartesian product) and with ``samples`` random draws;
-* ``choice``: ``values = [...]``, one drawn at random (equal probabilities) per sample.
+* ``grid``: ``values = [...]`` (at least 2, distinct), or ``low``, ``high``, ``count`` (``count >= 2``,
+  ``numpy.linspace``); every grid point is combined with every other grid's (Cartesian product) and
+  with ``samples`` random draws;
+* ``choice``: ``values = [...]`` (distinct), one drawn at random (equal probabilities) per sample.
 
 Each end of a range (every value of a grid or choice, ``low`` and ``high`` as written) must be a
 value the arm file or design file itself allows: an arm parameter applied to the arm must pass the
@@ -303,16 +304,29 @@ def _distribution(name: str, table: Any, file: str) -> Distribution:
             vals = tuple(float(v) for v in np.linspace(t["low"], t["high"], t["count"]))
             if is_int:
                 raise DesignError(file, key, dict(raw), f"{name} is an integer parameter: give values = [...]")
-        if len(set(vals)) != len(vals):
-            raise DesignError(file, f"{key}.values", list(vals), "grid values must be distinct")
+        if len(vals) < 2:               # as count >= 2
+            raise DesignError(file, f"{key}.values", list(vals), "at least 2 values for a grid (as count >= 2); "
+                              "a value every sample takes belongs in the arm or design file")
+        _check_distinct(file, key, vals)
         d = Distribution(name, kind, values=tuple(int(v) if is_int else float(v) for v in vals))
     else:
         vals = tuple(raw["values"])
         for v in vals:
             need_int("values", v)
+        _check_distinct(file, key, vals)
         d = Distribution(name, kind, values=tuple(int(v) if is_int else float(v) for v in vals))
     _check_physical(d, file, key)
     return d
+
+
+def _check_distinct(file: str, key: str, values: tuple[Any, ...]) -> None:
+    """Refuse a value a grid or choice lists twice (a grid would run its points twice, a choice
+    would draw it more often than the others), naming the first one repeated."""
+    seen: set[Any] = set()
+    for v in values:
+        if v in seen:
+            raise DesignError(file, f"{key}.values", v, "distinct values (this one is listed more than once)")
+        seen.add(v)
 
 
 #: least share of a truncated normal distribution's draws inside its bounds (the draws are retried
