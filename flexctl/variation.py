@@ -2,21 +2,24 @@
 
 The one table of them, read by a sweep file's ``[parameters]`` (:mod:`flexctl.sweep`) and by a
 design file's ``[uncertainty]`` (:mod:`flexctl.uncertainty`), so that both describe plant
-variation the same way.  Every parameter has a unit, a kind (``float`` or ``int``) and a way
-to change the nominal arm (:class:`~flexctl.params.ArmParams`, through ``dataclasses.replace``)
-or the nominal controller design file (the TOML mapping).  Percent parameters are
-relative changes of the nominal value: ``link1_E_pct = -10`` is ``E1 * 0.9``.
+variation the same way.  Every parameter has a unit, a kind (``float`` or ``int``) and a
+target: the nominal arm (:class:`~flexctl.params.ArmParams`, changed here by :func:`apply_to_arm`
+through ``dataclasses.replace``) or the nominal controller design, which only sweeps vary: its file's
+mapping is changed by :func:`flexctl.sweep.spec.apply_to_design_mapping` and the loaded record by
+:func:`flexctl.sweep.evaluate.apply_to_spec`, in the sweep package because they read the design's
+``[maneuver]`` defaults (:data:`flexctl.spec.MANEUVER_SCHEMA`), and the design records import
+:mod:`flexctl.uncertainty`, which imports this module.  Percent parameters are relative changes of the nominal value:
+``link1_E_pct = -10`` is ``E1 * 0.9``.
 """
 from __future__ import annotations
 
-import copy
 from dataclasses import dataclass, replace
 from typing import Any, Mapping
 
 from .params import ArmParams
 
 __all__ = ["ParameterInfo", "PARAMETERS", "ARM_PARAMETERS", "DESIGN_PARAMETERS", "LOWER_BOUNDS", "apply_to_arm",
-           "apply_to_design_mapping", "arm_to_mapping", "physical_error"]
+           "arm_to_mapping", "physical_error"]
 
 
 @dataclass(frozen=True)
@@ -118,41 +121,6 @@ def apply_to_arm(arm: ArmParams, values: Mapping[str, Any]) -> ArmParams:
         elif name in _ARM_FIELD:
             changes[_ARM_FIELD[name]] = int(value) if PARAMETERS[name].kind == "int" else float(value)
     return replace(arm, link1=links["link1"], link2=links["link2"], **changes)
-
-
-def _maneuver_value(maneuver: Mapping[str, Any], key: str) -> Any:
-    """The value of ``[maneuver]`` key ``key`` a design runs: the file's, or the schema's default."""
-    from .spec import MANEUVER_SCHEMA
-
-    return maneuver.get(key, MANEUVER_SCHEMA[key].default)
-
-
-def apply_to_design_mapping(design: Mapping[str, Any], values: Mapping[str, Any]) -> dict[str, Any]:
-    """A deep copy of a controller design-file mapping with the design parameters applied.
-
-    The maneuver amplitude scales each joint's excursion from its first value:
-    ``theta_k -> theta_0 + (1 + p/100) (theta_k - theta_0)`` for ``theta1_deg`` and
-    ``theta2_deg``; the duration replaces ``duration``.  A key the design leaves out is the
-    value it runs, the ``[maneuver]`` default (:data:`flexctl.spec.MANEUVER_SCHEMA`), and is
-    changed and written as such.  Arm parameters are ignored (they go into the arm file).
-    """
-    out = copy.deepcopy(dict(design))
-    for name, value in values.items():
-        if name == "noise_seed":
-            out.setdefault("measurements", {})["seed"] = int(value)
-        elif name == "maneuver_duration":
-            man = out.setdefault("maneuver", {})
-            old = float(_maneuver_value(man, "duration"))
-            man["duration"] = float(value)
-            if "times" in man and _maneuver_value(man, "kind") == "waypoints":  # waypoint times scale with the motion
-                man["times"] = [t * float(value) / old for t in man["times"]]
-        elif name == "maneuver_amplitude_pct":
-            man = out.setdefault("maneuver", {})
-            scale = 1.0 + value / 100.0
-            for key in ("theta1_deg", "theta2_deg"):
-                path = list(_maneuver_value(man, key))
-                man[key] = [path[0] + scale * (v - path[0]) for v in path]
-    return out
 
 
 def arm_to_mapping(arm: ArmParams) -> dict[str, Any]:

@@ -35,7 +35,7 @@ def _without_angles(folder: Path) -> Path:
 def test_amplitude_scales_the_default_angles_of_a_design():
     """A design leaving theta1_deg / theta2_deg out runs the schema's (0, 90) and (0, 0) degrees: the
     amplitude scaled nothing (a 50 % sample moved 90 degrees)."""
-    from flexctl.variation import apply_to_design_mapping
+    from flexctl.sweep import apply_to_design_mapping
 
     out = apply_to_design_mapping({"maneuver": {"duration": 2.0}}, {"maneuver_amplitude_pct": 50.0})
     assert out["maneuver"] == {"duration": 2.0, "theta1_deg": [0.0, 135.0], "theta2_deg": [0.0, 0.0]}
@@ -45,7 +45,7 @@ def test_amplitude_scales_the_default_angles_of_a_design():
 def test_sample_design_of_default_angles_moves_the_scaled_amplitude(work):
     """The design a sample runs, loaded: its joint-1 move is 1.5 x the default 90 degrees."""
     from flexctl.design import design_from_mapping
-    from flexctl.variation import apply_to_design_mapping
+    from flexctl.sweep import apply_to_design_mapping
     import tomllib
 
     path = _without_angles(work)
@@ -57,11 +57,11 @@ def test_sample_design_of_default_angles_moves_the_scaled_amplitude(work):
 def test_sweep_amplitude_end_beyond_a_turn_of_the_default_angles_is_refused(work, capsys):
     """The range end 400 % makes the default 90-degree move 450 degrees: refused as the design file
     refuses it (it was accepted: the default was never scaled)."""
-    _without_angles(work)
+    design = _without_angles(work)
     path = _sweep_file(work, 'design = "default_angles.toml"',
                        '[parameters.maneuver_amplitude_pct]\ndistribution = "grid"\nvalues = [0.0, 400.0]\n')
     one_line_error(capsys, ["design", "--check", str(path)],
-                   f"{path}: key 'parameters.maneuver_amplitude_pct': value 400.0: within what {work / 'default_angles.toml'} "
+                   f"{path}: key 'parameters.maneuver_amplitude_pct': value 400.0: within what {design} "
                    "allows: at maneuver_amplitude_pct = 400 its key 'maneuver.theta1_deg' would be [0.0, 450.0]: "
                    "must lie in [-360, 360] deg (at most one turn either way)")
 
@@ -69,8 +69,15 @@ def test_sweep_amplitude_end_beyond_a_turn_of_the_default_angles_is_refused(work
 # --------------------------------------------------------------------------- tune --out
 
 @pytest.mark.parametrize("name", ["x.txt", "tuned", "x.toml.bak", ".toml"])
-def test_tune_out_that_is_not_a_toml_file_name(name, work, capsys):
-    """--out x.txt was accepted and the tuned design written there; refused before the design is read."""
+def test_tune_out_that_is_not_a_toml_file_name(name, work, capsys, monkeypatch):
+    """--out x.txt was accepted and the tuned design written there; refused before the arm's modes
+    are computed (and before the missing [tune] table of lqg.toml is found)."""
+    import flexctl.pipeline
+
+    def no_work(*args, **kwargs):
+        raise AssertionError("the design's arm was analysed before --out was checked")
+
+    monkeypatch.setattr(flexctl.pipeline, "check_design", no_work)
     one_line_error(capsys, ["tune", "lqg.toml", "--out", name, "--budget", "1", "--workers", "1"],
                    f"<cli>: key '--out': value '{name}': a design file name: a design file ends in .toml")
     assert _files(work) == _START

@@ -103,11 +103,19 @@ def run(args: argparse.Namespace) -> int:
     from ..tune.run import Executor, run_tune
     from ._common import dump_json
 
-    if args.out is not None and Path(args.out).suffix != ".toml":     # the tuned design is a design file
-        raise DesignError("<cli>", "--out", args.out, "a design file name: a design file ends in .toml")
     if args.budget is not None:         # the [tune] budget key's range
         read_table({"--budget": args.budget}, {"--budget": TUNE_SCHEMA["budget"]}, file="<cli>", prefix="")
     spec = load_design(args.design)
+    out = Path(args.out) if args.out else _default_out(args.design)     # before the arm's modes are computed
+    if out.resolve() in (Path(args.design).resolve(), Path(spec.plant_file).resolve()):
+        raise DesignError("<cli>", "--out", str(out), "a file other than the start design and its arm file "
+                          f"({Path(spec.plant_file).name}, which the tuned design names)")
+    if not out.parent.is_dir():
+        raise DesignError("<cli>", "--out", str(out), "a file in an existing folder")
+    check_out_file(out)
+    _check_replaced(out)
+    if out.suffix != ".toml":
+        raise DesignError("<cli>", "--out", str(out), "a design file name: a design file ends in .toml")
     models = ModelCache()
     check_design(spec, models)
     if spec.tune is None:
@@ -116,14 +124,6 @@ def run(args: argparse.Namespace) -> int:
     if spec.uncertainty is None:
         raise DesignError(args.design, "uncertainty", "<missing>",
                           "an [uncertainty] table: the scenarios the requirements must hold on")
-    out = Path(args.out) if args.out else _default_out(args.design)
-    if out.resolve() in (Path(args.design).resolve(), Path(spec.plant_file).resolve()):
-        raise DesignError("<cli>", "--out", str(out), "a file other than the start design and its arm file "
-                          f"({Path(spec.plant_file).name}, which the tuned design names)")
-    if not out.parent.is_dir():
-        raise DesignError("<cli>", "--out", str(out), "a file in an existing folder")
-    check_out_file(out)
-    _check_replaced(out)
     report_dir = check_out_folder(Path(args.report) if args.report else Path("reports") / f"tune-{out.stem}",
                                   "--report")
     if out.resolve() == report_dir.resolve() or out.resolve() in report_dir.resolve().parents:

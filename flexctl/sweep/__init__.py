@@ -6,10 +6,10 @@ Pipeline: sweep file -> :class:`SweepSpec` -> :func:`draw_samples` -> :func:`run
 which the workers do not need).
 """
 from . import modes
-from ..variation import PARAMETERS, ParameterInfo, apply_to_arm, apply_to_design_mapping
+from ..variation import PARAMETERS, ParameterInfo, apply_to_arm
 from .runner import SweepRun, evaluate_row, make_client, run_serial, run_sweep
 from .samples import SweepSample, draw_samples, sample_id
-from .spec import Distribution, SweepSpec, load_sweep, sweep_from_mapping
+from .spec import Distribution, SweepSpec, apply_to_design_mapping, load_sweep, sweep_from_mapping
 from .store import ResultStore, read_rows, write_parquet
 from .summary import Boundary, SweepSummary, summarize
 

@@ -15,7 +15,8 @@ from typing import Any, Mapping
 from .._validate import load_toml
 from ..exceptions import DesignError
 from ..params import ArmParams
-from ..variation import apply_to_arm, apply_to_design_mapping, arm_to_mapping
+from ..variation import apply_to_arm, arm_to_mapping
+from .spec import apply_to_design_mapping
 from .samples import SweepSample
 
 __all__ = ["dump_toml", "write_sample_files", "nominal_files"]

@@ -34,6 +34,7 @@ design must pass the design file's (the run's length and budgets, the maneuver's
 """
 from __future__ import annotations
 
+import copy
 import hashlib
 import json
 import math
@@ -47,13 +48,49 @@ from .._validate import (RUN_BUDGET, Field, _shown, all_of, check_budget, folder
                          load_named_file, load_toml, name_check, nonnegative, one_of, positive, read_table)
 from ..design import design_from_mapping
 from ..exceptions import DesignError
-from ..variation import LOWER_BOUNDS, PARAMETERS, apply_to_arm, apply_to_design_mapping, physical_error
+from ..spec import MANEUVER_SCHEMA
+from ..variation import LOWER_BOUNDS, PARAMETERS, apply_to_arm, physical_error
 
-__all__ = ["Distribution", "SweepSpec", "load_sweep", "sweep_from_mapping", "code_fingerprint", "DISTRIBUTIONS",
-           "PLANTS"]
+__all__ = ["Distribution", "SweepSpec", "load_sweep", "sweep_from_mapping", "code_fingerprint",
+           "apply_to_design_mapping", "DISTRIBUTIONS", "PLANTS"]
 
 DISTRIBUTIONS = ("uniform", "normal", "grid", "choice")
 PLANTS = ("reduced", "linear", "nonlinear")
+
+
+def _maneuver_value(maneuver: Mapping[str, Any], key: str) -> Any:
+    """The value of ``[maneuver]`` key ``key`` a design runs: the file's, or the schema's default."""
+    return maneuver.get(key, MANEUVER_SCHEMA[key].default)
+
+
+def apply_to_design_mapping(design: Mapping[str, Any], values: Mapping[str, Any]) -> dict[str, Any]:
+    """A deep copy of a controller design-file mapping with the design parameters applied.
+
+    The maneuver amplitude scales each joint's excursion from its first value:
+    ``theta_k -> theta_0 + (1 + p/100) (theta_k - theta_0)`` for ``theta1_deg`` and
+    ``theta2_deg``; the duration replaces ``duration``.  A key the design leaves out is the
+    value it runs, the ``[maneuver]`` default (:data:`flexctl.spec.MANEUVER_SCHEMA`), and is
+    changed and written as such: the file a sample writes runs what
+    :func:`flexctl.sweep.evaluate.apply_to_spec` makes of the loaded design.  Arm parameters are
+    ignored (they go into the arm file).
+    """
+    out = copy.deepcopy(dict(design))
+    for name, value in values.items():
+        if name == "noise_seed":
+            out.setdefault("measurements", {})["seed"] = int(value)
+        elif name == "maneuver_duration":
+            man = out.setdefault("maneuver", {})
+            old = float(_maneuver_value(man, "duration"))
+            man["duration"] = float(value)
+            if "times" in man and _maneuver_value(man, "kind") == "waypoints":    # the times scale with the motion
+                man["times"] = [t * float(value) / old for t in man["times"]]
+        elif name == "maneuver_amplitude_pct":
+            man = out.setdefault("maneuver", {})
+            scale = 1.0 + value / 100.0
+            for key in ("theta1_deg", "theta2_deg"):
+                path = list(_maneuver_value(man, key))
+                man[key] = [path[0] + scale * (v - path[0]) for v in path]
+    return out
 
 
 @dataclass(frozen=True)
