@@ -19,7 +19,7 @@ from ._common import (add_design_argument, check_out_file, check_out_folder, pat
 def add_arguments(p: argparse.ArgumentParser) -> None:
     add_design_argument(p, default=None, takes="design")
     p.add_argument("--out", type=path_text, metavar="FILE", default=None,
-                   help="tuned design file (default: DESIGN's name with _tuned, next to it)")
+                   help="tuned design file, ending in .toml (default: DESIGN's name with _tuned, next to it)")
     p.add_argument("--budget", metavar="N", type=positive_int, default=None,
                    help="candidate evaluations (default: [tune] budget)")
     group = p.add_mutually_exclusive_group()
@@ -106,6 +106,16 @@ def run(args: argparse.Namespace) -> int:
     if args.budget is not None:         # the [tune] budget key's range
         read_table({"--budget": args.budget}, {"--budget": TUNE_SCHEMA["budget"]}, file="<cli>", prefix="")
     spec = load_design(args.design)
+    out = Path(args.out) if args.out else _default_out(args.design)     # before the arm's modes are computed
+    if out.resolve() in (Path(args.design).resolve(), Path(spec.plant_file).resolve()):
+        raise DesignError("<cli>", "--out", str(out), "a file other than the start design and its arm file "
+                          f"({Path(spec.plant_file).name}, which the tuned design names)")
+    if not out.parent.is_dir():
+        raise DesignError("<cli>", "--out", str(out), "a file in an existing folder")
+    check_out_file(out)
+    _check_replaced(out)
+    if out.suffix != ".toml":
+        raise DesignError("<cli>", "--out", str(out), "a design file name: a design file ends in .toml")
     models = ModelCache()
     check_design(spec, models)
     if spec.tune is None:
@@ -114,14 +124,6 @@ def run(args: argparse.Namespace) -> int:
     if spec.uncertainty is None:
         raise DesignError(args.design, "uncertainty", "<missing>",
                           "an [uncertainty] table: the scenarios the requirements must hold on")
-    out = Path(args.out) if args.out else _default_out(args.design)
-    if out.resolve() in (Path(args.design).resolve(), Path(spec.plant_file).resolve()):
-        raise DesignError("<cli>", "--out", str(out), "a file other than the start design and its arm file "
-                          f"({Path(spec.plant_file).name}, which the tuned design names)")
-    if not out.parent.is_dir():
-        raise DesignError("<cli>", "--out", str(out), "a file in an existing folder")
-    check_out_file(out)
-    _check_replaced(out)
     report_dir = check_out_folder(Path(args.report) if args.report else Path("reports") / f"tune-{out.stem}",
                                   "--report")
     if out.resolve() == report_dir.resolve() or out.resolve() in report_dir.resolve().parents:

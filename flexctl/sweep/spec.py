@@ -22,9 +22,10 @@ high = 0.05
 * ``normal``: ``mean``, ``std`` and optional truncation ``low``, ``high`` (float parameters only;
   without ``low`` the draws are truncated at the parameter's physical bound: masses >= 0, E > 0...);
   the truncation must keep at least 1 % of the distribution's draws;
-* ``grid``: ``values = [...]``, or ``low``, ``high``, ``count`` (``numpy.linspace``); every grid
-  point is combined with every other grid's (Cartesian product) and with ``samples`` random draws;
-* ``choice``: ``values = [...]``, one drawn at random (equal probabilities) per sample.
+* ``grid``: ``values = [...]`` (at least 2, distinct), or ``low``, ``high``, ``count`` (``count >= 2``,
+  ``numpy.linspace``); every grid point is combined with every other grid's (Cartesian product) and
+  with ``samples`` random draws;
+* ``choice``: ``values = [...]`` (distinct), one drawn at random (equal probabilities) per sample.
 
 Each end of a range (every value of a grid or choice, ``low`` and ``high`` as written) must be a
 value the arm file or design file itself allows: an arm parameter applied to the arm must pass the
@@ -33,6 +34,7 @@ design must pass the design file's (the run's length and budgets, the maneuver's
 """
 from __future__ import annotations
 
+import copy
 import hashlib
 import json
 import math
@@ -46,13 +48,49 @@ from .._validate import (RUN_BUDGET, Field, _shown, all_of, check_budget, folder
                          load_named_file, load_toml, name_check, nonnegative, one_of, positive, read_table)
 from ..design import design_from_mapping
 from ..exceptions import DesignError
-from ..variation import LOWER_BOUNDS, PARAMETERS, apply_to_arm, apply_to_design_mapping, physical_error
+from ..spec import MANEUVER_SCHEMA
+from ..variation import LOWER_BOUNDS, PARAMETERS, apply_to_arm, physical_error
 
-__all__ = ["Distribution", "SweepSpec", "load_sweep", "sweep_from_mapping", "code_fingerprint", "DISTRIBUTIONS",
-           "PLANTS"]
+__all__ = ["Distribution", "SweepSpec", "load_sweep", "sweep_from_mapping", "code_fingerprint",
+           "apply_to_design_mapping", "DISTRIBUTIONS", "PLANTS"]
 
 DISTRIBUTIONS = ("uniform", "normal", "grid", "choice")
 PLANTS = ("reduced", "linear", "nonlinear")
+
+
+def _maneuver_value(maneuver: Mapping[str, Any], key: str) -> Any:
+    """The value of ``[maneuver]`` key ``key`` a design runs: the file's, or the schema's default."""
+    return maneuver.get(key, MANEUVER_SCHEMA[key].default)
+
+
+def apply_to_design_mapping(design: Mapping[str, Any], values: Mapping[str, Any]) -> dict[str, Any]:
+    """A deep copy of a controller design-file mapping with the design parameters applied.
+
+    The maneuver amplitude scales each joint's excursion from its first value:
+    ``theta_k -> theta_0 + (1 + p/100) (theta_k - theta_0)`` for ``theta1_deg`` and
+    ``theta2_deg``; the duration replaces ``duration``.  A key the design leaves out is the
+    value it runs, the ``[maneuver]`` default (:data:`flexctl.spec.MANEUVER_SCHEMA`), and is
+    changed and written as such: the file a sample writes runs what
+    :func:`flexctl.sweep.evaluate.apply_to_spec` makes of the loaded design.  Arm parameters are
+    ignored (they go into the arm file).
+    """
+    out = copy.deepcopy(dict(design))
+    for name, value in values.items():
+        if name == "noise_seed":
+            out.setdefault("measurements", {})["seed"] = int(value)
+        elif name == "maneuver_duration":
+            man = out.setdefault("maneuver", {})
+            old = float(_maneuver_value(man, "duration"))
+            man["duration"] = float(value)
+            if "times" in man and _maneuver_value(man, "kind") == "waypoints":    # the times scale with the motion
+                man["times"] = [t * float(value) / old for t in man["times"]]
+        elif name == "maneuver_amplitude_pct":
+            man = out.setdefault("maneuver", {})
+            scale = 1.0 + value / 100.0
+            for key in ("theta1_deg", "theta2_deg"):
+                path = list(_maneuver_value(man, key))
+                man[key] = [path[0] + scale * (v - path[0]) for v in path]
+    return out
 
 
 @dataclass(frozen=True)
@@ -303,16 +341,29 @@ def _distribution(name: str, table: Any, file: str) -> Distribution:
             vals = tuple(float(v) for v in np.linspace(t["low"], t["high"], t["count"]))
             if is_int:
                 raise DesignError(file, key, dict(raw), f"{name} is an integer parameter: give values = [...]")
-        if len(set(vals)) != len(vals):
-            raise DesignError(file, f"{key}.values", list(vals), "grid values must be distinct")
+        if len(vals) < 2:               # as count >= 2
+            raise DesignError(file, f"{key}.values", list(vals), "at least 2 values for a grid (as count >= 2); "
+                              "a value every sample takes belongs in the arm or design file")
+        _check_distinct(file, key, vals)
         d = Distribution(name, kind, values=tuple(int(v) if is_int else float(v) for v in vals))
     else:
         vals = tuple(raw["values"])
         for v in vals:
             need_int("values", v)
+        _check_distinct(file, key, vals)
         d = Distribution(name, kind, values=tuple(int(v) if is_int else float(v) for v in vals))
     _check_physical(d, file, key)
     return d
+
+
+def _check_distinct(file: str, key: str, values: tuple[Any, ...]) -> None:
+    """Refuse a value a grid or choice lists twice (a grid would run its points twice, a choice
+    would draw it more often than the others), naming the first one repeated."""
+    seen: set[Any] = set()
+    for v in values:
+        if v in seen:
+            raise DesignError(file, f"{key}.values", v, "distinct values (this one is listed more than once)")
+        seen.add(v)
 
 
 #: least share of a truncated normal distribution's draws inside its bounds (the draws are retried
