@@ -20,7 +20,7 @@ from .exceptions import DesignError
 __all__ = ["Field", "REQUIRED", "read_table", "load_toml", "positive", "nonnegative",
            "one_of", "in_range", "bounded", "at_least", "all_of", "int_at_most", "int_at_least", "int_in_range",
            "name_check", "folder_name_check", "file_kind", "expect_kind", "load_named_file",
-           "check_arguments", "check_record", "count_argument", "same_length", "channels",
+           "check_arguments", "check_record", "usable_cpus", "count_argument", "same_length", "channels",
            "check_budget", "format_bytes", "MEMORY_BUDGET", "FLOP_BUDGET", "SAMPLE_BUDGET", "STEP_BUDGET",
            "RUN_BUDGET", "MAX_FILE_BYTES", "NUMERIC_LIMIT", "NAME_MAX_CHARS", "FILE_KINDS", "MASS_MODELS",
            "BOUNDARY_CONDITIONS"]
@@ -444,6 +444,17 @@ def format_bytes(n: float) -> str:
             return f"{n:.3g} {unit}" if unit != "B" else f"{int(n)} B"
         n /= 1024
     raise AssertionError  # pragma: no cover
+
+
+def usable_cpus() -> int:
+    """The CPUs this process may run on (its affinity; the CPU count where there is none): the
+    default and the cap of every local worker count."""
+    import os
+
+    try:
+        return max(len(os.sched_getaffinity(0)), 1)
+    except AttributeError:                      # not Linux
+        return max(os.cpu_count() or 1, 1)
 
 
 def check_budget(file: str, key: str, value: Any, what: str, *, nbytes: float | None = None,

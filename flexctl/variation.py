@@ -3,12 +3,12 @@
 The one table of them, read by a sweep file's ``[parameters]`` (:mod:`flexctl.sweep`) and by a
 design file's ``[uncertainty]`` (:mod:`flexctl.uncertainty`), so that both describe plant
 variation the same way.  Every parameter has a unit, a kind (``float`` or ``int``) and a
-target: the nominal arm (:class:`~flexctl.params.ArmParams`, changed here by :func:`apply_to_arm`
-through ``dataclasses.replace``) or the nominal controller design, which only sweeps vary: its file's
-mapping is changed by :func:`flexctl.sweep.spec.apply_to_design_mapping` and the loaded record by
-:func:`flexctl.sweep.evaluate.apply_to_spec`, in the sweep package because they read the design's
-``[maneuver]`` defaults (:data:`flexctl.spec.MANEUVER_SCHEMA`), and the design records import
-:mod:`flexctl.uncertainty`, which imports this module.  Percent parameters are relative changes of the nominal value:
+target.  Arm parameters change the nominal arm (:class:`~flexctl.params.ArmParams`), through
+:func:`apply_to_arm`.  Design parameters, which only sweeps vary, change the controller design:
+its file's mapping by :func:`flexctl.sweep.spec.apply_to_design_mapping` and the loaded record by
+:func:`flexctl.sweep.evaluate.apply_to_spec`.  Those live in the sweep package because they read
+the ``[maneuver]`` defaults of :mod:`flexctl.spec`, which imports this module (through
+:mod:`flexctl.uncertainty`).  Percent parameters are relative changes of the nominal value:
 ``link1_E_pct = -10`` is ``E1 * 0.9``.
 """
 from __future__ import annotations

@@ -300,7 +300,7 @@ def test_export_into_a_folder_holding_a_folder_of_a_files_name(work, capsys):
 def test_more_local_workers_than_the_machine_can_run(command, low, work, capsys):
     """--workers 100000 started that many worker processes (each a Python process holding the
     models); at most 4 per usable CPU."""
-    from flexctl.cli._common import usable_cpus
+    from flexctl._validate import usable_cpus
 
     cpus = usable_cpus()
     (work / "start.toml").write_text((DESIGNS / "lqg_robust_start.toml").read_text())

@@ -65,20 +65,12 @@ def whole_number_in(low: int, high: int, why: str):
 WORKERS_PER_CPU = 4
 
 
-def usable_cpus() -> int:
-    """The CPUs this process may run on."""
-    import os
-
-    try:
-        return max(len(os.sched_getaffinity(0)), 1)
-    except AttributeError:                      # not Linux
-        return max(os.cpu_count() or 1, 1)
-
-
 def worker_processes(low: int):
     """An argparse type: a number of local worker processes, a whole number from ``low`` to
     :data:`WORKERS_PER_CPU` per usable CPU."""
     def parse(text: str) -> int:
+        from .._validate import usable_cpus
+
         cpus = usable_cpus()
         return whole_number_in(low, WORKERS_PER_CPU * cpus, f"at most {WORKERS_PER_CPU} worker processes per usable "
                                f"CPU; this machine has {cpus}")(text)

@@ -58,10 +58,9 @@ def machine_description() -> dict[str, Any]:
     mem = _read("/proc/meminfo", "memtotal")
     if mem and mem.endswith("kB") and mem[:-2].strip().isdigit():
         mem = f"{int(mem[:-2]) / 2**20:.1f} GiB"
-    try:
-        usable = len(os.sched_getaffinity(0))
-    except AttributeError:      # pragma: no cover - not Linux
-        usable = os.cpu_count()
+    from .._validate import usable_cpus
+
+    usable = usable_cpus()
     return {"cpu": _read("/proc/cpuinfo", "model name") or platform.processor() or platform.machine(),
             "logical_cpus": os.cpu_count(), "usable_cpus": usable, "memory": mem,
             "os": platform.platform(), "blas": blas_info(), "load_average": _read_load(), "software": versions()}

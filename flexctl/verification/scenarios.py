@@ -367,10 +367,9 @@ class ScenarioStudy:
 
 def default_workers() -> int:
     """Worker processes of :func:`verify_scenarios` by default: the cores this process may run on."""
-    try:
-        return max(len(os.sched_getaffinity(0)), 1)
-    except AttributeError:                      # not Linux
-        return max(os.cpu_count() or 1, 1)
+    from .._validate import usable_cpus
+
+    return usable_cpus()
 
 
 #: (task function, its context) in a worker process of :class:`_ScenarioPool`

@@ -74,6 +74,7 @@ TIMING_KEYS = frozenset({"solve_time", "solve_time_s", "synthesis_time_s", "sdp_
 
 #: relative tolerance of :func:`differences` on the machine that computed the stored values
 RTOL = 1e-12
+ATOL = 1e-18        # a quantity that is 0 in one run and rounding noise in the other
 #: relative and absolute (SI: rad, m, s, 1) tolerances on a machine whose arithmetic differs
 #: (:func:`machine`): the rounding there is amplified through the Riccati equations, the
 #: simulations and the step check.  Measured by changing the BLAS kernel alone
@@ -94,7 +95,6 @@ SDP_KINDS = ("hinf",)
 _ARITHMETIC_DISTRIBUTIONS = ("numba", "llvmlite", "osqp", "daqp", "qdldl", "scs")
 #: modules whose import loads a BLAS library (:func:`machine` lists them all)
 _BLAS_MODULES = ("numpy", "scipy.linalg", "cvxpy", "clarabel", "scs", "osqp", "casadi", "control", "slycot")
-ATOL = 1e-18        # a quantity that is 0 in one run and rounding noise in the other
 #: checks whose value and note come from the closed-loop eigen-analysis
 EIGEN_CHECKS = ("closed_loop_stable", "min_damping")
 #: largest relative change of an eigen-analysis number that ``--eigen`` accepts (rounding)
@@ -151,9 +151,11 @@ def machine() -> dict:
 def controller_record(controller) -> dict | None:
     """The continuous ``e -> u`` controller of an SDP-built design (:data:`SDP_KINDS`) as plain
     lists, with its ``gamma_lmi`` and the ``gamma_tol`` it was solved to; None for other kinds."""
+    from flexctl.verification.robustness import feedback_controller
+
     if controller.kind not in SDP_KINDS:
         return None
-    K = controller.lti if controller.factory is None else controller.factory.linear_equivalent
+    K = feedback_controller(controller)
     rec = {k: [[float(x) for x in row] for row in getattr(K, k)] for k in ("A", "B", "C", "D")}
     return {**rec, "gamma_lmi": float(controller.info["gamma_lmi"]),
             "gamma_tol": float(controller.settings["gamma_tol"])}
@@ -168,8 +170,9 @@ def with_controller(controller, record: dict):
     import numpy as np
 
     from flexctl.synthesis.hinf import HinfFactory
+    from flexctl.verification.robustness import feedback_controller
 
-    old = controller.lti if controller.factory is None else controller.factory.linear_equivalent
+    old = feedback_controller(controller)
     K = control.ss(*(np.array(record[k], float).reshape(np.shape(getattr(old, k))) for k in ("A", "B", "C", "D")),
                    inputs=old.input_labels, outputs=old.output_labels)
     if controller.factory is None:
