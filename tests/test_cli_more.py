@@ -72,7 +72,7 @@ def test_sweep_design_key_that_is_not_a_design_names_the_sweep_key(key, written,
 @pytest.mark.parametrize("command", ["sweep", "check"])
 def test_error_inside_a_sweeps_design_names_the_design_and_makes_no_folder(command, work, capsys):
     """A bad key in the design a sweep names is found when the sweep file is read: the results
-    folder is not made (it was, holding sweep.json), and design --check of the sweep file refuses it."""
+    folder is not made, and design --check of the sweep file refuses it."""
     text = (work / "lqg.toml").read_text()
     assert text.count("r = [100.0, 100.0]") == 1
     (work / "bad.toml").write_text(text.replace("r = [100.0, 100.0]", "r = [-1.0, 100.0]"))
@@ -113,7 +113,7 @@ def test_sweep_name_is_one_folder_name(name, shown, allowed, work, capsys):
 ], ids=["outside-the-file's-bounds", "below-the-physical-bound"])
 def test_normal_distribution_its_truncation_all_but_removes(table, bounds, share, work, capsys):
     """A truncated normal distribution that keeps (almost) no draw is refused where it is written
-    (it was accepted, and drawing it failed with a line naming '<input>' instead of the file)."""
+    by the file and key, not at draw time."""
     path = _sweep_file(work, 'design = "lqg.toml"',
                        f'[parameters.payload_mass]\ndistribution = "normal"\n{table}\n')
     one_line_error(capsys, ["sweep", str(path), "--workers", "0"],
@@ -150,7 +150,7 @@ def test_sweep_evaluate_that_is_not_a_function(evaluate, work, capsys):
     ("--only", "--report-only", "verifies one sample and writes no report"),
 ])
 def test_sweep_options_that_contradict_each_other(first, second, does, work, capsys):
-    """Each pair was accepted, the second option silently ignored."""
+    """Each pair is refused: the second option would be ignored."""
     argv = ["sweep", "sweep_payload.toml", "--workers", "0", second]
     argv += [first, "64f9d8fc71dd69b3"] if first == "--only" else [first]
     one_line_error(capsys, argv, f"key '{second}': value 'with {first}': not with {first}, which {does}")
@@ -187,7 +187,7 @@ def test_empty_output_name_is_refused(argv, option, work, capsys):
 
 
 def test_bench_out_named_like_its_markdown_table(work, capsys):
-    """bench writes the table next to --out as <name>.md: --out b.md was overwritten by the table."""
+    """bench writes the table next to --out as <name>.md: an --out the table would overwrite is refused."""
     folder = work / "benchmarks"
     folder.mkdir()
     (folder / "bench_marker.py").write_text("from pathlib import Path\nPath(__file__).with_name('ran').write_text('1')\n"
@@ -223,9 +223,9 @@ def test_bench_out_named_like_its_markdown_table(work, capsys):
 ], ids=["elements-over-the-fe-budget", "payload-over-the-arm-files-range", "stiffness-over-diamond",
         "duration-under-10-samples", "duration-over-an-hour", "amplitude-over-a-turn"])
 def test_sweep_range_end_the_design_cannot_run(table, key, value, allowed, work, capsys):
-    """The end of a range is checked as the arm or design file's own value would be (each such sample
-    was a failed row, a plant outside the arm file's physical ranges, or a dense eigen-analysis of 8002
-    coordinates on a worker)."""
+    """The end of a range is checked as the arm or design file's own value would be, so that no sample
+    becomes a failed row, a plant outside the arm file's physical ranges, or a dense eigen-analysis of
+    8002 coordinates on a worker."""
     path = _sweep_file(work, 'design = "lqg.toml"', table + "\n")
     from flexctl.variation import PARAMETERS
 
@@ -298,8 +298,7 @@ def test_export_into_a_folder_holding_a_folder_of_a_files_name(work, capsys):
 
 @pytest.mark.parametrize("command, low", [("sweep", 0), ("tune", 1)])
 def test_more_local_workers_than_the_machine_can_run(command, low, work, capsys):
-    """--workers 100000 started that many worker processes (each a Python process holding the
-    models); at most 4 per usable CPU."""
+    """Each worker is a Python process holding the models: at most 4 per usable CPU."""
     from flexctl._validate import usable_cpus
 
     cpus = usable_cpus()
@@ -393,8 +392,8 @@ def test_sweep_report_only_of_another_sweeps_results(work, monkeypatch, capsys):
 ], ids=["model-on-the-linear-plant", "rho-inf-on-the-linear-plant", "frame-of-the-default-model",
         "frame-of-corotational"])
 def test_simulate_option_the_run_would_ignore(argv, key, value, allowed, work, capsys):
-    """A nonlinear-plant option where it is not used was ignored: --plant linear --model floating-frame
-    ran the linear plant alone, --frame root ran the corotational model."""
+    """A nonlinear-plant option where it is not used is refused: --model with --plant linear, --frame
+    with the corotational model."""
     one_line_error(capsys, ["simulate", SEED, "--elements", "2", "--duration", "0.01", "--out", "figs", *argv],
                    f"key '{key}': value {value}: {allowed}")
     assert _files(work) == _START
@@ -425,7 +424,7 @@ def test_tune_report_folder_that_is_the_tuned_design_file(report, work, capsys):
 
 @pytest.mark.parametrize("value", ["100000000000000000000", "604801", "0"])
 def test_bench_timeout_out_of_range(value, work, capsys):
-    """--timeout 1e20 was an OverflowError traceback from subprocess; the largest is one week."""
+    """--timeout at most one week (1e20 would overflow subprocess's timeout)."""
     folder = work / "benchmarks"
     folder.mkdir()
     (folder / "bench_marker.py").write_text("print('{\"ratio\": 1.0}')\n")
@@ -454,8 +453,7 @@ def test_tune_budget_over_the_run_budget(where, work, capsys):
     (["--duration", "1", "--dt", "1e-320"], "--dt", "1e-320"),
 ])
 def test_simulate_step_count_beyond_a_float(argv, key, value, work, capsys):
-    """duration / dt overflowing to inf was an OverflowError traceback (its integer) before the
-    budget check."""
+    """duration / dt overflowing to inf is refused by the step budget, not by int() of it."""
     one_line_error(capsys, ["simulate", SEED, "--elements", "2", *argv],
                    f"key '{key}': value {value}:", "would need inf controller samples (budget 1e+06) and inf "
                    "nonlinear integrator steps (budget 4e+06); a longer --dt or a shorter --duration")
@@ -518,7 +516,7 @@ def test_sweep_results_row_that_is_not_one(line, shown, cheap_results, capsys):
 
 
 def test_sweep_workers_with_a_scheduler(work, capsys):
-    """--workers with --scheduler was ignored (the scheduler's workers ran the sweep), as tune refuses."""
+    """--workers with --scheduler is refused (the scheduler's workers run the sweep), as tune refuses it."""
     one_line_error(capsys, ["sweep", "sweep_payload.toml", "--scheduler", "tcp://127.0.0.1:1", "--workers", "4"],
                    "argument --workers: not allowed with argument --scheduler")
     assert _files(work) == _START
@@ -531,7 +529,7 @@ def test_sweep_workers_with_a_scheduler(work, capsys):
 ])
 def test_tune_out_that_would_replace_another_kind_of_file(out, what, work, capsys):
     """An existing --out is replaced only when it is a controller design: a sweep file or a text file
-    was overwritten by the tuned design after the run."""
+    is refused before the run."""
     (work / "start.toml").write_text((DESIGNS / "lqg_robust_start.toml").read_text())
     (work / "notes.txt").write_bytes(b"\x00notes")
     before = {p.name: p.read_bytes() for p in work.iterdir()}
@@ -548,7 +546,7 @@ def test_tune_out_that_would_replace_another_kind_of_file(out, what, work, capsy
      "'raisemod' cannot be imported: RuntimeError: no license)"),
 ], ids=["relative-name", "syntax-error", "error-at-import"])
 def test_sweep_evaluate_module_that_cannot_be_imported(module, text, cause, work, monkeypatch, capsys):
-    """A relative module name, or an error inside the user's module, was a traceback."""
+    """A relative module name, or an error inside the user's module, is one line."""
     if text is not None:
         (work / f"{module}.py").write_text(text)
     monkeypatch.syspath_prepend(str(work))
@@ -574,7 +572,7 @@ def test_sweep_evaluate_function_of_a_frozen_module(work, capsys):
 
 @pytest.mark.parametrize("command", ["sweep", "tune"])
 def test_scheduler_address_that_is_not_a_url(command, work, capsys):
-    """An unclosed IPv6 bracket was a ValueError traceback from urlsplit."""
+    """An unclosed IPv6 bracket is one line (urlsplit raises ValueError on it)."""
     (work / "start.toml").write_text((DESIGNS / "lqg_robust_start.toml").read_text())
     design = "sweep_payload.toml" if command == "sweep" else "start.toml"
     one_line_error(capsys, [command, design, "--scheduler", "tcp://[::1"],

@@ -56,7 +56,7 @@ def test_sample_design_of_default_angles_moves_the_scaled_amplitude(work):
 
 def test_sweep_amplitude_end_beyond_a_turn_of_the_default_angles_is_refused(work, capsys):
     """The range end 400 % makes the default 90-degree move 450 degrees: refused as the design file
-    refuses it (it was accepted: the default was never scaled)."""
+    refuses it: the default angles are scaled too."""
     design = _without_angles(work)
     path = _sweep_file(work, 'design = "default_angles.toml"',
                        '[parameters.maneuver_amplitude_pct]\ndistribution = "grid"\nvalues = [0.0, 400.0]\n')
@@ -70,7 +70,7 @@ def test_sweep_amplitude_end_beyond_a_turn_of_the_default_angles_is_refused(work
 
 @pytest.mark.parametrize("name", ["x.txt", "tuned", "x.toml.bak", ".toml"])
 def test_tune_out_that_is_not_a_toml_file_name(name, work, capsys, monkeypatch):
-    """--out x.txt was accepted and the tuned design written there; refused before the arm's modes
+    """--out x.txt, not a design file name, is refused before the arm's modes
     are computed (and before the missing [tune] table of lqg.toml is found)."""
     import flexctl.pipeline
 
@@ -117,8 +117,7 @@ _C_FILES = ["lqg_controller.c", "lqg_controller.h", "lqg_controller_check.c"]
 
 
 def test_export_error_on_the_third_file_writes_none(small_lqg, tmp_path, monkeypatch):
-    """A write error on the third C file: the first two were left in the new folder; now neither
-    the folder nor a temporary folder is left."""
+    """A write error on the third C file: neither the folder nor a temporary folder is left."""
     from flexctl.export import export_design
 
     spec, controller, cache = small_lqg
@@ -170,8 +169,8 @@ def test_export_interrupted_on_the_third_file(work, monkeypatch, capsys):
     ("sigma", "dsigma"), ("lc", "dlc"), ("efault", "ddefault"),
 ])
 def test_c_prefix_is_never_reserved_nor_a_keyword(name, prefix):
-    """A leading ``_`` (``__x``, ``_X``: C11 7.1.3) and C keywords were kept, and names that make
-    the generated ``<p>_step`` or ``<P>_NU`` reserved (``strain_step``, ``ERROR_NU``); ``efault``
+    """A leading ``_`` (``__x``, ``_X``: C11 7.1.3), C keywords, and names that make
+    the generated ``<p>_step`` or ``<P>_NU`` reserved (``strain_step``, ``ERROR_NU``) get a leading ``d``; ``efault``
     gets a ``d`` twice (``default`` is a keyword)."""
     from flexctl.export._ctext import c_identifier
 
@@ -192,7 +191,7 @@ def test_c_prefix_of_a_name_the_standard_leaves_free(name, prefix):
 # --------------------------------------------------------------------------- sweep options and lists
 
 def test_sweep_scheduler_with_report_only(work, capsys):
-    """--scheduler with --report-only was silently ignored (no sample runs)."""
+    """--scheduler with --report-only is refused (no sample runs, so it would be ignored)."""
     one_line_error(capsys, ["sweep", "sweep_payload.toml", "--scheduler", "tcp://127.0.0.1:9", "--report-only"],
                    "<cli>: key '--scheduler': value 'with --report-only': not with --report-only, which rebuilds "
                    "the report from the results on disk, running no sample")
@@ -205,7 +204,7 @@ def test_sweep_scheduler_with_report_only(work, capsys):
     ("payload_mass", "grid", "[0.0, 0.01, 0.01]", "0.01"),
 ], ids=["choice-float", "choice-int", "grid"])
 def test_sweep_list_repeating_a_value(parameter, kind, values, shown, work, capsys):
-    """A choice listing a value twice was accepted (drawn twice as often); the line names the value."""
+    """A choice listing a value twice (it would be drawn twice as often) is refused, naming the value."""
     path = _sweep_file(work, 'design = "lqg.toml"', f'[parameters.{parameter}]\ndistribution = "{kind}"\n'
                                                     f'values = {values}\n')
     one_line_error(capsys, ["design", "--check", str(path)],
@@ -214,7 +213,7 @@ def test_sweep_list_repeating_a_value(parameter, kind, values, shown, work, caps
 
 
 def test_sweep_grid_of_one_value(work, capsys):
-    """A grid of one value was accepted while a grid by count needs count >= 2."""
+    """A grid needs at least 2 values, as a grid by count needs count >= 2."""
     path = _sweep_file(work, 'design = "lqg.toml"', '[parameters.payload_mass]\ndistribution = "grid"\n'
                                                     'values = [0.01]\n')
     one_line_error(capsys, ["design", "--check", str(path)],
@@ -225,7 +224,7 @@ def test_sweep_grid_of_one_value(work, capsys):
 # --------------------------------------------------------------------------- numpy booleans
 
 def test_records_take_numpy_booleans_as_bools():
-    """np.bool_ for a bool field was refused ('value np.True_: must be true or false')."""
+    """np.bool_ for a bool field is taken as a bool."""
     from flexctl.spec import Requirements, VerificationSettings
 
     v = VerificationSettings(step_check=np.bool_(False))
