@@ -8,9 +8,12 @@ which both classes inherit after their own keys (``_LQGKeys``, ``_MPCKeys``), so
 its key order.
 The table's schema, the :class:`~flexctl._validate.Field` mapping the design-file loader and
 the syntheses validate with (:meth:`_Settings.schema`), is derived from it, so construction in
-Python and a design file run the same validation and raise the same
-:class:`~flexctl.exceptions.DesignError`.  The design-file loader builds them with
-``from_mapping``.
+Python and a design file run the same rules: the design file's table through ``from_mapping``
+(a :class:`~flexctl.exceptions.DesignError` naming the file and the dotted key, ``lqg.r``), a
+record built or changed in Python as the records of :mod:`flexctl.spec` are
+(:func:`~flexctl._validate.check_record`: a :class:`~flexctl.exceptions.DesignError` naming the
+class and the field, ``<LQGSettings>`` and ``r``; numpy numbers and sequences taken as the Python
+numbers and tuples they hold).
 
 Settings are also read-only mappings (``settings["r"]``, ``dict(settings)``), the form the
 synthesis code reads.  Units are SI; per-channel values are tuples (one value for every
@@ -26,7 +29,7 @@ import dataclasses
 from collections.abc import Iterator, Mapping
 from typing import Any, ClassVar, TypeVar
 
-from ._validate import Check, Field, in_range, int_at_least, nonnegative, one_of, positive, read_table
+from ._validate import Check, Field, check_record, in_range, int_at_least, nonnegative, one_of, positive, read_table
 
 __all__ = ["LQGSettings", "HinfSettings", "MPCSettings", "SETTINGS", "LQG_SCHEMA", "HINF_SCHEMA", "MPC_SCHEMA",
            "SDP_SOLVERS", "HINF_METHODS", "HINF_REBUILDS", "W3_SHAPES", "UNCERTAINTIES", "W3_PLANTS", "QP_SOLVERS",
@@ -67,9 +70,7 @@ class _Settings(Mapping):
     TABLE: ClassVar[str] = ""
 
     def __post_init__(self) -> None:
-        values = read_table(_plain(self._values()), self.schema(), file="<settings>", prefix=self.TABLE)
-        for name, value in values.items():
-            object.__setattr__(self, name, value)
+        check_record(self, self.schema(), f"<{type(self).__name__}>")
 
     @classmethod
     def schema(cls) -> dict[str, Field]:

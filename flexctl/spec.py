@@ -990,8 +990,9 @@ class DesignSpec:
     torque_limit : tuple of float
         |tau_j| limits (N m) on the total torque.
     controller_settings : LQGSettings, HinfSettings or MPCSettings
-        The controller's own table (:mod:`flexctl.settings`), validated by its schema (a keyword
-        argument).
+        The controller's own table (:mod:`flexctl.settings`, the record of ``controller``), which
+        checks itself by its table's schema (a keyword argument); its per-channel lists against the
+        measurements and the reduction are checked by the loader.
     expected : str
         ``pass``, or ``fail`` for a design kept as a deliberate failure (``expected_reason`` says why).
     uncertainty : UncertaintySpec or None
@@ -1013,7 +1014,8 @@ class DesignSpec:
         spans the tables (the sample time against the maneuver, the modes against the arm) is
         the loader's (:func:`flexctl.design.load_design`).
     TypeError
-        For a table that is not its record (an ``arm`` that is not an :class:`ArmParams`, ...).
+        For a table that is not its record (an ``arm`` that is not an :class:`ArmParams`, ...; a
+        ``controller_settings`` that is not the settings record of ``controller``, :data:`flexctl.settings.SETTINGS`).
 
     Examples
     --------
@@ -1056,6 +1058,10 @@ class DesignSpec:
             if not isinstance(value, kind) and not (value is None and name in ("uncertainty", "stress", "tune")):
                 raise TypeError(f"{where}: {name} must be {kind.__name__}, not {type(value).__name__}")
         values = check_record(self, _DESIGN_FIELDS, where)
+        settings = SETTINGS[values["controller"]]
+        if not isinstance(self.controller_settings, settings):
+            raise TypeError(f"{where}: controller_settings must be {settings.__name__} (controller = "
+                            f"{values['controller']!r}), not {type(self.controller_settings).__name__}")
         object.__setattr__(self, "torque_limit", per_torque(values["torque_limit"], file=where, key="torque_limit"))
         if (allowed := expected_reason_error(values["expected"], values["expected_reason"])) is not None:
             raise DesignError(where, "expected_reason", _shown(values["expected_reason"]) or "<missing>", allowed)

@@ -73,16 +73,16 @@ def test_design_file_loader_builds_the_settings(kind):
 def test_settings_validate_like_the_design_file():
     s = LQGSettings(q_tip=1e5, r=[100, 100])                               # lists and ints accepted
     assert s.r == (100.0, 100.0) and s["q_tip"] == 1e5 and s.variant == "discrete"
-    with pytest.raises(DesignError, match="lqg.r"):
+    with pytest.raises(DesignError, match=r"<LQGSettings>: key 'r'"):
         LQGSettings(r=(-1.0, 1.0))
-    with pytest.raises(DesignError, match="mpc.solver"):
+    with pytest.raises(DesignError, match=r"<MPCSettings>: key 'solver'"):
         MPCSettings(solver="no-such-solver")
     with pytest.raises(DesignError, match="hinf.w1_gnai"):
         HinfSettings.from_mapping({"w1_gnai": 1.0}, file="x.toml")
     with pytest.raises(dataclasses.FrozenInstanceError):
         s.q_tip = 0.0
     assert s.replace(q_tip=0.0).q_tip == 0.0 and s.q_tip == 1e5
-    with pytest.raises(DesignError, match="lqg.rolloff_hz"):
+    with pytest.raises(DesignError, match=r"<LQGSettings>: key 'rolloff_hz'"):
         s.replace(rolloff_hz=-1.0)
     assert hash(s) == hash(LQGSettings(q_tip=1e5, r=(100.0, 100.0)))
 

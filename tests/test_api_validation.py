@@ -1,7 +1,7 @@
 """Bad arguments to the Python API are refused up front with one line naming the argument, its value
 and what is allowed, by the same rules as the design file's keys: the records a design is built
 from (``DesignSpec``, ``ReductionSpec``, ``MeasurementSpec``, ``ManeuverSpec``, ``Requirements``,
-``VerificationSettings``) and the arm (``LinkParams``, ``ArmParams``), the element and mode counts of
+``VerificationSettings``, the controller settings ``LQGSettings``, ``HinfSettings``, ``MPCSettings``) and the arm (``LinkParams``, ``ArmParams``), the element and mode counts of
 the model builders, and the simple arguments of the pipeline's entry points."""
 from __future__ import annotations
 
@@ -437,6 +437,58 @@ def test_one_noise_value_stands_for_every_output_as_in_the_file():
     assert m.outputs == ("theta1", "alpha", "tip") and m.noise_std == (1e-5,) * 3 and type(m.seed) is int
 
 
+# -- controller settings (LQGSettings, HinfSettings, MPCSettings) ------------------------------------
+
+@pytest.mark.parametrize("record, change, key, fragments", [
+    ("LQGSettings", dict(r=(-1.0, 1.0)), "r", ("value [-1.0, 1.0]", "must be > 0")),
+    ("LQGSettings", dict(r=-1.0), "r", ("value -1.0", "must be a non-empty list of numbers")),
+    ("LQGSettings", dict(q_tip=float("nan")), "q_tip", ("value nan", "must be a finite number (no nan or inf)")),
+    ("LQGSettings", dict(variant="tustin"), "variant", ("value 'tustin'", "must be one of 'continuous', 'discrete'")),
+    ("LQGSettings", dict(integral="yes"), "integral", ("value 'yes'", "must be true or false")),
+    ("MPCSettings", dict(horizon=0), "horizon", ("value 0", "must be an integer >= 1")),
+    ("MPCSettings", dict(horizon=2.5), "horizon", ("value 2.5", "must be an integer")),
+    ("MPCSettings", dict(solver="gurobi"), "solver", ("value 'gurobi'", "must be one of 'daqp', 'qpoases'")),
+    ("MPCSettings", dict(measurement_noise=(-1e-5,)), "measurement_noise", ("value [-1e-05]", "must be >= 0")),
+    ("HinfSettings", dict(w3_margin=0.5), "w3_margin", ("value 0.5", "must lie in [1, 10]")),
+    ("HinfSettings", dict(w1_dc_gain=()), "w1_dc_gain", ("value []", "must be a non-empty list of numbers")),
+])
+def test_bad_controller_settings_are_refused_naming_the_field(record, change, key, fragments):
+    _refused(lambda: getattr(flexctl, record)(**change), f"<{record}>", key, *fragments)
+
+
+def test_a_changed_controller_setting_is_checked_too():
+    from dataclasses import replace
+
+    _refused(lambda: flexctl.LQGSettings().replace(rolloff_hz=-1.0), "<LQGSettings>", "rolloff_hz",
+             "value -1.0", "must be >= 0")
+    _refused(lambda: replace(flexctl.MPCSettings(), horizon=-3), "<MPCSettings>", "horizon",
+             "value -3", "must be an integer >= 1")
+
+
+def test_controller_settings_take_numpy_values_as_python_numbers():
+    s = flexctl.LQGSettings(r=np.array([10.0, 20.0]), q_tip=np.float32(1e5), integral=np.bool_(True))
+    assert s.r == (10.0, 20.0) and type(s.r[0]) is float and s.q_tip == 1e5 and type(s.q_tip) is float
+    assert s.integral is True
+    m = flexctl.MPCSettings(horizon=np.int64(20), q_joint=[1000, 1000])
+    assert m.horizon == 20 and type(m.horizon) is int and m.q_joint == (1000.0, 1000.0)
+    assert m == flexctl.MPCSettings(horizon=20)
+
+
+@pytest.mark.parametrize("kind, key, value, allowed", [
+    ("lqg", "r", [-1.0, 1.0], "must be > 0"),
+    ("lqg", "variant", "tustin", "must be one of 'continuous', 'discrete'"),
+    ("lqg", "q_tipp", 1.0, "unknown key; allowed keys here: "),
+])
+def test_the_design_file_keeps_its_controller_messages(kind, key, value, allowed):
+    from flexctl.design import design_from_mapping
+
+    data = _design()
+    data[kind] = {**data[kind], key: value}
+    with pytest.raises(DesignError) as info:
+        design_from_mapping(data, file="lqg.toml", base=LQG.parent)
+    assert str(info.value).startswith(f"lqg.toml: key '{kind}.{key}': value {value!r}: {allowed}")
+
+
 # -- DesignSpec ---------------------------------------------------------------------------------------
 
 @pytest.fixture(scope="module")
@@ -471,6 +523,14 @@ def test_a_bad_design_is_refused_naming_the_field(lqg_spec, change, key, fragmen
     (dict(reduction=None), "<DesignSpec>: reduction must be ReductionSpec, not NoneType"),
     (dict(verification={"max_step": 1e-4}), "<DesignSpec>: verification must be VerificationSettings, not dict"),
     (dict(uncertainty=3), "<DesignSpec>: uncertainty must be UncertaintySpec, not int"),
+    (dict(controller_settings=flexctl.MPCSettings()),
+     "<DesignSpec>: controller_settings must be LQGSettings (controller = 'lqg'), not MPCSettings"),
+    (dict(controller="hinf"),
+     "<DesignSpec>: controller_settings must be HinfSettings (controller = 'hinf'), not LQGSettings"),
+    (dict(controller_settings={"r": (1.0, 1.0)}),
+     "<DesignSpec>: controller_settings must be LQGSettings (controller = 'lqg'), not dict"),
+    (dict(controller_settings=None),
+     "<DesignSpec>: controller_settings must be LQGSettings (controller = 'lqg'), not NoneType"),
 ])
 def test_a_design_of_other_records_is_a_type_error(lqg_spec, change, text):
     from dataclasses import replace
