@@ -18,7 +18,7 @@ if TYPE_CHECKING:
 from .exceptions import DesignError
 
 __all__ = ["Field", "REQUIRED", "read_table", "load_toml", "positive", "nonnegative",
-           "one_of", "in_range", "bounded", "at_least", "all_of", "int_at_most", "int_at_least", "int_in_range",
+           "one_of", "in_range", "bounded", "all_of", "int_at_most", "int_at_least", "int_in_range",
            "name_check", "folder_name_check", "file_kind", "expect_kind", "load_named_file",
            "check_arguments", "check_record", "usable_cpus", "count_argument", "same_length", "channels",
            "check_budget", "format_bytes", "MEMORY_BUDGET", "FLOP_BUDGET", "SAMPLE_BUDGET", "STEP_BUDGET",
@@ -99,22 +99,14 @@ def in_range(lo: float, hi: float, *, lo_open: bool = False, hi_open: bool = Fal
 
 
 def bounded(lo: float, hi: float, unit: str = "", *, lo_open: bool = True, why: str = "") -> Check:
-    """A physical range: ``lo < v <= hi`` (``lo <= v`` with ``lo_open=False``), as
-    "must be > 0 and <= 100 m (why)"."""
+    """A physical range: ``lo < v <= hi`` (``lo <= v`` with ``lo_open=False``; no upper end with
+    ``hi = math.inf``), as "must be > 0 and <= 100 m (why)" or "must be >= 2.5e-13 s (why)"."""
     def check(v: Any) -> str | None:
         if (v > lo if lo_open else v >= lo) and v <= hi:
             return None
         u = f" {unit}" if unit else ""
-        return (f"must be {'>' if lo_open else '>='} {lo:g}{u} and <= {hi:g}{u}" + (f" ({why})" if why else ""))
-    return check
-
-
-def at_least(lo: float, unit: str = "", *, why: str = "") -> Check:
-    """``v >= lo``, as "must be >= 2.5e-13 s (why)"."""
-    def check(v: Any) -> str | None:
-        if v >= lo:
-            return None
-        return f"must be >= {lo:g}" + (f" {unit}" if unit else "") + (f" ({why})" if why else "")
+        upper = f" and <= {hi:g}{u}" if hi < math.inf else ""
+        return f"must be {'>' if lo_open else '>='} {lo:g}{u}{upper}" + (f" ({why})" if why else "")
     return check
 
 

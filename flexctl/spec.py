@@ -29,7 +29,7 @@ from typing import TYPE_CHECKING, Any, Mapping, Sequence
 
 import numpy as np
 
-from ._validate import (STEP_BUDGET, Field, _shown, all_of, at_least, bounded, channels, check_record, in_range,
+from ._validate import (STEP_BUDGET, Field, _shown, all_of, bounded, channels, check_record, in_range,
                         int_at_least, int_in_range, name_check, nonnegative, one_of, positive, same_length)
 from .exceptions import DesignError
 from .params import ArmParams
@@ -619,9 +619,10 @@ MIN_SAMPLE_TIME = 1e-6
 MIN_STEP = MIN_SAMPLE_TIME / STEP_BUDGET
 
 #: ``max_step`` as a :class:`VerificationSettings` built in Python allows it
-_MAX_STEP = Field("float", 6.25e-5, all_of(positive, at_least(MIN_STEP, "s", why=f"a {MIN_SAMPLE_TIME:g} s sample in "
-                                                              f"at most {STEP_BUDGET:.3g} integrator steps, the "
-                                                              "budget of a whole run")),
+_MAX_STEP = Field("float", 6.25e-5, all_of(positive, bounded(MIN_STEP, math.inf, "s", lo_open=False,
+                                                              why=f"a {MIN_SAMPLE_TIME:g} s sample in at most "
+                                                              f"{STEP_BUDGET:.3g} integrator steps, the budget of "
+                                                              "a whole run")),
                   doc="largest step (s) of the nonlinear plant's integrator (it divides the controller sample)")
 
 #: the design file's ``[verification]`` keys: what a :class:`VerificationSettings` allows (its fields,

@@ -383,6 +383,14 @@ def test_verification_settings_allow_any_step_the_harness_and_a_caller_use():
     assert flexctl.VerificationSettings(max_step=2.5e-13, step_check=False).substeps(1.0) == 4_000_000_000_000
 
 
+def test_a_range_with_no_upper_end_states_its_lower_end_only():
+    from flexctl._validate import bounded
+
+    assert bounded(2.5e-13, math.inf, "s", lo_open=False, why="the why")(0.0) == "must be >= 2.5e-13 s (the why)"
+    assert bounded(0.0, math.inf, "m")(0.0) == "must be > 0 m"
+    assert bounded(0.0, math.inf)(1e300) is None and bounded(0.0, 1.0, "m")(2.0) == "must be > 0 m and <= 1 m"
+
+
 @pytest.mark.parametrize("max_step, allowed", [
     (0.02, "must be > 0 s and <= 0.01 s"),
     (0.0, "must be > 0 s and <= 0.01 s"),

@@ -556,3 +556,34 @@ def test_negative_number_is_the_options_own_message(argv, option, value, allowed
     '-1e-3' as unknown options: 'expected one argument')."""
     err = one_line_error(capsys, argv, f"argument {option}: '{value}': {allowed}")
     assert "expected one argument" not in err
+
+
+@pytest.mark.parametrize("argv, text", [
+    (["reduce", SEED, "--modes", "2"], "argument --modes: '2': must be a whole number >= 3"),
+    (["reduce", SEED, "--order", "four"], "argument --order: 'four': must be a whole number >= 4"),
+    (["verify", LQG, "--scenario", "-1"], "argument --scenario: '-1': must be a whole number >= 0"),
+    (["modes", SEED, "--elements", "1.5"], "argument --elements: '1.5': must be a whole number >= 1"),
+], ids=["modes", "order", "scenario", "elements"])
+def test_whole_number_options_state_their_lower_end(argv, text, capsys):
+    one_line_error(capsys, argv, text)
+
+
+def test_a_whole_number_with_no_upper_end_is_the_range_parser_without_one():
+    """``whole_number_at_least(n)`` is ``whole_number_in(n)``: one parser, the message with the upper
+    end only when there is one."""
+    import argparse
+
+    from flexctl.cli._common import whole_number_at_least, whole_number_in
+
+    for parse in (whole_number_at_least(3), whole_number_in(3)):
+        assert parse("3") == 3 and parse("40000") == 40000 and parse.__name__ == "whole number >= 3"
+        for bad in ("2", "3.0", "x", ""):
+            with pytest.raises(argparse.ArgumentTypeError) as info:
+                parse(bad)
+            assert str(info.value) == f"{bad!r}: must be a whole number >= 3"
+    ranged = whole_number_in(1, 10, "at most ten")
+    assert ranged("10") == 10 and ranged.__name__ == "whole number in [1, 10]"
+    for bad in ("0", "11", "ten"):
+        with pytest.raises(argparse.ArgumentTypeError) as info:
+            ranged(bad)
+        assert str(info.value) == f"{bad!r}: must be a whole number in [1, 10] (at most ten)"

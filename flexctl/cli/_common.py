@@ -30,35 +30,31 @@ def add_design_argument(p: argparse.ArgumentParser, default: str | None = DEFAUL
         p.add_argument("design", metavar=metavar, nargs="?", default=default, help=f"{what}, default {default}")
 
 
-def whole_number_at_least(low: int):
-    """An argparse type: a whole number >= ``low`` (one clear message otherwise)."""
-    def parse(text: str) -> int:
-        try:
-            v = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{text!r}: must be a whole number >= {low}") from None
-        if v < low:
-            raise argparse.ArgumentTypeError(f"{text!r}: must be a whole number >= {low}")
-        return v
-    parse.__name__ = f"whole number >= {low}"
-    return parse
+def whole_number_in(low: int, high: int | None = None, why: str = ""):
+    """An argparse type: a whole number in ``[low, high]``, or ``>= low`` without ``high``; ``why``
+    says where ``high`` comes from (one clear message otherwise)."""
+    allowed = f"whole number >= {low}" if high is None else f"whole number in [{low}, {high}]"
+    message = f"must be a {allowed}" + (f" ({why})" if why else "")
 
-
-positive_int = whole_number_at_least(1)
-
-
-def whole_number_in(low: int, high: int, why: str):
-    """An argparse type: a whole number in ``[low, high]``; ``why`` says where ``high`` comes from."""
     def parse(text: str) -> int:
         try:
             v = int(text)
         except ValueError:
             v = None
-        if v is None or not low <= v <= high:
-            raise argparse.ArgumentTypeError(f"{text!r}: must be a whole number in [{low}, {high}] ({why})")
+        if v is None or v < low or (high is not None and v > high):
+            raise argparse.ArgumentTypeError(f"{text!r}: {message}")
         return v
-    parse.__name__ = f"whole number in [{low}, {high}]"
+    parse.__name__ = allowed
     return parse
+
+
+def whole_number_at_least(low: int):
+    """An argparse type: a whole number >= ``low`` (:func:`whole_number_in` without an upper end)."""
+    return whole_number_in(low)
+
+
+positive_int = whole_number_at_least(1)
+
 
 #: worker processes per usable CPU at most (``--workers``): more only queue on the cores, each
 #: holding its own copy of the models
