@@ -26,6 +26,10 @@ from numba import njit
 __all__ = ["forces", "deformations", "deformation_rates", "add_bt", "ldl_factor", "ldl_solve", "alpha_step", "matvec",
            "inertia", "kinetics", "all_finite", "supports_at_rest"]
 
+#: widest band (``p``) for which :func:`ldl_factor` and :func:`ldl_solve` run their loops over
+#: the band to a constant; wider bands take the same loops to ``p``
+_BAND = 8
+
 
 @njit(cache=True)
 def all_finite(x):
@@ -260,20 +264,20 @@ def forces(q, v, dofs, fixed, fixed_rate, l0, EA, EI, Cs, Cr, cq, f, ab, tangent
     """``f += f_int(q) + B(q)' Cd B(q) v`` and, when ``tangent``, ``ab += cq K_t(q)`` (banded lower);
     one pass over the elements.  ``Cd`` is given by its two blocks, on the stretches ``Cs``
     (ne, ne) and on the end rotations ``Cr`` (2 ne, 2 ne, element-major), which is the form of
-    the arm's damping (no coupling); empty blocks: no damping.  Returns the strain energy (J)."""
+    the arm's damping (no coupling); empty blocks: no damping.  Returns the strain energy (J).
+
+    The scratch vectors share one allocation, and so do the damping's rates and stresses.  An
+    element whose slots are six consecutive coordinates (:func:`_consecutive`: every element
+    but those at a support or a joint) adds its tangent to fixed band positions."""
     ne = dofs.shape[0]
     damped = Cs.shape[0] == ne
-    u = np.empty(6)
-    w = np.empty(6)
-    r = np.empty(6)
-    b2 = np.empty(6)
-    b3 = np.empty(6)
-    z = np.empty(6)
-    m2 = np.empty(6)
-    m3 = np.empty(6)
-    rows = np.empty((ne, 3, 6)) if damped else np.empty((0, 3, 6))
-    es = np.empty(ne)
-    er = np.empty(2 * ne)
+    small = np.empty((8, 6))
+    u, w, r, b2, b3, z, m2, m3 = small[0], small[1], small[2], small[3], small[4], small[5], small[6], small[7]
+    nd = ne if damped else 0
+    rows = np.empty((nd, 3, 6))
+    rates = np.empty(6 * nd)                # B v: stretches, end rotations; then Cd B v, the same
+    es = rates[:nd]
+    er = rates[nd:3 * nd]
     energy = 0.0
     for e in range(ne):
         _nodes(q, dofs, fixed, e, u)
@@ -297,23 +301,39 @@ def forces(q, v, dofs, fixed, fixed_rate, l0, EA, EI, Cs, Cr, cq, f, ab, tangent
             for a in range(6):
                 m2[a] = kb * (4.0 * b2[a] + 2.0 * b3[a])
                 m3[a] = kb * (2.0 * b2[a] + 4.0 * b3[a])
-            for a in range(6):
-                i = dofs[e, a]
-                if i < 0:
-                    continue
-                for b in range(6):
-                    j = dofs[e, b]
-                    if j < 0 or j > i:
+            if _consecutive(dofs, e):
+                d0 = dofs[e, 0]
+                for a in range(6):
+                    for b in range(a + 1):              # entry (d0 + a, d0 + b)
+                        k = (ka * r[a] * r[b] + m2[a] * b2[b] + m3[a] * b3[b] + gN * z[a] * z[b]
+                             + gM * (r[a] * z[b] + z[a] * r[b]))
+                        ab[a - b, d0 + b] += cq * k
+            else:
+                for a in range(6):
+                    i = dofs[e, a]
+                    if i < 0:
                         continue
-                    k = (ka * r[a] * r[b] + m2[a] * b2[b] + m3[a] * b3[b] + gN * z[a] * z[b]
-                         + gM * (r[a] * z[b] + z[a] * r[b]))
-                    ab[i - j, j] += cq * k
+                    for b in range(6):
+                        j = dofs[e, b]
+                        if j < 0 or j > i:
+                            continue
+                        k = (ka * r[a] * r[b] + m2[a] * b2[b] + m3[a] * b3[b] + gN * z[a] * z[b]
+                             + gM * (r[a] * z[b] + z[a] * r[b]))
+                        ab[i - j, j] += cq * k
     if damped:
-        gs = matvec(Cs, es, np.empty(ne))
-        gr = matvec(Cr, er, np.empty(2 * ne))
+        gs = matvec(Cs, es, rates[3 * nd:4 * nd])
+        gr = matvec(Cr, er, rates[4 * nd:])
         for e in range(ne):
             _scatter(f, dofs, e, rows[e, 0], rows[e, 1], rows[e, 2], gs[e], gr[2 * e], gr[2 * e + 1])
     return energy
+
+
+@njit(cache=True, inline="always")
+def _consecutive(dofs, e):
+    """True when the element's six slots are the coordinates ``dofs[e, 0] + (0, ..., 5)``."""
+    d0 = dofs[e, 0]
+    return (d0 >= 0 and dofs[e, 1] == d0 + 1 and dofs[e, 2] == d0 + 2 and dofs[e, 3] == d0 + 3
+            and dofs[e, 4] == d0 + 4 and dofs[e, 5] == d0 + 5)
 
 
 @njit(cache=True)
@@ -366,44 +386,73 @@ def ldl_factor(ab, L):
     Right-looking: column j, once final, updates the trailing (p, p) triangle.  Each entry
     receives its updates ``- l_ik l_jk d_k`` in ascending k, the order of the left-looking
     (dot-product) form, so both give the same numbers; this one keeps the p updates of a
-    column independent of each other instead of chaining them through one sum, and reads and
-    writes each column contiguously."""
+    column independent of each other instead of chaining them through one sum.  ``ab`` is
+    copied into ``L`` one diagonal at a time (contiguous reads).  For a band of at most
+    :data:`_BAND` the loops over the band run to that constant, with the entries beyond the
+    column's band skipped: the compiler unrolls them completely."""
     p = ab.shape[0] - 1
     n = ab.shape[1]
-    for j in range(n):
-        for m in range(p + 1):
-            L[j, m] = ab[m, j] if j + m < n else 0.0
+    for m in range(p + 1):
+        for j in range(max(n - m, 0)):
+            L[j, m] = ab[m, j]
+        for j in range(max(n - m, 0), n):
+            L[j, m] = 0.0
     for j in range(n):
         dj = L[j, 0]
         if dj == 0.0 or not math.isfinite(dj):
             return False
         top = min(p, n - 1 - j)
-        for m in range(1, top + 1):
-            L[j, m] = L[j, m] / dj
-        for m1 in range(1, top + 1):
-            li = L[j, m1]
-            c = j + m1
-            L[c, 0] -= li * li * dj
-            for m2 in range(m1 + 1, top + 1):
-                L[c, m2 - m1] -= L[j, m2] * li * dj
+        if top <= _BAND:
+            for m1 in range(1, _BAND + 1):
+                if m1 <= top:
+                    L[j, m1] = L[j, m1] / dj
+            for m1 in range(1, _BAND + 1):
+                if m1 <= top:
+                    li = L[j, m1]
+                    c = j + m1
+                    for o in range(_BAND + 1 - m1):
+                        if o <= top - m1:               # entry (j + m1 + o, j + m1); o = 0: the pivot
+                            L[c, o] -= L[j, m1 + o] * li * dj
+        else:
+            for m1 in range(1, top + 1):
+                L[j, m1] = L[j, m1] / dj
+            for m1 in range(1, top + 1):
+                li = L[j, m1]
+                c = j + m1
+                for o in range(top - m1 + 1):
+                    L[c, o] -= L[j, m1 + o] * li * dj
     return True
 
 
 @njit(cache=True)
 def ldl_solve(L, x):
-    """Solve in place with the factor of :func:`ldl_factor`."""
+    """Solve in place with the factor of :func:`ldl_factor`: ``L y = x`` by columns (``x_i``
+    gets its terms in ascending k; ``x_k`` is final, and divided by ``d_k``, once column k is
+    reached), then ``L' x = y`` by rows.  A band of at most :data:`_BAND` runs the loops over
+    the band to that constant, as :func:`ldl_factor` does."""
     n = L.shape[0]
     p = L.shape[1] - 1
-    for k in range(n):                      # L y = x, by columns: x_i gets its terms in ascending k
+    for k in range(n):
         xk = x[k]
-        for m in range(1, min(p, n - 1 - k) + 1):
-            x[k + m] -= L[k, m] * xk
-    for i in range(n):
-        x[i] /= L[i, 0]
-    for i in range(n - 1, -1, -1):          # L' x = y
+        top = min(p, n - 1 - k)
+        if top <= _BAND:
+            for m in range(1, _BAND + 1):
+                if m <= top:
+                    x[k + m] -= L[k, m] * xk
+        else:
+            for m in range(1, top + 1):
+                x[k + m] -= L[k, m] * xk
+        x[k] = xk / L[k, 0]
+    for i in range(n - 1, -1, -1):
         s = x[i]
-        for m in range(1, min(p, n - 1 - i) + 1):
-            s -= L[i, m] * x[i + m]
+        top = min(p, n - 1 - i)
+        if top <= _BAND:
+            for m in range(1, _BAND + 1):
+                if m <= top:
+                    s -= L[i, m] * x[i + m]
+        else:
+            for m in range(1, top + 1):
+                s -= L[i, m] * x[i + m]
         x[i] = s
 
 
