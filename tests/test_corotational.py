@@ -202,7 +202,7 @@ def test_outputs_keep_their_meaning(co50, loaded_arm):
         np.testing.assert_array_equal(v, full[k])
 
 
-@pytest.mark.parametrize("n, p", [(302, 6), (40, 1), (5, 0), (4, 7)])
+@pytest.mark.parametrize("n, p", [(302, 6), (40, 1), (5, 0), (4, 7), (30, 8), (60, 11)])    # 11: wider than _BAND
 def test_banded_ldl_reconstructs_and_solves(n, p):
     from flexctl.dynamics import _corot_kernels as _k
     from flexctl.dynamics.corotational import _band_to_dense
