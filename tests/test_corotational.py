@@ -588,3 +588,52 @@ def test_model_choice_and_harness_default(seed_arm):
     assert build_plant(seed_arm, "floating-frame-chord", 2).frame == "chord"
     with pytest.raises(ValueError, match="model='exact'"):
         build_plant(seed_arm, "exact", 2)
+
+
+_COUNTERS = ("t", "steps", "iterations", "factorizations", "halved_steps", "substeps", "energy_rejections")
+
+
+def _advance_and_step(a, b, m, blocks):
+    """Drive ``a`` by ``advance(tau, m)`` and ``b`` by ``m`` calls of ``step(tau)`` over ``blocks``
+    of (tau, prescribed support slots or None); both must end in the same state, bit for bit."""
+    for tau, support in blocks:
+        for integ in (a, b):
+            if support is not None:
+                integ.fixed[0, 2] = support
+        ok_a = a.advance(tau, m)
+        ok_b = True
+        for _ in range(m):
+            if not b.step(tau):
+                ok_b = False
+                break
+        assert ok_a == ok_b
+        if not ok_a:
+            break
+    assert [getattr(a, n) for n in _COUNTERS] == [getattr(b, n) for n in _COUNTERS]
+    np.testing.assert_array_equal(a._x, b._x)
+    assert a._E == b._E
+
+
+def test_advance_gives_the_numbers_of_repeated_steps(seed_arm):
+    # the fast move on the coarse mesh reduces steps that fail or create energy: advance hands
+    # those to step and runs the others in its compiled loop, with the same numbers
+    arm = build_corotational_arm(seed_arm, 10)
+    r = _fast_move(arm, seed_arm, 0.5, 0.6)
+    a, b = (integrator_for(arm, 5e-4, 0.9) for _ in range(2))
+    for integ in (a, b):
+        integ.reset(arm.configuration(), np.zeros(arm.ndof))
+    _advance_and_step(a, b, 4, [(r.tau[j], None) for j in range(0, len(r.tau) - 4, 4)])
+    assert a.halved_steps > 0 and a.energy_rejections > 0 and a.steps == 1200
+
+
+def test_advance_with_a_prescribed_support_motion():
+    # the root rotation of the spin-up beam set before each block: the block's first step moves
+    # the support (no energy test), the next ones need the energy at their start
+    k = KANE
+    beam = cantilever(k["L"], k["E"] * k["A"], k["E"] * k["I"], k["rho"] * k["A"], 8)
+    a, b = (CorotationalAlpha(beam, 1e-3, 0.9) for _ in range(2))
+    for integ in (a, b):
+        integ.reset(straight_configuration(8, k["L"]), np.zeros(beam.ndof))
+    blocks = [(np.zeros(beam.ndof), float(kane_angle(4e-3 * j)[0])) for j in range(1, 200)]
+    _advance_and_step(a, b, 4, blocks)
+    assert a.steps == 796

@@ -23,8 +23,8 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["forces", "deformations", "deformation_rates", "add_bt", "ldl_factor", "ldl_solve", "alpha_step", "matvec",
-           "inertia", "kinetics", "all_finite", "supports_at_rest"]
+__all__ = ["forces", "deformations", "deformation_rates", "add_bt", "ldl_factor", "ldl_solve", "alpha_step", "alpha_steps",
+           "matvec", "inertia", "kinetics", "all_finite", "supports_at_rest"]
 
 
 @njit(cache=True)
@@ -529,3 +529,50 @@ def alpha_step(state, tau, F, mass, dofs, fixed, fixed_last, fixed_rate, l0, EA,
         T += kinetics(q1, v1, dofs, fixed, fixed_rate, l0, rhoA, xg, wg)[0]
     energy[0] = T + U
     return rest + 1
+
+
+@njit(cache=True)
+def alpha_steps(state, m, tau, F, mass, dofs, fixed, fixed_last, fixed_rate, l0, EA, EI, Cs, Cr, p, h, am, af, gm,
+                bt, tol, atol, max_iter, out, counts, rhoA, xg, wg, energy, E, check, energy_tol, energy_floor):
+    """Up to ``m`` steps of :func:`alpha_step` from ``state`` with ``tau`` held, each accepted as
+    :class:`~flexctl.dynamics.corotational.CorotationalAlpha` accepts a full step: it converged
+    and, when the supports are at rest and ``check`` is set, it created no energy (``E1 - E0 -
+    work > energy_tol max(E0, E1) + energy_floor``, ``E0`` the energy at its start).  ``E[0]``
+    holds the energy at the start (NaN: not known) and receives the energy at the end of the
+    last accepted step (NaN when it was not measured); ``fixed_last`` follows ``fixed`` after a
+    step whose supports moved.  ``out`` receives the state after the accepted steps.
+
+    Stops at the first step that is not accepted as it is: one that does not converge, creates
+    energy, or needs the energy at its start while it is not known; that step's iterations are
+    taken back out of ``counts`` (the caller redoes it with step reduction).  Returns the number
+    of steps accepted."""
+    n = state.shape[1]
+    cur = state.copy()
+    nxt = np.empty_like(state)
+    E0 = E[0]
+    done = 0
+    while done < m:
+        it, fa = counts[0], counts[1]
+        code = alpha_step(cur, tau, F, mass, dofs, fixed, fixed_last, fixed_rate, l0, EA, EI, Cs, Cr, p, h, am,
+                          af, gm, bt, tol, atol, max_iter, nxt, counts, rhoA, xg, wg, energy)
+        at_rest = (code & 2) != 0
+        checked = at_rest and check
+        accept = (code & 1) != 0 and not (checked and math.isnan(E0))
+        if accept and checked:
+            E1 = energy[0]
+            accept = not (E1 - E0 - energy[1] > energy_tol * max(E0, E1) + energy_floor)
+        if not accept:
+            counts[0], counts[1] = it, fa
+            break
+        E0 = energy[0] if checked else math.nan
+        if not at_rest:
+            for e in range(fixed.shape[0]):
+                for a in range(fixed.shape[1]):
+                    fixed_last[e, a] = fixed[e, a]
+        cur, nxt = nxt, cur
+        done += 1
+    for k in range(4):
+        for i in range(n):
+            out[k, i] = cur[k, i]
+    E[0] = E0
+    return done

@@ -728,6 +728,7 @@ class CorotationalAlpha:
         self._counts = np.zeros(2, np.int64)        # Newton iterations, factorizations (the kernel adds to them)
         self._scratch = np.empty(self.beams.ndof)
         self._energy_out = np.zeros(2)              # T + U at the end of the last converged step, input work
+        self._E_box = np.empty(1)                   # the energy handed to and from the compiled step loop
         # energies below what the positions resolve (atol, or round-off over the arm's length) are noise
         b = self.beams
         resolution = self.atol + np.finfo(float).eps * float(np.sum(b.l0))
@@ -833,13 +834,18 @@ class CorotationalAlpha:
             self._x = out
         return code
 
-    def step(self, tau) -> bool:
-        """Advance one step ``dt`` with ``tau`` held (reduced as the class describes).  True on
-        convergence; on failure the state stays at the last converged step."""
+    def _torque(self, tau) -> np.ndarray:
+        """``tau`` as the kernels take it: a contiguous float64 vector, one entry per input."""
         if type(tau) is not np.ndarray or tau.dtype != np.float64 or tau.ndim != 1 or not tau.flags.c_contiguous:
             tau = np.ascontiguousarray(tau, float).ravel()
         if tau.shape[0] != self.beams.F.shape[1]:
             raise ValueError(f"tau: {tau.shape[0]} inputs; expected {self.beams.F.shape[1]}")
+        return tau
+
+    def step(self, tau) -> bool:
+        """Advance one step ``dt`` with ``tau`` held (reduced as the class describes).  True on
+        convergence; on failure the state stays at the last converged step."""
+        tau = self._torque(tau)
         saved, E0 = self._x, self._E
         code = self._step(tau, self.dt)
         at_rest = code & 2
@@ -860,6 +866,37 @@ class CorotationalAlpha:
             if not at_rest:
                 self._fixed_last[:] = self.fixed
         return ok
+
+    def advance(self, tau, m: int) -> bool:
+        """``m`` steps with ``tau`` held, the numbers of ``m`` calls of :meth:`step`: the steps
+        accepted as they are run in one compiled loop (:func:`._corot_kernels.alpha_steps`, no
+        Python between steps), the others (step reduction) through :meth:`step`.  True when every
+        step converged; on failure the state stays at the last converged step."""
+        tau = self._torque(tau)
+        check = self.max_halvings > 0 and self.energy_tol < math.inf
+        head, system, scheme, tail = self._system_args
+        E = self._E_box
+        left = int(m)
+        while left > 0:
+            if (check and self._E is None
+                    and _k.supports_at_rest(self.fixed, self._fixed_last, self.fixed_rate)):
+                self._E = self.energy(self._x[0], self._x[1])     # as step() measures it
+            E[0] = math.nan if self._E is None else self._E
+            out = np.empty(self._x.shape)
+            done = _k.alpha_steps(self._x, left, tau, *head, self.fixed, self._fixed_last, self.fixed_rate, *system,
+                                  self.dt, *scheme, out, *tail, E, check, self.energy_tol, self._energy_floor)
+            if done:
+                self._x = out
+                self._E = None if math.isnan(E[0]) else float(E[0])
+                for _ in range(done):
+                    self.t += self.dt                                  # the sum step() forms
+                self.steps += done
+                left -= done
+            if left:                                                   # the step the loop handed back
+                if not self.step(tau):
+                    return False
+                left -= 1
+        return True
 
     def _advance_checked(self, saved, tau) -> bool:
         """Accept the converged full step at the current state unless it created energy."""

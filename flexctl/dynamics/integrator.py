@@ -223,6 +223,10 @@ class GeneralizedAlpha:
         self.t, self.steps = saved[0] + dt, saved[6] + 1
         return True
 
+    def advance(self, tau: np.ndarray, m: int) -> bool:
+        """``m`` calls of :meth:`step` with ``tau`` held; False at the first that fails."""
+        return all(self.step(tau) for _ in range(int(m)))
+
     def _step(self, tau: np.ndarray, full: bool = False) -> bool:
         arm = self.arm
         tau = np.asarray(tau, float).ravel()

@@ -181,10 +181,8 @@ class _NonlinearRunner:
         self.snapshots: list[tuple[int, np.ndarray, np.ndarray]] = []
 
     def step(self, tau: np.ndarray) -> None:
-        for _ in range(self.n_sub):
-            if not self.sim.step(tau):
-                self._failure = "integrator did not converge"
-                break
+        if not self.sim.advance(tau, self.n_sub):
+            self._failure = "integrator did not converge"
         self.k += 1
 
     def read(self) -> np.ndarray:
