@@ -23,6 +23,10 @@ rho_inf = 0.9 (the verification harness's step).  Reported:
   fresh process with an empty numba cache, as after a fresh install, wall and CPU time and per
   kernel the compilations and their CPU time; then the same in a second process with that
   cache (it should compile nothing) and the cache's index files;
+* closed loop against a baseline revision (full run only; ``--closed-baseline REV``, default
+  :data:`CLOSED_LOOP_BASELINE`): the closed loop of `designs/lqg.toml` through the harness at each
+  step of :data:`BASELINE_STEPS` (:func:`closed_run`), alternated processes as for the open loop;
+  ``target_wall_s`` = 0.3 at the 0.5 ms step;
 * closed loop (full run only): the default LQG design verified on both nonlinear plants
   through the harness, wall times and tip-deflection difference;
 * against a baseline revision of this repository (``--baseline REV``, default
@@ -64,6 +68,9 @@ BASELINE_STEPS = (5e-4, 6.25e-5)
 
 #: the revision whose exact plant the comparison runs (the README's figures compare with it)
 BASELINE = "43ee3b4"
+
+#: the revision whose closed loop through the harness the closed-loop comparison runs
+CLOSED_LOOP_BASELINE = "a843411"
 
 
 def _maneuver(params, n_e):
@@ -175,10 +182,12 @@ def exact_run(quick: bool, runs: int, dt: float = DT) -> dict:
             "factorizations_per_step": r.factorizations / steps, "tip_deflection": r.tip_deflection}
 
 
-def _worker(tree: Path, quick: bool, runs: int, out: Path, dt: float = DT) -> dict:
-    """:func:`exact_run` in a fresh process importing the ``flexctl`` of ``tree``."""
+def _worker(tree: Path, quick: bool, runs: int, out: Path, dt: float = DT, closed: bool = False) -> dict:
+    """:func:`exact_run` (``closed``: :func:`closed_run`) in a fresh process importing the
+    ``flexctl`` of ``tree``."""
     env = dict(os.environ, PYTHONPATH=str(tree))
-    cmd = [sys.executable, str(Path(__file__).resolve()), "--worker", str(out), "--runs", str(runs), "--dt", repr(dt)]
+    cmd = [sys.executable, str(Path(__file__).resolve()), "--closed-worker" if closed else "--worker", str(out),
+           "--runs", str(runs), "--dt", repr(dt)]
     subprocess.run(cmd + (["--quick"] if quick else []), env=env, check=True, cwd=str(ROOT),
                    stdout=subprocess.DEVNULL)
     with np.load(out) as z:
@@ -348,6 +357,70 @@ def radau(arm, fn, ours, window: float, budget_s: float) -> dict:
     return out
 
 
+def closed_run(runs: int, dt: float = DT) -> dict:
+    """The closed loop of ``designs/lqg.toml`` on the exact plant through the harness
+    (:func:`flexctl.verification.verify` on the nonlinear plant at the integrator step ``dt``,
+    without the step check) of whatever ``flexctl`` this process imports: the plant, the
+    reference, the design model's baseline and the loop's eigen-analysis built beforehand, one
+    warm-up run, then ``runs`` timed runs: the best wall and CPU time, the Newton work and the
+    tip deflection (the runs are deterministic).  The eigen-analysis's own cost is reported
+    beside it."""
+    from dataclasses import replace
+
+    from flexctl.design import load_design
+    from flexctl.pipeline import modal_for, reduce_for, synthesize
+    from flexctl.verification import closed_loop_modes, verify
+    from flexctl.plant.modal import full_plant
+    from flexctl.verification.harness import build_nonlinear_plant, linear_form
+    from flexctl.verification.reference import build_reference
+
+    spec = load_design(ROOT / "designs" / "lqg.toml")
+    spec = replace(spec, verification=replace(spec.verification, max_step=dt, step_check=False))
+    red = reduce_for(spec, CACHE)
+    ctrl = synthesize(spec, red, CACHE)
+    ref = build_reference(spec)
+    base = verify(spec, ctrl, "reduced", reduced=red, reference=ref)
+    modal = modal_for(spec.arm, CACHE)
+    t0 = time.perf_counter()
+    modes = closed_loop_modes(linear_form(ctrl), full_plant(modal, ctrl.measurements))
+    modes_s = time.perf_counter() - t0
+    plant = build_nonlinear_plant(spec.arm)
+    kw = dict(reduced=red, modal=modal, baseline=base, modes=modes, reference=ref, model=plant)
+    verify(spec, ctrl, "nonlinear", **kw)                                   # warm-up
+    walls, cpus = [], []
+    for _ in range(runs):
+        w0, c0 = time.perf_counter(), time.thread_time()
+        r = verify(spec, ctrl, "nonlinear", **kw)
+        cpus.append(time.thread_time() - c0)
+        walls.append(time.perf_counter() - w0)
+    it = r.info["integrator"]
+    return {"wall_s": min(walls), "cpu_s": min(cpus), "completed": not r.diverged, "eigen_analysis_s": modes_s,
+            "newton_iterations_per_step": it["newton_iterations"] / it["steps"],
+            "factorizations_per_step": it["factorizations"] / it["steps"], "tip_deflection": r.tip_deflection}
+
+
+def closed_against_baseline(rev: str, repeats: int) -> dict:
+    """:func:`closed_run` of this tree against revision ``rev``'s, alternated processes, at each
+    step of :data:`BASELINE_STEPS`; the target (0.3 s for the 2 s maneuver) is on the harness's
+    0.5 ms step."""
+    out = {"baseline_revision": rev, "repeats": repeats, "load_average_1_5_15": list(os.getloadavg()), "steps": {}}
+    with tempfile.TemporaryDirectory(prefix="flexctl-baseline-") as tmp:
+        tmp = Path(tmp)
+        extract_revision(rev, tmp)
+        for dt in BASELINE_STEPS:
+            runs = {"baseline": [], "this_tree": []}
+            for _ in range(repeats):
+                for name, tree in (("baseline", tmp / "tree"), ("this_tree", ROOT)):
+                    runs[name].append(_worker(tree, False, 1, tmp / f"{name}.npz", dt, closed=True))
+            c = _compare(runs, dt, 2.0)
+            if dt == DT:
+                c["target_wall_s"] = 0.3
+                c["meets_target"] = bool(c["this_tree"]["wall_s_min"] <= 0.3)
+            out["steps"][f"{dt * 1e6:g}us"] = c
+    out["load_average_1_5_15_end"] = list(os.getloadavg())
+    return out
+
+
 def closed_loop() -> dict:
     import flexctl.verification.harness as harness
     from flexctl.design import load_design
@@ -383,13 +456,20 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--baseline", default=BASELINE, metavar="REV",
                    help=f"git revision whose exact plant to compare with (default {BASELINE}; 'none': skip)")
     p.add_argument("--repeats", type=int, default=3, help="alternated runs of baseline and this tree (default 3)")
+    p.add_argument("--closed-baseline", default=CLOSED_LOOP_BASELINE, metavar="REV",
+                   help=f"git revision whose closed loop to compare with (default {CLOSED_LOOP_BASELINE}; 'none': "
+                        "skip)")
     p.add_argument("--worker", metavar="NPZ", help=argparse.SUPPRESS)
+    p.add_argument("--closed-worker", metavar="NPZ", help=argparse.SUPPRESS)
     p.add_argument("--compile-worker", metavar="JSON", help=argparse.SUPPRESS)
     p.add_argument("--runs", type=int, default=1, help=argparse.SUPPRESS)
     p.add_argument("--dt", type=float, default=DT, help=argparse.SUPPRESS)
     args = p.parse_args(argv)
     if args.worker:
         np.savez(args.worker, **exact_run(args.quick, args.runs, args.dt))
+        return 0
+    if args.closed_worker:
+        np.savez(args.closed_worker, **closed_run(args.runs, args.dt))
         return 0
     if args.compile_worker:
         Path(args.compile_worker).write_text(json.dumps(compile_run()))
@@ -410,6 +490,13 @@ def main(argv: list[str] | None = None) -> int:
         except (OSError, subprocess.CalledProcessError) as exc:   # no git, or not a checkout holding REV
             out["against_baseline"] = {"baseline_revision": args.baseline, "error": f"{type(exc).__name__}: {exc}"}
     if not args.quick:
+        if args.closed_baseline != "none":
+            try:
+                out["closed_loop_against_baseline"] = closed_against_baseline(args.closed_baseline,
+                                                                              max(1, args.repeats))
+            except (OSError, subprocess.CalledProcessError) as exc:
+                out["closed_loop_against_baseline"] = {"baseline_revision": args.closed_baseline,
+                                                       "error": f"{type(exc).__name__}: {exc}"}
         try:
             out["closed_loop_lqg"] = closed_loop()
         except Exception as exc:            # the open-loop figures stand on their own
