@@ -127,8 +127,8 @@ def test_offset_free_mpc_c_with_its_steady_target_matches_python_to_1e7(mpc, tmp
     from flexctl.pipeline import synthesize
 
     spec, red, _ = mpc
-    est = dataclasses.replace(spec, controller_settings={**dict(spec.controller_settings), "offset_free": True,
-                                                         "disturbance": kind, "disturbance_noise": [1e-9]})
+    est = dataclasses.replace(spec, controller_settings=spec.controller_settings.replace(
+        offset_free=True, disturbance=kind, disturbance_noise=[1e-9]))
     ctrl = synthesize(est, red, CACHE)
     dm = ctrl.factory.disturbance
     assert dm.kind == kind and dm.nd == 2 and (np.abs(dm.Tx).max() > 1e-3) == (kind == "rigid")
