@@ -202,6 +202,35 @@ def test_outputs_keep_their_meaning(co50, loaded_arm):
         np.testing.assert_array_equal(v, full[k])
 
 
+def test_output_reader_reads_the_outputs_of_one_configuration(co50):
+    """The sampled loop's reader: the floats of ``outputs`` for the names given, in their order,
+    then the tip's x and y; a name that is not a scalar output is one clear error."""
+    q = co50.configuration(0.7, -0.4) + np.random.default_rng(7).normal(size=co50.ndof) * 1e-3
+    names = ("tip", "theta1", "strain2", "alpha", "tip_deflection", "tip_transverse", "theta2", "tip_x", "tip_y",
+             "strain1")
+    full = co50.outputs(q, reference_angle=0.3)
+    assert co50.output_reader(names)(q, 0.3) == [float(full[k]) for k in names] + full["tip_xy"].tolist()
+    assert co50.output_reader(("alpha",))(q, 0.3) == [float(full["alpha"])] + full["tip_xy"].tolist()
+    with pytest.raises(ValueError, match=r"^names: 'tip_xy' is not one of \('theta1', 'theta2'"):
+        co50.output_reader(("theta1", "tip_xy"))
+
+
+def test_configuration_and_node_positions_of_arrays(co50, loaded_arm):
+    """Arrays of angles give the stacked configurations, stacked configurations their node
+    positions: the numbers of one angle pair, one configuration at a time."""
+    th, al = np.array([0.0, 0.7, -1.2]), np.array([0.3, -0.4, 0.0])
+    Q = co50.configuration(th, al)
+    P = co50.node_positions(Q)
+    assert Q.shape == (3, co50.ndof) and P.shape == (3, 2, co50.n_elements + 1, 2)
+    for i in range(3):
+        np.testing.assert_array_equal(Q[i], co50.configuration(float(th[i]), float(al[i])))
+        np.testing.assert_array_equal(P[i], co50.node_positions(Q[i]))
+    L1, L2 = loaded_arm.link1.length, loaded_arm.link2.length
+    np.testing.assert_allclose(P[1, 1, -1], [L1 * np.cos(0.7) + L2 * np.cos(0.3), L1 * np.sin(0.7) + L2 * np.sin(0.3)])
+    np.testing.assert_array_equal(P[:, 0, 0], 0.0)
+    assert co50.configuration(0.7, th).shape == (3, co50.ndof)
+
+
 @pytest.mark.parametrize("n, p", [(302, 6), (40, 1), (5, 0), (4, 7)])
 def test_banded_ldl_reconstructs_and_solves(n, p):
     from flexctl.dynamics import _corot_kernels as _k

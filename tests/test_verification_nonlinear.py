@@ -128,3 +128,36 @@ def test_cached_nonlinear_plant_runs_as_fresh_builds():
     assert np.abs(cached[0].tip_deflection).max() > 0.0        # the run moved the arm
     with pytest.raises(ValueError, match="build_nonlinear_plant"):
         run(cache.nonlinear(spec.arm.with_(elements_per_link=4)))
+
+
+@pytest.mark.parametrize("model", ["corotational", "floating-frame-chord"])
+def test_nonlinear_run_keeps_node_snapshots_of_what_it_read(model):
+    """A closed loop on either nonlinear plant model keeps the node positions at every
+    ``snapshot_every``-th sample and the last: the plant's last ones end at the tip position the
+    run read there, the rigid ones are the straight arm at the reference angles of those samples."""
+    from dataclasses import replace
+
+    from flexctl.dynamics.corotational import build_plant
+    from flexctl.verification import build_reference
+    from flexctl.verification.harness import NODE_SNAPSHOTS, run_verification
+
+    spec = load_design(ROOT / "designs" / "lqg.toml")
+    red = reduce_for(spec, CACHE)
+    ctrl = synthesize(spec, red, CACHE)
+    spec = replace(spec, maneuver=replace(spec.maneuver, theta1=(0.0, 0.3), times=(0.0, 0.5), duration=0.5, hold=0.0))
+    ref = build_reference(spec)
+    plant = build_plant(spec.arm, model)
+    m = spec.measurements
+    r = run_verification(ctrl, plant, ref, plant="nonlinear", torque_limit=spec.torque_limit, noise_std=m.noise_std,
+                         seed=m.seed, requirements=spec.requirements,
+                         settings=replace(spec.verification, max_step=5e-4, step_check=False))
+    every = max(1, ref.n // NODE_SNAPSHOTS)
+    assert r.t.size == ref.n and not r.diverged
+    np.testing.assert_array_equal(r.node_sample, np.r_[np.arange(0, ref.n - 1, every), ref.n - 1])
+    assert r.nodes.shape == r.nodes_rigid.shape == (r.node_sample.size, 2, spec.arm.elements_per_link + 1, 2)
+    np.testing.assert_array_equal(r.nodes[-1, 1, -1], r.tip_xy[-1])
+    for i in (0, r.node_sample.size // 2, -1):
+        k = r.node_sample[i]
+        rigid = plant.node_positions(plant.configuration(float(ref.q[k, 0]), float(ref.q[k, 1])))
+        np.testing.assert_array_equal(r.nodes_rigid[i], rigid)
+    assert np.abs(r.nodes[-1] - r.nodes_rigid[-1]).max() > 0.0         # the plant's nodes are its own

@@ -443,20 +443,23 @@ class CorotationalArm:
         ne = self.n_elements
         return tuple(np.linspace(0.0, lk.length, ne + 1)[1:] for lk in self.links)
 
-    def configuration(self, theta1: float = 0.0, alpha: float = 0.0) -> np.ndarray:
-        """The undeformed arm with joint angle ``theta1`` and relative angle ``alpha`` (rad)."""
+    def configuration(self, theta1=0.0, alpha=0.0) -> np.ndarray:
+        """The undeformed arm with joint angle ``theta1`` and relative angle ``alpha`` (rad):
+        shape (ndof,) for two angles, (..., ndof) for arrays of them (broadcast together)."""
         ne = self.n_elements
         L1 = self.links[0].length
+        theta1, alpha = np.broadcast_arrays(np.asarray(theta1, float)[..., None], np.asarray(alpha, float)[..., None])
         t2 = theta1 + alpha
         s1, s2 = self._stations
-        q = np.empty(self.ndof)
-        q[0] = theta1
-        q[1:3 * ne + 1:3], q[2:3 * ne + 1:3], q[3:3 * ne + 1:3] = s1 * np.cos(theta1), s1 * np.sin(theta1), theta1
-        q[3 * ne + 1] = t2
+        q = np.empty(theta1.shape[:-1] + (self.ndof,))
+        q[..., :1] = theta1
+        q[..., 1:3 * ne + 1:3], q[..., 2:3 * ne + 1:3] = s1 * np.cos(theta1), s1 * np.sin(theta1)
+        q[..., 3:3 * ne + 1:3] = theta1
+        q[..., 3 * ne + 1:3 * ne + 2] = t2
         o = 3 * ne + 2
-        q[o::3] = L1 * np.cos(theta1) + s2 * np.cos(t2)
-        q[o + 1::3] = L1 * np.sin(theta1) + s2 * np.sin(t2)
-        q[o + 2::3] = t2
+        q[..., o::3] = L1 * np.cos(theta1) + s2 * np.cos(t2)
+        q[..., o + 1::3] = L1 * np.sin(theta1) + s2 * np.sin(t2)
+        q[..., o + 2::3] = t2
         return q
 
     # -- equations of motion ------------------------------------------------------------------
@@ -515,15 +518,16 @@ class CorotationalArm:
         return q[..., i:i + 2]
 
     def node_positions(self, q) -> np.ndarray:
-        """Positions of every node (m), shape (2, N, 2): link, node, (x, y)."""
+        """Positions of every node (m), shape (..., 2, N, 2): link, node, (x, y), for ``q`` of
+        shape (..., ndof)."""
         q = np.asarray(q, float)
         ne = self.n_elements
         o = 3 * ne + 2                      # link 2's node 1; link 1's node i has x at 3 i - 2
-        p = np.empty((2, ne + 1, 2))
-        p[0, 0] = 0.0
-        p[0, 1:, 0], p[0, 1:, 1] = q[1:o - 1:3], q[2:o - 1:3]
-        p[1, 0] = p[0, ne]
-        p[1, 1:, 0], p[1, 1:, 1] = q[o::3], q[o + 1::3]
+        p = np.empty(q.shape[:-1] + (2, ne + 1, 2))
+        p[..., 0, 0, :] = 0.0
+        p[..., 0, 1:, 0], p[..., 0, 1:, 1] = q[..., 1:o - 1:3], q[..., 2:o - 1:3]
+        p[..., 1, 0, :] = p[..., 0, ne, :]
+        p[..., 1, 1:, 0], p[..., 1, 1:, 1] = q[..., o::3], q[..., o + 1::3]
         return p
 
     def _root_strain(self, q, link: int):
@@ -570,6 +574,52 @@ class CorotationalArm:
         out["tip_x"], out["tip_y"] = xy[..., 0], xy[..., 1]
         out["tip_xy"] = xy
         return out
+
+    def output_reader(self, names) -> Callable[[np.ndarray, float], list]:
+        """``read(q, reference_angle) -> list of float``: the outputs ``names`` of :meth:`outputs`
+        (scalar ones) at one configuration ``q`` (shape (ndof,)), then the tip's x and y (m).
+
+        The same formulas as :meth:`outputs` on the few coordinates they read, as Python floats:
+        what a sampled loop reads every sample, without :meth:`outputs`' dictionary of arrays and
+        the outputs it does not name.
+
+        Raises
+        ------
+        ValueError
+            For a name that is not a scalar output of :meth:`outputs`.
+        """
+        names = tuple(names)
+        bad = [nm for nm in names if nm not in _READER_OUTPUTS]
+        if bad:
+            raise ValueError(f"names: {bad[0]!r} is not one of {_READER_OUTPUTS}")
+        i = self._idx
+        jx, tipx = i["jx"], i["tipx"]
+        # theta1, theta2, theta_1N, joint 2's x and y, the tip's x and y
+        pick = np.array([0, i["t20"], i["t1N"], jx, jx + 1, tipx, tipx + 1])
+        strains = tuple(int(nm[-1]) for nm in names if nm.startswith("strain"))
+        wants = set(names)
+        deflection, tip, transverse = "tip_deflection" in wants, "tip" in wants, "tip_transverse" in wants
+        sin, cos, root_strain = math.sin, math.cos, self._root_strain
+
+        def read(q: np.ndarray, reference_angle: float) -> list:
+            t1, t2, t1N, x2, y2, x, y = q[pick].tolist()
+            v = {"theta1": t1, "theta2": t2, "alpha": t2 - t1N, "tip_x": x, "tip_y": y}
+            if deflection:
+                v["tip_deflection"] = -sin(t2) * (x - x2) + cos(t2) * (y - y2)
+            if tip:
+                v["tip"] = -sin(reference_angle) * x + cos(reference_angle) * y
+            if transverse:
+                v["tip_transverse"] = -sin(t1) * x + cos(t1) * y
+            for link in strains:
+                v[f"strain{link}"] = float(root_strain(q, link))
+            return [v[nm] for nm in names] + [x, y]
+
+        return read
+
+
+#: the outputs :meth:`CorotationalArm.output_reader` reads (the scalar ones of its :meth:`~CorotationalArm.outputs`)
+_READER_OUTPUTS = ("theta1", "theta2", "alpha", "tip_deflection", "strain1", "strain2", "tip", "tip_transverse",
+                   "tip_x", "tip_y")
 
 
 def _arm_system(params: ArmParams, ne: int, links, mass_model: str = "lumped") -> BeamSystem:

@@ -72,9 +72,11 @@ class LTIRuntime:
         """Ignored: the LTI controller acts on ``e = r - y`` alone."""
 
     def step(self, y: np.ndarray, r: np.ndarray) -> np.ndarray:
+        # ndarray.dot: the BLAS products of ``@`` with less dispatch (one step per loop sample)
         e = np.asarray(r, float) - np.asarray(y, float)
-        u = self.C @ self.x + self.D @ e
-        self.x = self.A @ self.x + self.B @ e
+        x = self.x
+        u = self.C.dot(x) + self.D.dot(e)
+        self.x = self.A.dot(x) + self.B.dot(e)
         return u
 
     def statistics(self) -> None:

@@ -170,42 +170,79 @@ class _NonlinearRunner:
         self.ref = ref
         self.outputs = outputs
         self.q0 = self.arm.configuration(float(ref.q[0, 0]), float(ref.q[0, 1]))
-        self.last: dict[str, Any] = {}
         self._failure = ""
         self.snapshot_every = max(1, ref.n // NODE_SNAPSHOTS)
+        reader = getattr(self.arm, "output_reader", None)
+        self._read_outputs = reader(outputs) if reader is not None else self._dict_reader()
+        self._angle = ref.q[:, 0].tolist()            # the reference angle of ``tip`` at each sample
+
+    def _dict_reader(self):
+        """``read(q, reference_angle)`` from the plant's :meth:`outputs` (a plant without an
+        ``output_reader``): the values of ``self.outputs``, then the tip's x and y."""
+        arm, names = self.arm, self.outputs
+
+        def read(q: np.ndarray, reference_angle: float) -> list:
+            out = arm.outputs(q, reference_angle=reference_angle, names=names)
+            return [float(out[o]) for o in names] + np.asarray(out["tip_xy"], float).tolist()
+
+        return read
 
     def reset(self) -> None:
         self.sim.reset(self.q0, np.zeros(self.arm.ndof))
         self.k = 0
         self._failure = ""
-        self.snapshots: list[tuple[int, np.ndarray, np.ndarray]] = []
+        n, m = self.ref.n, len(self.outputs)
+        # row k: the outputs read at sample k, then the tip's x, y; rows are written once, so the
+        # outputs :meth:`read` returns (a view of its row) stay valid
+        self._rows = np.zeros((n, m + 2))
+        self._snap_k: list[int] = []
+        self._snap_q: list[np.ndarray] = []
 
     def step(self, tau: np.ndarray) -> None:
+        step = self.sim.step
         for _ in range(self.n_sub):
-            if not self.sim.step(tau):
+            if not step(tau):
                 self._failure = "integrator did not converge"
                 break
         self.k += 1
 
     def read(self) -> np.ndarray:
-        _, q, qd = self.sim.state
-        k = min(self.k, self.ref.n - 1)
-        out = self.arm.outputs(q, qd, reference_angle=float(self.ref.q[k, 0]), names=self.outputs)
-        self.last = out
-        if not self._failure and (self.k % self.snapshot_every == 0 or self.k == self.ref.n - 1):
-            rigid = self.arm.configuration(float(self.ref.q[k, 0]), float(self.ref.q[k, 1]))
-            self.snapshots.append((self.k, self.arm.node_positions(q), self.arm.node_positions(rigid)))
-        y = np.array([out[o] for o in self.outputs], float)
+        n = self.ref.n
+        k = self.k
+        j = k if k < n else n - 1
+        q = self.sim.q                            # a view: read at once, copied when kept
+        row = self._rows[j]
+        row[:] = self._read_outputs(q, self._angle[j])
         if self._failure:
-            y[:] = np.nan
-        return y
+            return np.full(len(self.outputs), np.nan)
+        if k % self.snapshot_every == 0 or k == n - 1:
+            self._snap_k.append(k)
+            self._snap_q.append(q.copy())
+        return row[:len(self.outputs)]
 
     def failure(self) -> str:
         """Why the plant stopped ('' while the integrator converges)."""
         return self._failure
 
-    def extra(self) -> dict:
-        return {"tip_xy": np.asarray(self.last["tip_xy"], float)}
+    def tip_xy(self, n: int) -> np.ndarray:
+        """The tip position (m) read at the first ``n`` samples, shape (n, 2)."""
+        return self._rows[:n, len(self.outputs):].copy()
+
+    def snapshots(self, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(node_sample, nodes, nodes_rigid)`` of :class:`VerificationResult`: the node positions
+        kept in the first ``n`` samples, of the plant and of the straight arm at the reference
+        angles there."""
+        k = np.array([s for s in self._snap_k if s < n], int)
+        if k.size == 0:
+            return k, np.array([]), np.array([])
+        from ..dynamics.corotational import CorotationalArm
+
+        arm, q = self.arm, np.array(self._snap_q[:k.size])
+        angles = self.ref.q[np.minimum(k, self.ref.n - 1)]
+        if isinstance(arm, CorotationalArm):             # its configurations and node positions stack
+            return k, arm.node_positions(q), arm.node_positions(arm.configuration(angles[:, 0], angles[:, 1]))
+        return (k, np.array([arm.node_positions(x) for x in q]),
+                np.array([arm.node_positions(arm.configuration(a, b)) for a, b in angles.tolist()]))
 
     def integrator_info(self) -> dict:
         """Integrator work and recoveries (JSON-ready)."""
@@ -434,26 +471,24 @@ def run_verification(controller: Controller,
         if model.outputs != outputs or model.model.dt != ref.dt:
             raise ValueError(f"model: a LinearPlant reading {model.outputs} at dt = {model.model.dt} s; the loop "
                              f"reads {outputs} at dt = {ref.dt} s")
-        runner, extra = model, None
+        runner = model
     elif isinstance(model, StateSpace):
         runner = LinearPlant(model, ref.dt, outputs)
-        extra = None
     else:                                 # an arm, or its nonlinear plant already built
         runner = _NonlinearRunner.for_arm(model, settings, ref, outputs)
-        extra = runner.extra
     with single_threaded_blas():        # one BLAS thread for the whole run (shared cores)
         rec = run_loop(runner, controller, ref, r_all, torque_limit=torque_limit, noise=noise,
-                       divergence_tip=settings.divergence_tip, divergence_joint=settings.divergence_joint,
-                       extra=extra)
+                       divergence_tip=settings.divergence_tip, divergence_joint=settings.divergence_joint)
+    if isinstance(runner, _NonlinearRunner):
+        rec = replace(rec, extra={"tip_xy": runner.tip_xy(rec.t.size)})
     res = _result(plant, rec, ref, modes, baseline_tip_deflection, stateful=linear_form(controller) is None,
                   requirements=requirements, torque_limit=torque_limit)
     if rec.controller_stats is not None:
         res = replace(res, metrics={**res.metrics, "controller": rec.controller_stats})
     if isinstance(runner, _NonlinearRunner):
-        snaps = [s for s in runner.snapshots if s[0] < res.t.size]
-        res = replace(res, info={**res.info, **runner.integrator_info()},
-                      node_sample=np.array([s[0] for s in snaps], int),
-                      nodes=np.array([s[1] for s in snaps]), nodes_rigid=np.array([s[2] for s in snaps]))
+        node_sample, nodes, nodes_rigid = runner.snapshots(res.t.size)
+        res = replace(res, info={**res.info, **runner.integrator_info()}, node_sample=node_sample, nodes=nodes,
+                      nodes_rigid=nodes_rigid)
     return res
 
 

@@ -19,6 +19,7 @@ sample ahead of the loop (:func:`lifted_form`).
 """
 from __future__ import annotations
 
+import math
 import sys
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Protocol
@@ -171,15 +172,22 @@ def run_loop(plant: PlantRunner, controller: Controller, ref: Reference, r_all: 
     preview = rt.set_feedforward
     r_meas = r_all[:, mi]
     ff = ref.tau_ff
-    lo = -lim
+    # the per-sample scalar work on Python floats (the same IEEE operations as on the arrays'
+    # elements): the bounds' references, the feed-forward and the torque limits
+    meas = np.array(mi, np.intp)
+    r_th1, r_al, ff_rows = r_all[:, i_th1].tolist(), r_all[:, i_al].tolist(), ff.tolist()
+    (hi1, hi2), (lo1, lo2) = lim.tolist(), (-lim).tolist()
+    isfinite = math.isfinite
+    done = 0                             # samples whose torque was applied
     for k in range(n):
         y = read()
         Y[k] = y
         if extra is not None:
             for key, v in extra().items():
                 extras.setdefault(key, []).append(v)
-        d, e1, e2 = abs(y[i_def]), abs(y[i_th1] - r_all[k, i_th1]), abs(y[i_al] - r_all[k, i_al])
-        if not (d <= divergence_tip and e1 <= divergence_joint and e2 <= divergence_joint):
+        yk = y.tolist()
+        if not (abs(yk[i_def]) <= divergence_tip and abs(yk[i_th1] - r_th1[k]) <= divergence_joint
+                and abs(yk[i_al] - r_al[k]) <= divergence_joint):
             why = plant.failure() or _divergence(y, r_all[k], i_def, i_th1, i_al, divergence_tip,
                                                   divergence_joint)
             # keep the offending sample only when it is finite (the series stay finite)
@@ -187,17 +195,18 @@ def run_loop(plant: PlantRunner, controller: Controller, ref: Reference, r_all: 
             diverged, reason = True, f"{why} at t = {ref.t[k]:.4f} s"
             break
         preview(ff[k:])
-        u = ctl(y[mi] + noise[k], r_meas[k])
-        if not (np.isfinite(u[0]) and np.isfinite(u[1])):
+        u = ctl(y[meas] + noise[k], r_meas[k])
+        u1, u2 = u[0], u[1]
+        if not (isfinite(u1) and isfinite(u2)):
             diverged, reason, k_end = True, f"controller output not finite at t = {ref.t[k]:.4f} s", k + 1
             break
-        tot = ff[k] + u
-        tau = np.minimum(np.maximum(tot, lo), lim)
-        TAU[k] = tau
-        SAT[k] = tau != tot
         U[k] = u
+        f1, f2 = ff_rows[k]
+        TAU[k] = min(max(f1 + u1, lo1), hi1), min(max(f2 + u2, lo2), hi2)
+        done = k + 1
         if k < n - 1:
-            step(tau)
+            step(TAU[k])                 # a row written once: a plant may keep it as its held torque
+    SAT[:done] = TAU[:done] != ff[:done] + U[:done]
     sl = slice(0, k_end)
     return LoopRecord(outputs=names, t=ref.t[sl], y=Y[sl], r=r_all[sl], tau_ff=ref.tau_ff[sl], u=U[sl],
                       tau=TAU[sl], saturated=SAT[sl], extra={k: np.asarray(v) for k, v in extras.items()},
