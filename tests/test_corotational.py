@@ -209,8 +209,8 @@ def test_output_reader_reads_the_outputs_of_one_configuration(co50):
     names = ("tip", "theta1", "strain2", "alpha", "tip_deflection", "tip_transverse", "theta2", "tip_x", "tip_y",
              "strain1")
     full = co50.outputs(q, reference_angle=0.3)
-    assert co50.output_reader(names)(q, 0.3) == [float(full[k]) for k in names] + full["tip_xy"].tolist()
-    assert co50.output_reader(("alpha",))(q, 0.3) == [float(full["alpha"])] + full["tip_xy"].tolist()
+    assert co50.output_reader(names)(q, 0.3) == (*[float(full[k]) for k in names], *full["tip_xy"].tolist())
+    assert co50.output_reader(("alpha",))(q, 0.3) == (float(full["alpha"]), *full["tip_xy"].tolist())
     with pytest.raises(ValueError, match=r"^names: 'tip_xy' is not one of \('theta1', 'theta2'"):
         co50.output_reader(("theta1", "tip_xy"))
 

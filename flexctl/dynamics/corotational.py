@@ -47,6 +47,7 @@ the arm, at any angle, is not damped).
 from __future__ import annotations
 
 import math
+import operator
 import time
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -575,13 +576,13 @@ class CorotationalArm:
         out["tip_xy"] = xy
         return out
 
-    def output_reader(self, names) -> Callable[[np.ndarray, float], list]:
-        """``read(q, reference_angle) -> list of float``: the outputs ``names`` of :meth:`outputs`
+    def output_reader(self, names) -> Callable[[np.ndarray, float], tuple]:
+        """``read(q, reference_angle) -> tuple of float``: the outputs ``names`` of :meth:`outputs`
         (scalar ones) at one configuration ``q`` (shape (ndof,)), then the tip's x and y (m).
 
         The same formulas as :meth:`outputs` on the few coordinates they read, as Python floats:
-        what a sampled loop reads every sample, without :meth:`outputs`' dictionary of arrays and
-        the outputs it does not name.
+        what a sampled loop reads every sample, without :meth:`outputs`' dictionary of arrays (the
+        root strains, the only costly outputs, are computed only when named).
 
         Raises
         ------
@@ -595,29 +596,22 @@ class CorotationalArm:
         i = self._idx
         jx, tipx = i["jx"], i["tipx"]
         # theta1, theta2, theta_1N, joint 2's x and y, the tip's x and y
-        pick = np.array([0, i["t20"], i["t1N"], jx, jx + 1, tipx, tipx + 1])
-        strains = tuple(int(nm[-1]) for nm in names if nm.startswith("strain"))
-        wants = set(names)
-        deflection, tip, transverse = "tip_deflection" in wants, "tip" in wants, "tip_transverse" in wants
+        coords = np.array([0, i["t20"], i["t1N"], jx, jx + 1, tipx, tipx + 1])
+        pick = operator.itemgetter(*[_READER_OUTPUTS.index(nm) for nm in names], 8, 9)
+        strain1, strain2 = "strain1" in names, "strain2" in names
         sin, cos, root_strain = math.sin, math.cos, self._root_strain
 
-        def read(q: np.ndarray, reference_angle: float) -> list:
-            t1, t2, t1N, x2, y2, x, y = q[pick].tolist()
-            v = {"theta1": t1, "theta2": t2, "alpha": t2 - t1N, "tip_x": x, "tip_y": y}
-            if deflection:
-                v["tip_deflection"] = -sin(t2) * (x - x2) + cos(t2) * (y - y2)
-            if tip:
-                v["tip"] = -sin(reference_angle) * x + cos(reference_angle) * y
-            if transverse:
-                v["tip_transverse"] = -sin(t1) * x + cos(t1) * y
-            for link in strains:
-                v[f"strain{link}"] = float(root_strain(q, link))
-            return [v[nm] for nm in names] + [x, y]
+        def read(q: np.ndarray, reference_angle: float) -> tuple:
+            t1, t2, t1N, x2, y2, x, y = q[coords].tolist()
+            return pick((t1, t2, t2 - t1N, -sin(t2) * (x - x2) + cos(t2) * (y - y2),
+                         float(root_strain(q, 1)) if strain1 else 0.0, float(root_strain(q, 2)) if strain2 else 0.0,
+                         -sin(reference_angle) * x + cos(reference_angle) * y, -sin(t1) * x + cos(t1) * y, x, y))
 
         return read
 
 
-#: the outputs :meth:`CorotationalArm.output_reader` reads (the scalar ones of its :meth:`~CorotationalArm.outputs`)
+#: the outputs :meth:`CorotationalArm.output_reader` reads (the scalar ones of its :meth:`~CorotationalArm.outputs`),
+#: in the order of its values (``tip_x``, ``tip_y`` last)
 _READER_OUTPUTS = ("theta1", "theta2", "alpha", "tip_deflection", "strain1", "strain2", "tip", "tip_transverse",
                    "tip_x", "tip_y")
 

@@ -145,6 +145,12 @@ class _NonlinearRunner:
     ``tip`` is read across the reference line at the current reference angle theta1_ref(t_k)
     (:meth:`NonlinearArm.outputs` ``reference_angle``), so that its rigid reference is
     ``L2 sin(alpha_ref)`` and its deviation linearizes to the linear plant's.
+
+    Each sample's outputs and tip position go into one row of a table made at :meth:`reset`, read
+    by the plant's ``output_reader`` (:meth:`CorotationalArm.output_reader`; other plants through
+    their :meth:`outputs`); at about :data:`NODE_SNAPSHOTS` samples the configuration is kept,
+    and the node positions of those samples are computed after the run (:meth:`snapshots`).  The
+    loop calls :meth:`read` once per sample of a run of thousands, so it builds no dictionary.
     """
 
     def __init__(self, spec: DesignSpec, ref: Reference, outputs: tuple[str, ...]):
@@ -174,6 +180,7 @@ class _NonlinearRunner:
         self.snapshot_every = max(1, ref.n // NODE_SNAPSHOTS)
         reader = getattr(self.arm, "output_reader", None)
         self._read_outputs = reader(outputs) if reader is not None else self._dict_reader()
+        self._n, self._m = ref.n, len(outputs)
         self._angle = ref.q[:, 0].tolist()            # the reference angle of ``tip`` at each sample
 
     def _dict_reader(self):
@@ -181,9 +188,9 @@ class _NonlinearRunner:
         ``output_reader``): the values of ``self.outputs``, then the tip's x and y."""
         arm, names = self.arm, self.outputs
 
-        def read(q: np.ndarray, reference_angle: float) -> list:
+        def read(q: np.ndarray, reference_angle: float) -> tuple:
             out = arm.outputs(q, reference_angle=reference_angle, names=names)
-            return [float(out[o]) for o in names] + np.asarray(out["tip_xy"], float).tolist()
+            return (*[float(out[o]) for o in names], *np.asarray(out["tip_xy"], float).tolist())
 
         return read
 
@@ -191,7 +198,7 @@ class _NonlinearRunner:
         self.sim.reset(self.q0, np.zeros(self.arm.ndof))
         self.k = 0
         self._failure = ""
-        n, m = self.ref.n, len(self.outputs)
+        n, m = self._n, self._m
         # row k: the outputs read at sample k, then the tip's x, y; rows are written once, so the
         # outputs :meth:`read` returns (a view of its row) stay valid
         self._rows = np.zeros((n, m + 2))
@@ -207,18 +214,17 @@ class _NonlinearRunner:
         self.k += 1
 
     def read(self) -> np.ndarray:
-        n = self.ref.n
-        k = self.k
+        n, k = self._n, self.k
         j = k if k < n else n - 1
         q = self.sim.q                            # a view: read at once, copied when kept
         row = self._rows[j]
         row[:] = self._read_outputs(q, self._angle[j])
         if self._failure:
-            return np.full(len(self.outputs), np.nan)
+            return np.full(self._m, np.nan)
         if k % self.snapshot_every == 0 or k == n - 1:
             self._snap_k.append(k)
             self._snap_q.append(q.copy())
-        return row[:len(self.outputs)]
+        return row[:self._m]
 
     def failure(self) -> str:
         """Why the plant stopped ('' while the integrator converges)."""
@@ -226,7 +232,7 @@ class _NonlinearRunner:
 
     def tip_xy(self, n: int) -> np.ndarray:
         """The tip position (m) read at the first ``n`` samples, shape (n, 2)."""
-        return self._rows[:n, len(self.outputs):].copy()
+        return self._rows[:n, self._m:].copy()
 
     def snapshots(self, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(node_sample, nodes, nodes_rigid)`` of :class:`VerificationResult`: the node positions
