@@ -205,12 +205,15 @@ def test_outputs_keep_their_meaning(co50, loaded_arm):
 def test_output_reader_reads_the_outputs_of_one_configuration(co50):
     """The sampled loop's reader: the floats of ``outputs`` for the names given, in their order,
     then the tip's x and y; a name that is not a scalar output is one clear error."""
-    q = co50.configuration(0.7, -0.4) + np.random.default_rng(7).normal(size=co50.ndof) * 1e-3
     names = ("tip", "theta1", "strain2", "alpha", "tip_deflection", "tip_transverse", "theta2", "tip_x", "tip_y",
              "strain1")
-    full = co50.outputs(q, reference_angle=0.3)
-    assert co50.output_reader(names)(q, 0.3) == (*[float(full[k]) for k in names], *full["tip_xy"].tolist())
-    assert co50.output_reader(("alpha",))(q, 0.3) == (float(full["alpha"]), *full["tip_xy"].tolist())
+    read = co50.output_reader(names)
+    rng = np.random.default_rng(7)
+    for theta1, alpha, ref in rng.uniform(-3.0, 3.0, (50, 3)):
+        q = co50.configuration(theta1, alpha) + rng.normal(size=co50.ndof) * 1e-2
+        full = co50.outputs(q, reference_angle=ref)
+        assert read(q, ref) == (*[float(full[k]) for k in names], *full["tip_xy"].tolist())
+    assert co50.output_reader(("alpha",))(q, ref) == (float(full["alpha"]), *full["tip_xy"].tolist())
     with pytest.raises(ValueError, match=r"^names: 'tip_xy' is not one of \('theta1', 'theta2'"):
         co50.output_reader(("theta1", "tip_xy"))
 

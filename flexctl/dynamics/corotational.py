@@ -582,7 +582,10 @@ class CorotationalArm:
 
         The same formulas as :meth:`outputs` on the few coordinates they read, as Python floats:
         what a sampled loop reads every sample, without :meth:`outputs`' dictionary of arrays (the
-        root strains, the only costly outputs, are computed only when named).
+        root strains, the only costly outputs, are computed only when named).  The sines and
+        cosines are ``math``'s, the C library's: the values are those of :meth:`outputs` to the
+        last bit where numpy's float64 sine and cosine are the C library's too (the test of this
+        method checks it).
 
         Raises
         ------
@@ -597,7 +600,7 @@ class CorotationalArm:
         jx, tipx = i["jx"], i["tipx"]
         # theta1, theta2, theta_1N, joint 2's x and y, the tip's x and y
         coords = np.array([0, i["t20"], i["t1N"], jx, jx + 1, tipx, tipx + 1])
-        pick = operator.itemgetter(*[_READER_OUTPUTS.index(nm) for nm in names], 8, 9)
+        pick = operator.itemgetter(*[_READER_OUTPUTS.index(nm) for nm in names + ("tip_x", "tip_y")])
         strain1, strain2 = "strain1" in names, "strain2" in names
         sin, cos, root_strain = math.sin, math.cos, self._root_strain
 
