@@ -86,6 +86,20 @@ def test_design_cli_summary_json():
     assert np.all(np.abs(z) < 1.0)
 
 
+def _short_lqg_run():
+    """``(spec, reduced, controller, reference)`` of the default LQG design on a shorter run:
+    0.3 rad in 0.5 s, no hold."""
+    from dataclasses import replace
+
+    from flexctl.verification import build_reference
+
+    spec = load_design(ROOT / "designs" / "lqg.toml")
+    red = reduce_for(spec, CACHE)
+    ctrl = synthesize(spec, red, CACHE)
+    spec = replace(spec, maneuver=replace(spec.maneuver, theta1=(0.0, 0.3), times=(0.0, 0.5), duration=0.5, hold=0.0))
+    return spec, red, ctrl, build_reference(spec)
+
+
 def test_cached_nonlinear_plant_runs_as_fresh_builds():
     """A plant kept by ModelCache.nonlinear is shared by every run on its arm: two closed loops on
     the one cached plant give bit for bit the results of two loops on plants built afresh, and no
@@ -93,14 +107,9 @@ def test_cached_nonlinear_plant_runs_as_fresh_builds():
     from dataclasses import replace
 
     from flexctl.plant import full_plant
-    from flexctl.verification import build_reference, closed_loop_modes
+    from flexctl.verification import closed_loop_modes
 
-    spec = load_design(ROOT / "designs" / "lqg.toml")
-    red = reduce_for(spec, CACHE)
-    ctrl = synthesize(spec, red, CACHE)
-    # a shorter run: 0.3 rad in 0.5 s, no hold
-    spec = replace(spec, maneuver=replace(spec.maneuver, theta1=(0.0, 0.3), times=(0.0, 0.5), duration=0.5, hold=0.0))
-    ref = build_reference(spec)
+    spec, red, ctrl, ref = _short_lqg_run()
     modal = modal_for(spec.arm, CACHE)
     modes = closed_loop_modes(ctrl, full_plant(modal, ctrl.measurements))
     base = verify(spec, ctrl, "reduced", reduced=red, reference=ref)
@@ -138,14 +147,9 @@ def test_nonlinear_run_keeps_node_snapshots_of_what_it_read(model):
     from dataclasses import replace
 
     from flexctl.dynamics.corotational import build_plant
-    from flexctl.verification import build_reference
     from flexctl.verification.harness import NODE_SNAPSHOTS, run_verification
 
-    spec = load_design(ROOT / "designs" / "lqg.toml")
-    red = reduce_for(spec, CACHE)
-    ctrl = synthesize(spec, red, CACHE)
-    spec = replace(spec, maneuver=replace(spec.maneuver, theta1=(0.0, 0.3), times=(0.0, 0.5), duration=0.5, hold=0.0))
-    ref = build_reference(spec)
+    spec, _, ctrl, ref = _short_lqg_run()
     plant = build_plant(spec.arm, model)
     m = spec.measurements
     r = run_verification(ctrl, plant, ref, plant="nonlinear", torque_limit=spec.torque_limit, noise_std=m.noise_std,
