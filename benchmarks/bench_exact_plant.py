@@ -253,9 +253,11 @@ def cold_compile() -> dict:
             "warm_recompiled": sorted(warm["compiled"]), "cache_index_files": len(indexes)}
 
 
-def against_baseline(rev: str, quick: bool, repeats: int) -> dict:
+def against_baseline(rev: str, quick: bool, repeats: int, closed: bool = False) -> dict:
     """This tree's exact plant against revision ``rev``'s, same problem, alternated processes, at
-    each step of :data:`BASELINE_STEPS` (``steps``, keyed by the step in microseconds)."""
+    each step of :data:`BASELINE_STEPS` (``steps``, keyed by the step in microseconds): the open
+    loop (:func:`exact_run`), or with ``closed`` the closed loop through the harness
+    (:func:`closed_run`, whose target, 0.3 s for the 2 s maneuver, is on the harness's 0.5 ms step)."""
     out = {"baseline_revision": rev, "repeats": repeats, "load_average_1_5_15": list(os.getloadavg()), "steps": {}}
     with tempfile.TemporaryDirectory(prefix="flexctl-baseline-") as tmp:
         tmp = Path(tmp)
@@ -264,8 +266,12 @@ def against_baseline(rev: str, quick: bool, repeats: int) -> dict:
             runs = {"baseline": [], "this_tree": []}
             for _ in range(repeats):
                 for name, tree in (("baseline", tmp / "tree"), ("this_tree", ROOT)):
-                    runs[name].append(_worker(tree, quick, 1, tmp / f"{name}.npz", dt))
-            out["steps"][f"{dt * 1e6:g}us"] = _compare(runs, dt, 0.2 if quick else 2.0)
+                    runs[name].append(_worker(tree, quick, 1, tmp / f"{name}.npz", dt, closed=closed))
+            c = _compare(runs, dt, 0.2 if quick else 2.0)
+            if closed and dt == DT:
+                c["target_wall_s"] = 0.3
+                c["meets_target"] = bool(c["this_tree"]["wall_s_min"] <= 0.3)
+            out["steps"][f"{dt * 1e6:g}us"] = c
     out["load_average_1_5_15_end"] = list(os.getloadavg())
     return out
 
@@ -399,28 +405,6 @@ def closed_run(runs: int, dt: float = DT) -> dict:
             "factorizations_per_step": it["factorizations"] / it["steps"], "tip_deflection": r.tip_deflection}
 
 
-def closed_against_baseline(rev: str, repeats: int) -> dict:
-    """:func:`closed_run` of this tree against revision ``rev``'s, alternated processes, at each
-    step of :data:`BASELINE_STEPS`; the target (0.3 s for the 2 s maneuver) is on the harness's
-    0.5 ms step."""
-    out = {"baseline_revision": rev, "repeats": repeats, "load_average_1_5_15": list(os.getloadavg()), "steps": {}}
-    with tempfile.TemporaryDirectory(prefix="flexctl-baseline-") as tmp:
-        tmp = Path(tmp)
-        extract_revision(rev, tmp)
-        for dt in BASELINE_STEPS:
-            runs = {"baseline": [], "this_tree": []}
-            for _ in range(repeats):
-                for name, tree in (("baseline", tmp / "tree"), ("this_tree", ROOT)):
-                    runs[name].append(_worker(tree, False, 1, tmp / f"{name}.npz", dt, closed=True))
-            c = _compare(runs, dt, 2.0)
-            if dt == DT:
-                c["target_wall_s"] = 0.3
-                c["meets_target"] = bool(c["this_tree"]["wall_s_min"] <= 0.3)
-            out["steps"][f"{dt * 1e6:g}us"] = c
-    out["load_average_1_5_15_end"] = list(os.getloadavg())
-    return out
-
-
 def closed_loop() -> dict:
     import flexctl.verification.harness as harness
     from flexctl.design import load_design
@@ -492,8 +476,8 @@ def main(argv: list[str] | None = None) -> int:
     if not args.quick:
         if args.closed_baseline != "none":
             try:
-                out["closed_loop_against_baseline"] = closed_against_baseline(args.closed_baseline,
-                                                                              max(1, args.repeats))
+                out["closed_loop_against_baseline"] = against_baseline(args.closed_baseline, False,
+                                                                       max(1, args.repeats), closed=True)
             except (OSError, subprocess.CalledProcessError) as exc:
                 out["closed_loop_against_baseline"] = {"baseline_revision": args.closed_baseline,
                                                        "error": f"{type(exc).__name__}: {exc}"}

@@ -4,7 +4,8 @@ Cold: an empty cache folder; warm: the same command again with nothing changed. 
 is a separate ``python -m flexctl report --quiet`` process (what a user waits for,
 imports included).  Reported: wall time of both runs, the per-stage breakdown summed
 over the designs (from each report's ``metrics.json``, run section) and per design,
-the peak resident memory of the cold run (``ru_maxrss`` of the child), the processor
+the peak resident memory of the cold run (``ru_maxrss`` of the child), the CPU time of the
+report and its workers over the wall time (the cores kept busy), the processor
 and the BLAS kernel in use.  ``--baseline DIR`` (a checkout of another commit, e.g.
 ``git worktree add /tmp/base <commit>``) runs that tree's report in the same way in the
 same run and adds the ratios.
@@ -35,7 +36,9 @@ def _load() -> float:
 
 
 def _run(tree: Path, designs: list[str], out: Path, cache: Path, timeout: float) -> dict:
-    """One ``flexctl report`` process of ``tree``'s flexctl: wall time, peak RSS, exit code."""
+    """One ``flexctl report`` process of ``tree``'s flexctl: wall time, peak RSS, exit code, and the
+    CPU time (user + system) of it and the worker processes it waited for, over the wall time: the
+    cores it kept busy on average (``wait4``'s resource usage)."""
     cmd = [sys.executable, "-m", "flexctl", "report", *designs, "--out", str(out), "--cache-dir", str(cache),
            "--quiet"]
     env = dict(os.environ, PYTHONPATH=str(tree))
@@ -54,7 +57,9 @@ def _run(tree: Path, designs: list[str], out: Path, cache: Path, timeout: float)
         p.returncode = os.waitstatus_to_exitcode(status)
         err.seek(0)
         tail = (err.read().strip().splitlines() or [""])[-1][:300]
+    cpu = usage.ru_utime + usage.ru_stime
     return {"wall_s": wall, "exit_code": p.returncode, "peak_rss_bytes": usage.ru_maxrss * 1024,
+            "cpu_s": cpu, "cores_busy": cpu / wall,
             "load_before": load0, "load_after": _load(), "stderr_tail": tail}
 
 
