@@ -474,7 +474,7 @@ def hinf(plant: "control.StateSpace", measurements: Sequence[str], settings: "Hi
     _check_types(plant, settings, HinfSettings, "hinf")
     meas = _names("measurements", measurements)
     if settings.static_correction and np.any(np.asarray(plant.D)):
-        raise DesignError("<settings>", "hinf.static_correction", True,
+        raise DesignError("<HinfSettings>", "static_correction", True,
                           "false when plant already has a feedthrough D (a statically corrected reduction): the "
                           "setting adds the truncated modes' static compliance a second time")
     return hinf_design_controller(plant, meas, settings, _sample_time(dt), modal,

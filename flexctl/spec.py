@@ -1063,9 +1063,27 @@ class DesignSpec:
         if not isinstance(self.controller_settings, settings):
             raise TypeError(f"{where}: controller_settings must be {settings.__name__} (controller = "
                             f"{values['controller']!r}), not {type(self.controller_settings).__name__}")
+        if self.tune is not None:
+            _check_tuned_keys(self.tune, values["controller"], self.controller_settings, where)
         object.__setattr__(self, "torque_limit", per_torque(values["torque_limit"], file=where, key="torque_limit"))
         if (allowed := expected_reason_error(values["expected"], values["expected_reason"])) is not None:
             raise DesignError(where, "expected_reason", _shown(values["expected_reason"]) or "<missing>", allowed)
+
+
+def _check_tuned_keys(tune: TuneSpec, controller: str, settings, where: str) -> None:
+    """Every parameter of ``tune`` is a numeric key of the ``controller``'s table, of the kind and
+    size it has in ``settings`` (what the design file's loader ensures for a ``[tune]`` table)."""
+    schema = type(settings).schema()
+    numeric = [k for k, f in schema.items() if f.kind in ("float", "int", "list[float]")]
+    for prm in tune.parameters:
+        field = schema.get(prm.key)
+        if field is None or prm.key not in numeric:
+            raise DesignError(where, "tune", prm.name, f"a numeric key of the [{controller}] table: "
+                              + ", ".join(numeric))
+        size = len(settings[prm.key]) if field.kind == "list[float]" else 1
+        if prm.kind != field.kind or prm.size != size:
+            raise DesignError(where, "tune", prm.name, f"kind {field.kind!r} and size {size}, as {controller}."
+                              f"{prm.key} has in controller_settings (not {prm.kind!r}, size {prm.size})")
 
 
 #: the design file's ``[design]`` keys (:class:`DesignSpec`'s ``name``, ``controller``, ``sample_time``,

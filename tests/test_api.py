@@ -223,7 +223,8 @@ def test_synthesis_takes_one_documented_type(seed):
     with pytest.raises(ValueError, match="noise_std"):
         flexctl.lqg(red.system, meas, spec.controller_settings, 1e-3, noise_std=(1e-5,))
     corrected = flexctl.reduce_model(modal, n_modes=6, static_correction=True, measure=False)
-    with pytest.raises(ValueError, match="static_correction"):       # not added twice
+    with pytest.raises(ValueError, match=r"^<HinfSettings>: key 'static_correction': value True: false when plant "
+                                         r"already has a feedthrough D"):       # not added twice
         flexctl.hinf(corrected.system, meas, HinfSettings(), 1e-3, modal=modal, kept_modes=corrected.kept_modes)
 
 

@@ -548,6 +548,28 @@ def test_a_design_of_other_records_is_a_type_error(lqg_spec, change, text):
     assert str(info.value) == text
 
 
+def test_a_design_tunes_only_numeric_keys_of_its_controller_table(lqg_spec):
+    """A [tune] record built in Python is checked against the design's controller table, as the
+    file's loader checks a [tune] table: the key is a numeric key of that table, of its kind and size."""
+    from dataclasses import replace
+
+    from flexctl.spec import TuneParameter, TuneSpec
+
+    robust = flexctl.load_design(ROOT / "designs" / "lqg_robust.toml")
+    assert robust.tune is not None and replace(robust, tune=robust.tune).tune == robust.tune
+    ok = TuneSpec(parameters=(TuneParameter("q_tip", 1e3, 1e7, "log", "float"),))
+    assert replace(lqg_spec, tune=ok).tune == ok
+    for prm, fragment in [
+        (TuneParameter("horizon", 5, 50, "linear", "int"), "value 'horizon': a numeric key of the [lqg] table: "),
+        (TuneParameter("variant", 0, 1, "linear", "float"), "value 'variant': a numeric key of the [lqg] table: "),
+        (TuneParameter("r", 1.0, 1e3, "log", "list[float]", size=3),
+         "value 'r': kind 'list[float]' and size 2, as lqg.r has in controller_settings (not 'list[float]', size 3)"),
+        (TuneParameter("q_tip", 1e3, 1e7, "log", "int"),
+         "value 'q_tip': kind 'float' and size 1, as lqg.q_tip has in controller_settings (not 'int', size 1)"),
+    ]:
+        _refused(lambda: replace(lqg_spec, tune=TuneSpec(parameters=(prm,))), "<DesignSpec>", "tune", fragment)
+
+
 def test_a_design_takes_one_torque_limit_for_both_and_leaves_the_cross_checks_to_the_loader(lqg_spec):
     from dataclasses import replace
 
