@@ -141,7 +141,10 @@ def test_existing_scheduler_address_runs_the_same_sweep(work, capsys):
 
     from flexctl.cli import main
 
-    with LocalCluster(n_workers=1, threads_per_worker=1, dashboard_address=None, silence_logs=40) as cluster:
+    from flexctl.sweep.runner import LOCAL_HTTP_ADDRESS
+
+    with LocalCluster(n_workers=1, threads_per_worker=1, dashboard_address=LOCAL_HTTP_ADDRESS,
+                      silence_logs=40) as cluster:
         rc = main(["sweep", str(work / "sweep.toml"), "--scheduler", cluster.scheduler_address, "--out",
                    str(work / "E"), "--evaluate", "cheapmod:evaluate", "--no-progress", "--json"])
     import json
@@ -150,3 +153,23 @@ def test_existing_scheduler_address_runs_the_same_sweep(work, capsys):
     assert main(["sweep", str(work / "sweep.toml"), "--scheduler", "tcp://127.0.0.1:1", "--out", str(work / "F"),
                  "--evaluate", "cheapmod:evaluate", "--no-progress"]) == 2
     assert "--scheduler" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_local_clusters_at_once_take_free_loopback_ports():
+    """Two local clusters running at once (two sweeps on one machine) serve HTTP on two free ports
+    of the loopback interface, with no warning about a port in use."""
+    import warnings
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        clients = [make_client(workers=1), make_client(workers=1)]
+    try:
+        servers = [c.cluster.scheduler.http_server for c in clients]
+        assert servers[0].port != servers[1].port
+        assert all(s.address == "127.0.0.1" for s in servers)
+        assert not [w for w in caught if "already in use" in str(w.message)]
+    finally:
+        for c in clients:
+            c.close()
+            c.cluster.close()

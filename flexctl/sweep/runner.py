@@ -119,11 +119,19 @@ def _failed_row(sample: SweepSample, reason: str) -> dict[str, Any]:
             "metrics": {}, "passed": False, "reason": reason, "warnings": []}
 
 
+#: where a local cluster's scheduler serves HTTP: a free port on the loopback interface (``None``
+#: would still bind the scheduler's HTTP server, to the fixed port 8787 on every interface)
+LOCAL_HTTP_ADDRESS = "127.0.0.1:0"
+
+
 def make_client(scheduler: str | None = None, workers: int = 2) -> Any:
     """A Dask client: on ``scheduler`` (an address) or on a new process ``LocalCluster``.
 
-    The local cluster has ``workers`` single-threaded worker processes, no dashboard,
-    worker saturation 1 (no task queued behind the running one), and is closed with the client (``client.close(); client.cluster.close()``).
+    The local cluster has ``workers`` single-threaded worker processes, worker saturation 1 (no
+    task queued behind the running one), its scheduler's HTTP server (the dashboard, when bokeh is
+    installed) on a free port of the loopback interface, so that local clusters running at once
+    do not contend for one port, and is closed with the client (``client.close();
+    client.cluster.close()``).
     """
     from distributed import Client, LocalCluster
 
@@ -138,7 +146,7 @@ def make_client(scheduler: str | None = None, workers: int = 2) -> Any:
     # are still finishing would otherwise log their lost scheduler heartbeat on the user's terminal.
     with dask.config.set({"distributed.scheduler.worker-saturation": 1.0}):
         cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                               dashboard_address=None, silence_logs=logging.CRITICAL,
+                               dashboard_address=LOCAL_HTTP_ADDRESS, silence_logs=logging.CRITICAL,
                                preload=["flexctl.sweep._worker_signals"])   # Ctrl-C is the client's
     return Client(cluster)
 
