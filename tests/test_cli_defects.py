@@ -569,18 +569,19 @@ def test_whole_number_options_state_their_lower_end(argv, text, capsys):
 
 
 def test_a_whole_number_with_no_upper_end_is_the_range_parser_without_one():
-    """``whole_number_at_least(n)`` is ``whole_number_in(n)``: one parser, the message with the upper
-    end only when there is one."""
+    """``whole_number_in(n)`` without an upper end (``positive_int`` is ``n = 1``): the message
+    with the upper end only when there is one."""
     import argparse
 
-    from flexctl.cli._common import whole_number_at_least, whole_number_in
+    from flexctl.cli._common import positive_int, whole_number_in
 
-    for parse in (whole_number_at_least(3), whole_number_in(3)):
-        assert parse("3") == 3 and parse("40000") == 40000 and parse.__name__ == "whole number >= 3"
-        for bad in ("2", "3.0", "x", ""):
-            with pytest.raises(argparse.ArgumentTypeError) as info:
-                parse(bad)
-            assert str(info.value) == f"{bad!r}: must be a whole number >= 3"
+    assert positive_int("1") == 1 and positive_int.__name__ == "whole number >= 1"
+    parse = whole_number_in(3)
+    assert parse("3") == 3 and parse("40000") == 40000 and parse.__name__ == "whole number >= 3"
+    for bad in ("2", "3.0", "x", ""):
+        with pytest.raises(argparse.ArgumentTypeError) as info:
+            parse(bad)
+        assert str(info.value) == f"{bad!r}: must be a whole number >= 3"
     ranged = whole_number_in(1, 10, "at most ten")
     assert ranged("10") == 10 and ranged.__name__ == "whole number in [1, 10]"
     for bad in ("0", "11", "ten"):

@@ -48,12 +48,7 @@ def whole_number_in(low: int, high: int | None = None, why: str = ""):
     return parse
 
 
-def whole_number_at_least(low: int):
-    """An argparse type: a whole number >= ``low`` (:func:`whole_number_in` without an upper end)."""
-    return whole_number_in(low)
-
-
-positive_int = whole_number_at_least(1)
+positive_int = whole_number_in(1)
 
 
 #: worker processes per usable CPU at most (``--workers``): more only queue on the cores, each

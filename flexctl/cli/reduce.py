@@ -7,7 +7,7 @@ from typing import Any
 
 from ..exceptions import DesignError
 from ._common import (add_design_argument, check_out_folder, dump_json, elements_per_link, path_text,
-                      whole_number_at_least)
+                      whole_number_in)
 
 METHODS = ("modal", "balanced", "balanced-band")
 #: reduce_model keyword -> the option that sets it
@@ -51,9 +51,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="reducer (default: the design file's [reduction], else modal)")
     size = p.add_mutually_exclusive_group()
     # the same lower limits as [reduction] modes / order in a design file
-    size.add_argument("--modes", type=whole_number_at_least(3), default=None,
+    size.add_argument("--modes", type=whole_number_in(3), default=None,
                       help="modal: modes kept including the rigid ones (>= 3, default 6)")
-    size.add_argument("--order", type=whole_number_at_least(4), default=None,
+    size.add_argument("--order", type=whole_number_in(4), default=None,
                       help="balanced: states kept including the 4 rigid ones (default 12)")
     size.add_argument("--tol", type=_positive_float, default=None,
                       help="balanced: keep the Hankel singular values above this threshold")

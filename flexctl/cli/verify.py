@@ -5,7 +5,7 @@ import argparse
 
 from ..exceptions import DesignError
 from ..verification import PLANTS
-from ._common import add_design_argument, check_out_folder, dump_json, path_text, whole_number_at_least
+from ._common import add_design_argument, check_out_folder, dump_json, path_text, whole_number_in
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -14,10 +14,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--out", type=path_text, metavar="DIR", default=None,
                    help="write verification.json and <plant>_series.csv into DIR")
-    p.add_argument("--scenario", metavar="K", type=whole_number_at_least(0), default=None,
+    p.add_argument("--scenario", metavar="K", type=whole_number_in(0), default=None,
                    help="verify scenario K of the design's [uncertainty] set instead of the nominal arm "
                         "(the report lists each scenario's K); --plant all = linear and nonlinear")
-    p.add_argument("--stress-scenario", metavar="K", type=whole_number_at_least(0), default=None,
+    p.add_argument("--stress-scenario", metavar="K", type=whole_number_in(0), default=None,
                    help="verify scenario K of the design's [stress] set (the harder, reported one) instead "
                         "of the nominal arm; as --scenario")
 
