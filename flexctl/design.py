@@ -53,7 +53,6 @@ TUNE_PARAMETER_SCHEMA = {
 
 #: the arm's two joints and their torques: the channels of the per-joint and per-torque keys
 _JOINTS = ("theta1", "alpha")
-_TORQUES = TORQUES
 #: rigid-body modes of the free arm (one per joint): the modes of a modal reduction that are
 #: not vibration modes
 _RIGID_MODES = 2
@@ -70,7 +69,7 @@ def _per_channel_keys(kind: str, settings: Mapping[str, Any], outputs: tuple[str
     not read (W1's corner keys under a W1 transfer function, ``q_integral`` without integral
     action) is not listed."""
     s = settings
-    joint, torque, output = _channels("joint", _JOINTS), _channels("torque", _TORQUES), \
+    joint, torque, output = _channels("joint", _JOINTS), _channels("torque", TORQUES), \
         _channels("measured output", outputs)
     keys: list[tuple[str, tuple[int, str]]] = []
     if kind in ("lqg", "mpc"):
@@ -91,7 +90,7 @@ def _per_channel_keys(kind: str, settings: Mapping[str, Any], outputs: tuple[str
         keys.append(("r_rate", torque))
         if s["offset_free"]:
             keys.append(("disturbance_noise", output if s["disturbance"] == "output" else
-                         _channels(f"disturbance of disturbance = {s['disturbance']!r}", _TORQUES)))
+                         _channels(f"disturbance of disturbance = {s['disturbance']!r}", TORQUES)))
     if kind == "hinf":
         keys += [("output_scale", output), ("disturbance_gain", torque)]
         for weight, channels in (("w1", output), ("w2", torque)):
