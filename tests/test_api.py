@@ -590,7 +590,7 @@ def _run_doctests(module, skip=()) -> doctest.TestResults:
 
 @pytest.mark.parametrize("module", ["flexctl.settings", "flexctl.results", "flexctl.spec", "flexctl.params",
                                     "flexctl.pipeline", "flexctl.synthesis.controller",
-                                    "flexctl.verification.reference"])
+                                    "flexctl.verification.reference", "flexctl.verification.metrics"])
 def test_docstring_examples_run(module, monkeypatch):
     """The Examples blocks are doctests (run from the repository root, where they read designs/)."""
     monkeypatch.chdir(ROOT)

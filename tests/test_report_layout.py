@@ -81,6 +81,12 @@ def test_requirement_cells_tell_never_settled_from_a_number_above_the_limit():
     c = {"key": "min_damping", "unit": "1", "limit": 0.001, "measured": {"linear": 0.0005},
          "passed": {"linear": False}}
     assert failed_text(c) == "least closed-loop damping 0.0005 on the full linear plant (limit >= 0.001)"
+    # a value that misses its limit by less than the shown digits is not printed as the limit
+    c["measured"]["linear"] = 0.00099999999
+    assert failed_text(c) == "least closed-loop damping 0.00099999999 on the full linear plant (limit >= 0.001)"
+    assert measured_cell("min_damping", 0.00099999999, False, limit=0.001).text == "0.00099999999"
+    assert measured_cell("min_damping", 0.001, True, limit=0.001).text == "0.001"
+    assert measured_cell("residual_vibration_mm", 0.50004, False, limit=0.5).text == "0.50004"
 
 
 def test_robust_pass_fraction_joins_the_requirements_table():

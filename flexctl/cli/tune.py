@@ -39,19 +39,23 @@ def _default_out(design: str) -> Path:
 
 
 def _fmt_value(b: dict) -> str:
+    from ..verification.metrics import value_text
+
     v = b.get("value")
     unit = b.get("unit") or ""
-    val = "not measured" if v is None else f"{v:.4g}{(' ' + unit) if unit and unit != '1' else ''}"
+    val = "not measured" if v is None else f"{value_text(v, b['limit'])}{(' ' + unit) if unit and unit != '1' else ''}"
     return f"{b['check']} = {val} (limit {b['limit']:g})"
 
 
 def binding_line(res) -> str:
     """One line: why the best candidate does not meet the requirements."""
+    from ..verification.metrics import value_text
+
     c = res.confirmation
     if c is not None and c.evaluation.feasible and not c.passed:
         sc, plant, name, value, limit = c.failures[0]
         label = next((r["label"] for r in c.runs if r["scenario"] == sc), "")
-        val = "not measured" if value is None else f"{value:.4g}"
+        val = "not measured" if value is None else value_text(value, limit)
         return (f"best candidate meets every requirement on the full linear plants but fails on the {plant} "
                 f"plant: {name} = {val} (limit {limit:g}) on {_where(sc, label)}")
     b = res.best.binding

@@ -70,7 +70,8 @@ def index_extras(out_dir: str | Path, rows: Sequence[Mapping[str, Any]], formats
         for col, (key, plant) in COLUMN_CHECKS.items():
             c = checks.get(key)
             if c is not None and plant in c.get("passed", {}):
-                d[col] = measured_cell(key, r.get(col), c["passed"][plant], formats.get(col, ".4g") or ".4g")
+                d[col] = measured_cell(key, r.get(col), c["passed"][plant], formats.get(col, ".4g") or ".4g",
+                                        c.get("limit"))
         display.append(d)
         s = _read(out / r["folder"] / "series.json")
         if s:

@@ -34,7 +34,7 @@ import numpy as np
 
 from .modes import ClosedLoopModes
 
-__all__ = ["run_metrics", "requirement_checks", "settling_time", "check_margin", "FINAL_WINDOW_S",
+__all__ = ["run_metrics", "requirement_checks", "settling_time", "check_margin", "value_text", "FINAL_WINDOW_S",
            "LOWER_BOUND_CHECKS", "NO_MARGIN_CHECKS"]
 
 #: length (s) of the end of the run over which the final tip position error is taken
@@ -174,6 +174,25 @@ def requirement_checks(req, metrics: dict, *, diverged: bool, reason: str, modes
         v = 1e3 * metrics["tip_error_max_m"]
         add("max_tip_error_mm", v, req.max_tip_error_mm, "mm", v <= req.max_tip_error_mm)
     return checks
+
+
+def value_text(value: float, limit: float, digits: int = 4) -> str:
+    """``value`` with ``digits`` significant digits, or as many more as it takes for the text not to
+    read as the limit (``limit`` as ``:g`` prints it) unless the two are equal: a value that misses
+    its limit by less than the last printed digit does not print as the limit.
+
+    Examples
+    --------
+    >>> from flexctl.verification.metrics import value_text
+    >>> value_text(0.4999, 0.5), value_text(0.0009999999, 0.001), value_text(0.001, 0.001)
+    ('0.4999', '0.0009999999', '0.001')
+    """
+    shown = float(f"{limit:g}")
+    for d in range(digits, 18):
+        text = f"{value:.{d}g}"
+        if float(text) != shown or value == shown:
+            return text
+    return text
 
 
 #: requirement checks whose value must stay above the limit (the others: below)

@@ -1,6 +1,7 @@
 """Requirements section: every requirement of the design file, its measured values, pass/fail."""
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass
 from typing import Any, Mapping, Sequence
 
@@ -62,15 +63,23 @@ def requirement_list(requirements: Any) -> list[tuple[str, float]]:
 NEVER_TEXT = {"settling_time": "never settled", "settling_time_s": "never settled"}
 
 
-def measured_cell(key: str, value: float | None, passed: bool | None, fmt: str = ".4g") -> Cell:
+def measured_cell(key: str, value: float | None, passed: bool | None, fmt: str = ".4g",
+                  limit: float | None = None) -> Cell:
     """A measured value coloured by its check: a number above its limit in red, a quantity
-    that was never reached (``None`` on a failed check, e.g. a settling time) as words."""
+    that was never reached (``None`` on a failed check, e.g. a settling time) as words.  With
+    ``limit``, a value that misses it by less than ``fmt``'s last digit is shown with the digits
+    that tell it from the limit (:func:`~flexctl.verification.metrics.value_text`)."""
     cls = "" if passed is None else ("pass" if passed else "fail")
     if value is None:
         if passed is False:
             return Cell(None, NEVER_TEXT.get(key, "not measured"), "never")
         return Cell(None, "\u2014", "")
-    return Cell(value, format(float(value), fmt), f"num {cls}".strip())
+    from ...verification.metrics import value_text
+
+    digits = re.fullmatch(r"\.(\d+)g", fmt)
+    text = (value_text(float(value), float(limit), int(digits.group(1))) if limit is not None and digits
+            else format(float(value), fmt))
+    return Cell(value, text, f"num {cls}".strip())
 
 
 def section_requirements(requirements: Any, checks: Sequence[RequirementCheck] | None, reason: str = "",
@@ -103,7 +112,7 @@ def section_requirements(requirements: Any, checks: Sequence[RequirementCheck] |
             checks = [replace(c, unchecked=tuple(unchecked)) for c in checks]
         for c in checks:
             rows.append((c.description, ("<= " if c.sense == "max" else ">= ") + f"{c.limit:g}", c.unit,
-                         *[measured_cell(c.key, c.measured.get(p), c.passed.get(p)) for p in PLANTS],
+                         *[measured_cell(c.key, c.measured.get(p), c.passed.get(p), limit=c.limit) for p in PLANTS],
                          c.verdict if c.verdict is not None else "not checked"))
         verdicts = [c.verdict for c in checks]
         status = "fail" if any(v is False for v in verdicts) else \
@@ -138,6 +147,8 @@ def section_requirements(requirements: Any, checks: Sequence[RequirementCheck] |
 def failed_text(check: Mapping[str, Any]) -> str:
     """A failed requirement in words for the verdict line: what, where, the value against the limit
     (``check``: one entry of the requirements section's ``checks``)."""
+    from ...verification.metrics import value_text
+
     bad = [PLANT_LABEL.get(p, p) for p, ok in check["passed"].items() if not ok]
     if check["key"] == "no_divergence":
         return "the run diverged on the " + ", ".join(bad)
@@ -151,7 +162,8 @@ def failed_text(check: Mapping[str, Any]) -> str:
         if ok:
             continue
         v = check["measured"].get(p)
-        shown = NEVER_TEXT.get(check["key"], "not measured") if v is None else f"{v:.3g}{unit}"
+        shown = (NEVER_TEXT.get(check["key"], "not measured") if v is None
+                 else f"{value_text(float(v), float(check['limit']), 3)}{unit}")
         parts.append(f"{shown} on the {PLANT_LABEL.get(p, p)}")
     sign = ">=" if text is not None and text.sense == "min" else "<="
     return f"{what} {', '.join(parts)} (limit {sign} {check['limit']:g}{unit})"
