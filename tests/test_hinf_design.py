@@ -187,14 +187,19 @@ def test_default_design_without_the_prefilter_fights_the_feedforward(default_des
 
 @pytest.mark.slow
 def test_additive_certificate_of_an_unstable_controller():
-    """designs/hinf_robust.toml's controller has an unstable pole pair near its first flexible mode
-    (~8.2 Hz) and stabilizes the design model: ``K S = K (I + G K)^-1`` is stable, and its certificate
-    ``||W3 K S||`` is computed (a realization of K in series with S would carry K's unstable poles and
-    have no H-infinity norm); cross-checked on a dense grid of the frequency response of K times S."""
+    """designs/hinf_robust.toml with a 0.1 mm unit of tip error, disturbance_gain 4.261e-4 N m and
+    w3_scale 2.995 (the tuned file's own controller, with its finer tip unit, is stable) has a controller
+    with an unstable pole pair near its first flexible mode (~8.2 Hz) that stabilizes the design model:
+    ``K S = K (I + G K)^-1`` is stable, and its certificate ``||W3 K S||`` is computed (a realization of K
+    in series with S would carry K's unstable poles and have no H-infinity norm); cross-checked on a
+    dense grid of the frequency response of K times S."""
     from flexctl.pipeline import synthesize
     from flexctl.synthesis.weights import frequency_response
 
-    spec = load_design(ROOT / "designs" / "hinf_robust.toml")
+    tuned = load_design(ROOT / "designs" / "hinf_robust.toml")
+    s = tuned.controller_settings
+    spec = dataclasses.replace(tuned, controller_settings=s.replace(
+        output_scale=(*s.output_scale[:2], 1e-4), disturbance_gain=(4.261e-4,), w3_scale=2.995))
     red = reduce_for(spec, CACHE)
     ctrl = synthesize(spec, red, CACHE)
     K = ctrl.factory.linear_equivalent
