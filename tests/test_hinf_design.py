@@ -187,8 +187,8 @@ def test_default_design_without_the_prefilter_fights_the_feedforward(default_des
 
 @pytest.mark.slow
 def test_additive_certificate_of_an_unstable_controller():
-    """designs/hinf_robust.toml with a 0.1 mm unit of tip error, disturbance_gain 4.261e-4 N m and
-    w3_scale 2.995 (the tuned file's own controller, with its finer tip unit, is stable) has a controller
+    """designs/hinf_robust_start.toml (a 0.1 mm unit of tip error) with disturbance_gain 4.261e-4 N m and
+    w3_scale 2.995 has a controller
     with an unstable pole pair near its first flexible mode (~8.2 Hz) that stabilizes the design model:
     ``K S = K (I + G K)^-1`` is stable, and its certificate ``||W3 K S||`` is computed (a realization of K
     in series with S would carry K's unstable poles and have no H-infinity norm); cross-checked on a
@@ -196,10 +196,10 @@ def test_additive_certificate_of_an_unstable_controller():
     from flexctl.pipeline import synthesize
     from flexctl.synthesis.weights import frequency_response
 
-    tuned = load_design(ROOT / "designs" / "hinf_robust.toml")
-    s = tuned.controller_settings
-    spec = dataclasses.replace(tuned, controller_settings=s.replace(
-        output_scale=(*s.output_scale[:2], 1e-4), disturbance_gain=(4.261e-4,), w3_scale=2.995))
+    start = load_design(ROOT / "designs" / "hinf_robust_start.toml")
+    assert start.controller_settings.output_scale == (3e-3, 3e-3, 1e-4)
+    spec = dataclasses.replace(start, controller_settings=start.controller_settings.replace(
+        disturbance_gain=(4.261e-4,), w3_scale=2.995))
     red = reduce_for(spec, CACHE)
     ctrl = synthesize(spec, red, CACHE)
     K = ctrl.factory.linear_equivalent

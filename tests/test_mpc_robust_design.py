@@ -1,7 +1,7 @@
 """designs/mpc_robust.toml on the uncertainty set's binding scenario: the filter's state noise damps the
 payload's modes.
 
-A 50 g payload lowers the arm's first two flexible modes from 8.2 and 14.2 Hz to 6.7-7.5 and 10.4-11.5 Hz.
+A 50 g payload lowers the arm's first two flexible modes from 8.2 and 14.2 Hz to 6.7-7.8 and 10.4-12.1 Hz.
 A filter that trusts the nominal design model (``state_noise = 0``) estimates the nominal modes, not the
 plant's, and the payload's first mode keeps almost its structural damping: on the full linear plant of the
 scenario with 50 g, link 1 E -15 %, link 2 E +15 %, zeta = 0.001 the tip rings 2-3 mm in the residual window.

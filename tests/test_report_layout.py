@@ -87,6 +87,12 @@ def test_requirement_cells_tell_never_settled_from_a_number_above_the_limit():
     assert measured_cell("min_damping", 0.00099999999, False, limit=0.001).text == "0.00099999999"
     assert measured_cell("min_damping", 0.001, True, limit=0.001).text == "0.001"
     assert measured_cell("residual_vibration_mm", 0.50004, False, limit=0.5).text == "0.50004"
+    # the tuner's binding line reads the same way
+    from flexctl.cli.tune import _fmt_value
+    assert _fmt_value({"check": "min_damping", "value": 0.00099999, "limit": 0.001, "unit": "1"}) == \
+        "min_damping = 0.00099999 (limit 0.001)"
+    assert _fmt_value({"check": "residual_vibration_mm", "value": 0.8294, "limit": 0.5, "unit": "mm"}) == \
+        "residual_vibration_mm = 0.8294 mm (limit 0.5)"
 
 
 def test_robust_pass_fraction_joins_the_requirements_table():

@@ -177,22 +177,26 @@ def requirement_checks(req, metrics: dict, *, diverged: bool, reason: str, modes
 
 
 def value_text(value: float, limit: float, digits: int = 4) -> str:
-    """``value`` with ``digits`` significant digits, or as many more as it takes for the text not to
-    read as the limit (``limit`` as ``:g`` prints it) unless the two are equal: a value that misses
-    its limit by less than the last printed digit does not print as the limit.
+    """``value`` with ``digits`` significant digits, or as many more as it takes for the text to read
+    on the same side of the limit (``limit`` as ``:g`` prints it) as the value is, and not as the limit
+    unless the two are equal: a value that misses its limit by less than the last printed digit does
+    not print as the limit, nor past it.
 
     Examples
     --------
     >>> from flexctl.verification.metrics import value_text
     >>> value_text(0.4999, 0.5), value_text(0.0009999999, 0.001), value_text(0.001, 0.001)
     ('0.4999', '0.0009999999', '0.001')
+    >>> value_text(0.499951, 0.499952), value_text(0.4, 0.5, 20)
+    ('0.49995', '0.4')
     """
     shown = float(f"{limit:g}")
-    for d in range(digits, 18):
-        text = f"{value:.{d}g}"
-        if float(text) != shown or value == shown:
+    for d in range(max(int(digits), 1), 18):
+        text = f"{value + 0.0:.{d}g}"
+        t = float(text)
+        if value == shown or (t != shown and (t > shown) == (value > shown)):
             return text
-    return text
+    return repr(float(value))
 
 
 #: requirement checks whose value must stay above the limit (the others: below)
