@@ -150,12 +150,18 @@ def test_export_error_leaves_an_existing_folder_as_it_was(small_lqg, tmp_path, m
 
 
 def test_export_interrupted_on_the_third_file(work, monkeypatch, capsys):
-    """Ctrl-C while the C module is written: exit 130 and no export folder."""
+    """Ctrl-C while the C module is written: exit 130 and no export folder; the command run from
+    Python gives its caller back the caller's own Ctrl-C handler (not one that ignores Ctrl-C, which
+    every process it starts afterwards would inherit)."""
+    import signal
+
     from flexctl.cli import main
 
     design = _small_lqg(work)
     _fail_third_write(monkeypatch, KeyboardInterrupt())
+    before = signal.getsignal(signal.SIGINT)
     assert main(["export", str(design), "--format", "c", "--out", "exp/lqg"]) == 130
+    assert signal.getsignal(signal.SIGINT) is before
     assert capsys.readouterr().err == "flexctl export: interrupted\n"
     assert _files(work) == _START
 

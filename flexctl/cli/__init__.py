@@ -91,9 +91,21 @@ def main(argv: list[str] | None = None) -> int:
     Bad input is one line on stderr and exit 2; Ctrl-C at any moment (argument parsing,
     imports, a stage, the cleanup of a Dask cluster) is ``flexctl CMD: interrupted`` and exit
     130, after every ``finally`` block has removed what the run had half-written.
+
+    ``argv``: the command's arguments; None reads this process's own command line, as the console
+    script does.  A call with ``argv`` (a command run from Python) gives the caller back its own
+    Ctrl-C handler when it returns; the process's own command ignores a second Ctrl-C after an
+    interruption, while it exits.
     """
+    import signal
+
     from .. import _interrupt
 
+    own_process = argv is None
+    try:
+        caller_handler = signal.getsignal(signal.SIGINT)
+    except ValueError:                  # pragma: no cover - not the main thread
+        caller_handler = None
     _interrupt.install()
     _interrupt.clear()
     command = "flexctl"
@@ -106,10 +118,10 @@ def main(argv: list[str] | None = None) -> int:
         _interrupt.check()              # a Ctrl-C some library caught on the way
         return code
     except KeyboardInterrupt:
-        return _interrupted(command)
+        return _interrupted(command, own_process)
     except Exception as exc:
         if _interrupt.received():       # raised because of the Ctrl-C (e.g. an import it broke off)
-            return _interrupted(command)
+            return _interrupted(command, own_process)
         if isinstance(exc, DesignError):
             print(f"{command}: error: {exc}", file=sys.stderr)
             return 2
@@ -123,12 +135,18 @@ def main(argv: list[str] | None = None) -> int:
         raise
     finally:                            # the record of a Ctrl-C belongs to this command only
         _interrupt.clear()
+        if not own_process and caller_handler is not None:
+            try:
+                signal.signal(signal.SIGINT, caller_handler)
+            except ValueError:          # pragma: no cover - not the main thread
+                pass
 
 
-def _interrupted(command: str) -> int:
+def _interrupted(command: str, own_process: bool) -> int:
     import signal
 
-    signal.signal(signal.SIGINT, signal.SIG_IGN)     # a second Ctrl-C during exit: no traceback
+    if own_process:                     # a second Ctrl-C while the process exits: no traceback
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
     try:
         print(f"{command}: interrupted", file=sys.stderr, flush=True)
     except OSError:
