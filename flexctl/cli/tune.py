@@ -66,7 +66,7 @@ def binding_line(res) -> str:
         first = next(i for i, _, r in ev.per_scenario if r is not None and r >= 1.0)
         label = next(s.label() or "nominal arm" for s in res.problem.scenarios if s.index == first)
         return (f"unstable loop on {ev.unstable_count} of {len(ev.per_scenario)} scenarios (full linear plants), "
-                f"the first on {_where(first, label)}; spectral radius up to {ev.rho_max:.6f}")
+                f"the first on {_where(first, label)}; spectral radius up to {value_text(ev.rho_max, 1.0, 7)}")
     what = "binding requirement"
     if b is None:
         return what

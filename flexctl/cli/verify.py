@@ -39,6 +39,8 @@ def _series_csv(r) -> str:
 def _print_text(spec, results) -> None:
     import numpy as np
 
+    from ..verification.metrics import value_text
+
     print(f"{spec.name} ({spec.file}): {spec.controller}, maneuver {spec.maneuver.kind} "
           f"theta1 {np.degrees(spec.maneuver.theta1[0]):.4g} -> {np.degrees(spec.maneuver.theta1[-1]):.4g} deg "
           f"in {spec.maneuver.duration:g} s")
@@ -66,7 +68,7 @@ def _print_text(spec, results) -> None:
                   f"{cl['spectral_radius']:.6f}, min damping {cl['min_damping']:.5f}"
                   + (f" ({least['origin']})" if least else ""))
         for c in r.checks:
-            v = "n/a" if c["value"] is None else f"{c['value']:.5g}"
+            v = "n/a" if c["value"] is None else value_text(c["value"], float(c["limit"]), 5)
             note = f"  [{c['note']}]" if c.get("note") else ""
             err = f" +- {c['step_error']:.2g}" if "step_error" in c else ""
             print(f"  {'ok  ' if c['passed'] else 'FAIL'} {c['name']}: {v}{err} {c['unit']} (limit {c['limit']}){note}")

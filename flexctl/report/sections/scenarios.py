@@ -22,7 +22,7 @@ import numpy as np
 
 from .._mpl import figure, to_png
 from .._section import Figure, Paragraph, Section, Table
-from .requirements import PLANT_LABEL
+from .requirements import PLANT_LABEL, measured_cell
 
 if TYPE_CHECKING:
     from ...spec import DesignSpec
@@ -428,11 +428,15 @@ def _scenario_tables(study: ScenarioStudy, caption: str, id_prefix: str) -> list
         for r in study.runs:
             if p not in r.records:
                 continue
-            vals = {c["name"]: c["value"] for c in r.checks(p)}
+            checks = {c["name"]: c for c in r.checks(p)}
             extra = ((r.spectral_radius, r.stable, r.unstable[0]["origin"] if r.unstable else "")
                      if p == "linear" else ())
+            # each check's value against its limit: a value that misses it by less than the shown
+            # digits is shown with the digits that tell it from the limit
+            cells = [None if (c := checks.get(n)) is None or c["value"] is None
+                     else measured_cell(n, c["value"], bool(c["passed"]), ".4g", float(c["limit"])) for n in names]
             trows.append((r.scenario.index, r.scenario.kind, *[r.scenario.values[k] for k in pnames], *extra,
-                          *[vals.get(c) for c in names], bool(r.passed(p))))
+                          *cells, bool(r.passed(p))))
         head = ("K", "kind", *[f"{k} ({study.uncertainty.parameter(k).unit})" for k in pnames])
         if p == "linear":
             head += ("spectral radius", "stable", "unstable mode")
