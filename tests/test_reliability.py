@@ -232,10 +232,15 @@ def test_ctrl_c_anywhere_in_process_is_interrupted_130(work, capsys, monkeypatch
     import flexctl.cli.modes as modes_cli         # while the command runs
 
     monkeypatch.setattr(modes_cli, "run", interrupt)
-    assert cli.main(["modes", "arm.toml"]) == 130
+    before = signal.getsignal(signal.SIGINT)
+    assert cli.main(["modes", "arm.toml"]) == 130              # a command run from Python
+    assert capsys.readouterr().err == "flexctl modes: interrupted\n"
+    assert signal.getsignal(signal.SIGINT) is before           # its caller's handler, given back
+    monkeypatch.setattr(sys, "argv", ["flexctl", "modes", "arm.toml"])
+    assert cli.main() == 130                                   # the process's own command line
     assert capsys.readouterr().err == "flexctl modes: interrupted\n"
     assert signal.getsignal(signal.SIGINT) is signal.SIG_IGN   # a second Ctrl-C during exit is ignored
-    signal.signal(signal.SIGINT, signal.default_int_handler)
+    signal.signal(signal.SIGINT, before)
 
 
 def _previous_report(out: Path, name: str = "t") -> dict[str, bytes]:
