@@ -30,7 +30,7 @@ from .settings import SETTINGS
 from .spec import (DESIGN_SCHEMA, LIMITS_SCHEMA, MANEUVER_SCHEMA, MEASUREMENTS_SCHEMA, REDUCTION_SCHEMA,
                    REQUIREMENTS_SCHEMA, TORQUES, VERIFICATION_SCHEMA, DesignSpec, ManeuverSpec, MeasurementSpec,
                    ReductionSpec, Requirements, TuneParameter, TuneSpec, VerificationSettings, expected_reason_error,
-                   interval_error, maneuver_shape_error, outputs_error, per_torque, residual_window_error)
+                   interval_error, maneuver_shape_error, outputs_error, per_torque, residual_window_error, tunable_keys)
 
 __all__ = ["load_design", "design_from_mapping", "DESIGN_SCHEMA", "REDUCTION_SCHEMA", "MEASUREMENTS_SCHEMA",
            "MANEUVER_SCHEMA", "LIMITS_SCHEMA", "REQUIREMENTS_SCHEMA", "VERIFICATION_SCHEMA", "TUNE_SCHEMA",
@@ -292,7 +292,7 @@ def tune_from_mapping(table: Any, kind: str, schema: Mapping[str, Field], settin
         raise DesignError(file, prefix, table, "must be a table")
     top = read_table({k: v for k, v in table.items() if not isinstance(v, Mapping)}, TUNE_SCHEMA,
                      file=file, prefix=prefix)
-    numeric = [k for k, f in schema.items() if f.kind in ("float", "int", "list[float]")]
+    numeric = tunable_keys(schema)
     lists = [k for k, f in schema.items() if f.kind == "list[float]"]
     params = []
     tuned: dict[str, list[int | None]] = {}          # controller key -> tuned elements (None: the whole key)
@@ -300,7 +300,7 @@ def tune_from_mapping(table: Any, kind: str, schema: Mapping[str, Field], settin
         if not isinstance(sub, Mapping):
             continue
         name, index, key = _tune_target(written, file=file, prefix=prefix, kind=kind, lists=lists)
-        if name not in schema or schema[name].kind not in ("float", "int", "list[float]"):
+        if name not in numeric:
             raise DesignError(file, key, "<table>", f"a numeric key of the [{kind}] table: " + ", ".join(numeric))
         if index is not None:
             if schema[name].kind != "list[float]":

@@ -1070,11 +1070,20 @@ class DesignSpec:
             raise DesignError(where, "expected_reason", _shown(values["expected_reason"]) or "<missing>", allowed)
 
 
+#: the kinds of settings key a ``[tune]`` table may tune
+TUNABLE_KINDS = ("float", "int", "list[float]")
+
+
+def tunable_keys(schema: Mapping[str, Any]) -> list[str]:
+    """The keys of a controller table's ``schema`` that a ``[tune]`` table may tune (numeric ones)."""
+    return [k for k, f in schema.items() if f.kind in TUNABLE_KINDS]
+
+
 def _check_tuned_keys(tune: TuneSpec, controller: str, settings, where: str) -> None:
     """Every parameter of ``tune`` is a numeric key of the ``controller``'s table, of the kind and
     size it has in ``settings`` (what the design file's loader ensures for a ``[tune]`` table)."""
     schema = type(settings).schema()
-    numeric = [k for k, f in schema.items() if f.kind in ("float", "int", "list[float]")]
+    numeric = tunable_keys(schema)
     for prm in tune.parameters:
         field = schema.get(prm.key)
         if field is None or prm.key not in numeric:
