@@ -9,6 +9,7 @@ The tuned design's state noise lets the estimate follow the measured flexible mo
 """
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import pytest
@@ -27,9 +28,6 @@ ROOT = Path(__file__).resolve().parents[1]
 #: the scenario the tuned design's residual vibration binds on
 BINDING = {"payload_mass": 0.05, "link1_E_pct": -15.0, "link2_E_pct": 15.0, "zeta": 0.001}
 
-#: its residual vibration on the full linear plant (mm), as the tuner measured it
-RESIDUAL_MM = 1.071
-
 
 @pytest.fixture(scope="module")
 def binding():
@@ -37,6 +35,13 @@ def binding():
     red = reduce_for(spec, CACHE)
     sc = next(s for s in scenario_set(spec.uncertainty) if s.values == BINDING)
     return spec, red, sc
+
+
+def _tuner_reported(spec, sc) -> float:
+    """The residual vibration (mm) the tuner wrote into the design's reason for its binding scenario."""
+    m = re.search(r"residual_vibration_mm = ([0-9.]+) mm \(limit [0-9.]+\) on scenario (\d+) ", spec.expected_reason)
+    assert m is not None and int(m.group(2)) == sc.index, spec.expected_reason
+    return float(m.group(1))
 
 
 def _linear_checks(spec, red, sc):
@@ -50,7 +55,7 @@ def test_the_tuned_filter_damps_the_payload_modes(binding):
     assert spec.controller_settings["state_noise"] > 0
     rho, v = _linear_checks(spec, red, sc)
     assert rho < 1.0
-    assert v["residual_vibration_mm"] == pytest.approx(RESIDUAL_MM, rel=1e-2)
+    assert v["residual_vibration_mm"] == pytest.approx(_tuner_reported(spec, sc), rel=1e-2)   # the file round-trips
     assert v["final_tip_error_mm"] < spec.requirements.final_tip_error_mm
     assert v["settling_time"] < spec.requirements.settling_time
 
