@@ -245,7 +245,9 @@ def test_banded_ldl_reconstructs_and_solves(n, p):
     A = _band_to_dense(ab, min(p, n - 1)) if p < n else _band_to_dense(ab[:n], n - 1)
     L = np.empty((n, p + 1))
     kept = ab.copy()
-    assert _k.ldl_factor(ab, L)
+    full = _k.envelope(np.maximum(np.arange(n) - p, 0), p)       # the whole band
+    np.testing.assert_array_equal(full, np.minimum(p, n - 1 - np.arange(n)))
+    assert _k.ldl_factor(ab, L, full)
     np.testing.assert_array_equal(ab, kept)                       # the assembled matrix is left as it is
     Lu = np.eye(n)
     for m in range(1, min(p, n - 1) + 1):
@@ -253,11 +255,66 @@ def test_banded_ldl_reconstructs_and_solves(n, p):
     assert rel(Lu @ np.diag(L[:, 0]) @ Lu.T, A) < 1e-14
     b = rng.normal(size=n)
     x = b.copy()
-    _k.ldl_solve(L, x)
+    _k.ldl_solve(L, x, full)
     assert rel(A @ x, b) < 1e-13
     ab[0, n // 2] = 0.0                                          # a zero pivot is refused
     ab[1:, :] = 0.0
-    assert not _k.ldl_factor(ab, L)
+    assert not _k.ldl_factor(ab, L, full)
+
+
+def test_arm_envelope_gives_the_full_band_factor_and_solution(co50):
+    """The arm's banded matrices couple a node's three coordinates with its neighbours' only:
+    the factor's columns reach 3, 4 and 5 rows down (6 at the joint), not the bandwidth 6,
+    and factoring and solving within that envelope gives the full band's numbers exactly."""
+    from flexctl.dynamics import _corot_kernels as _k
+
+    b = co50.beams
+    n, p = b.ndof, b.bandwidth
+    env = b.envelope
+    assert p == 6 and env.max() == 6
+    np.testing.assert_array_equal(np.bincount(env), [1, 1, 1, 100, 99, 99, 1])
+    np.testing.assert_array_equal(env[1:13], [5, 4, 3] * 4)       # link 1's nodes 1-4 (x, y, theta)
+    rng = np.random.default_rng(3)
+    q = co50.configuration(0.4, -0.3) + 1e-3 * rng.normal(size=n)
+    ab = np.zeros((p + 1, n))
+    ab[0] = b.mass
+    _k.forces(q, q, b.dofs, b.fixed, b.fixed, b.l0, b.EA, b.EI, *b.damping_blocks, 2e-7, np.zeros(n), ab, True)
+    full = np.minimum(p, n - 1 - np.arange(n))
+    L_env, L_full = np.empty((n, p + 1)), np.empty((n, p + 1))
+    assert _k.ldl_factor(ab, L_env, env) and _k.ldl_factor(ab, L_full, full)
+    for j in range(n):                                            # outside the envelope: exact zeros
+        assert not L_full[j, env[j] + 1:].any()
+    L_env[np.arange(p + 1) > env[:, None]] = 0.0                   # entries the envelope's factor skips
+    np.testing.assert_array_equal(L_env, L_full)
+    x_env, x_full = rng.normal(size=n), None
+    x_full = x_env.copy()
+    _k.ldl_solve(L_env, x_env, env)
+    _k.ldl_solve(L_full, x_full, full)
+    np.testing.assert_array_equal(x_env, x_full)
+
+
+def test_element_tangent_is_the_whole_sum_on_every_entry():
+    """The element tangent written out on its rows' structure equals the full sum
+    ``ka r r' + m2 b2' + m3 b3' + gN z z' + gM (r z' + z r')`` on all 36 entries exactly."""
+    from flexctl.dynamics import _corot_kernels as _k
+
+    rng = np.random.default_rng(5)
+    r, b2, b3, m2, m3 = (np.empty(6) for _ in range(5))
+    kt = np.empty((6, 6))
+    for trial in range(200):
+        u = rng.normal(size=6)
+        if trial % 10 == 0:
+            u[4] = u[1]                                            # a horizontal chord: s = 0
+        ln, c, s, _, _, _ = _k._geometry(u, 0.9 * np.hypot(u[3] - u[0], u[4] - u[1]), r, b2, b3)
+        z = np.array([s, -c, 0.0, -s, c, 0.0])
+        ka, kb, gN, gM = 10.0 ** rng.uniform(-3, 9, size=4) * rng.choice([-1.0, 1.0], size=4)
+        _k._element_tangent(ka, kb, gN, gM, r, b2, b3, z, m2, m3, kt)
+        m2f, m3f = kb * (4.0 * b2 + 2.0 * b3), kb * (2.0 * b2 + 4.0 * b3)
+        for a in range(6):
+            for c_ in range(6):
+                whole = (ka * r[a] * r[c_] + m2f[a] * b2[c_] + m3f[a] * b3[c_] + gN * z[a] * z[c_]
+                         + gM * (r[a] * z[c_] + z[a] * r[c_]))
+                assert kt[a, c_] == whole, (trial, a, c_)
 
 
 # -- exact statics ---------------------------------------------------------------------------------

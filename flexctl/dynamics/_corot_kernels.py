@@ -23,8 +23,9 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["forces", "deformations", "deformation_rates", "add_bt", "ldl_factor", "ldl_solve", "alpha_step", "alpha_steps",
-           "matvec", "inertia", "kinetics", "all_finite", "supports_at_rest"]
+__all__ = ["forces", "forces_work", "deformations", "deformation_rates", "add_bt", "ldl_factor", "ldl_solve", "envelope",
+           "alpha_step", "step_work", "alpha_steps", "matvec", "inertia", "kinetics", "all_finite",
+           "supports_at_rest"]
 
 #: widest band (``p``) for which :func:`ldl_factor` and :func:`ldl_solve` run their loops over
 #: the band to a constant; wider bands take the same loops to ``p``
@@ -265,18 +266,33 @@ def forces(q, v, dofs, fixed, fixed_rate, l0, EA, EI, Cs, Cr, cq, f, ab, tangent
     one pass over the elements.  ``Cd`` is given by its two blocks, on the stretches ``Cs``
     (ne, ne) and on the end rotations ``Cr`` (2 ne, 2 ne, element-major), which is the form of
     the arm's damping (no coupling); empty blocks: no damping.  Returns the strain energy (J).
+    :func:`_forces` with its scratch (:func:`forces_work`)."""
+    work = forces_work(dofs.shape[0], Cs.shape[0] == dofs.shape[0])
+    return _forces(q, v, dofs, fixed, fixed_rate, l0, EA, EI, Cs, Cr, cq, f, ab, tangent, work)
 
-    The scratch vectors share one allocation, and so do the damping's rates and stresses.  An
-    element whose slots are six consecutive coordinates (:func:`_consecutive`: every element
-    but those at a support or a joint) adds its tangent to fixed band positions."""
-    ne = dofs.shape[0]
-    damped = Cs.shape[0] == ne
-    small = np.empty((8, 6))
-    u, w, r, b2, b3, z, m2, m3 = small[0], small[1], small[2], small[3], small[4], small[5], small[6], small[7]
+
+@njit(cache=True)
+def forces_work(ne, damped):
+    """The scratch of :func:`_forces` for ``ne`` elements: the element's vectors (14, 6), and
+    with ``damped`` the elements' rows of ``B`` (ne, 3, 6) and the damping's rates and
+    stresses (6 ne,)."""
     nd = ne if damped else 0
-    rows = np.empty((nd, 3, 6))
-    rates = np.empty(6 * nd)                # B v: stretches, end rotations; then Cd B v, the same
-    es = rates[:nd]
+    return np.empty((14, 6)), np.empty((nd, 3, 6)), np.empty(6 * nd)
+
+
+@njit(cache=True)
+def _forces(q, v, dofs, fixed, fixed_rate, l0, EA, EI, Cs, Cr, cq, f, ab, tangent, work):
+    """:func:`forces` with its scratch ``work`` from :func:`forces_work` (a time step reuses
+    one for all its iterations).  An element whose slots are six consecutive coordinates
+    (:func:`_consecutive`: every element but those at a support or a joint) adds its tangent
+    to fixed band positions."""
+    ne = dofs.shape[0]
+    small, rows, rates = work
+    damped = Cs.shape[0] == ne
+    u, w, r, b2, b3, z, m2, m3 = small[0], small[1], small[2], small[3], small[4], small[5], small[6], small[7]
+    kt = small[8:]
+    nd = ne if damped else 0
+    es = rates[:nd]                         # B v: stretches, end rotations; then Cd B v, the same
     er = rates[nd:3 * nd]
     energy = 0.0
     for e in range(ne):
@@ -296,36 +312,77 @@ def forces(q, v, dofs, fixed, fixed_rate, l0, EA, EI, Cs, Cr, cq, f, ab, tangent
                 rows[e, 0, a], rows[e, 1, a], rows[e, 2, a] = r[a], b2[a], b3[a]
         if tangent:
             z[0], z[1], z[2], z[3], z[4], z[5] = s, -c, 0.0, -s, c, 0.0
-            gN = N / ln
-            gM = (M1 + M2) / (ln * ln)
-            for a in range(6):
-                m2[a] = kb * (4.0 * b2[a] + 2.0 * b3[a])
-                m3[a] = kb * (2.0 * b2[a] + 4.0 * b3[a])
+            _element_tangent(ka, kb, N / ln, (M1 + M2) / (ln * ln), r, b2, b3, z, m2, m3, kt)
             if _consecutive(dofs, e):
                 d0 = dofs[e, 0]
                 for a in range(6):
                     for b in range(a + 1):              # entry (d0 + a, d0 + b)
-                        k = (ka * r[a] * r[b] + m2[a] * b2[b] + m3[a] * b3[b] + gN * z[a] * z[b]
-                             + gM * (r[a] * z[b] + z[a] * r[b]))
-                        ab[a - b, d0 + b] += cq * k
+                        ab[a - b, d0 + b] += cq * kt[a, b]
             else:
                 for a in range(6):
                     i = dofs[e, a]
                     if i < 0:
                         continue
-                    for b in range(6):
+                    for b in range(a + 1):
                         j = dofs[e, b]
-                        if j < 0 or j > i:
-                            continue
-                        k = (ka * r[a] * r[b] + m2[a] * b2[b] + m3[a] * b3[b] + gN * z[a] * z[b]
-                             + gM * (r[a] * z[b] + z[a] * r[b]))
-                        ab[i - j, j] += cq * k
+                        if j >= 0:
+                            if j <= i:
+                                ab[i - j, j] += cq * kt[a, b]
+                            else:
+                                ab[j - i, i] += cq * kt[b, a]
     if damped:
         gs = matvec(Cs, es, rates[3 * nd:4 * nd])
         gr = matvec(Cr, er, rates[4 * nd:])
         for e in range(ne):
             _scatter(f, dofs, e, rows[e, 0], rows[e, 1], rows[e, 2], gs[e], gr[2 * e], gr[2 * e + 1])
     return energy
+
+
+@njit(cache=True, inline="always")
+def _tangent_entry(ka, r, b2, b3, z, m2, m3, gN, gM, a, b):
+    """Entry (a, b) of the element's tangent: material ``ka r r' + m2 b2' + m3 b3'``, geometric
+    ``gN z z' + gM (r z' + z r')``."""
+    return (ka * r[a] * r[b] + m2[a] * b2[b] + m3[a] * b3[b] + gN * z[a] * z[b]
+            + gM * (r[a] * z[b] + z[a] * r[b]))
+
+
+@njit(cache=True)
+def _element_tangent(ka, kb, gN, gM, r, b2, b3, z, m2, m3, kt):
+    """The element's tangent (6, 6) into ``kt``, both triangles, with ``r, b2, b3`` from
+    :func:`_geometry` and ``z`` the chord's normal over the slots (s, -c, 0, -s, c, 0); ``gN
+    = N / l``, ``gM = (M1 + M2) / l^2``.
+
+    Written out on the rows' exact structure, each entry the same sum of the same products
+    as :func:`_tangent_entry` without its terms that are exact zeros: ``r`` and ``z`` vanish
+    on the rotations, ``b2`` and ``b3`` are 1 on their own rotation and 0 on the other, and
+    on the translations node 2's entries of ``r, z, b2, b3`` are node 1's negated, so the
+    translation blocks are ``+-`` the node-1 block (rounding is symmetric in sign).  Only the
+    node-1 translation block takes the whole sum; a rotation's entries are bending terms
+    alone."""
+    for a in range(6):
+        m2[a] = kb * (4.0 * b2[a] + 2.0 * b3[a])
+        m3[a] = kb * (2.0 * b2[a] + 4.0 * b3[a])
+    for a in range(2):
+        for b in range(2):
+            k = _tangent_entry(ka, r, b2, b3, z, m2, m3, gN, gM, a, b)
+            kt[a, b] = k
+            kt[a + 3, b + 3] = k
+            kt[a + 3, b] = -k
+            kt[a, b + 3] = -k
+    for a in range(6):
+        if a == 2 or a == 5:
+            continue
+        # translation a against the rotations: b2 = b3 on the translations, (0, 1) / (1, 0) on them
+        k2 = m2[2] * b2[a] + m3[2] * b3[a]
+        k5 = m2[5] * b2[a] + m3[5] * b3[a]
+        kt[2, a] = k2
+        kt[5, a] = k5
+        kt[a, 2] = m2[a]
+        kt[a, 5] = m3[a]
+    kt[2, 2] = m2[2]
+    kt[5, 5] = m3[5]
+    kt[5, 2] = m2[5]
+    kt[2, 5] = m3[2]
 
 
 @njit(cache=True, inline="always")
@@ -378,10 +435,12 @@ def add_bt(q, dofs, fixed, l0, g, f):
 
 
 @njit(cache=True)
-def ldl_factor(ab, L):
+def ldl_factor(ab, L, heights):
     """L D L' of the symmetric banded matrix ``ab`` (lower storage, left as it is) into ``L``
     (n, p + 1), column by column: ``L[j, 0] = d_j`` and ``L[j, m] = l_{j+m, j}`` (unit lower
-    factor); False on a zero or non-finite pivot.
+    factor); False on a zero or non-finite pivot.  ``heights`` (n,) is the envelope of the
+    factor (:func:`envelope`): column j of ``L`` has no nonzero below ``L[j, heights[j]]``,
+    and the loops skip the entries below it, which are exact zeros.
 
     Right-looking: column j, once final, updates the trailing (p, p) triangle.  Each entry
     receives its updates ``- l_ik l_jk d_k`` in ascending k, the order of the left-looking
@@ -389,7 +448,7 @@ def ldl_factor(ab, L):
     column independent of each other instead of chaining them through one sum.  ``ab`` is
     copied into ``L`` one diagonal at a time (contiguous reads).  For a band of at most
     :data:`_BAND` the loops over the band run to that constant, with the entries beyond the
-    column's band skipped: the compiler unrolls them completely."""
+    column's envelope skipped: the compiler unrolls them completely."""
     p = ab.shape[0] - 1
     n = ab.shape[1]
     for m in range(p + 1):
@@ -401,7 +460,7 @@ def ldl_factor(ab, L):
         dj = L[j, 0]
         if dj == 0.0 or not math.isfinite(dj):
             return False
-        top = min(p, n - 1 - j)
+        top = heights[j]
         if top <= _BAND:
             for m1 in range(1, _BAND + 1):
                 if m1 <= top:
@@ -425,16 +484,16 @@ def ldl_factor(ab, L):
 
 
 @njit(cache=True)
-def ldl_solve(L, x):
-    """Solve in place with the factor of :func:`ldl_factor`: ``L y = x`` by columns (``x_i``
-    gets its terms in ascending k; ``x_k`` is final, and divided by ``d_k``, once column k is
-    reached), then ``L' x = y`` by rows.  A band of at most :data:`_BAND` runs the loops over
-    the band to that constant, as :func:`ldl_factor` does."""
+def ldl_solve(L, x, heights):
+    """Solve in place with the factor of :func:`ldl_factor` and its envelope ``heights``:
+    ``L y = x`` by columns (``x_i`` gets its terms in ascending k; ``x_k`` is final, and
+    divided by ``d_k``, once column k is reached), then ``L' x = y`` by rows.  A band of at
+    most :data:`_BAND` runs the loops over the band to that constant, as :func:`ldl_factor`
+    does."""
     n = L.shape[0]
-    p = L.shape[1] - 1
     for k in range(n):
         xk = x[k]
-        top = min(p, n - 1 - k)
+        top = heights[k]
         if top <= _BAND:
             for m in range(1, _BAND + 1):
                 if m <= top:
@@ -445,7 +504,7 @@ def ldl_solve(L, x):
         x[k] = xk / L[k, 0]
     for i in range(n - 1, -1, -1):
         s = x[i]
-        top = min(p, n - 1 - i)
+        top = heights[i]
         if top <= _BAND:
             for m in range(1, _BAND + 1):
                 if m <= top:
@@ -456,59 +515,95 @@ def ldl_solve(L, x):
         x[i] = s
 
 
+def envelope(first: np.ndarray, p: int) -> np.ndarray:
+    """The envelope of the L D L' factor of a symmetric banded matrix (half bandwidth ``p``)
+    whose row i has its leftmost nonzero in column ``first[i]`` (n,): ``heights[j]``, the
+    largest m <= p with ``first[j + m] <= j`` (0 if none), for :func:`ldl_factor` and
+    :func:`ldl_solve`.  Entry (i, j) of the factor is zero whenever ``first[i] > j``: every
+    update it could receive involves an entry (i, k) with k < j, zero as well, so the fill-in
+    stays inside the envelope.  ``first = arange(n) - p`` (clipped at 0) gives the full band."""
+    first = np.asarray(first)
+    n = first.shape[0]
+    heights = np.zeros(n, np.int64)
+    cols = np.arange(n)
+    for m in range(1, min(p, n - 1) + 1):          # ascending: the last m that reaches j stays
+        heights[:n - m][first[m:] <= cols[:n - m]] = m
+    return heights
+
+
 @njit(cache=True)
-def alpha_step(state, tau, F, mass, dofs, fixed, fixed_last, fixed_rate, l0, EA, EI, Cs, Cr, p,
+def alpha_step(state, tau, F, mass, dofs, fixed, fixed_last, fixed_rate, l0, EA, EI, Cs, Cr, heights,
                h, am, af, gm, bt, tol, atol, max_iter, out, counts, rhoA, xg, wg, energy):
     """One generalized-alpha step of ``M(q) q'' + g(q, q') + f_int(q) + B' Cd B q' = ftau`` by
     Newton's method: ``M = diag(mass)`` plus, for the elements with ``rhoA > 0``, their
     consistent mass with its velocity terms ``g`` (:func:`inertia`; empty ``rhoA``: diagonal
     mass only).
 
-    The iteration matrix ``M(q) + cq K_t(q)`` (exact tangent, banded) is assembled and factored
-    at the first iterate, and again at every iterate while the correction exceeds a tenth of the
-    step's displacement or after an iteration that contracted by less than a factor 10; the damping's tangent ``cv B' Cd B`` (dense, of relative size zeta) and the
-    derivatives of the consistent mass's inertial force with respect to q and q' are left out
-    of it.  The iterations stop when the position correction ``cq |dx|`` is below
-    ``tol |q_{n+1} - q_n| + atol``, or when the error left after it, estimated from the
-    contraction rate ``theta`` as ``theta / (1 - theta) cq |dx|``, is (Hairer and Wanner's
-    test for simplified Newton iterations).  ``state`` (4, n) holds q, v, q'' and the
-    acceleration-like variable a at the step start, ``out`` (4, n) receives them at the step
-    end; the input is ``ftau = F tau`` (:func:`matvec`), held over the step.  ``energy[0]``
-    receives the mechanical energy ``T + U`` at the step end (``U`` from the last residual's
-    element pass, at the last iterate: the final correction, below the tolerance, moves it by
-    ``f_int' dq``) and ``energy[1]`` the work ``ftau' (q_{n+1} - q_n)`` of the held input over
-    the step; ``counts[0] += iterations``, ``counts[1] += factorizations``.  Returns 1 + 2 s when the iterations converge, 2 s when they
-    fail (no convergence, zero pivot, non-finite numbers), with ``s`` = 1 when the supports are
-    at rest over the step (:func:`supports_at_rest` of ``fixed``, ``fixed_last``,
-    ``fixed_rate``), else 0."""
+    The iteration matrix ``M(q) + cq K_t(q)`` (exact tangent, banded, its factor's envelope
+    ``heights`` from :func:`envelope`) is assembled and factored at the first iterate, and
+    again at every iterate while the correction exceeds a tenth of the step's displacement or
+    after an iteration that contracted by less than a factor 10; the damping's tangent ``cv B'
+    Cd B`` (dense, of relative size zeta) and the derivatives of the consistent mass's
+    inertial force with respect to q and q' are left out of it.  The iterations stop when the
+    position correction ``cq |dx|`` is below ``tol |q_{n+1} - q_n| + atol``, or when the error
+    left after it, estimated from the contraction rate ``theta`` as ``theta / (1 - theta) cq
+    |dx|``, is (Hairer and Wanner's test for simplified Newton iterations).  ``state`` (4, n)
+    holds q, v, q'' and the acceleration-like variable a at the step start, ``out`` (4, n)
+    receives them at the step end; the input is ``ftau = F tau`` (:func:`matvec`), held over
+    the step.  ``energy[0]`` receives the mechanical energy ``T + U`` at the step end (``U``
+    from the last residual's element pass, at the last iterate: the final correction, below
+    the tolerance, moves it by ``f_int' dq``) and ``energy[1]`` the work ``ftau' (q_{n+1} -
+    q_n)`` of the held input over the step; ``counts[0] += iterations``, ``counts[1] +=
+    factorizations``.  Returns 1 + 2 s when the iterations converge, 2 s when they fail (no
+    convergence, zero pivot, non-finite numbers), with ``s`` = 1 when the supports are at rest
+    over the step (:func:`supports_at_rest` of ``fixed``, ``fixed_last``, ``fixed_rate``),
+    else 0."""
+    work = step_work(mass.shape[0], heights, dofs.shape[0], Cs.shape[0] == dofs.shape[0])
+    matvec(F, tau, work[0][7])
+    rest = 2 if supports_at_rest(fixed, fixed_last, fixed_rate) else 0
+    return _alpha_step(state, mass, dofs, fixed, fixed_rate, l0, EA, EI, Cs, Cr, heights, h, am, af, gm, bt, tol,
+                       atol, max_iter, out, counts, rhoA, xg, wg, energy, rest, work)
+
+
+@njit(cache=True)
+def step_work(n, heights, ne, damped):
+    """The scratch of :func:`_alpha_step` for ``n`` coordinates and ``ne`` elements: the
+    vectors (8, n) (x, R, q, v at the iterate, the base a, q, v of the step, and ``F tau``),
+    the band (p + 1, n) and its factor (n, p + 1) with p = max(``heights``), and
+    :func:`forces_work`."""
+    p = 0
+    for j in range(heights.shape[0]):
+        p = max(p, heights[j])
+    return np.empty((8, n)), np.empty((p + 1, n)), np.empty((n, p + 1)), forces_work(ne, damped)
+
+
+@njit(cache=True)
+def _alpha_step(state, mass, dofs, fixed, fixed_rate, l0, EA, EI, Cs, Cr, heights, h, am, af, gm, bt, tol, atol,
+                max_iter, out, counts, rhoA, xg, wg, energy, rest, work):
+    """:func:`alpha_step` in the scratch ``work`` of :func:`step_work`, whose row 7 of the
+    vectors holds ``F tau``; ``rest`` is 2 when the supports are at rest, else 0 (the
+    returned code's bit 1)."""
     q = state[0]
     v = state[1]
     qdd = state[2]
     a = state[3]
     n = q.shape[0]
-    rest = 2 if supports_at_rest(fixed, fixed_last, fixed_rate) else 0
-    ftau = matvec(F, tau, np.empty(n))
+    vec, ab, L, fwork = work
+    x, R, qn, vn, abase, qb, vb, ftau = vec[0], vec[1], vec[2], vec[3], vec[4], vec[5], vec[6], vec[7]
     consistent = rhoA.shape[0] > 0
     r = (1.0 - af) / (1.0 - am)
     cq = h * h * bt * r
     cv = h * gm * r
-    abase = np.empty(n)
-    qb = np.empty(n)
-    vb = np.empty(n)
     hh = h * h
     for i in range(n):
         abase[i] = (af * qdd[i] - am * a[i]) / (1.0 - am)
         qb[i] = q[i] + h * v[i] + hh * ((0.5 - bt) * a[i] + bt * abase[i])
         vb[i] = v[i] + h * ((1.0 - gm) * a[i] + gm * abase[i])
-    # predictor: no acceleration beyond the alpha-weighted base (q = qb).  The Taylor predictor
-    # q + h v + h^2/2 q'' extrapolates the unresolved ringing of the stiff end-node rotations
-    # (rotary inertia ~1e-9 kg m^2) and starts Newton up to a radian away at large steps.
-    x = np.zeros(n)
-    ab = np.zeros((p + 1, n))
-    L = np.empty((n, p + 1))
-    R = np.empty(n)
-    qn = np.empty(n)
-    vn = np.empty(n)
+        # predictor: no acceleration beyond the alpha-weighted base (q = qb).  The Taylor
+        # predictor q + h v + h^2/2 q'' extrapolates the unresolved ringing of the stiff
+        # end-node rotations (rotary inertia ~1e-9 kg m^2) and starts Newton up to a radian
+        # away at large steps.
+        x[i] = 0.0
     prev = np.inf
     U = 0.0
     k = 0
@@ -526,14 +621,14 @@ def alpha_step(state, tau, F, mass, dofs, fixed, fixed_last, fixed_rate, l0, EA,
                 ab[0, i] = mass[i]
         if consistent:
             inertia(qn, vn, x, dofs, fixed, fixed_rate, l0, rhoA, xg, wg, R, ab, refactor)
-        U = forces(qn, vn, dofs, fixed, fixed_rate, l0, EA, EI, Cs, Cr, cq, R, ab, refactor)
+        U = _forces(qn, vn, dofs, fixed, fixed_rate, l0, EA, EI, Cs, Cr, cq, R, ab, refactor, fwork)
         if refactor:
             counts[1] += 1
-            if not ldl_factor(ab, L):
+            if not ldl_factor(ab, L, heights):
                 counts[0] += k
                 return rest
             refactor = False
-        ldl_solve(L, R)
+        ldl_solve(L, R, heights)
         err = 0.0
         step = 0.0
         size = 0.0
@@ -581,15 +676,17 @@ def alpha_step(state, tau, F, mass, dofs, fixed, fixed_last, fixed_rate, l0, EA,
 
 
 @njit(cache=True)
-def alpha_steps(state, m, tau, F, mass, dofs, fixed, fixed_last, fixed_rate, l0, EA, EI, Cs, Cr, p, h, am, af, gm,
-                bt, tol, atol, max_iter, out, counts, rhoA, xg, wg, energy, E, check, energy_tol, energy_floor):
+def alpha_steps(state, m, tau, F, mass, dofs, fixed, fixed_last, fixed_rate, l0, EA, EI, Cs, Cr, heights, h, am,
+                af, gm, bt, tol, atol, max_iter, out, counts, rhoA, xg, wg, energy, E, check, energy_tol,
+                energy_floor):
     """Up to ``m`` steps of :func:`alpha_step` from ``state`` with ``tau`` held, each accepted as
     :class:`~flexctl.dynamics.corotational.CorotationalAlpha` accepts a full step: it converged
     and, when the supports are at rest and ``check`` is set, it created no energy (``E1 - E0 -
     work > energy_tol max(E0, E1) + energy_floor``, ``E0`` the energy at its start).  ``E[0]``
     holds the energy at the start (NaN: not known) and receives the energy at the end of the
     last accepted step (NaN when it was not measured); ``fixed_last`` follows ``fixed`` after a
-    step whose supports moved.  ``out`` receives the state after the accepted steps.
+    step whose supports moved.  ``out`` receives the state after the accepted steps.  The
+    steps share one scratch (:func:`step_work`) and one ``F tau``.
 
     Stops at the first step that is not accepted as it is: one that does not converge, creates
     energy, or needs the energy at its start while it is not known; that step's iterations are
@@ -598,12 +695,15 @@ def alpha_steps(state, m, tau, F, mass, dofs, fixed, fixed_last, fixed_rate, l0,
     n = state.shape[1]
     cur = state.copy()
     nxt = np.empty_like(state)
+    work = step_work(n, heights, dofs.shape[0], Cs.shape[0] == dofs.shape[0])
+    matvec(F, tau, work[0][7])
+    rest = 2 if supports_at_rest(fixed, fixed_last, fixed_rate) else 0
     E0 = E[0]
     done = 0
     while done < m:
         it, fa = counts[0], counts[1]
-        code = alpha_step(cur, tau, F, mass, dofs, fixed, fixed_last, fixed_rate, l0, EA, EI, Cs, Cr, p, h, am,
-                          af, gm, bt, tol, atol, max_iter, nxt, counts, rhoA, xg, wg, energy)
+        code = _alpha_step(cur, mass, dofs, fixed, fixed_rate, l0, EA, EI, Cs, Cr, heights, h, am, af, gm, bt, tol,
+                           atol, max_iter, nxt, counts, rhoA, xg, wg, energy, rest, work)
         at_rest = (code & 2) != 0
         checked = at_rest and check
         accept = (code & 1) != 0 and not (checked and math.isnan(E0))
@@ -618,6 +718,7 @@ def alpha_steps(state, m, tau, F, mass, dofs, fixed, fixed_last, fixed_rate, l0,
             for e in range(fixed.shape[0]):
                 for a in range(fixed.shape[1]):
                     fixed_last[e, a] = fixed[e, a]
+            rest = 2 if supports_at_rest(fixed, fixed_last, fixed_rate) else 0
         cur, nxt = nxt, cur
         done += 1
     for k in range(4):

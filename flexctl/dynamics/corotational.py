@@ -141,6 +141,19 @@ class BeamSystem:
                 p = max(p, int(idx.max() - idx.min()))
         return p
 
+    @cached_property
+    def envelope(self) -> np.ndarray:
+        """The envelope of the L D L' factor of the banded matrices (tangent, mass, iteration
+        matrix), (n,) int: column j of the factor has no nonzero more than ``envelope[j]``
+        rows below the diagonal (:func:`._corot_kernels.envelope`; a row's leftmost nonzero
+        is the lowest coordinate of the elements it belongs to)."""
+        first = np.arange(self.ndof)
+        for row in self.dofs:
+            idx = row[row >= 0]
+            if idx.size:
+                first[idx] = np.minimum(first[idx], idx.min())
+        return _k.envelope(first, self.bandwidth)
+
     @property
     def damped(self) -> bool:
         return self.Cd.shape[0] > 0
@@ -255,7 +268,7 @@ class BeamSystem:
             return rhs / self.mass
         g, ab = self._inertia(q, v, np.zeros(self.ndof), True)
         rhs = rhs - g
-        return _mass_solve(ab, rhs)
+        return _mass_solve(ab, rhs, self.envelope)
 
     def kinetic_energy(self, v: np.ndarray, q: np.ndarray | None = None) -> np.ndarray:
         """1/2 q'' M(q) q' (J); ``v`` (and ``q``, needed with consistent mass) of shape (n,) or (K, n)."""
@@ -297,12 +310,13 @@ class BeamSystem:
         return q
 
 
-def _mass_solve(ab: np.ndarray, rhs: np.ndarray) -> np.ndarray:
-    """``M^-1 rhs`` (in place in ``rhs``) for the banded mass ``ab`` (lower storage)."""
+def _mass_solve(ab: np.ndarray, rhs: np.ndarray, heights: np.ndarray) -> np.ndarray:
+    """``M^-1 rhs`` (in place in ``rhs``) for the banded mass ``ab`` (lower storage) whose
+    factor has the envelope ``heights`` (:attr:`BeamSystem.envelope`)."""
     L = np.empty((ab.shape[1], ab.shape[0]))
-    if not _k.ldl_factor(ab, L):
+    if not _k.ldl_factor(ab, L, heights):
         raise np.linalg.LinAlgError("mass matrix is singular")
-    _k.ldl_solve(L, rhs)
+    _k.ldl_solve(L, rhs, heights)
     return rhs
 
 
@@ -804,7 +818,7 @@ class CorotationalAlpha:
             ab[0] = b.mass
             _k.inertia(q0, qd0, np.zeros(n), b.dofs, self.fixed, self.fixed_rate, b.l0, b.rhoA, GAUSS_POINTS,
                        GAUSS_WEIGHTS, f, ab, True)
-            x[2] = _mass_solve(ab, b.F @ tau - f)
+            x[2] = _mass_solve(ab, b.F @ tau - f, b.envelope)
         else:
             x[2] = (b.F @ tau - f) / b.mass
         x[3] = x[2]
@@ -863,7 +877,7 @@ class CorotationalAlpha:
         ``h``; and those after ``out`` (``fixed``, ``fixed_last`` and ``fixed_rate`` are read at
         every step: the caller sets them)."""
         b = self.beams
-        return ((b.F, b.mass, b.dofs), (b.l0, b.EA, b.EI, *b.damping_blocks, b.bandwidth),
+        return ((b.F, b.mass, b.dofs), (b.l0, b.EA, b.EI, *b.damping_blocks, b.envelope),
                 (self.am, self.af, self.gamma, self.beta, self.tol, self.atol, self.max_iter),
                 (self._counts, b.rhoA, GAUSS_POINTS, GAUSS_WEIGHTS, self._energy_out))
 
