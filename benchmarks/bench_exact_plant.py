@@ -19,6 +19,9 @@ rho_inf = 0.9 (the verification harness's step).  Reported:
   wall-time budget, the time it reached gives a lower bound of its cost;
 * the maximum tip-deflection difference between the exact and the floating-frame plant in
   the standard maneuver, absolute and relative to the exact plant's peak;
+* the compiled kernels one call at a time (``kernels``, :func:`kernel_breakdown`): the element
+  pass with and without tangent and damping, the damping's products, the factorization and
+  the solve, us per call;
 * the compile cost (``compile``): the first use of the exact plant (both mass models) in a
   fresh process with an empty numba cache, as after a fresh install, wall and CPU time and per
   kernel the compilations and their CPU time; then the same in a second process with that
@@ -304,6 +307,64 @@ def _compare(runs: dict, dt: float, T: float) -> dict:
     return out
 
 
+def kernel_breakdown(rounds: int = 15, calls: int = 200) -> dict:
+    """The exact plant's compiled kernels one call at a time (the best of ``rounds`` rounds of
+    ``calls`` calls, thread CPU time, the call from Python included), on the seed arm at a
+    configuration of the maneuver (joint 1 at 0.6 rad, the links slightly bent and moving), as
+    a time step uses them: the element pass (:func:`~flexctl.dynamics._corot_kernels.forces`)
+    without damping, with and without the tangent, and with the damping, the damping's two
+    products alone (:func:`~flexctl.dynamics._corot_kernels.matvec`), the factorization and
+    the solve of the iteration matrix within its envelope (the solve with copying its
+    right-hand side in), in us per call."""
+    from flexctl.dynamics import _corot_kernels as k
+    from flexctl.dynamics.corotational import build_corotational_arm
+    from flexctl.params import load_arm
+
+    arm = build_corotational_arm(load_arm(ROOT / "designs" / "seed_arm.toml"))
+    b = arm.beams
+    n, p = b.ndof, b.bandwidth
+    rng = np.random.default_rng(0)
+    q = arm.configuration(0.6, 0.1) + 1e-4 * rng.standard_normal(n)
+    v = 1e-2 * rng.standard_normal(n)
+    Cs, Cr = b.damping_blocks
+    none = np.zeros((0, 0))
+    f = np.zeros(n)
+    ab = np.zeros((p + 1, n))
+    ab[0] = b.mass
+    k.forces(q, v, b.dofs, b.fixed, b.fixed, b.l0, b.EA, b.EI, none, none, 1e-7, f, ab, True)
+    L = np.empty((n, p + 1))
+    rhs, x = rng.standard_normal(n), np.empty(n)
+    es, er = rng.standard_normal(Cs.shape[0]), rng.standard_normal(Cr.shape[0])
+    gs, gr = np.empty_like(es), np.empty_like(er)
+    band = ab.copy()
+
+    def solve():                            # a fresh right-hand side each time: no growth to overflow
+        x[:] = rhs
+        k.ldl_solve(L, x, b.envelope)
+
+    def element_pass(damping, tangent):
+        return lambda: k.forces(q, v, b.dofs, b.fixed, b.fixed, b.l0, b.EA, b.EI, *damping, 1e-7, f, band, tangent)
+
+    cases = {"element_pass_us": element_pass((none, none), False),
+             "element_pass_tangent_us": element_pass((none, none), True),
+             "element_pass_damping_us": element_pass((Cs, Cr), False),
+             "element_pass_damping_tangent_us": element_pass((Cs, Cr), True),
+             "damping_products_us": lambda: (k.matvec(Cs, es, gs), k.matvec(Cr, er, gr)),
+             "factorization_us": lambda: k.ldl_factor(ab, L, b.envelope),
+             "solve_us": solve}
+    out = {}
+    for name, fn in cases.items():
+        fn()
+        best = np.inf
+        for _ in range(rounds):
+            c0 = time.thread_time()
+            for _ in range(calls):
+                fn()
+            best = min(best, (time.thread_time() - c0) / calls)
+        out[name] = 1e6 * best
+    return out
+
+
 class _OverBudget(Exception):
     pass
 
@@ -466,7 +527,7 @@ def main(argv: list[str] | None = None) -> int:
     ex_per_s = ol["exact"]["wall_s"] / ol["simulated_s"]
     peer = ivp.get("wall_per_sim_s", ivp.get("wall_per_sim_s_lower_bound"))
     out = {"benchmark": "exact_plant", "quick": args.quick, "load_average_1_5_15": list(load),
-           "compile": compile_cost, "open_loop": ol, "solve_ivp": ivp,
+           "compile": compile_cost, "open_loop": ol, "kernels": kernel_breakdown(), "solve_ivp": ivp,
            ("speedup_vs_solve_ivp" if ivp["finished"] else "speedup_vs_solve_ivp_lower_bound"): peer / ex_per_s}
     if args.baseline != "none":
         try:

@@ -29,6 +29,11 @@ def test_exact_plant_benchmark_quick_runs():
     comp = out["compile"]
     assert comp["cold"]["compiled"] and comp["compiled_more_than_once"] == [] and comp["warm_recompiled"] == []
     assert comp["cache_index_files"] >= len(comp["cold"]["compiled"])
+    kern = out["kernels"]
+    assert sorted(kern) == sorted(["element_pass_us", "element_pass_tangent_us", "element_pass_damping_us",
+                                   "element_pass_damping_tangent_us", "damping_products_us", "factorization_us",
+                                   "solve_us"])
+    assert all(t > 0.0 for t in kern.values())
     ivp = out["solve_ivp"]
     assert ivp["method"] == "Radau" and ivp["dof"] == ol["exact"]["dof"]
     assert ("speedup_vs_solve_ivp" in out) is ivp["finished"]
