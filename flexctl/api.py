@@ -360,7 +360,7 @@ def _noise(noise_std: Sequence[float] | None, measurements: Sequence[str]) -> tu
 
 
 def lqg(plant: "control.StateSpace", measurements: Sequence[str], settings: "LQGSettings", dt: float, *,
-        noise_std: Sequence[float] | None = None) -> "Controller":
+        noise_std: Sequence[float] | None = None, modal: "ModalModel | None" = None) -> "Controller":
     """LQG controller (LQR + Kalman filter, optional roll-off and integral action) on ``plant``.
 
     Parameters
@@ -378,17 +378,23 @@ def lqg(plant: "control.StateSpace", measurements: Sequence[str], settings: "LQG
         Measurement noise standard deviations (output units), one per measurement: what
         the Kalman filter assumes when ``settings.measurement_noise`` is 0 (default 0,
         floored at ``settings.noise_floor``).
+    modal : ModalModel, optional
+        The arm's complete modal model; needed by ``settings.feedforward_prefilter =
+        "quasi_static"`` (its quasi-static compliance), unused otherwise.
 
     Returns
     -------
     Controller
         ``kind="lqg"``; ``lti`` maps the error ``e = r - y`` to the torque correction ``u``
-        (N m) added to the feed-forward.
+        (N m) added to the feed-forward (with the prefilter: ``factory`` runs the same ``e -> u``
+        map on ``r + C_ff tau_ff - y``, ``lti`` is None).
 
     Raises
     ------
     TypeError
         When ``plant`` is not a ``StateSpace`` or ``settings`` not an ``LQGSettings``.
+    ValueError
+        ``settings.feedforward_prefilter = "quasi_static"`` without ``modal``.
     SynthesisError
         When a Riccati equation has no stabilizing solution or the loop is unstable.
     DesignError
@@ -407,11 +413,16 @@ def lqg(plant: "control.StateSpace", measurements: Sequence[str], settings: "LQG
     'lqg'
     """
     from .settings import LQGSettings
-    from .synthesis.lqg import lqg_controller
+    from .synthesis.lqg import lqg_controller, with_feedforward_prefilter
 
     _check_types(plant, settings, LQGSettings, "lqg")
+    prefilter = settings.feedforward_prefilter == "quasi_static"
+    if prefilter and modal is None:
+        raise ValueError("lqg: settings.feedforward_prefilter = 'quasi_static' needs modal= (the arm's ModalModel, "
+                         "whose quasi-static compliance the prefilter adds to the reference)")
     meas = _names("measurements", measurements)
-    return lqg_controller(plant, meas, settings, _sample_time(dt), _noise(noise_std, meas))
+    ctrl = lqg_controller(plant, meas, settings, _sample_time(dt), _noise(noise_std, meas))
+    return with_feedforward_prefilter(ctrl, modal) if prefilter else ctrl
 
 
 def hinf(plant: "control.StateSpace", measurements: Sequence[str], settings: "HinfSettings", dt: float, *,

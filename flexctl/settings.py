@@ -254,6 +254,10 @@ class _LQGKeys(_Settings):
     """Corner (Hz) of a 2nd-order Butterworth roll-off on each torque command, included in the design model; 0
     = none.
     """
+    feedforward_prefilter: str = _key('none', one_of("quasi_static", "none"))
+    """Feed back ``r + C_ff tau_ff - y``, the deviation from the arm's quasi-static elastic response to the
+    feed-forward torque (quasi_static, as hinf.feedforward_prefilter), or ``r - y`` (none, the default).
+    """
 
 
 @dataclasses.dataclass(frozen=True)

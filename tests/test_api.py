@@ -132,8 +132,8 @@ def test_every_settings_key_is_stated_once():
 #: the ``[lqg]`` keys in table order (the design-file schema's order)
 LQG_KEYS = ("variant", "q_joint", "joint_weights", "q_joint_rate", "q_tip_deflection", "q_tip_rate", "q_tip",
             "q_tip_error_rate", "q_modal", "r", "integral", "q_integral", "process_noise", "process_noise_states",
-            "estimator", "feedforward_disturbance", "rolloff_hz", "feedforward_bandwidth_hz", "measurement_noise",
-            "noise_floor")
+            "estimator", "feedforward_disturbance", "rolloff_hz", "feedforward_prefilter", "feedforward_bandwidth_hz",
+            "measurement_noise", "noise_floor")
 #: the ``[mpc]`` keys in table order
 MPC_KEYS = ("horizon", "solver", "formulation", "warm_start", "q_joint", "q_joint_rate", "joint_weights",
             "q_tip_deflection", "q_tip_rate", "q_tip", "r", "r_rate", "tip_deflection_limit", "soft_penalty",

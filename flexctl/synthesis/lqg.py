@@ -22,11 +22,22 @@ standard deviation ``s`` sampled at ``dt`` has intensity ``s^2 dt``); the harnes
 runs the Tustin discretization at ``dt``.
 ``discrete``: LQR and the current-estimate Kalman filter on the ZOH model at
 ``dt`` (measurement covariance ``s^2``).
+
+Feed-forward prefilter
+----------------------
+The rigid-body feed-forward bends the links, so the measured motor angles and tip deflection
+hold a quasi-static elastic part ``C_ff tau_ff`` that the rigid reference does not
+(:func:`flexctl.synthesis.hinf.quasi_static_compliance`).  With ``feedforward_prefilter =
+"quasi_static"`` the controller runs on ``e = r + C_ff tau_ff - y`` (the H-infinity design's
+prefilter, :class:`flexctl.synthesis.hinf.HinfFactory`): the filter then reads the deviation from
+the expected bent shape, and its rigid-body estimate can follow the encoders without taking that
+bending for a rigid-body error.  The prefilter is outside the loop: the closed-loop modes are the
+LQG's.
 """
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING, Any, Mapping, Sequence
 
 import control
@@ -47,7 +58,7 @@ if TYPE_CHECKING:
 
 __all__ = ["SCHEMA", "synthesize", "lqg_controller", "lqg_weights", "LQGWeights", "estimator_model",
            "EstimatorModel", "lqr", "dlqr", "kalman", "dkalman", "lqg_regulator", "flexible_input", "rigid_projector", "rolloff_filter",
-           "performance_rows", "care_residual", "dare_residual", "INTEGRAL_OUTPUTS"]
+           "performance_rows", "care_residual", "dare_residual", "INTEGRAL_OUTPUTS", "with_feedforward_prefilter"]
 
 #: joint outputs that integral action may integrate, in this order
 INTEGRAL_OUTPUTS = ("theta1", "alpha", "theta2")
@@ -312,17 +323,32 @@ def synthesize(spec: DesignSpec, reduced: ReductionResult, modal: ModalModel) ->
         The design model (``reduced.system``), inputs tau1, tau2 (N m); outputs must
         include the measurements and theta1, theta2 or alpha, tip_deflection.
     modal : ModalModel
-        The arm's complete modal model (the synthesis registry's common signature; the LQG
-        design reads only the design model).
+        The arm's complete modal model (the synthesis registry's common signature): read only by
+        the feed-forward prefilter (its quasi-static compliance).
 
     Returns
     -------
     Controller
-        As :func:`lqg_controller`.
+        As :func:`lqg_controller`; with ``feedforward_prefilter = "quasi_static"`` the same loop run
+        by :func:`with_feedforward_prefilter` (``lti`` None, ``factory`` set).
     """
     settings = LQGSettings.from_mapping(spec.controller_settings, file=spec.file)
-    return lqg_controller(reduced.system, spec.measurements.outputs, settings,
+    ctrl = lqg_controller(reduced.system, spec.measurements.outputs, settings,
                           float(spec.sample_time), spec.measurements.noise_std, file=spec.file)
+    if settings["feedforward_prefilter"] == "none":
+        return ctrl
+    return with_feedforward_prefilter(ctrl, modal)
+
+
+def with_feedforward_prefilter(ctrl: Controller, modal: ModalModel) -> Controller:
+    """``ctrl`` (an LTI controller) run on ``e = r + C_ff tau_ff - y`` (module notes): its runtime is
+    :class:`flexctl.synthesis.hinf.HinfFactory`'s, ``C_ff`` the quasi-static compliance of ``modal``
+    at the measurements; ``linear_equivalent`` is ``ctrl.lti``, so the loop is unchanged."""
+    from .hinf import HinfFactory, quasi_static_compliance
+
+    C_ff = quasi_static_compliance(modal, ctrl.measurements)
+    return replace(ctrl, lti=None, factory=HinfFactory(ctrl.lti, ctrl.dt, C_ff),
+                   info={**ctrl.info, "feedforward_prefilter": "quasi_static", "feedforward_compliance": C_ff})
 
 
 @dataclass(frozen=True, eq=False)
