@@ -23,6 +23,7 @@ from flexctl.pipeline import ModelCache, modal_for, reduce_for, synthesize
 from flexctl.plant import full_plant
 from flexctl.uncertainty import UncertainParameter, UncertaintySpec, scenario_set
 from flexctl.verification import closed_loop_modes
+from flexctl.verification.harness import linear_form
 from flexctl.verification.scenarios import set_spec, verify_scenario, verify_scenarios
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -177,7 +178,7 @@ def test_the_fractions_are_those_of_the_scenarios_run_one_by_one(coarse):
         arm = replace(spec.arm, payload_mass=sc.values["payload_mass"],
                       link1=replace(spec.arm.link1, youngs_modulus=spec.arm.link1.youngs_modulus
                                     * (1 + sc.values["link1_E_pct"] / 100)))
-        dense = closed_loop_modes(K, full_plant(modal_for(arm, CACHE), K.measurements), method="dense")
+        dense = closed_loop_modes(linear_form(K), full_plant(modal_for(arm, CACHE), K.measurements), method="dense")
         assert dense.spectral_radius == pytest.approx(run.spectral_radius, rel=1e-12)
         stable.append(dense.spectral_radius < 1.0)
     s = study.summary()
