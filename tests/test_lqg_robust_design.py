@@ -89,3 +89,22 @@ def test_lqg_robust_positions_the_nonlinear_arm():
     checks = {c["name"]: c for c in res.checks}
     assert checks["final_tip_error_mm"]["value"] < spec.requirements.final_tip_error_mm
     assert checks["settling_time"]["passed"] and res.passed
+
+
+def test_the_margins_of_a_prefiltered_lqg_are_its_loops_and_say_so():
+    """The robustness comparison of the seed LQG run with the prefilter: the same margins as without it
+    (the prefilter is outside the loop), and the note names the prefilter (not an MPC's unconstrained
+    equivalent)."""
+    from flexctl.pipeline import modal_for, reduce_for
+    from flexctl.synthesis.lqg import with_feedforward_prefilter
+    from flexctl.verification.robustness import compare_robustness
+
+    spec = load_design(ROOT / "designs" / "lqg.toml")
+    cache = ModelCache()
+    red, modal = reduce_for(spec, cache), modal_for(spec.arm, cache)
+    plain = synthesize(spec, red, cache)
+    pre = with_feedforward_prefilter(plain, modal)
+    a, b = compare_robustness(spec, plain, red, modal), compare_robustness(spec, pre, red, modal)
+    assert a.notes == ()
+    assert b.notes == ("feedback part: factory.linear_equivalent (the feed-forward prefilter is outside the loop)",)
+    assert (b.full.spectral_radius, b.full.mimo_margin) == (a.full.spectral_radius, a.full.mimo_margin)
