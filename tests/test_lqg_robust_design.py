@@ -108,3 +108,5 @@ def test_the_margins_of_a_prefiltered_lqg_are_its_loops_and_say_so():
     assert a.notes == ()
     assert b.notes == ("feedback part: factory.linear_equivalent (the feed-forward prefilter is outside the loop)",)
     assert (b.full.spectral_radius, b.full.mimo_margin) == (a.full.spectral_radius, a.full.mimo_margin)
+    from flexctl.report.sections.verification import linear_form_note
+    assert linear_form_note(pre).startswith("Closed-loop eigenvalues and damping are those of the LQG controller alone")

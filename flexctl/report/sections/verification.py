@@ -97,6 +97,8 @@ _LINEAR_FORM_NOTES = {
            "(estimator + LQR with Riccati terminal cost), exact while no bound or soft constraint is active.",
     "hinf": "Closed-loop eigenvalues and damping are those of the H-infinity feedback K alone: the quasi-static "
             "feed-forward prefilter acts on the reference, outside the loop, so the loop's modes are exactly K's.",
+    "lqg": "Closed-loop eigenvalues and damping are those of the LQG controller alone: the quasi-static "
+           "feed-forward prefilter acts on the reference, outside the loop, so the loop's modes are exactly the LQG's.",
 }
 
 
