@@ -726,3 +726,19 @@ def test_advance_with_a_prescribed_support_motion():
     blocks = [(np.zeros(beam.ndof), float(kane_angle(4e-3 * j)[0])) for j in range(1, 200)]
     _advance_and_step(a, b, 4, blocks)
     assert a.steps == 796
+
+
+def test_an_element_with_two_slots_on_one_coordinate_is_refused():
+    """Each element's tangent entry is assembled once at its coordinates' position, which is the
+    whole entry only when the element's slots are distinct coordinates: a system that shares one
+    between two slots of an element is refused in one line, naming the element."""
+    from dataclasses import replace
+
+    from flexctl.dynamics.corotational import BeamSystem
+
+    beam = cantilever(0.4, 1e5, 1.0, 0.1, 3)
+    assert isinstance(beam, BeamSystem)
+    dofs = beam.dofs.copy()
+    dofs[1, 5] = dofs[1, 3]
+    with pytest.raises(ValueError, match=r"^dofs: element 1 has slots \[.*\] of which two are one coordinate; "):
+        replace(beam, dofs=dofs)

@@ -122,6 +122,16 @@ class BeamSystem:
     Cd: np.ndarray = field(default_factory=lambda: _NO_DAMPING)
     rhoA: np.ndarray = field(default_factory=lambda: _NO_ELEMENTS)
 
+    def __post_init__(self):
+        # the kernels add each element's tangent entry (a, b) once, at its coordinates' position:
+        # two slots of one element on one coordinate would need both (a, b) and (b, a) there
+        d = np.sort(np.asarray(self.dofs), axis=1)
+        shared = np.flatnonzero(np.any((d[:, 1:] == d[:, :-1]) & (d[:, 1:] >= 0), axis=1))
+        if shared.size:
+            e = int(shared[0])
+            raise ValueError(f"dofs: element {e} has slots {np.asarray(self.dofs)[e].tolist()} of which two are one "
+                             "coordinate; an element's six slots are distinct coordinates or -1")
+
     @property
     def ndof(self) -> int:
         return self.mass.shape[0]
