@@ -413,7 +413,7 @@ def lqg(plant: "control.StateSpace", measurements: Sequence[str], settings: "LQG
     'lqg'
     """
     from .settings import LQGSettings
-    from .synthesis.lqg import lqg_controller, with_feedforward_prefilter
+    from .synthesis.lqg import lqg_controller
 
     _check_types(plant, settings, LQGSettings, "lqg")
     prefilter = settings.feedforward_prefilter == "quasi_static"
@@ -422,7 +422,11 @@ def lqg(plant: "control.StateSpace", measurements: Sequence[str], settings: "LQG
                          "whose quasi-static compliance the prefilter adds to the reference)")
     meas = _names("measurements", measurements)
     ctrl = lqg_controller(plant, meas, settings, _sample_time(dt), _noise(noise_std, meas))
-    return with_feedforward_prefilter(ctrl, modal) if prefilter else ctrl
+    if not prefilter:
+        return ctrl
+    from .synthesis.hinf import with_feedforward_prefilter     # (loads the LMI solver's modules)
+
+    return with_feedforward_prefilter(ctrl, modal)
 
 
 def hinf(plant: "control.StateSpace", measurements: Sequence[str], settings: "HinfSettings", dt: float, *,

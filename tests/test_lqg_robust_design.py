@@ -96,7 +96,7 @@ def test_the_margins_of_a_prefiltered_lqg_are_its_loops_and_say_so():
     (the prefilter is outside the loop), and the note names the prefilter (not an MPC's unconstrained
     equivalent)."""
     from flexctl.pipeline import modal_for, reduce_for
-    from flexctl.synthesis.lqg import with_feedforward_prefilter
+    from flexctl.synthesis.hinf import with_feedforward_prefilter
     from flexctl.verification.robustness import compare_robustness
 
     spec = load_design(ROOT / "designs" / "lqg.toml")

@@ -727,13 +727,16 @@ def lti_controller(K: control.StateSpace, measurements: Sequence[str], dt: float
     """Wrap ``K`` (``e -> u``, continuous) as the design's :class:`Controller`: with the quasi-static
     feed-forward prefilter (:class:`HinfFactory`) unless ``feedforward_prefilter = "none"`` (plain LTI);
     ``hinf_design`` (what ``K`` was synthesized on) travels with it as ``Controller.hinf_design``."""
-    meas = tuple(measurements)
-    dt = float(dt)
-    if settings["feedforward_prefilter"] == "none":
-        return Controller(kind="hinf", dt=dt, measurements=meas, design_model=design, lti=K,
-                          settings=dict(settings), info=dict(info), hinf_design=hinf_design)
-    C_ff = quasi_static_compliance(modal, meas)
-    info = {**info, "feedforward_prefilter": "quasi_static", "feedforward_compliance": C_ff}
-    return Controller(kind="hinf", dt=dt, measurements=meas, design_model=design,
-                      factory=HinfFactory(K, dt, C_ff), settings=dict(settings), info=dict(info),
-                      hinf_design=hinf_design)
+    ctrl = Controller(kind="hinf", dt=float(dt), measurements=tuple(measurements), design_model=design, lti=K,
+                      settings=dict(settings), info=dict(info), hinf_design=hinf_design)
+    return ctrl if settings["feedforward_prefilter"] == "none" else with_feedforward_prefilter(ctrl, modal)
+
+
+def with_feedforward_prefilter(ctrl: Controller, modal: ModalModel) -> Controller:
+    """``ctrl`` (an LTI controller, ``e -> u``) run on ``e = r + C_ff tau_ff - y``: its runtime is
+    :class:`HinfFactory`'s, ``C_ff`` the quasi-static compliance of ``modal`` at the measurements
+    (:func:`quasi_static_compliance`); ``linear_equivalent`` is ``ctrl.lti``, so the loop is unchanged.
+    The H-infinity and the LQG designs' ``feedforward_prefilter = "quasi_static"``."""
+    C_ff = quasi_static_compliance(modal, ctrl.measurements)
+    return replace(ctrl, lti=None, factory=HinfFactory(ctrl.lti, ctrl.dt, C_ff),
+                   info={**ctrl.info, "feedforward_prefilter": "quasi_static", "feedforward_compliance": C_ff})

@@ -37,7 +37,7 @@ LQG's.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, Mapping, Sequence
 
 import control
@@ -58,7 +58,7 @@ if TYPE_CHECKING:
 
 __all__ = ["SCHEMA", "synthesize", "lqg_controller", "lqg_weights", "LQGWeights", "estimator_model",
            "EstimatorModel", "lqr", "dlqr", "kalman", "dkalman", "lqg_regulator", "flexible_input", "rigid_projector", "rolloff_filter",
-           "performance_rows", "care_residual", "dare_residual", "INTEGRAL_OUTPUTS", "with_feedforward_prefilter"]
+           "performance_rows", "care_residual", "dare_residual", "INTEGRAL_OUTPUTS"]
 
 #: joint outputs that integral action may integrate, in this order
 INTEGRAL_OUTPUTS = ("theta1", "alpha", "theta2")
@@ -330,25 +330,16 @@ def synthesize(spec: DesignSpec, reduced: ReductionResult, modal: ModalModel) ->
     -------
     Controller
         As :func:`lqg_controller`; with ``feedforward_prefilter = "quasi_static"`` the same loop run
-        by :func:`with_feedforward_prefilter` (``lti`` None, ``factory`` set).
+        by :func:`flexctl.synthesis.hinf.with_feedforward_prefilter` (``lti`` None, ``factory`` set).
     """
     settings = LQGSettings.from_mapping(spec.controller_settings, file=spec.file)
     ctrl = lqg_controller(reduced.system, spec.measurements.outputs, settings,
                           float(spec.sample_time), spec.measurements.noise_std, file=spec.file)
     if settings["feedforward_prefilter"] == "none":
         return ctrl
+    from .hinf import with_feedforward_prefilter
+
     return with_feedforward_prefilter(ctrl, modal)
-
-
-def with_feedforward_prefilter(ctrl: Controller, modal: ModalModel) -> Controller:
-    """``ctrl`` (an LTI controller) run on ``e = r + C_ff tau_ff - y`` (module notes): its runtime is
-    :class:`flexctl.synthesis.hinf.HinfFactory`'s, ``C_ff`` the quasi-static compliance of ``modal``
-    at the measurements; ``linear_equivalent`` is ``ctrl.lti``, so the loop is unchanged."""
-    from .hinf import HinfFactory, quasi_static_compliance
-
-    C_ff = quasi_static_compliance(modal, ctrl.measurements)
-    return replace(ctrl, lti=None, factory=HinfFactory(ctrl.lti, ctrl.dt, C_ff),
-                   info={**ctrl.info, "feedforward_prefilter": "quasi_static", "feedforward_compliance": C_ff})
 
 
 @dataclass(frozen=True, eq=False)
