@@ -41,6 +41,16 @@ def test_import_flexctl_loads_no_numerical_library():
     assert r.stdout.strip() == "[]"
 
 
+def test_the_requirement_value_printer_loads_no_numerical_library():
+    """The report's and the CLI's pass/fail lines print with value_text, also on a warm run that
+    recomputes nothing: it must not pull in python-control (about a second at start-up)."""
+    probe = ("import sys\nfrom flexctl.verification.metrics import value_text\n"
+             f"print(sorted(m for m in sys.modules if m.split('.')[0] in {HEAVY!r}))")
+    r = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, cwd=ROOT, timeout=120)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.strip() == "[]"
+
+
 def test_every_public_name_resolves():
     for name in flexctl.__all__:
         assert getattr(flexctl, name) is not None, name

@@ -30,9 +30,12 @@ Definitions (SI; the report shows mm and degrees, labelled)
 """
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
-from .modes import ClosedLoopModes
+if TYPE_CHECKING:                       # the report and the CLI read value_text without python-control
+    from .modes import ClosedLoopModes
 
 __all__ = ["run_metrics", "requirement_checks", "settling_time", "check_margin", "value_text", "FINAL_WINDOW_S",
            "LOWER_BOUND_CHECKS", "NO_MARGIN_CHECKS"]
