@@ -742,3 +742,22 @@ def test_an_element_with_two_slots_on_one_coordinate_is_refused():
     dofs[1, 5] = dofs[1, 3]
     with pytest.raises(ValueError, match=r"^dofs: element 1 has slots \[.*\] of which two are one coordinate; "):
         replace(beam, dofs=dofs)
+
+
+def test_the_tangent_does_not_depend_on_the_coordinates_numbering():
+    """The cantilever with its coordinates numbered backwards (every element's slots descending, so
+    the tangent's upper-triangle entries take the element's transposed entries): the same dense
+    tangent and internal force, permuted, to rounding (the element matrix is symmetric in exact
+    arithmetic, its two triangles sum the same products in another grouping)."""
+    from dataclasses import replace
+
+    beam = cantilever(0.4, 2e5, 1.5, 0.1, 5)
+    n = beam.ndof
+    back = n - 1 - np.arange(n)                                    # new index of each coordinate
+    dofs = np.where(beam.dofs >= 0, back[np.maximum(beam.dofs, 0)], -1)
+    rev = replace(beam, dofs=dofs, mass=beam.mass[::-1].copy(), F=beam.F[::-1].copy())
+    assert (np.diff(rev.dofs[1], axis=0) < 0).all() and rev.bandwidth == beam.bandwidth
+    q = straight_configuration(5, 0.4) + 1e-2 * np.random.default_rng(7).normal(size=n)
+    K, Kr = beam.tangent(q), rev.tangent(q[::-1].copy())
+    np.testing.assert_allclose(Kr[::-1, ::-1], K, rtol=0, atol=1e-14 * np.abs(K).max())
+    np.testing.assert_allclose(rev.internal_force(q[::-1].copy())[::-1], beam.internal_force(q), rtol=1e-13)
