@@ -91,21 +91,23 @@ def run_verification(ctx: Any) -> tuple[Any, list]:
                      section_requirements_from(results, spec, errors)]
 
 
-#: what the eigen-analysis reads for a controller run as a stateful runtime, by controller kind
-_LINEAR_FORM_NOTES = {
-    "mpc": "Closed-loop eigenvalues and damping are those of the MPC's unconstrained linear equivalent "
-           "(estimator + LQR with Riccati terminal cost), exact while no bound or soft constraint is active.",
-    "hinf": "Closed-loop eigenvalues and damping are those of the H-infinity feedback K alone: the quasi-static "
-            "feed-forward prefilter acts on the reference, outside the loop, so the loop's modes are exactly K's.",
-    "lqg": "Closed-loop eigenvalues and damping are those of the LQG controller alone: the quasi-static "
-           "feed-forward prefilter acts on the reference, outside the loop, so the loop's modes are exactly the LQG's.",
-}
+#: what the eigen-analysis reads for an MPC, run as a stateful runtime
+_MPC_NOTE = ("Closed-loop eigenvalues and damping are those of the MPC's unconstrained linear equivalent "
+             "(estimator + LQR with Riccati terminal cost), exact while no bound or soft constraint is active.")
+#: ... and for an LTI controller run behind the quasi-static feed-forward prefilter, by controller kind
+_PREFILTERED = {"hinf": ("H-infinity feedback K", "K's"), "lqg": ("LQG controller", "the LQG's")}
 
 
 def linear_form_note(ctrl: Controller) -> str:
     """One sentence on which linear loop the closed-loop eigenvalues describe (stateful runtimes)."""
-    return _LINEAR_FORM_NOTES.get(ctrl.kind, f"Closed-loop eigenvalues and damping are those of the {ctrl.kind} "
-                                              "controller's documented linear equivalent.")
+    if getattr(ctrl.factory, "C_ff", None) is not None:           # the prefilter's runtime
+        what, whose = _PREFILTERED.get(ctrl.kind, (f"{ctrl.kind} controller", "the controller's"))
+        return (f"Closed-loop eigenvalues and damping are those of the {what} alone: the quasi-static "
+                f"feed-forward prefilter acts on the reference, outside the loop, so the loop's modes are exactly "
+                f"{whose}.")
+    if ctrl.kind == "mpc":
+        return _MPC_NOTE
+    return f"Closed-loop eigenvalues and damping are those of the {ctrl.kind} controller's documented linear equivalent."
 
 
 def arm_motion(ctx: Any, key: Any, results: Mapping[str, Any], code: Any) -> tuple[Any, str]:
