@@ -416,17 +416,8 @@ def lqg(plant: "control.StateSpace", measurements: Sequence[str], settings: "LQG
     from .synthesis.lqg import lqg_controller
 
     _check_types(plant, settings, LQGSettings, "lqg")
-    prefilter = settings.feedforward_prefilter == "quasi_static"
-    if prefilter and modal is None:
-        raise ValueError("lqg: settings.feedforward_prefilter = 'quasi_static' needs modal= (the arm's ModalModel, "
-                         "whose quasi-static compliance the prefilter adds to the reference)")
     meas = _names("measurements", measurements)
-    ctrl = lqg_controller(plant, meas, settings, _sample_time(dt), _noise(noise_std, meas))
-    if not prefilter:
-        return ctrl
-    from .synthesis.hinf import with_feedforward_prefilter     # (loads the LMI solver's modules)
-
-    return with_feedforward_prefilter(ctrl, modal)
+    return lqg_controller(plant, meas, settings, _sample_time(dt), _noise(noise_std, meas), modal=modal)
 
 
 def hinf(plant: "control.StateSpace", measurements: Sequence[str], settings: "HinfSettings", dt: float, *,

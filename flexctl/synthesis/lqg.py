@@ -329,17 +329,11 @@ def synthesize(spec: DesignSpec, reduced: ReductionResult, modal: ModalModel) ->
     Returns
     -------
     Controller
-        As :func:`lqg_controller`; with ``feedforward_prefilter = "quasi_static"`` the same loop run
-        by :func:`flexctl.synthesis.hinf.with_feedforward_prefilter` (``lti`` None, ``factory`` set).
+        As :func:`lqg_controller`.
     """
     settings = LQGSettings.from_mapping(spec.controller_settings, file=spec.file)
-    ctrl = lqg_controller(reduced.system, spec.measurements.outputs, settings,
-                          float(spec.sample_time), spec.measurements.noise_std, file=spec.file)
-    if settings["feedforward_prefilter"] == "none":
-        return ctrl
-    from .hinf import with_feedforward_prefilter
-
-    return with_feedforward_prefilter(ctrl, modal)
+    return lqg_controller(reduced.system, spec.measurements.outputs, settings, float(spec.sample_time),
+                          spec.measurements.noise_std, file=spec.file, modal=modal)
 
 
 @dataclass(frozen=True, eq=False)
@@ -541,7 +535,8 @@ def _lqg_gains(em: EstimatorModel, w: LQGWeights, std: np.ndarray, variant: str,
 
 
 def lqg_controller(design: control.StateSpace, measurements: Sequence[str], settings: Mapping[str, Any],
-                   dt: float, noise_std: Sequence[float], *, file: str = "<input>") -> Controller:
+                   dt: float, noise_std: Sequence[float], *, file: str = "<input>",
+                   modal: ModalModel | None = None) -> Controller:
     """The LQG controller on the continuous design model ``design``.
 
     The weights (:func:`lqg_weights`), the estimator model (:func:`estimator_model`), then the
@@ -564,15 +559,29 @@ def lqg_controller(design: control.StateSpace, measurements: Sequence[str], sett
         filter's default ``measurement_noise``).
     file : str
         Named in error messages.
+    modal : ModalModel, optional
+        The arm's complete modal model: needed by ``feedforward_prefilter = "quasi_static"`` (its
+        quasi-static compliance), unused otherwise.
 
     Returns
     -------
     Controller
         ``kind="lqg"``, ``lti`` from ``e = r - y`` to ``u``; ``info`` holds the gains,
-        the regulator and estimator poles and the closed-loop poles on the design model.
+        the regulator and estimator poles and the closed-loop poles on the design model.  With the
+        prefilter, the same loop run by :func:`flexctl.synthesis.hinf.with_feedforward_prefilter`
+        (``lti`` None, ``factory`` set).
+
+    Raises
+    ------
+    ValueError
+        ``feedforward_prefilter = "quasi_static"`` without ``modal``.
     """
     t0 = time.perf_counter()
     s: Mapping[str, Any] = settings
+    prefilter = s["feedforward_prefilter"] == "quasi_static"
+    if prefilter and modal is None:
+        raise ValueError("lqg: settings.feedforward_prefilter = 'quasi_static' needs modal= (the arm's ModalModel, "
+                         "whose quasi-static compliance the prefilter adds to the reference)")
     dt = float(dt)
     meas = tuple(measurements)
     labels = list(design.output_labels)
@@ -633,8 +642,12 @@ def lqg_controller(design: control.StateSpace, measurements: Sequence[str], sett
         "measurement_std": std,
         "synthesis_time_s": elapsed,
     }
-    return Controller(kind="lqg", dt=dt, measurements=meas, design_model=design, lti=K,
-                      settings=dict(s), info=info)
+    ctrl = Controller(kind="lqg", dt=dt, measurements=meas, design_model=design, lti=K, settings=dict(s), info=info)
+    if not prefilter:
+        return ctrl
+    from .hinf import with_feedforward_prefilter     # (loads the LMI solver's modules)
+
+    return with_feedforward_prefilter(ctrl, modal)
 
 
 def _closed_loop(Ap: np.ndarray, Bp: np.ndarray, Cp: np.ndarray, K: control.StateSpace) -> np.ndarray:
