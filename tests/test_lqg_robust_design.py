@@ -65,6 +65,17 @@ def test_the_prefilter_leaves_the_loop_unchanged(design, seed_modal):
     for a, b in zip((lin.A, lin.B, lin.C, lin.D), (plain.lti.A, plain.lti.B, plain.lti.C, plain.lti.D)):
         assert np.array_equal(np.asarray(a), np.asarray(b))
     assert np.array_equal(pre.info["feedforward_compliance"], quasi_static_compliance(seed_modal, MEAS))
+    # the full linear plant's fast loop and the export read the same LTI loop and the prefilter's C_ff
+    from flexctl.export._systems import controller_form
+    from flexctl.verification.loop import lifted_form
+
+    Kd, C_ff = lifted_form(pre)
+    Kx, form, Cx = controller_form(pre)
+    assert form == "lti+prefilter" and np.array_equal(C_ff, Cx) and np.array_equal(C_ff, pre.info["feedforward_compliance"])
+    for sys in (Kd, Kx):
+        for a, b in zip((sys.A, sys.B, sys.C, sys.D), (plain.discrete().A, plain.discrete().B, plain.discrete().C,
+                                                       plain.discrete().D)):
+            assert np.array_equal(np.asarray(a), np.asarray(b))
 
 
 def test_the_api_asks_for_the_modal_model(design):
