@@ -281,7 +281,9 @@ def tune_from_mapping(table: Any, kind: str, schema: Mapping[str, Field], settin
     candidate's one value) or one element of a list-valued key as a quoted key with a 0-based
     index (``[tune."output_scale[1]"]``; the other elements keep the design's values).  Naming
     both a key and one of its elements, an index on a scalar key, an index out of range or a
-    malformed name is refused.
+    malformed name is refused; so is a design whose own value of a tuned key lies outside its
+    range, or differs between the elements of a list-valued key tuned as one number (the search
+    starts from the design's settings).
 
     Raises
     ------
@@ -296,6 +298,7 @@ def tune_from_mapping(table: Any, kind: str, schema: Mapping[str, Field], settin
     lists = [k for k, f in schema.items() if f.kind == "list[float]"]
     params = []
     tuned: dict[str, list[int | None]] = {}          # controller key -> tuned elements (None: the whole key)
+    written_ranges: list[tuple[str, list]] = []       # per tuned parameter: its subtable's key and range as written
     for written, sub in table.items():
         if not isinstance(sub, Mapping):
             continue
@@ -332,11 +335,39 @@ def tune_from_mapping(table: Any, kind: str, schema: Mapping[str, Field], settin
         size = len(settings[name]) if field.kind == "list[float]" else 1
         params.append(TuneParameter(name if index is None else f"{name}[{index}]", float(lo_hi[0]),
                                     float(lo_hi[1]), t["scale"], field.kind, size, index))
+        written_ranges.append((key, list(sub["range"])))
     if not params:
         raise DesignError(file, prefix, "<no key>", f"name at least one key to tune, e.g. [{prefix}.r]; "
                           f"numeric keys of [{kind}]: " + ", ".join(numeric))
+    for param, (key, written) in zip(params, written_ranges):
+        _check_start(param, settings[param.key], kind=kind, key=key, prefix=prefix, written=written, file=file)
     return TuneSpec(parameters=tuple(params), budget=top["budget"], seed=top["seed"], popsize=top["popsize"],
                     confirm_worst=top["confirm_worst"])
+
+
+def _check_start(param: TuneParameter, current: Any, *, kind: str, key: str, prefix: str, written: list,
+                 file: str) -> None:
+    """Refuse a design whose own value of a tuned key is not a point of the search: the tuner
+    starts from the design's settings, so each must lie in the key's range (its ends as the tuner
+    rounds them count as inside), and a list-valued key tuned as one number must hold one value in
+    every element."""
+    if param.index is not None:
+        name, value = param.name, current[param.index]
+        values = [value]
+    elif isinstance(current, (tuple, list)):
+        name, value = param.key, list(current)
+        values = value
+        if len(set(values)) > 1:
+            raise DesignError(file, f"{kind}.{name}", value, f"one value in every element: [{key}] tunes "
+                              f'{kind}.{name} as one number (tune its elements with [{prefix}."{name}[0]"] '
+                              "tables, one each)")
+    else:
+        name, value = param.key, current
+        values = [value]
+    low, high = min(param.low, param.value(0.0)), max(param.high, param.value(1.0))
+    if not all(low <= v <= high for v in values):
+        raise DesignError(file, f"{kind}.{name}", value, f"a value within [{key}] range = {written}: the tuner "
+                          "starts from the design's own settings (move the value into the range, or widen it)")
 
 
 #: ``key[i]`` of a ``[tune]`` subtable: one element (0-based, no leading zeros) of a list-valued key

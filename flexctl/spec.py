@@ -952,7 +952,8 @@ class TuneSpec:
         Returns
         -------
         ndarray, shape (len(parameters),)
-            In [0, 1] (a setting outside the box is clipped to its edge).
+            In [0, 1] (a setting outside the box would be clipped to its edge; the design loader
+            refuses one, :func:`flexctl.design.tune_from_mapping`).
 
         Examples
         --------

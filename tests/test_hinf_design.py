@@ -187,7 +187,7 @@ def test_default_design_without_the_prefilter_fights_the_feedforward(default_des
 
 @pytest.mark.slow
 def test_additive_certificate_of_an_unstable_controller():
-    """designs/hinf_robust_start.toml (a 0.1 mm unit of tip error) with disturbance_gain 4.261e-4 N m and
+    """designs/hinf_robust_start.toml with a 0.1 mm unit of tip error, disturbance_gain 4.261e-4 N m and
     w3_scale 2.995 has a controller
     with an unstable pole pair near its first flexible mode (~8.2 Hz) that stabilizes the design model:
     ``K S = K (I + G K)^-1`` is stable, and its certificate ``||W3 K S||`` is computed (a realization of K
@@ -197,9 +197,8 @@ def test_additive_certificate_of_an_unstable_controller():
     from flexctl.synthesis.weights import frequency_response
 
     start = load_design(ROOT / "designs" / "hinf_robust_start.toml")
-    assert start.controller_settings.output_scale == (3e-3, 3e-3, 1e-4)
     spec = dataclasses.replace(start, controller_settings=start.controller_settings.replace(
-        disturbance_gain=(4.261e-4,), w3_scale=2.995))
+        output_scale=(3e-3, 3e-3, 1e-4), disturbance_gain=(4.261e-4,), w3_scale=2.995))
     red = reduce_for(spec, CACHE)
     ctrl = synthesize(spec, red, CACHE)
     K = ctrl.factory.linear_equivalent

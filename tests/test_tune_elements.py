@@ -64,6 +64,11 @@ def _load(folder, subtables: str, lqg: dict[str, str] | None = None):
     ('[tune."r[0]"]\nrange = [-1.0, 2.0]\nscale = "linear"\n', 'tune."r[0]".range', "[-1.0, 2.0]", "lqg.r must be > 0"),
     ('[tune."r[0]"]\nrange = [2.0, 1.0]\n', 'tune."r[0]".range', "[2.0, 1.0]", "high > low"),
     ('[tune."r[0]"]\nrange = [1.0, 2.0]\nstep = 1\n', 'tune."r[0]".step', "1", "unknown key"),
+    # the design's own value (lqg.r = [100.0, 100.0]) outside the range: the search starts there
+    ('[tune."r[1]"]\nrange = [1.0, 2.0]\n', "lqg.r[1]", "100.0",
+     'a value within [tune."r[1]"] range = [1.0, 2.0]: the tuner starts from the design\'s own settings'),
+    ('[tune.r]\nrange = [200.0, 300.0]\nscale = "linear"\n', "lqg.r", "[100.0, 100.0]",
+     "a value within [tune.r] range = [200.0, 300.0]"),
 ])
 def test_bad_element_name_is_one_line_exit_2(tmp_path, subtables, key, value, allowed):
     from flexctl.cli import main
@@ -107,17 +112,44 @@ def test_candidate_sets_only_the_named_element(tmp_path, u, r1, qj0):
 
     spec = _load(tmp_path, '[tune."r[1]"]\nrange = [1.0, 1e4]\n'
                            '[tune."q_joint[0]"]\nrange = [10.0, 1000.0]\nscale = "linear"\n',
-                 {"r = [100.0, 100.0]": "r = [100.0, 0.3]", "q_joint = [100.0, 100.0]": "q_joint = [0.1, 7.0]"})
+                 {"r = [100.0, 100.0]": "r = [100.0, 1.0]", "q_joint = [100.0, 100.0]": "q_joint = [10.0, 7.0]"})
     base = spec.controller_settings
-    assert base["r"] == (100.0, 0.3) and base["q_joint"] == (0.1, 7.0)
+    assert base["r"] == (100.0, 1.0) and base["q_joint"] == (10.0, 7.0)
     assert spec.tune.values(u) == {"r[1]": r1, "q_joint[0]": qj0}
     settings = spec.tune.settings(u, base)
     assert settings == {"r": (100.0, r1), "q_joint": (qj0, 7.0)}
     cand = candidate_spec(spec, settings).controller_settings
     assert cand["r"] == (100.0, r1) and cand["q_joint"] == (qj0, 7.0)
     _other_keys_unchanged(base, cand, ("r", "q_joint"))
-    # the design's own point: each element's start value, clipped into its box
-    assert list(spec.tune.start(base)) == [0.0, 0.0]      # 0.3 and 0.1 lie below their boxes
+    # the design's own point: each element's start value in its box
+    assert list(spec.tune.start(base)) == [0.0, 0.0]      # 1.0 and 10.0 are their boxes' low ends
+
+
+def test_whole_list_key_with_unequal_elements_is_one_line_exit_2(tmp_path):
+    """Tuned as one number, every element of the key takes the candidate's value: a design whose
+    elements differ is not a point of that search."""
+    from flexctl.cli import main
+
+    design = _design(tmp_path, '[tune.r]\nrange = [1.0, 1e4]\n', {"r = [100.0, 100.0]": "r = [100.0, 50.0]"})
+    err = io.StringIO()
+    with redirect_stderr(err), redirect_stdout(io.StringIO()):
+        rc = main(["tune", str(design), "--out", str(tmp_path / "o.toml")])
+    line = err.getvalue().strip()
+    assert rc == 2 and "\n" not in line, line
+    assert line.startswith(f"flexctl tune: error: {design}: key 'lqg.r': value [100.0, 50.0]: one value in every element: "
+                           '[tune.r] tunes lqg.r as one number (tune its elements with [tune."r[0]"] tables'), line
+
+
+def test_a_range_end_as_the_tuner_rounds_it_is_inside(tmp_path):
+    """A tuned file holds its values rounded to 4 significant digits: at a range end written with
+    more digits (1.99996) the tuner's value (2.0) lies just past it, and the file still loads."""
+    from flexctl.exceptions import DesignError
+
+    sub = '[tune."r[1]"]\nrange = [1.0, 1.99996]\n'
+    spec = _load(tmp_path, sub, {"r = [100.0, 100.0]": "r = [100.0, 2.0]"})
+    assert spec.tune.parameters[0].value(1.0) == 2.0 > spec.tune.parameters[0].high
+    with pytest.raises(DesignError, match=r"key 'lqg.r\[1\]': value 2.0001: a value within"):
+        _load(tmp_path, sub, {"r = [100.0, 100.0]": "r = [100.0, 2.0001]"})
 
 
 def test_start_point_reads_the_named_element(tmp_path):
@@ -159,7 +191,7 @@ def test_tuned_file_round_trips_other_elements_bit_identical(tmp_path):
     # start values with long decimal expansions: only an exact write keeps them
     spec = _load(tmp_path, '[tune."r[1]"]\nrange = [1.0, 1e4]\n'
                            '[tune."measurement_noise[0]"]\nrange = [0.01, 10.0]\n',
-                 {"r = [100.0, 100.0]": "r = [100.00000000000003, 0.3]", "q_tip = 1e5": "q_tip = 23040.0"})
+                 {"r = [100.0, 100.0]": "r = [100.00000000000003, 3.0]", "q_tip = 1e5": "q_tip = 23040.0"})
     base = spec.controller_settings
     # r[1] = 100 and measurement noise 0.6267 with q_tip = 23040: a point of the small problem's
     # feasible band (test_tune.py's seeded search meets every requirement there)
