@@ -29,6 +29,7 @@ import numpy as np
 from scipy.optimize import brentq, minimize_scalar
 
 from .norms import _NotStable, hinf_norm
+from .resolvent import resolvent_solve
 
 __all__ = ["LoopMargins", "ClosedLoopNorm", "DiscreteResponse", "lower_lft", "closed_loop_norm",
            "frequency_grid", "feedback_state_matrix", "loop_at_a_time", "refined_minimum", "siso_margins",
@@ -148,9 +149,7 @@ class DiscreteResponse:
         n = self.A.shape[0]
         if n == 0:
             return np.broadcast_to(Dz, (w.size, p, m)).astype(complex)
-        M = z[:, None, None] * np.eye(n)[None] - self.A[None]
-        X = np.linalg.solve(M, np.broadcast_to(self.B.astype(complex), (w.size, n, m)))
-        return np.einsum("pn,fnm->fpm", self.C, X) + Dz
+        return np.einsum("pn,fnm->fpm", self.C, resolvent_solve(z, self.A, self.B)) + Dz
 
 
 def frequency_grid(dt: float, poles: np.ndarray, n_log: int = 3000, per_pole: int = 24) -> np.ndarray:

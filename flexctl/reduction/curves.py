@@ -12,6 +12,7 @@ from typing import Sequence
 
 import numpy as np
 
+from ..lti.resolvent import resolvent_solve
 from ..plant.modal import ModalModel, frequency_response
 from ._result import ReductionResult
 
@@ -115,9 +116,8 @@ def _response_of(system, freqs_hz: np.ndarray, output: str, input: str) -> np.nd
         return None
     i, j = list(system.output_labels).index(output), list(system.input_labels).index(input)
     A, B, C, D = (np.asarray(M, float) for M in (system.A, system.B, system.C, system.D))
-    n = A.shape[0]
     s = 2j * np.pi * freqs_hz
-    X = np.linalg.solve(s[:, None, None] * np.eye(n)[None] - A[None], np.broadcast_to(B[:, j], (s.size, n))[..., None])
+    X = resolvent_solve(s, A, B[:, j:j + 1])
     return (X[..., 0] @ C[i]) + D[i, j]
 
 

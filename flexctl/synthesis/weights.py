@@ -29,6 +29,7 @@ import control
 import numpy as np
 
 from ..lti.modal import state_frequencies_hz
+from ..lti.resolvent import resolvent_solve
 
 __all__ = ["makeweight", "realization", "tf_weight", "diag_weight", "multiplicative_error", "additive_error", "UncertaintyWeight",
            "fit_uncertainty_weight", "mixed_sensitivity_plant", "MixedSensitivityWeights", "generalized_plant",
@@ -106,15 +107,10 @@ def frequency_response(sys: control.StateSpace, w: np.ndarray) -> np.ndarray:
         Bv, Cv = np.linalg.solve(V, B.astype(complex)), C @ V
         H = np.einsum("pk,kf,km->pmf", Cv, 1.0 / (1j * w[None, :] - lam[:, None]), Bv)
         return H + D[:, :, None]
-    n = A.shape[0]
-    # dense solves (ill-conditioned eigenvectors: repeated or rigid-body poles), batched over
-    # frequencies in chunks of at most ~2**22 matrix entries
-    step = max(1, 2**22 // max(n * n, 1))
-    out = []
-    for i in range(0, len(w), step):
-        M = 1j * np.asarray(w[i:i + step], float)[:, None, None] * np.eye(n)[None] - A[None]
-        out.append(C @ np.linalg.solve(M, B[None]) + D)
-    return np.moveaxis(np.concatenate(out), 0, -1) if out else np.zeros((*D.shape, 0), complex)
+    # dense solves (ill-conditioned eigenvectors: repeated or rigid-body poles)
+    if not len(w):
+        return np.zeros((*D.shape, 0), complex)
+    return np.moveaxis(C @ resolvent_solve(1j * np.asarray(w, float), A, B) + D, 0, -1)
 
 
 def multiplicative_error(G_full: np.ndarray, G_red: np.ndarray) -> np.ndarray:
