@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import re
 import sys
 
@@ -85,6 +86,22 @@ def build_parser(argv: list[str] | None = None) -> argparse.ArgumentParser:
     return parser
 
 
+def _numpy_without_huge_pages() -> None:
+    """In the command's own process: numpy without transparent huge pages, unless the user set
+    ``NUMPY_MADVISE_HUGEPAGE`` (numpy's own switch, read when numpy is first imported; the
+    worker processes inherit it).
+
+    numpy advises the kernel to back every array from 4 MiB with huge pages.  The stages
+    allocate many short-lived arrays of tens to hundreds of megabytes (frequency grids, time
+    series of the full plant), and on virtual machines, where the host backs the guest's memory
+    on first touch, faulting in a huge page costs far more system time than its fewer TLB
+    misses save (docs/benchmarks.md).  A command run from Python (``main(argv)``) leaves the
+    caller's numpy as it is.
+    """
+    if "numpy" not in sys.modules:
+        os.environ.setdefault("NUMPY_MADVISE_HUGEPAGE", "0")
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``flexctl`` console script; returns the exit code.
 
@@ -102,6 +119,8 @@ def main(argv: list[str] | None = None) -> int:
     from .. import _interrupt
 
     own_process = argv is None
+    if own_process:
+        _numpy_without_huge_pages()
     try:
         caller_handler = signal.getsignal(signal.SIGINT)
     except ValueError:                  # pragma: no cover - not the main thread
