@@ -34,7 +34,7 @@ from .spec import (DESIGN_SCHEMA, LIMITS_SCHEMA, MANEUVER_SCHEMA, MEASUREMENTS_S
 
 __all__ = ["load_design", "design_from_mapping", "DESIGN_SCHEMA", "REDUCTION_SCHEMA", "MEASUREMENTS_SCHEMA",
            "MANEUVER_SCHEMA", "LIMITS_SCHEMA", "REQUIREMENTS_SCHEMA", "VERIFICATION_SCHEMA", "TUNE_SCHEMA",
-           "TUNE_PARAMETER_SCHEMA", "tune_from_mapping", "DesignSpec",
+           "TUNE_PARAMETER_SCHEMA", "tune_from_mapping", "check_tune_start", "DesignSpec",
            "ReductionSpec", "MeasurementSpec", "ManeuverSpec", "Requirements", "VerificationSettings"]
 
 TUNE_SCHEMA = {
@@ -281,9 +281,8 @@ def tune_from_mapping(table: Any, kind: str, schema: Mapping[str, Field], settin
     candidate's one value) or one element of a list-valued key as a quoted key with a 0-based
     index (``[tune."output_scale[1]"]``; the other elements keep the design's values).  Naming
     both a key and one of its elements, an index on a scalar key, an index out of range or a
-    malformed name is refused; so is a design whose own value of a tuned key lies outside its
-    range, or differs between the elements of a list-valued key tuned as one number (the search
-    starts from the design's settings).
+    malformed name is refused.  Whether the design's own settings are a point of the search is
+    :func:`check_tune_start`'s question, asked when it is tuned.
 
     Raises
     ------
@@ -298,7 +297,6 @@ def tune_from_mapping(table: Any, kind: str, schema: Mapping[str, Field], settin
     lists = [k for k, f in schema.items() if f.kind == "list[float]"]
     params = []
     tuned: dict[str, list[int | None]] = {}          # controller key -> tuned elements (None: the whole key)
-    written_ranges: list[tuple[str, list]] = []       # per tuned parameter: its subtable's key and range as written
     for written, sub in table.items():
         if not isinstance(sub, Mapping):
             continue
@@ -335,39 +333,47 @@ def tune_from_mapping(table: Any, kind: str, schema: Mapping[str, Field], settin
         size = len(settings[name]) if field.kind == "list[float]" else 1
         params.append(TuneParameter(name if index is None else f"{name}[{index}]", float(lo_hi[0]),
                                     float(lo_hi[1]), t["scale"], field.kind, size, index))
-        written_ranges.append((key, list(sub["range"])))
     if not params:
         raise DesignError(file, prefix, "<no key>", f"name at least one key to tune, e.g. [{prefix}.r]; "
                           f"numeric keys of [{kind}]: " + ", ".join(numeric))
-    for param, (key, written) in zip(params, written_ranges):
-        _check_start(param, settings[param.key], kind=kind, key=key, prefix=prefix, written=written, file=file)
     return TuneSpec(parameters=tuple(params), budget=top["budget"], seed=top["seed"], popsize=top["popsize"],
                     confirm_worst=top["confirm_worst"])
 
 
-def _check_start(param: TuneParameter, current: Any, *, kind: str, key: str, prefix: str, written: list,
-                 file: str) -> None:
-    """Refuse a design whose own value of a tuned key is not a point of the search: the tuner
-    starts from the design's settings, so each must lie in the key's range (its ends as the tuner
-    rounds them count as inside), and a list-valued key tuned as one number must hold one value in
-    every element."""
-    if param.index is not None:
-        name, value = param.name, current[param.index]
-        values = [value]
-    elif isinstance(current, (tuple, list)):
-        name, value = param.key, list(current)
-        values = value
-        if len(set(values)) > 1:
-            raise DesignError(file, f"{kind}.{name}", value, f"one value in every element: [{key}] tunes "
-                              f'{kind}.{name} as one number (tune its elements with [{prefix}."{name}[0]"] '
-                              "tables, one each)")
-    else:
-        name, value = param.key, current
-        values = [value]
-    low, high = min(param.low, param.value(0.0)), max(param.high, param.value(1.0))
-    if not all(low <= v <= high for v in values):
-        raise DesignError(file, f"{kind}.{name}", value, f"a value within [{key}] range = {written}: the tuner "
-                          "starts from the design's own settings (move the value into the range, or widen it)")
+def check_tune_start(spec: "DesignSpec") -> None:
+    """Refuse to tune a design whose own settings are not a point of its search.
+
+    The tuner starts from the design's settings: each tuned key's value must lie in its ``[tune]``
+    range (its ends as the tuner rounds them count as inside), and a list-valued key tuned as one
+    number must hold one value in every element.  Loading and reporting such a design is fine; it
+    is refused only when it is to be tuned.
+
+    Raises
+    ------
+    DesignError
+        Naming the file, the controller key as the design writes it, its value and the range.
+    """
+    if spec.tune is None:
+        return
+    kind, settings = spec.controller, spec.controller_settings
+    for p in spec.tune.parameters:
+        table = f'tune."{p.name}"' if p.index is not None else f"tune.{p.name}"
+        current = settings[p.key]
+        if p.index is not None:
+            value, values = current[p.index], [current[p.index]]
+        elif isinstance(current, (tuple, list)):
+            value = values = list(current)
+            if len(set(values)) > 1:
+                raise DesignError(spec.file, f"{kind}.{p.key}", value, f"one value in every element: [{table}] "
+                                  f'tunes {kind}.{p.key} as one number (tune its elements with [tune."{p.key}[0]"] '
+                                  "tables, one each)")
+        else:
+            value, values = current, [current]
+        low, high = min(p.low, p.value(0.0)), max(p.high, p.value(1.0))
+        if not all(low <= v <= high for v in values):
+            raise DesignError(spec.file, f"{kind}.{p.name}", value, f"a value within [{table}] range = "
+                              f"[{p.low!r}, {p.high!r}]: the tuner starts from the design's own settings (move "
+                              "the value into the range, or widen it)")
 
 
 #: ``key[i]`` of a ``[tune]`` subtable: one element (0-based, no leading zeros) of a list-valued key

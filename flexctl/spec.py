@@ -952,8 +952,8 @@ class TuneSpec:
         Returns
         -------
         ndarray, shape (len(parameters),)
-            In [0, 1] (a setting outside the box would be clipped to its edge; the design loader
-            refuses one, :func:`flexctl.design.tune_from_mapping`).
+            In [0, 1] (a setting outside the box would be clipped to its edge; the tuner refuses
+            such a design, :func:`flexctl.design.check_tune_start`).
 
         Examples
         --------

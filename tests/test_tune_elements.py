@@ -112,17 +112,17 @@ def test_candidate_sets_only_the_named_element(tmp_path, u, r1, qj0):
 
     spec = _load(tmp_path, '[tune."r[1]"]\nrange = [1.0, 1e4]\n'
                            '[tune."q_joint[0]"]\nrange = [10.0, 1000.0]\nscale = "linear"\n',
-                 {"r = [100.0, 100.0]": "r = [100.0, 1.0]", "q_joint = [100.0, 100.0]": "q_joint = [10.0, 7.0]"})
+                 {"r = [100.0, 100.0]": "r = [100.0, 0.3]", "q_joint = [100.0, 100.0]": "q_joint = [0.1, 7.0]"})
     base = spec.controller_settings
-    assert base["r"] == (100.0, 1.0) and base["q_joint"] == (10.0, 7.0)
+    assert base["r"] == (100.0, 0.3) and base["q_joint"] == (0.1, 7.0)
     assert spec.tune.values(u) == {"r[1]": r1, "q_joint[0]": qj0}
     settings = spec.tune.settings(u, base)
     assert settings == {"r": (100.0, r1), "q_joint": (qj0, 7.0)}
     cand = candidate_spec(spec, settings).controller_settings
     assert cand["r"] == (100.0, r1) and cand["q_joint"] == (qj0, 7.0)
     _other_keys_unchanged(base, cand, ("r", "q_joint"))
-    # the design's own point: each element's start value in its box
-    assert list(spec.tune.start(base)) == [0.0, 0.0]      # 1.0 and 10.0 are their boxes' low ends
+    # the design's own point: each element's start value, clipped into its box
+    assert list(spec.tune.start(base)) == [0.0, 0.0]      # 0.3 and 0.1 lie below their boxes
 
 
 def test_whole_list_key_with_unequal_elements_is_one_line_exit_2(tmp_path):
@@ -142,14 +142,22 @@ def test_whole_list_key_with_unequal_elements_is_one_line_exit_2(tmp_path):
 
 def test_a_range_end_as_the_tuner_rounds_it_is_inside(tmp_path):
     """A tuned file holds its values rounded to 4 significant digits: at a range end written with
-    more digits (1.99996) the tuner's value (2.0) lies just past it, and the file still loads."""
+    more digits (1.99996) the tuner's value (2.0) lies just past it, and the file can be tuned again;
+    2.0001 cannot.  A design outside its ranges still loads (it is refused only for tuning)."""
+    from flexctl.design import check_tune_start
     from flexctl.exceptions import DesignError
+    from flexctl.tune.problem import build_problem
 
     sub = '[tune."r[1]"]\nrange = [1.0, 1.99996]\n'
     spec = _load(tmp_path, sub, {"r = [100.0, 100.0]": "r = [100.0, 2.0]"})
     assert spec.tune.parameters[0].value(1.0) == 2.0 > spec.tune.parameters[0].high
-    with pytest.raises(DesignError, match=r"key 'lqg.r\[1\]': value 2.0001: a value within"):
-        _load(tmp_path, sub, {"r = [100.0, 100.0]": "r = [100.0, 2.0001]"})
+    check_tune_start(spec)
+    outside = _load(tmp_path, sub, {"r = [100.0, 100.0]": "r = [100.0, 2.0001]"})
+    assert outside.controller_settings["r"] == (100.0, 2.0001)
+    for refuse in (check_tune_start, build_problem):
+        with pytest.raises(DesignError, match=r"small.toml: key 'lqg.r\[1\]': value 2.0001: a value within "
+                                              r'\[tune."r\[1\]"\] range = \[1.0, 1.99996\]: the tuner starts'):
+            refuse(outside)
 
 
 def test_start_point_reads_the_named_element(tmp_path):

@@ -98,7 +98,7 @@ def _check_replaced(out: Path) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from .._validate import read_table
-    from ..design import TUNE_SCHEMA, load_design
+    from ..design import TUNE_SCHEMA, check_tune_start, load_design
     from ..exceptions import DesignError
     from ..pipeline import ModelCache, check_design
     from ..tune.output import write_tuned_design
@@ -110,6 +110,7 @@ def run(args: argparse.Namespace) -> int:
     if args.budget is not None:         # the [tune] budget key's range
         read_table({"--budget": args.budget}, {"--budget": TUNE_SCHEMA["budget"]}, file="<cli>", prefix="")
     spec = load_design(args.design)
+    check_tune_start(spec)                  # the search starts from the design's settings
     out = Path(args.out) if args.out else _default_out(args.design)     # before the arm's modes are computed
     if out.resolve() in (Path(args.design).resolve(), Path(spec.plant_file).resolve()):
         raise DesignError("<cli>", "--out", str(out), "a file other than the start design and its arm file "

@@ -96,12 +96,14 @@ class TuneProblem:
 def build_problem(spec: DesignSpec, models: ModelCache | None = None) -> TuneProblem:
     """The problem of a design with ``[tune]`` and ``[uncertainty]`` tables (``models``: the
     modal models computed so far, e.g. by :func:`~flexctl.pipeline.check_design`)."""
+    from ..design import check_tune_start
     from ..uncertainty import scenario_set
 
     if spec.tune is None:
         raise ValueError(f"{spec.file}: the design has no [tune] table")
     if spec.uncertainty is None:
         raise ValueError(f"{spec.file}: the design has no [uncertainty] table")
+    check_tune_start(spec)
     return TuneProblem(spec=spec, scenarios=(_nominal_scenario(),) + tuple(scenario_set(spec.uncertainty)),
                        models=ModelCache() if models is None else models)
 
