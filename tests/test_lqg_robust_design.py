@@ -102,6 +102,27 @@ def test_lqg_robust_positions_the_nonlinear_arm():
     assert checks["settling_time"]["passed"] and res.passed
 
 
+@pytest.mark.slow
+def test_lqg_robust_positions_the_50g_nonlinear_arm():
+    """With 50 g and both links' E -15 % (zeta = 0.005) the move leaves the exact nonlinear arm
+    rotated as a whole: measuring the tip position, with a joint-1 estimate that follows, the loop
+    brings the tip within the requirement (with the tip deflection measured it ends 3.4 mm off)."""
+    from flexctl.tune.problem import _reduced, build_problem
+    from flexctl.verification.scenarios import verify_scenario
+
+    spec = load_design(ROOT / "designs" / "lqg_robust.toml")
+    assert spec.measurements.outputs[2] == "tip"
+    problem = build_problem(spec)
+    scenario = next(sc for sc in problem.scenarios if sc.index == 9)
+    assert scenario.values == {"payload_mass": 0.05, "link1_E_pct": -15.0, "link2_E_pct": -15.0, "zeta": 0.005}
+    ctrl = synthesize(spec, _reduced(problem))
+    run = verify_scenario(spec, ctrl, scenario, ("nonlinear",), reduced=_reduced(problem), keep_series=False,
+                          modal_of=problem.models.modal)
+    checks = {c["name"]: c for c in run.checks("nonlinear")}
+    assert checks["final_tip_error_mm"]["value"] < 0.5 * spec.requirements.final_tip_error_mm
+    assert all(c["passed"] for c in checks.values()), checks
+
+
 def test_the_margins_of_a_prefiltered_lqg_are_its_loops_and_say_so():
     """The robustness comparison of the seed LQG run with the prefilter: the same margins as without it
     (the prefilter is outside the loop), and the note names the prefilter (not an MPC's unconstrained
