@@ -371,9 +371,10 @@ def check_tune_start(spec: "DesignSpec") -> None:
             value, values = current, [current]
         low, high = min(p.low, p.value(0.0)), max(p.high, p.value(1.0))
         if not all(low <= v <= high for v in values):
-            raise DesignError(spec.file, f"{kind}.{p.name}", value, f"a value within [{table}] range = "
-                              f"[{p.low!r}, {p.high!r}]: the tuner starts from the design's own settings (move "
-                              "the value into the range, or widen it)")
+            ends = [int(p.low), int(p.high)] if p.kind == "int" else [p.low, p.high]
+            raise DesignError(spec.file, f"{kind}.{p.name}", value, f"a value within [{table}] range = {ends}: "
+                              "the tuner starts from the design's own settings (move the value into the range, "
+                              "or widen it)")
 
 
 #: ``key[i]`` of a ``[tune]`` subtable: one element (0-based, no leading zeros) of a list-valued key

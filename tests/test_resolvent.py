@@ -48,5 +48,13 @@ def test_residual_of_a_lightly_damped_mode():
     assert abs(X[1, 0, 0]) == pytest.approx(1.0 / (2 * z * w0 ** 2), rel=1e-12)
 
 
-def test_no_states():
-    assert resolvent_solve(np.array([1j, 2j]), np.zeros((0, 0)), np.zeros((0, 3))).shape == (2, 0, 3)
+def test_complex_state_matrix():
+    """A complex A keeps its imaginary part: (s - a)^-1 b with a = -1 + 2j."""
+    X = resolvent_solve(np.array([1j, 3.0]), np.array([[-1.0 + 2.0j]]), np.array([[1.0]]))
+    np.testing.assert_allclose(X[:, 0, 0], [1.0 / (1j + 1.0 - 2.0j), 1.0 / (4.0 - 2.0j)], rtol=1e-15)
+
+
+def test_no_states_and_no_frequencies():
+    X = resolvent_solve(np.array([1j, 2j]), np.zeros((0, 0)), np.zeros((0, 3)))
+    assert X.shape == (2, 0, 3) and X.dtype == complex
+    assert resolvent_solve(np.zeros(0), np.eye(2), np.ones((2, 1))).shape == (0, 2, 1)

@@ -87,9 +87,10 @@ def build_parser(argv: list[str] | None = None) -> argparse.ArgumentParser:
 
 
 def _numpy_without_huge_pages() -> None:
-    """In the command's own process: numpy without transparent huge pages, unless the user set
-    ``NUMPY_MADVISE_HUGEPAGE`` (numpy's own switch, read when numpy is first imported; the
-    worker processes inherit it).
+    """In the command's own process: numpy does not advise transparent huge pages, unless the user
+    set ``NUMPY_MADVISE_HUGEPAGE`` (numpy's own switch, read when numpy is first imported; the
+    local worker processes inherit it, Dask workers that flexctl does not start do not; a kernel
+    whose huge pages are ``always`` on gives them regardless).
 
     numpy advises the kernel to back every array from 4 MiB with huge pages.  The stages
     allocate many short-lived arrays of tens to hundreds of megabytes (frequency grids, time

@@ -33,6 +33,7 @@ import scipy.linalg as la
 from scipy.optimize import minimize_scalar
 
 from ..exceptions import FlexctlNumericalError
+from .resolvent import resolvent_solve
 
 __all__ = ["hinf_norm", "sigma_max"]
 
@@ -293,12 +294,7 @@ class _Evaluator:
                 M[diag] = d0 + 1j * wk                    # jw I - T
                 out[k] = self.Cv @ la.solve_triangular(M, self.Bv, check_finite=False) + self.D
             return out
-        eye = np.eye(n)
-        for k in range(0, w.size, 64):                    # batches of 64 frequencies
-            wk = w[k:k + 64]
-            X = np.linalg.solve(1j * wk[:, None, None] * eye - self.A,
-                                np.broadcast_to(self.B, (wk.size,) + self.B.shape))
-            out[k:k + 64] = self.C @ X + self.D
+        out[:] = self.C @ resolvent_solve(1j * w, self.A, self.B) + self.D
         return out
 
     def sigma(self, w: np.ndarray, exact: bool = False) -> np.ndarray:

@@ -1,9 +1,10 @@
 """Batched resolvent solves ``(s_k I - A)^-1 B`` over many frequencies.
 
-The shifted matrices are built and solved a chunk of frequencies at a time, so that no temporary
-exceeds :data:`CHUNK_ENTRIES` complex entries: one ``(nf, n, n)`` array for thousands of
-frequencies is hundreds of megabytes, and numpy backs such arrays with transparent huge pages,
-whose first touch is slow on virtual machines.  Each matrix is solved by its own LAPACK call as
+The shifted matrices are built and solved a chunk of frequencies at a time, so that no block of
+them exceeds :data:`CHUNK_ENTRIES` complex entries (the ``(nf, n, m)`` result is allocated
+whole): one ``(nf, n, n)`` array for thousands of frequencies is hundreds of megabytes, and numpy
+asks the kernel to back such arrays with transparent huge pages, whose first touch is slow on
+virtual machines.  Each matrix is solved by its own LAPACK call as
 in one batched :func:`numpy.linalg.solve`, so the chunking does not change a single bit.
 """
 from __future__ import annotations
@@ -23,7 +24,7 @@ def resolvent_solve(s: np.ndarray, A: np.ndarray, B: np.ndarray) -> np.ndarray:
     ----------
     s : array_like, complex, shape (nf,)
         The shifts (``j w`` of a continuous system, ``exp(j w dt)`` of a discrete one).
-    A : ndarray, shape (n, n)
+    A : ndarray, shape (n, n), real or complex
     B : ndarray, shape (n, m)
 
     Returns
@@ -38,7 +39,7 @@ def resolvent_solve(s: np.ndarray, A: np.ndarray, B: np.ndarray) -> np.ndarray:
     array([1.        -1.j, 0.66666667+0.j])
     """
     s = np.atleast_1d(np.asarray(s, complex))
-    A = np.asarray(A, float)
+    A = np.asarray(A)
     n, m = A.shape[0], B.shape[1]
     out = np.empty((s.size, n, m), complex)
     if n == 0:
