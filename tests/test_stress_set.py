@@ -157,10 +157,12 @@ def test_the_study_runs_the_set_linear_everywhere_nonlinear_on_the_worst(coarse)
     assert [r.scenario for r in study.runs] == list(scenario_set(STRESS_SPEC))
     assert all("linear" in r.records for r in study.runs)
     assert study.map_runs == () and study.map_payloads == ()                  # no heat map
-    # the nonlinear runs: the nonlinear_worst scenarios of least linear margin (vertices included, the
-    # first of equal margins), nothing else
-    ranked = sorted((r.margin("linear"), i) for i, r in enumerate(study.runs))
-    assert [i for i, r in enumerate(study.runs) if "nonlinear" in r.records] == [ranked[0][1]]
+    # the nonlinear runs: the nonlinear_worst scenarios of least linear margin (vertices included; of
+    # equal margins, such as the -inf of runs that stop, the larger spectral radius, then the first),
+    # nothing else
+    ranked = sorted((r.margin("linear"), -r.spectral_radius, i) for i, r in enumerate(study.runs))
+    assert ranked[0][0] == ranked[1][0] == -math.inf and ranked[0][1] < ranked[1][1]   # a tie the radius breaks
+    assert [i for i, r in enumerate(study.runs) if "nonlinear" in r.records] == [ranked[0][2]]
     assert study.commands[3] == f"flexctl verify {spec.file} --stress-scenario 3"
 
 
