@@ -39,3 +39,14 @@ def _probe(call: str, args: list[str], env_value: str | None) -> str:
 def test_huge_page_advice(call, env_value, want):
     call = f"try:\n    {call}\nexcept SystemExit:\n    pass"
     assert _probe(call, ["--version"], env_value) == want
+
+
+def test_benchmarks_record_the_advice():
+    """Every benchmark's machine description says whether numpy advised huge pages in its process."""
+    env = {k: v for k, v in os.environ.items() if k != "NUMPY_MADVISE_HUGEPAGE"}
+    code = ("from flexctl.cli.bench import machine_description; d = machine_description()['numpy_huge_pages']; "
+            "print(d['numpy_advises'], d['NUMPY_MADVISE_HUGEPAGE'])")
+    for value, want in (("0", "False 0"), ("1", "True 1")):
+        out = subprocess.run([sys.executable, "-c", code], env={**env, "NUMPY_MADVISE_HUGEPAGE": value},
+                             capture_output=True, text=True, timeout=300)
+        assert out.returncode == 0 and out.stdout.split("\n")[-2] == want, out.stderr

@@ -48,7 +48,9 @@ def _read(path: str, key: str) -> str | None:
 
 
 def machine_description() -> dict[str, Any]:
-    """CPU, cores, memory, OS, the BLAS libraries in use (kernel, threads; threadpoolctl) and the
+    """CPU, cores, memory, OS, the BLAS libraries in use (kernel, threads; threadpoolctl), whether
+    numpy advises transparent huge pages (``numpy_huge_pages``: ``NUMPY_MADVISE_HUGEPAGE``, which
+    the ``flexctl`` command turns off, and the kernel's ``transparent_hugepage`` mode) and the
     software versions of this machine."""
     import platform
 
@@ -63,7 +65,23 @@ def machine_description() -> dict[str, Any]:
     usable = usable_cpus()
     return {"cpu": _read("/proc/cpuinfo", "model name") or platform.processor() or platform.machine(),
             "logical_cpus": os.cpu_count(), "usable_cpus": usable, "memory": mem,
-            "os": platform.platform(), "blas": blas_info(), "load_average": _read_load(), "software": versions()}
+            "os": platform.platform(), "blas": blas_info(), "numpy_huge_pages": _huge_pages(),
+            "load_average": _read_load(), "software": versions()}
+
+
+def _huge_pages() -> dict[str, Any]:
+    """numpy's huge-page advice in this process and the kernel's transparent-huge-page mode."""
+    try:
+        from numpy._core import multiarray
+    except ImportError:                 # numpy 1
+        from numpy.core import multiarray
+
+    try:
+        mode = Path("/sys/kernel/mm/transparent_hugepage/enabled").read_text().strip()
+    except OSError:
+        mode = None
+    return {"numpy_advises": bool(multiarray._get_madvise_hugepage()),
+            "NUMPY_MADVISE_HUGEPAGE": os.environ.get("NUMPY_MADVISE_HUGEPAGE"), "kernel": mode}
 
 
 def _read_load() -> list[float] | None:
