@@ -62,7 +62,7 @@ def controller_form(controller: Controller) -> tuple[control.StateSpace, str, np
     lin = getattr(f, "linear_equivalent", None)
     if lin is None:
         raise TypeError(f"{controller.kind} controller has no linear form to export")
-    C_ff = getattr(f, "C_ff", None)
+    C_ff = controller.feedforward_compliance
     form = "lti+prefilter" if C_ff is not None else "mpc_linear_equivalent"
     return discretize_controller(lin, controller.dt), form, None if C_ff is None else np.asarray(C_ff, float)
 

@@ -282,11 +282,10 @@ class _Evaluator:
             R = 1.0 / (1j * w[:, None] - self.lam[None, :])
             return np.einsum("pn,fn,nm->fpm", self.Cv, R, self.Bv) + self.D[None]
         n = self.A.shape[0]
-        out = np.empty((w.size, self.C.shape[0], self.B.shape[1]), complex)
         if n == 0:
-            out[:] = self.D[None]
-            return out
+            return np.broadcast_to(self.D.astype(complex), (w.size, *self.D.shape)).copy()
         if self.T is not None and not exact:
+            out = np.empty((w.size, self.C.shape[0], self.B.shape[1]), complex)
             M = -self.T
             diag = np.diag_indices(n)
             d0 = M[diag].copy()
@@ -294,8 +293,7 @@ class _Evaluator:
                 M[diag] = d0 + 1j * wk                    # jw I - T
                 out[k] = self.Cv @ la.solve_triangular(M, self.Bv, check_finite=False) + self.D
             return out
-        out[:] = self.C @ resolvent_solve(1j * w, self.A, self.B) + self.D
-        return out
+        return self.C @ resolvent_solve(1j * w, self.A, self.B) + self.D
 
     def sigma(self, w: np.ndarray, exact: bool = False) -> np.ndarray:
         w = np.atleast_1d(np.asarray(w, float))

@@ -148,6 +148,13 @@ class Controller:
             raise ValueError(f"dt={self.dt}: the sample time must be > 0")
 
     @property
+    def feedforward_compliance(self) -> np.ndarray | None:
+        """``C_ff`` when the controller runs behind the quasi-static feed-forward prefilter, on
+        ``e = r + C_ff tau_ff - y`` (its runtime's factory holds it,
+        :class:`flexctl.synthesis.hinf.HinfFactory`); None when it runs on ``r - y``."""
+        return getattr(self.factory, "C_ff", None)
+
+    @property
     def order(self) -> int:
         """Number of controller states (MPC: its estimator's)."""
         if self.lti is not None:

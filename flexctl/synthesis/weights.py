@@ -108,8 +108,6 @@ def frequency_response(sys: control.StateSpace, w: np.ndarray) -> np.ndarray:
         H = np.einsum("pk,kf,km->pmf", Cv, 1.0 / (1j * w[None, :] - lam[:, None]), Bv)
         return H + D[:, :, None]
     # dense solves (ill-conditioned eigenvectors: repeated or rigid-body poles)
-    if not len(w):
-        return np.zeros((*D.shape, 0), complex)
     return np.moveaxis(C @ resolvent_solve(1j * np.asarray(w, float), A, B) + D, 0, -1)
 
 

@@ -20,7 +20,6 @@ sample ahead of the loop (:func:`lifted_form`).
 from __future__ import annotations
 
 import math
-import sys
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Protocol
 
@@ -101,18 +100,15 @@ def lifted_form(controller: Controller) -> tuple[control.StateSpace, np.ndarray 
     ``u`` the discrete LTI controller ``Kd`` of ``e = r + C_ff tau_ff - y`` (``C_ff`` None: no
     feed-forward term), or None for a controller that is not LTI (MPC).
 
-    ``controller.lti`` gives ``(controller.discrete(), None)``; an H-infinity controller with the
-    quasi-static prefilter (:class:`flexctl.synthesis.hinf.HinfFactory`) its ``linear_equivalent``
-    discretized as its runtime runs it and its ``C_ff``.
+    ``controller.lti`` gives ``(controller.discrete(), None)``; a controller behind the
+    quasi-static prefilter (:attr:`~flexctl.synthesis.controller.Controller.feedforward_compliance`,
+    H-infinity or LQG) its ``linear_equivalent`` discretized as its runtime runs it and its ``C_ff``.
     """
     if controller.lti is not None:
         return controller.discrete(), None
-    # a factory is an HinfFactory only when its module is loaded: not importing it here spares the
-    # other stateful controllers (MPC) the import of the H-infinity synthesis and its LMI solver
-    hinf = sys.modules.get("flexctl.synthesis.hinf")
-    f = controller.factory
-    if hinf is not None and isinstance(f, hinf.HinfFactory):
-        return discretize_controller(f.linear_equivalent, f.dt), f.C_ff
+    C_ff = controller.feedforward_compliance
+    if C_ff is not None:
+        return discretize_controller(controller.factory.linear_equivalent, controller.dt), C_ff
     return None
 
 

@@ -319,7 +319,7 @@ def compare_robustness(spec: DesignSpec, controller: Controller, reduced: Reduct
     if controller.lti is None:
         notes.append("feedback part: factory.linear_equivalent"
                      + (" (the feed-forward prefilter is outside the loop)"
-                        if getattr(controller.factory, "C_ff", None) is not None
+                        if controller.feedforward_compliance is not None
                         else " (unconstrained, no bound active)"))
     nr = nf = gamma = bare = None
     if controller.kind == "hinf":

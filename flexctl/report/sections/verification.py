@@ -100,7 +100,7 @@ _PREFILTERED = {"hinf": ("H-infinity feedback K", "K's"), "lqg": ("LQG controlle
 
 def linear_form_note(ctrl: Controller) -> str:
     """One sentence on which linear loop the closed-loop eigenvalues describe (stateful runtimes)."""
-    if getattr(ctrl.factory, "C_ff", None) is not None:           # the prefilter's runtime
+    if ctrl.feedforward_compliance is not None:
         what, whose = _PREFILTERED.get(ctrl.kind, (f"{ctrl.kind} controller", "the controller's"))
         return (f"Closed-loop eigenvalues and damping are those of the {what} alone: the quasi-static "
                 f"feed-forward prefilter acts on the reference, outside the loop, so the loop's modes are exactly "
